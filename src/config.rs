@@ -1,0 +1,300 @@
+//! Material and engine configuration: the TOML-facing structs (units in every name) and their
+//! validated SI counterparts used by the engine.
+//!
+//! Two stages, as in ripgrep's low/high args: [`MaterialConfig`]/[`EngineConfig`] mirror the file
+//! (serde, `deny_unknown_fields`, so a misspelt key is rejected by name); [`MaterialConfig::validate`]
+//! and [`EngineConfig::validate`] check every range and convert to SI ([`Material`], [`EngineParams`]).
+//!
+//! Parameter meanings follow PFC's `linearpbond` contact model (Itasca PFC 6/7 documentation;
+//! Potyondy & Cundall 2004, IJRMMS 41:1329): see [`crate::engine::laws`] for the equations.
+
+use crate::error::{Result, check_range, invalid};
+use serde::{Deserialize, Serialize};
+
+/// Micro-parameters of the linear parallel-bond material, as written in a config file.
+///
+/// Defaults: the seed paper omits its Table 1. The values below are the baseline its §4 implies
+/// (the low end of each sweep reproduces its 3 MPa GPM result: E* = 1 GPa, κ* = 0.2, μ = 0.2,
+/// c̄ = 10 MPa) plus documented assumptions for what the text never states (σ̄c, φ̄, λ̄, β̄, density).
+/// See `reference/` for provenance.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MaterialConfig {
+    /// Particle (grain) density ρ [kg/m³]. Assumption: quartz, 2650.
+    pub density_kg_m3: f64,
+    /// Effective modulus E* of the linear contact [GPa]: kn = π r² E*/(R1+R2).
+    pub contact_modulus_gpa: f64,
+    /// Normal-to-shear stiffness ratio κ* = kn/ks of the linear contact [-].
+    pub contact_stiffness_ratio: f64,
+    /// Friction coefficient μ of particle–particle contacts [-].
+    pub friction: f64,
+    /// Effective modulus Ē* of the parallel bond [GPa]: k̄n = Ē*/(R1+R2).
+    pub bond_modulus_gpa: f64,
+    /// Normal-to-shear stiffness ratio κ̄* = k̄n/k̄s of the parallel bond [-].
+    pub bond_stiffness_ratio: f64,
+    /// Bond radius multiplier λ̄: R̄ = λ̄·min(R1,R2) [-].
+    pub bond_radius_multiplier: f64,
+    /// Bond tensile strength σ̄c [MPa].
+    pub bond_tensile_strength_mpa: f64,
+    /// Bond cohesion c̄ [MPa].
+    pub bond_cohesion_mpa: f64,
+    /// Bond friction angle φ̄ [degrees], in [0, 90).
+    pub bond_friction_angle_deg: f64,
+    /// Moment-contribution factor β̄ in [0, 1] (1 = Potyondy & Cundall 2004).
+    pub moment_contribution_factor: f64,
+    /// Friction coefficient of particle–wall contacts [-] (0: frictionless platens and sleeve).
+    pub wall_friction: f64,
+}
+
+impl Default for MaterialConfig {
+    fn default() -> Self {
+        Self {
+            density_kg_m3: 2650.0,
+            contact_modulus_gpa: 1.0,
+            contact_stiffness_ratio: 0.2,
+            friction: 0.2,
+            bond_modulus_gpa: 1.0,
+            bond_stiffness_ratio: 0.2,
+            bond_radius_multiplier: 1.0,
+            bond_tensile_strength_mpa: 10.0,
+            bond_cohesion_mpa: 10.0,
+            bond_friction_angle_deg: 10.0,
+            moment_contribution_factor: 1.0,
+            wall_friction: 0.0,
+        }
+    }
+}
+
+/// Validated material, SI units throughout.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Material {
+    /// Density [kg/m³].
+    pub density: f64,
+    /// E* [Pa].
+    pub contact_modulus: f64,
+    /// κ* [-].
+    pub contact_stiffness_ratio: f64,
+    /// μ [-].
+    pub friction: f64,
+    /// Ē* [Pa].
+    pub bond_modulus: f64,
+    /// κ̄* [-].
+    pub bond_stiffness_ratio: f64,
+    /// λ̄ [-].
+    pub bond_radius_multiplier: f64,
+    /// σ̄c [Pa].
+    pub bond_tensile_strength: f64,
+    /// c̄ [Pa].
+    pub bond_cohesion: f64,
+    /// φ̄ [rad].
+    pub bond_friction_angle: f64,
+    /// β̄ [-].
+    pub moment_contribution_factor: f64,
+    /// Wall friction μ_w [-].
+    pub wall_friction: f64,
+}
+
+impl MaterialConfig {
+    /// Check every range and convert to SI. The error names the field, the value and the range.
+    pub fn validate(&self) -> Result<Material> {
+        let inf = f64::INFINITY;
+        let density = check_range("density_kg_m3", self.density_kg_m3, 0.0, false, inf, false)?;
+        let e = check_range(
+            "contact_modulus_gpa",
+            self.contact_modulus_gpa,
+            0.0,
+            false,
+            inf,
+            false,
+        )?;
+        let kr = check_range(
+            "contact_stiffness_ratio",
+            self.contact_stiffness_ratio,
+            0.0,
+            false,
+            inf,
+            false,
+        )?;
+        let mu = check_range("friction", self.friction, 0.0, true, inf, false)?;
+        let eb = check_range(
+            "bond_modulus_gpa",
+            self.bond_modulus_gpa,
+            0.0,
+            true,
+            inf,
+            false,
+        )?;
+        let kbr = check_range(
+            "bond_stiffness_ratio",
+            self.bond_stiffness_ratio,
+            0.0,
+            false,
+            inf,
+            false,
+        )?;
+        let lam = check_range(
+            "bond_radius_multiplier",
+            self.bond_radius_multiplier,
+            0.0,
+            false,
+            inf,
+            false,
+        )?;
+        let sc = check_range(
+            "bond_tensile_strength_mpa",
+            self.bond_tensile_strength_mpa,
+            0.0,
+            false,
+            inf,
+            false,
+        )?;
+        let coh = check_range(
+            "bond_cohesion_mpa",
+            self.bond_cohesion_mpa,
+            0.0,
+            false,
+            inf,
+            false,
+        )?;
+        let phi = check_range(
+            "bond_friction_angle_deg",
+            self.bond_friction_angle_deg,
+            0.0,
+            true,
+            90.0,
+            false,
+        )?;
+        let beta = check_range(
+            "moment_contribution_factor",
+            self.moment_contribution_factor,
+            0.0,
+            true,
+            1.0,
+            true,
+        )?;
+        let muw = check_range("wall_friction", self.wall_friction, 0.0, true, inf, false)?;
+        Ok(Material {
+            density,
+            contact_modulus: e * 1e9,
+            contact_stiffness_ratio: kr,
+            friction: mu,
+            bond_modulus: eb * 1e9,
+            bond_stiffness_ratio: kbr,
+            bond_radius_multiplier: lam,
+            bond_tensile_strength: sc * 1e6,
+            bond_cohesion: coh * 1e6,
+            bond_friction_angle: phi.to_radians(),
+            moment_contribution_factor: beta,
+            wall_friction: muw,
+        })
+    }
+}
+
+/// Engine (integrator, time step, neighbour search, threads) settings as written in a config file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EngineConfig {
+    /// Cundall local damping coefficient α in [0, 1). PFC default 0.7.
+    pub local_damping: f64,
+    /// Safety factor applied to the critical time step estimate, in (0, 1].
+    pub timestep_safety: f64,
+    /// Fixed time step [s]; when absent, safety × critical estimate is used. A value above the
+    /// critical estimate is rejected (unless density scaling is on, where it is the target step).
+    pub timestep_s: Option<f64>,
+    /// Density (inertial mass) scaling for quasi-static runs: masses are raised so that
+    /// `timestep_s` is stable. Changes the dynamics; recorded in every output. Off by default.
+    pub density_scaling: bool,
+    /// Verlet skin as a fraction of the mean particle radius, in (0, 2].
+    pub verlet_skin_fraction: f64,
+    /// Worker threads for force computation (results are bit-identical for any count). 0 = all cores.
+    pub threads: usize,
+}
+
+impl Default for EngineConfig {
+    fn default() -> Self {
+        Self {
+            local_damping: 0.7,
+            timestep_safety: 0.8,
+            timestep_s: None,
+            density_scaling: false,
+            verlet_skin_fraction: 0.2,
+            threads: 0,
+        }
+    }
+}
+
+/// Validated engine parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct EngineParams {
+    /// α [-].
+    pub local_damping: f64,
+    /// Safety factor [-].
+    pub timestep_safety: f64,
+    /// Fixed step [s], if any.
+    pub timestep: Option<f64>,
+    /// Density scaling on/off.
+    pub density_scaling: bool,
+    /// Skin fraction of mean radius [-].
+    pub verlet_skin_fraction: f64,
+    /// Threads (resolved: ≥ 1).
+    pub threads: usize,
+}
+
+impl EngineConfig {
+    /// Check ranges; resolve `threads = 0` to the number of available cores.
+    pub fn validate(&self) -> Result<EngineParams> {
+        let alpha = check_range("local_damping", self.local_damping, 0.0, true, 1.0, false)?;
+        let safety = check_range(
+            "timestep_safety",
+            self.timestep_safety,
+            0.0,
+            false,
+            1.0,
+            true,
+        )?;
+        let dt = match self.timestep_s {
+            Some(v) => Some(check_range(
+                "timestep_s",
+                v,
+                0.0,
+                false,
+                f64::INFINITY,
+                false,
+            )?),
+            None => None,
+        };
+        if self.density_scaling && dt.is_none() {
+            return Err(invalid(
+                "timestep_s",
+                "(unset)",
+                "a target step in seconds is required when `density_scaling = true`",
+            ));
+        }
+        let skin = check_range(
+            "verlet_skin_fraction",
+            self.verlet_skin_fraction,
+            0.0,
+            false,
+            2.0,
+            true,
+        )?;
+        let threads = if self.threads == 0 {
+            std::thread::available_parallelism()
+                .map(|n| n.get())
+                .unwrap_or(1)
+        } else {
+            self.threads
+        };
+        if threads > 1024 {
+            return Err(invalid("threads", threads, "0 (all cores) to 1024"));
+        }
+        Ok(EngineParams {
+            local_damping: alpha,
+            timestep_safety: safety,
+            timestep: dt,
+            density_scaling: self.density_scaling,
+            verlet_skin_fraction: skin,
+            threads,
+        })
+    }
+}

@@ -1,0 +1,77 @@
+//! Store of parallel bonds, kept apart from contacts (as LAMMPS BPM): created once at specimen
+//! installation, only ever removed. Broken bonds stay in place (transmitting nothing) until the next
+//! neighbour-list rebuild compacts the store.
+
+use super::PairForce;
+use super::adjacency::Adjacency;
+use super::assign::BondParams;
+use super::laws::{BondState, BreakMode};
+
+/// One intact bond.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bond {
+    /// Stable bond id (index at installation), used in crack records and for seeding.
+    pub id: u32,
+    /// Lower particle index.
+    pub i: u32,
+    /// Higher particle index.
+    pub j: u32,
+    /// Constants.
+    pub params: BondParams,
+    /// History.
+    pub state: BondState,
+    /// Set in the step the bond breaks; broken bonds are removed at the next compaction.
+    pub broken: bool,
+    /// How it broke (set once, in the step it breaks).
+    pub break_mode: Option<BreakMode>,
+    /// True until the break has been written to the crack log.
+    pub pending_record: bool,
+}
+
+/// Bonds, per-bond force output and per-particle incidence.
+#[derive(Debug, Clone, Default)]
+pub struct BondStore {
+    /// Bonds (intact, plus those broken since the last compaction).
+    pub bonds: Vec<Bond>,
+    /// Force output of the last step, one per bond.
+    pub forces: Vec<PairForce>,
+    /// Incidence lists for the gather.
+    pub adjacency: Adjacency,
+    /// Bonds installed at creation.
+    pub installed: usize,
+    /// True when broken bonds await compaction.
+    pub needs_compaction: bool,
+}
+
+impl BondStore {
+    /// Store with the given bonds, all intact.
+    pub fn new(bonds: Vec<Bond>, n_particles: usize) -> Self {
+        let mut s = Self {
+            installed: bonds.len(),
+            bonds,
+            ..Default::default()
+        };
+        s.reindex(n_particles);
+        s
+    }
+
+    /// Drop broken bonds and rebuild the incidence lists.
+    pub fn compact(&mut self, n_particles: usize) {
+        if self.needs_compaction {
+            self.bonds.retain(|b| !b.broken);
+            self.reindex(n_particles);
+            self.needs_compaction = false;
+        }
+    }
+
+    fn reindex(&mut self, n_particles: usize) {
+        self.forces.clear();
+        self.forces.resize(self.bonds.len(), PairForce::default());
+        self.adjacency = Adjacency::build(n_particles, self.bonds.iter().map(|b| (b.i, b.j)));
+    }
+
+    /// Number of intact bonds.
+    pub fn intact(&self) -> usize {
+        self.bonds.iter().filter(|b| !b.broken).count()
+    }
+}

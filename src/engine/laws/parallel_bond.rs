@@ -1,0 +1,136 @@
+//! PFC `linearpbond` parallel bond (Potyondy & Cundall 2004, IJRMMS 41:1329, §2.2; Itasca PFC 6
+//! documentation `cmlinearpbond`, functions `pbSMax`/`pbShearStrength`).
+//!
+//! State per bond (all on particle j, tension positive): normal force F̄n [N], shear force F̄s [N],
+//! twisting moment M̄t [N·m] about n, bending moment M̄b [N·m]. Bonds are stress-free at creation.
+//! Each step, with Δus = shear part of v_rel·Δt, Δθ = ω_rel·Δt split into twist Δθt = (Δθ·n) and
+//! bend Δθb = Δθ − Δθt·n:
+//! - F̄n = k̄nĀ·(d − d₀), d₀ the centre distance at creation (the total form of F̄n += k̄nĀ·Δδn,
+//!   exact under rigid rotation);
+//! - F̄s ← R·F̄s − k̄sĀ·Δus;  M̄t ← M̄t − k̄sJ̄·Δθt;  M̄b ← R·M̄b − k̄nĪ·Δθb
+//!   (R: frame rotation of the pair, [`crate::engine::geom::FrameRotation`]).
+//!
+//! Maximum stresses: σ̄ = F̄n/Ā + β̄|M̄b|R̄/Ī,  τ̄ = |F̄s|/Ā + β̄|M̄t|R̄/J̄ [Pa].
+//! Strength: tensile σ̄c; shear τ̄c = c̄ − σ·tan φ̄ with σ = F̄n/Ā (tension positive), σ capped at σ̄c.
+//! Failure: σ̄ ≥ σ̄c → tensile break; otherwise τ̄ ≥ τ̄c → shear break. A broken bond transmits
+//! nothing from the step it breaks; the linear contact of the pair carries on.
+
+use crate::engine::assign::BondParams;
+use crate::engine::geom::{FrameRotation, PairGeom, rotate_with_pair};
+use crate::engine::{PairForce, V3};
+use serde::Serialize;
+
+/// How a bond failed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BreakMode {
+    /// σ̄ reached σ̄c.
+    Tensile,
+    /// τ̄ reached τ̄c.
+    Shear,
+}
+
+/// Force/moment history of one bond.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BondState {
+    /// F̄n [N], tension positive.
+    pub normal_force: f64,
+    /// F̄s on j [N].
+    pub shear_force: V3,
+    /// M̄t on j about n [N·m].
+    pub twisting_moment: f64,
+    /// M̄b on j [N·m].
+    pub bending_moment: V3,
+    /// Normal at the previous step.
+    pub normal_prev: V3,
+    /// Centre distance at creation d₀ [m].
+    pub rest_distance: f64,
+    /// σ̄ at the last update [Pa].
+    pub max_normal_stress: f64,
+    /// τ̄ at the last update [Pa].
+    pub max_shear_stress: f64,
+}
+
+impl BondState {
+    /// Stress-free state for a bond created at centre distance `rest_distance` with normal `n`.
+    pub fn new(n: V3, rest_distance: f64) -> Self {
+        Self {
+            normal_force: 0.0,
+            shear_force: V3::zeros(),
+            twisting_moment: 0.0,
+            bending_moment: V3::zeros(),
+            normal_prev: n,
+            rest_distance,
+            max_normal_stress: 0.0,
+            max_shear_stress: 0.0,
+        }
+    }
+
+    /// Elastic energy F̄n²/(2k̄nĀ) + |F̄s|²/(2k̄sĀ) + M̄t²/(2k̄sJ̄) + |M̄b|²/(2k̄nĪ) [J].
+    pub fn stored_energy(&self, p: &BondParams) -> f64 {
+        0.5 * (self.normal_force * self.normal_force / p.kn_area
+            + self.shear_force.norm_squared() / p.ks_area
+            + self.twisting_moment * self.twisting_moment / p.ks_polar
+            + self.bending_moment.norm_squared() / p.kn_inertia)
+    }
+}
+
+/// Shear strength τ̄c = c̄ − σ tan φ̄ for the average normal stress σ = F̄n/Ā (capped at σ̄c) [Pa].
+#[inline]
+pub fn shear_strength(p: &BondParams, normal_force: f64) -> f64 {
+    let sigma = (normal_force * p.inv_area).min(p.tensile_strength);
+    p.cohesion - sigma * p.tan_friction_angle
+}
+
+/// Update one bond; returns its force (zero if it broke this step) and the break mode, if any.
+#[inline]
+pub fn update(
+    g: &PairGeom,
+    p: &BondParams,
+    dt: f64,
+    s: &mut BondState,
+) -> (PairForce, Option<BreakMode>) {
+    let n = g.normal;
+    let rot = FrameRotation::new(&s.normal_prev, &n, g.mean_spin_about_normal * dt);
+    let vrel = g.relative_velocity;
+    let du_s = (vrel - n * vrel.dot(&n)) * dt;
+    let dtheta = g.relative_angular_velocity * dt;
+    let dtheta_t = dtheta.dot(&n);
+    let dtheta_b = dtheta - n * dtheta_t;
+
+    let fn_ = p.kn_area * (g.distance - s.rest_distance);
+    let fs = rotate_with_pair(&s.shear_force, &rot, &n) - du_s * p.ks_area;
+    let mt = s.twisting_moment - p.ks_polar * dtheta_t;
+    let mb = rotate_with_pair(&s.bending_moment, &rot, &n) - dtheta_b * p.kn_inertia;
+
+    let sigma_max = fn_ * p.inv_area + p.beta_r_over_i * mb.norm();
+    let tau_max = fs.norm() * p.inv_area + p.beta_r_over_j * mt.abs();
+    s.normal_force = fn_;
+    s.shear_force = fs;
+    s.twisting_moment = mt;
+    s.bending_moment = mb;
+    s.normal_prev = n;
+    s.max_normal_stress = sigma_max;
+    s.max_shear_stress = tau_max;
+
+    let mode = if sigma_max >= p.tensile_strength {
+        Some(BreakMode::Tensile)
+    } else if tau_max >= shear_strength(p, fn_) {
+        Some(BreakMode::Shear)
+    } else {
+        None
+    };
+    if mode.is_some() {
+        return (PairForce::default(), mode);
+    }
+    let f_j = fs - n * fn_;
+    let m_j = n * mt + mb;
+    (
+        PairForce {
+            force_on_j: f_j,
+            torque_on_i: g.branch_i.cross(&(-f_j)) - m_j,
+            torque_on_j: g.branch_j.cross(&f_j) + m_j,
+        },
+        mode,
+    )
+}

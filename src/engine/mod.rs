@@ -1,0 +1,41 @@
+//! The DEM core: no I/O, no CLI.
+//!
+//! Layout follows the functor split of YADE and the separate bond store of LAMMPS BPM:
+//! - [`particles`]: flat per-particle arrays (struct of arrays);
+//! - [`grid`]: cell-grid neighbour search with a Verlet skin;
+//! - [`geom`]: pair kinematics (normal, overlap, contact point, relative motion, frame rotation);
+//! - [`assign`]: material pair → contact and bond parameters;
+//! - [`laws`]: force/moment updates and failure criteria (one file per law);
+//! - [`contacts`], [`bonds`]: the two interaction stores, each with its own history;
+//! - [`walls`]: platens and the servo-controlled cylindrical sleeve;
+//! - [`timestep`]: critical time step estimate and density scaling;
+//! - [`step`]: the one fixed pipeline ([`Simulation::step`]).
+
+pub mod adjacency;
+pub mod assign;
+pub mod bonds;
+pub mod contacts;
+pub mod geom;
+pub mod grid;
+pub mod laws;
+pub mod particles;
+pub mod step;
+pub mod timestep;
+pub mod walls;
+
+/// 3-vector of f64 used everywhere in the engine (SI units).
+pub type V3 = nalgebra::Vector3<f64>;
+
+pub use step::{Simulation, SimulationBuilder, StageTimers};
+
+/// Force and torques produced by one pair interaction in one step, stored per interaction slot and
+/// gathered per particle afterwards (deterministic, no atomics). The force on `i` is `-force_on_j`.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PairForce {
+    /// Force exerted on particle j [N].
+    pub force_on_j: V3,
+    /// Torque exerted on particle i about its centre [N·m].
+    pub torque_on_i: V3,
+    /// Torque exerted on particle j about its centre [N·m].
+    pub torque_on_j: V3,
+}

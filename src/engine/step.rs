@@ -1,0 +1,921 @@
+//! The one fixed step pipeline (after Rapier's `PhysicsPipeline::step`), with per-stage timers.
+//!
+//! Each step, at time t with positions x(t) and half-step velocities v(t − Δt/2):
+//! 1. **neighbour search**, only when some particle moved more than skin/2 (or a wall plus a
+//!    particle more than the skin) since the last build; also compacts broken bonds and, in automatic
+//!    time-step mode, re-estimates Δt;
+//! 2. **contacts**: linear law on every Verlet candidate (parallel, one output slot per pair);
+//! 3. **bonds**: parallel-bond law and failure (parallel, one output slot per bond); breaks recorded;
+//! 4. **gather**: each particle sums its slots in fixed order (parallel over particles, no atomics,
+//!    bit-identical for any thread count);
+//! 5. **walls**: particle–wall contacts and wall load sums (serial, fixed order);
+//! 6. **integrate**: Cundall local damping F_d = −α·|F|·sign(v) per component (translation and
+//!    rotation; Cundall 1987, PFC `damp`), then central differences
+//!    v(t+Δt/2) = v(t−Δt/2) + (F + F_d)/m·Δt, x(t+Δt) = x(t) + v(t+Δt/2)·Δt (same for ω with I);
+//! 7. **wall motion** (prescribed velocity or servo);
+//! 8. stability checks: non-finite state, or a particle moving more than half its radius in a step.
+
+use super::adjacency::Adjacency;
+use super::assign;
+use super::bonds::{Bond, BondStore};
+use super::contacts::ContactStore;
+use super::geom::{PairGeom, pair_geom};
+use super::grid::NeighborGrid;
+use super::laws::{BondState, BreakMode, ContactLaw, parallel_bond};
+use super::particles::{FIX_SPIN, FIX_VELOCITY, Particles};
+use super::timestep;
+use super::walls::{Wall, WallArea, WallMotion, WallShape, WallSlot};
+use super::{PairForce, V3};
+use crate::config::{EngineParams, Material};
+use crate::error::{Error, Result};
+use rayon::prelude::*;
+use serde::Serialize;
+use std::sync::Arc;
+use std::time::Instant;
+
+const MIN_CHUNK: usize = 256;
+
+/// Wall-clock seconds spent in each pipeline stage, summed over steps.
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct StageTimers {
+    /// Neighbour search and store rebuilds.
+    pub neighbor_search_s: f64,
+    /// Contact law.
+    pub contacts_s: f64,
+    /// Bond law and break recording.
+    pub bonds_s: f64,
+    /// Per-particle gather of pair forces.
+    pub gather_s: f64,
+    /// Wall contacts.
+    pub walls_s: f64,
+    /// Damping and integration (with wall motion).
+    pub integrate_s: f64,
+    /// Steps timed.
+    pub steps: u64,
+    /// Neighbour-list rebuilds.
+    pub rebuilds: u64,
+}
+
+/// One bond break ("crack"), as recorded at the step it happened.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct BondBreak {
+    /// Step number.
+    pub step: u64,
+    /// Simulated time [s].
+    pub time_s: f64,
+    /// Bond id.
+    pub bond_id: u32,
+    /// First particle.
+    pub particle_i: u32,
+    /// Second particle.
+    pub particle_j: u32,
+    /// Bond centre (contact point) [m].
+    pub position: [f64; 3],
+    /// Bond normal (i → j).
+    pub normal: [f64; 3],
+    /// Failure mode.
+    pub mode: BreakMode,
+    /// Bond radius R̄ [m].
+    pub bond_radius_m: f64,
+    /// F̄n at failure [N] (tension positive).
+    pub normal_force_n: f64,
+    /// |F̄s| at failure [N].
+    pub shear_force_n: f64,
+    /// |M̄b| at failure [N·m].
+    pub bending_moment_nm: f64,
+    /// |M̄t| at failure [N·m].
+    pub twisting_moment_nm: f64,
+    /// σ̄ at failure [Pa].
+    pub max_normal_stress_pa: f64,
+    /// τ̄ at failure [Pa].
+    pub max_shear_stress_pa: f64,
+}
+
+/// Which particle pairs receive a parallel bond at installation.
+#[derive(Debug, Clone, PartialEq)]
+pub enum BondRule {
+    /// No bonds (granular material).
+    None,
+    /// Pairs whose surface gap d − (R1+R2) is at most this [m] (PFC `bond gap`).
+    GapTolerance(f64),
+    /// Pairs with centre distance below factor·(R1+R2) (YADE `interactionDetectionFactor` rule).
+    DistanceFactor(f64),
+    /// Exactly these pairs (i < j).
+    Pairs(Vec<(u32, u32)>),
+}
+
+/// Assembles a [`Simulation`].
+#[derive(Debug, Clone)]
+pub struct SimulationBuilder {
+    material: Material,
+    params: EngineParams,
+    positions: Vec<V3>,
+    radii: Vec<f64>,
+    walls: Vec<Wall>,
+    bond_rule: BondRule,
+    contact_law: ContactLaw,
+}
+
+impl SimulationBuilder {
+    /// Start from particle centres and radii [m].
+    pub fn new(material: Material, params: EngineParams, positions: Vec<V3>, radii: Vec<f64>) -> Self {
+        Self {
+            material,
+            params,
+            positions,
+            radii,
+            walls: Vec::new(),
+            bond_rule: BondRule::None,
+            contact_law: ContactLaw::Linear,
+        }
+    }
+
+    /// Add walls.
+    pub fn walls(mut self, walls: Vec<Wall>) -> Self {
+        self.walls = walls;
+        self
+    }
+
+    /// Choose which pairs are bonded.
+    pub fn bonds(mut self, rule: BondRule) -> Self {
+        self.bond_rule = rule;
+        self
+    }
+
+    /// Choose the contact law.
+    pub fn contact_law(mut self, law: ContactLaw) -> Self {
+        self.contact_law = law;
+        self
+    }
+
+    /// Build: install bonds (stress-free), find contacts, choose the time step.
+    pub fn build(self) -> Result<Simulation> {
+        let n = self.positions.len();
+        if self.radii.len() != n {
+            return Err(Error::Setup(format!(
+                "{} positions but {} radii",
+                n,
+                self.radii.len()
+            )));
+        }
+        for (p, (&r, x)) in self.radii.iter().zip(&self.positions).enumerate() {
+            if !(r.is_finite() && r > 0.0) || !x.iter().all(|c| c.is_finite()) {
+                return Err(Error::Setup(format!(
+                    "particle {p}: radius {r} m and position {x:?} must be finite, radius > 0"
+                )));
+            }
+        }
+        if n > u32::MAX as usize / 2 {
+            return Err(Error::Setup(format!("{n} particles is more than supported")));
+        }
+        let particles = Particles::new(&self.positions, &self.radii, self.material.density);
+        let mut grid = NeighborGrid::default();
+        let r_max = self.radii.iter().cloned().fold(0.0, f64::max);
+        let mut pairs = Vec::new();
+        let bond_pairs: Vec<(u32, u32)> = match &self.bond_rule {
+            BondRule::None => Vec::new(),
+            BondRule::GapTolerance(g) => {
+                if !(g.is_finite() && *g >= 0.0) {
+                    return Err(crate::error::invalid("bond_gap_m", g, "a finite gap >= 0"));
+                }
+                grid.find_pairs(&self.positions, &self.radii, *g, &mut pairs);
+                pairs
+                    .iter()
+                    .copied()
+                    .filter(|&(i, j)| {
+                        let (i, j) = (i as usize, j as usize);
+                        (self.positions[j] - self.positions[i]).norm() - self.radii[i] - self.radii[j] <= *g
+                    })
+                    .collect()
+            }
+            BondRule::DistanceFactor(f) => {
+                if !(f.is_finite() && *f >= 1.0) {
+                    return Err(crate::error::invalid("bond_distance_factor", f, "a finite factor >= 1"));
+                }
+                grid.find_pairs(&self.positions, &self.radii, (f - 1.0) * 2.0 * r_max, &mut pairs);
+                pairs
+                    .iter()
+                    .copied()
+                    .filter(|&(i, j)| {
+                        let (i, j) = (i as usize, j as usize);
+                        (self.positions[j] - self.positions[i]).norm() < f * (self.radii[i] + self.radii[j])
+                    })
+                    .collect()
+            }
+            BondRule::Pairs(p) => {
+                for &(i, j) in p {
+                    if i >= j || j as usize >= n {
+                        return Err(Error::Setup(format!(
+                            "bond pair ({i}, {j}) must satisfy i < j < {n}"
+                        )));
+                    }
+                }
+                p.clone()
+            }
+        };
+        let mut bonds = Vec::with_capacity(bond_pairs.len());
+        for (id, &(i, j)) in bond_pairs.iter().enumerate() {
+            let (iu, ju) = (i as usize, j as usize);
+            let delta = self.positions[ju] - self.positions[iu];
+            let d = delta.norm();
+            if d == 0.0 {
+                return Err(Error::Setup(format!("particles {i} and {j} share a centre")));
+            }
+            bonds.push(Bond {
+                id: id as u32,
+                i,
+                j,
+                params: assign::parallel_bond(&self.material, self.radii[iu], self.radii[ju]),
+                state: BondState::new(delta / d, d),
+                broken: false,
+                break_mode: None,
+                pending_record: false,
+            });
+        }
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(self.params.threads.max(1))
+            .build()
+            .map_err(|e| Error::Setup(format!("cannot start {} threads: {e}", self.params.threads)))?;
+        let skin = self.params.verlet_skin_fraction * particles.mean_radius().max(f64::MIN_POSITIVE);
+        let mut sim = Simulation {
+            material: self.material,
+            params: self.params,
+            bonds: BondStore::new(bonds, n),
+            particles,
+            contacts: ContactStore::default(),
+            walls: self.walls,
+            contact_law: self.contact_law,
+            dt: 0.0,
+            time: 0.0,
+            step_count: 0,
+            breaks: Vec::new(),
+            timers: StageTimers::default(),
+            critical_dt: 0.0,
+            max_mass_scale: 1.0,
+            grid,
+            pairs_scratch: Vec::new(),
+            pos_at_build: Vec::new(),
+            skin,
+            pool: Arc::new(pool),
+        };
+        sim.update_wall_areas();
+        sim.rebuild();
+        // Count contacts that already overlap so the first estimate sees them.
+        for s in &mut sim.contacts.slots {
+            let (i, j) = (s.i as usize, s.j as usize);
+            let d = (sim.particles.position[j] - sim.particles.position[i]).norm();
+            s.state.touching = d < sim.particles.radius[i] + sim.particles.radius[j];
+        }
+        sim.choose_timestep()?;
+        for s in &mut sim.contacts.slots {
+            s.state = Default::default();
+        }
+        Ok(sim)
+    }
+}
+
+/// The whole simulation state plus the pipeline's scratch buffers.
+#[derive(Debug)]
+pub struct Simulation {
+    /// Material (SI).
+    pub material: Material,
+    /// Engine parameters.
+    pub params: EngineParams,
+    /// Particles.
+    pub particles: Particles,
+    /// Contact store.
+    pub contacts: ContactStore,
+    /// Bond store.
+    pub bonds: BondStore,
+    /// Walls.
+    pub walls: Vec<Wall>,
+    /// Contact law.
+    pub contact_law: ContactLaw,
+    /// Time step [s].
+    pub dt: f64,
+    /// Simulated time [s].
+    pub time: f64,
+    /// Steps taken.
+    pub step_count: u64,
+    /// Every bond break so far.
+    pub breaks: Vec<BondBreak>,
+    /// Stage timers.
+    pub timers: StageTimers,
+    /// Last critical step estimate [s].
+    pub critical_dt: f64,
+    /// Largest inertial mass scale factor (1 without density scaling).
+    pub max_mass_scale: f64,
+    grid: NeighborGrid,
+    pairs_scratch: Vec<(u32, u32)>,
+    pos_at_build: Vec<V3>,
+    skin: f64,
+    pool: Arc<rayon::ThreadPool>,
+}
+
+#[derive(Clone, Copy)]
+struct IntegrateStats {
+    max_disp2: f64,
+    max_mobility: f64,
+    finite: bool,
+}
+
+impl Simulation {
+    /// Verlet skin [m].
+    pub fn skin(&self) -> f64 {
+        self.skin
+    }
+
+    /// Threads used by the pipeline.
+    pub fn threads(&self) -> usize {
+        self.pool.current_num_threads()
+    }
+
+    /// Advance `n` steps.
+    pub fn run(&mut self, n: u64) -> Result<()> {
+        for _ in 0..n {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    /// Advance one step through the fixed pipeline.
+    pub fn step(&mut self) -> Result<()> {
+        let pool = Arc::clone(&self.pool);
+        pool.install(|| self.step_inner())
+    }
+
+    fn step_inner(&mut self) -> Result<()> {
+        let t0 = Instant::now();
+        if self.needs_rebuild() {
+            self.rebuild();
+            if self.params.timestep.is_some() || self.params.density_scaling {
+                self.check_timestep()?;
+            } else {
+                self.choose_timestep()?;
+            }
+        }
+        let t1 = Instant::now();
+        self.contact_stage();
+        let t2 = Instant::now();
+        self.bond_stage();
+        let t3 = Instant::now();
+        self.gather_stage();
+        let t4 = Instant::now();
+        self.wall_stage();
+        let t5 = Instant::now();
+        let stats = self.integrate_stage();
+        self.move_walls();
+        let t6 = Instant::now();
+        self.time += self.dt;
+        self.step_count += 1;
+        let tm = &mut self.timers;
+        tm.neighbor_search_s += (t1 - t0).as_secs_f64();
+        tm.contacts_s += (t2 - t1).as_secs_f64();
+        tm.bonds_s += (t3 - t2).as_secs_f64();
+        tm.gather_s += (t4 - t3).as_secs_f64();
+        tm.walls_s += (t5 - t4).as_secs_f64();
+        tm.integrate_s += (t6 - t5).as_secs_f64();
+        tm.steps += 1;
+        if !stats.finite {
+            return Err(self.unstable("a particle position or velocity became NaN or infinite"));
+        }
+        if stats.max_mobility > 0.5 {
+            return Err(self.unstable(&format!(
+                "a particle moved {:.2} of its radius in one step (limit 0.5): runaway velocities",
+                stats.max_mobility
+            )));
+        }
+        Ok(())
+    }
+
+    fn unstable(&self, reason: &str) -> Error {
+        let (kt, kr) = timestep::stiffness_sums(
+            &self.material,
+            &self.particles,
+            &self.contacts,
+            &self.bonds,
+            &self.walls,
+        );
+        let crit = timestep::critical_timestep(&self.particles, &kt, &kr);
+        Error::Unstable {
+            step: self.step_count,
+            reason: reason.to_string(),
+            dt_s: self.dt,
+            safe_s: crit * self.params.timestep_safety,
+        }
+    }
+
+    fn needs_rebuild(&self) -> bool {
+        let half = 0.5 * self.skin;
+        let mut max_d2: f64 = 0.0;
+        for (x, x0) in self.particles.position.iter().zip(&self.pos_at_build) {
+            max_d2 = max_d2.max((x - x0).norm_squared());
+        }
+        let max_d = max_d2.sqrt();
+        let wall_moved = self.walls.iter().map(|w| w.moved_since_build).fold(0.0, f64::max);
+        max_d > half || max_d + wall_moved > self.skin
+    }
+
+    /// Rebuild the Verlet list, wall candidate lists and compact broken bonds.
+    fn rebuild(&mut self) {
+        let n = self.particles.len();
+        self.grid.find_pairs(
+            &self.particles.position,
+            &self.particles.radius,
+            self.skin,
+            &mut self.pairs_scratch,
+        );
+        self.contacts.rebuild(&self.pairs_scratch, n);
+        self.bonds.compact(n);
+        for w in &mut self.walls {
+            let old = std::mem::take(&mut w.slots);
+            let mut k = 0;
+            for p in 0..n {
+                let (gap, _, _) = w.gap(&self.particles.position[p], self.particles.radius[p]);
+                if gap < self.skin {
+                    while k < old.len() && (old[k].particle as usize) < p {
+                        k += 1;
+                    }
+                    let state = if k < old.len() && old[k].particle as usize == p {
+                        old[k].state
+                    } else {
+                        Default::default()
+                    };
+                    w.slots.push(WallSlot {
+                        particle: p as u32,
+                        state,
+                    });
+                }
+            }
+            w.moved_since_build = 0.0;
+        }
+        self.pos_at_build.clear();
+        self.pos_at_build.extend_from_slice(&self.particles.position);
+        self.timers.rebuilds += 1;
+    }
+
+    fn stiffness(&self) -> (Vec<f64>, Vec<f64>) {
+        timestep::stiffness_sums(
+            &self.material,
+            &self.particles,
+            &self.contacts,
+            &self.bonds,
+            &self.walls,
+        )
+    }
+
+    /// Initial choice (and automatic-mode update) of Δt.
+    fn choose_timestep(&mut self) -> Result<()> {
+        let (kt, kr) = self.stiffness();
+        if self.params.density_scaling {
+            let dt = self.params.timestep.expect("validated: density scaling needs timestep_s");
+            self.max_mass_scale = timestep::apply_density_scaling(
+                &mut self.particles,
+                &kt,
+                &kr,
+                dt,
+                self.params.timestep_safety,
+            );
+            self.critical_dt = timestep::critical_timestep(&self.particles, &kt, &kr);
+            self.dt = dt;
+            return Ok(());
+        }
+        let crit = timestep::critical_timestep(&self.particles, &kt, &kr);
+        self.critical_dt = crit;
+        let safe = crit * self.params.timestep_safety;
+        match self.params.timestep {
+            Some(given) if given > crit => Err(Error::TimestepTooLarge {
+                given_s: given,
+                critical_s: crit,
+                safe_s: safe,
+            }),
+            Some(given) => {
+                self.dt = given;
+                Ok(())
+            }
+            None => {
+                self.dt = safe;
+                Ok(())
+            }
+        }
+    }
+
+    /// Fixed-step mode: after contacts changed, stop if Δt now exceeds the critical estimate.
+    fn check_timestep(&mut self) -> Result<()> {
+        if self.params.density_scaling {
+            return self.choose_timestep();
+        }
+        let (kt, kr) = self.stiffness();
+        let crit = timestep::critical_timestep(&self.particles, &kt, &kr);
+        self.critical_dt = crit;
+        if self.dt > crit {
+            return Err(Error::Unstable {
+                step: self.step_count,
+                reason: format!(
+                    "new contacts raised the stiffness: the fixed time step exceeds the critical estimate {crit:.4e} s"
+                ),
+                dt_s: self.dt,
+                safe_s: crit * self.params.timestep_safety,
+            });
+        }
+        Ok(())
+    }
+
+    fn contact_stage(&mut self) {
+        let p = &self.particles;
+        let mat = &self.material;
+        let law = self.contact_law;
+        let dt = self.dt;
+        self.contacts
+            .slots
+            .par_iter_mut()
+            .zip(self.contacts.forces.par_iter_mut())
+            .with_min_len(MIN_CHUNK)
+            .for_each(|(slot, out)| {
+                let (i, j) = (slot.i as usize, slot.j as usize);
+                let (ri, rj) = (p.radius[i], p.radius[j]);
+                let delta = p.position[j] - p.position[i];
+                let d2 = delta.norm_squared();
+                let rsum = ri + rj;
+                if d2 >= rsum * rsum {
+                    if slot.state.touching {
+                        slot.state = Default::default();
+                    }
+                    *out = PairForce::default();
+                    return;
+                }
+                let g = pair_geom(
+                    delta,
+                    d2.sqrt(),
+                    &p.position[i],
+                    ri,
+                    rj,
+                    &p.velocity[i],
+                    &p.velocity[j],
+                    &p.angular_velocity[i],
+                    &p.angular_velocity[j],
+                );
+                let cp = assign::sphere_contact(mat, ri, rj);
+                *out = law.force(&g, &cp, dt, &mut slot.state);
+            });
+    }
+
+    fn bond_stage(&mut self) {
+        let p = &self.particles;
+        let dt = self.dt;
+        let newly_broken: u32 = self
+            .bonds
+            .bonds
+            .par_iter_mut()
+            .zip(self.bonds.forces.par_iter_mut())
+            .with_min_len(MIN_CHUNK)
+            .map(|(b, out)| {
+                if b.broken {
+                    *out = PairForce::default();
+                    return 0;
+                }
+                let (i, j) = (b.i as usize, b.j as usize);
+                let delta = p.position[j] - p.position[i];
+                let g = pair_geom(
+                    delta,
+                    delta.norm(),
+                    &p.position[i],
+                    p.radius[i],
+                    p.radius[j],
+                    &p.velocity[i],
+                    &p.velocity[j],
+                    &p.angular_velocity[i],
+                    &p.angular_velocity[j],
+                );
+                let (f, mode) = parallel_bond::update(&g, &b.params, dt, &mut b.state);
+                *out = f;
+                if mode.is_some() {
+                    b.broken = true;
+                    b.break_mode = mode;
+                    b.pending_record = true;
+                    1
+                } else {
+                    0
+                }
+            })
+            .sum();
+        if newly_broken > 0 {
+            self.record_breaks();
+        }
+    }
+
+    /// Serial scan (only in steps with breaks) so records come in bond order.
+    fn record_breaks(&mut self) {
+        let p = &self.particles;
+        for b in self.bonds.bonds.iter_mut().filter(|b| b.break_mode.is_some() && b.pending_record) {
+            b.pending_record = false;
+            let s = &b.state;
+            let (i, j) = (b.i as usize, b.j as usize);
+            let delta = p.position[j] - p.position[i];
+            let d = delta.norm();
+            let n = delta / d;
+            let c = p.position[i] + n * (0.5 * (d + p.radius[i] - p.radius[j]));
+            self.breaks.push(BondBreak {
+                step: self.step_count,
+                time_s: self.time,
+                bond_id: b.id,
+                particle_i: b.i,
+                particle_j: b.j,
+                position: [c[0], c[1], c[2]],
+                normal: [n[0], n[1], n[2]],
+                mode: b.break_mode.expect("filtered"),
+                bond_radius_m: b.params.radius,
+                normal_force_n: s.normal_force,
+                shear_force_n: s.shear_force.norm(),
+                bending_moment_nm: s.bending_moment.norm(),
+                twisting_moment_nm: s.twisting_moment.abs(),
+                max_normal_stress_pa: s.max_normal_stress,
+                max_shear_stress_pa: s.max_shear_stress,
+            });
+        }
+        self.bonds.needs_compaction = true;
+    }
+
+    fn gather_stage(&mut self) {
+        let contacts = &self.contacts;
+        let bonds = &self.bonds;
+        self.particles
+            .force
+            .par_iter_mut()
+            .zip(self.particles.torque.par_iter_mut())
+            .enumerate()
+            .with_min_len(MIN_CHUNK)
+            .for_each(|(p, (f, t))| {
+                let mut force = V3::zeros();
+                let mut torque = V3::zeros();
+                contacts.adjacency.accumulate(p, &contacts.forces, &mut force, &mut torque);
+                bonds.adjacency.accumulate(p, &bonds.forces, &mut force, &mut torque);
+                *f = force;
+                *t = torque;
+            });
+    }
+
+    fn wall_stage(&mut self) {
+        let mat = &self.material;
+        let law = self.contact_law;
+        let dt = self.dt;
+        let p = &mut self.particles;
+        for w in &mut self.walls {
+            let geometry = w.clone_geometry();
+            let mut total = V3::zeros();
+            let mut fn_sum = 0.0;
+            let mut k_sum = 0.0;
+            let mut contacts = 0;
+            for slot in &mut w.slots {
+                let i = slot.particle as usize;
+                let x = p.position[i];
+                let r = p.radius[i];
+                let (gap, n, v_wall) = geometry.gap(&x, r);
+                if gap >= 0.0 {
+                    if slot.state.touching {
+                        slot.state = Default::default();
+                    }
+                    continue;
+                }
+                let overlap = -gap;
+                let branch_i = n * (r - 0.5 * overlap);
+                let wi = p.angular_velocity[i];
+                let g = PairGeom {
+                    normal: n,
+                    distance: r + gap,
+                    overlap,
+                    contact_point: x + branch_i,
+                    branch_i,
+                    branch_j: V3::zeros(),
+                    relative_velocity: v_wall - (p.velocity[i] + wi.cross(&branch_i)),
+                    relative_angular_velocity: -wi,
+                    mean_spin_about_normal: 0.5 * wi.dot(&n),
+                };
+                let cp = assign::wall_contact(mat, r);
+                let f = law.force(&g, &cp, dt, &mut slot.state);
+                p.force[i] -= f.force_on_j;
+                p.torque[i] += f.torque_on_i;
+                total += f.force_on_j;
+                fn_sum += slot.state.normal_force;
+                k_sum += cp.kn;
+                contacts += 1;
+            }
+            w.force_on_wall = total;
+            w.normal_force = fn_sum;
+            w.stiffness = k_sum;
+            w.contacts = contacts;
+        }
+    }
+
+    fn integrate_stage(&mut self) -> IntegrateStats {
+        let dt = self.dt;
+        let alpha = self.params.local_damping;
+        let p = &mut self.particles;
+        let pos_at_build = &self.pos_at_build;
+        let (force, torque, radius, inv_m, inv_i, fixed) = (
+            &p.force,
+            &p.torque,
+            &p.radius,
+            &p.inv_mass,
+            &p.inv_inertia,
+            &p.fixed,
+        );
+        p.position
+            .par_iter_mut()
+            .zip(p.velocity.par_iter_mut())
+            .zip(p.angular_velocity.par_iter_mut())
+            .enumerate()
+            .with_min_len(MIN_CHUNK)
+            .map(|(k, ((x, v), w))| {
+                let flags = fixed[k];
+                if flags & FIX_VELOCITY == 0 {
+                    *v += damped(&force[k], v, alpha) * (inv_m[k] * dt);
+                }
+                if flags & FIX_SPIN == 0 {
+                    *w += damped(&torque[k], w, alpha) * (inv_i[k] * dt);
+                }
+                *x += *v * dt;
+                let finite = x.iter().chain(v.iter()).chain(w.iter()).all(|c| c.is_finite());
+                IntegrateStats {
+                    max_disp2: (*x - pos_at_build[k]).norm_squared(),
+                    max_mobility: v.norm() * dt / radius[k],
+                    finite,
+                }
+            })
+            .reduce(
+                || IntegrateStats {
+                    max_disp2: 0.0,
+                    max_mobility: 0.0,
+                    finite: true,
+                },
+                |a, b| IntegrateStats {
+                    max_disp2: a.max_disp2.max(b.max_disp2),
+                    max_mobility: a.max_mobility.max(b.max_mobility),
+                    finite: a.finite && b.finite,
+                },
+            )
+    }
+
+    fn update_wall_areas(&mut self) {
+        let snapshot: Vec<WallShape> = self.walls.iter().map(|w| w.shape).collect();
+        for w in &mut self.walls {
+            w.current_area = match w.area {
+                WallArea::Fixed(a) => a,
+                WallArea::CylinderSection(c) => match snapshot.get(c) {
+                    Some(WallShape::Cylinder { radius, .. }) => std::f64::consts::PI * radius * radius,
+                    _ => 0.0,
+                },
+                WallArea::CylinderLateral { bottom, top } => {
+                    let r = match w.shape {
+                        WallShape::Cylinder { radius, .. } => radius,
+                        _ => 0.0,
+                    };
+                    match (snapshot.get(bottom), snapshot.get(top)) {
+                        (
+                            Some(WallShape::Plane { point: a, normal }),
+                            Some(WallShape::Plane { point: b, .. }),
+                        ) => 2.0 * std::f64::consts::PI * r * (b - a).dot(normal).abs(),
+                        _ => 0.0,
+                    }
+                }
+            };
+        }
+    }
+
+    fn move_walls(&mut self) {
+        self.update_wall_areas();
+        let dt = self.dt;
+        for w in &mut self.walls {
+            let speed = match w.motion {
+                WallMotion::Fixed => 0.0,
+                WallMotion::Velocity(v) => match w.shape {
+                    WallShape::Plane { normal, .. } => v.dot(&normal),
+                    WallShape::Cylinder { .. } => v[0],
+                },
+                WallMotion::Servo {
+                    target_stress_pa,
+                    relaxation,
+                    max_speed_m_s,
+                } => {
+                    let inward = if w.stiffness > 0.0 {
+                        let gain = relaxation * w.current_area / (w.stiffness * dt);
+                        (gain * (target_stress_pa - w.stress())).clamp(-max_speed_m_s, max_speed_m_s)
+                    } else {
+                        max_speed_m_s
+                    };
+                    match w.shape {
+                        WallShape::Plane { .. } => inward,
+                        WallShape::Cylinder { .. } => -inward,
+                    }
+                }
+            };
+            w.speed = speed;
+            match &mut w.shape {
+                WallShape::Plane { point, normal } => {
+                    let v = match w.motion {
+                        WallMotion::Velocity(v) => v,
+                        _ => *normal * speed,
+                    };
+                    *point += v * dt;
+                    w.moved_since_build += v.norm() * dt;
+                }
+                WallShape::Cylinder { radius, .. } => {
+                    *radius += speed * dt;
+                    w.moved_since_build += speed.abs() * dt;
+                }
+            }
+        }
+    }
+
+    /// Elastic energy in bonds, contacts and wall contacts [J].
+    pub fn strain_energy(&self) -> f64 {
+        let p = &self.particles;
+        let bonds: f64 = self
+            .bonds
+            .bonds
+            .iter()
+            .filter(|b| !b.broken)
+            .map(|b| b.state.stored_energy(&b.params))
+            .sum();
+        let contacts: f64 = self
+            .contacts
+            .slots
+            .iter()
+            .map(|s| {
+                let cp = assign::sphere_contact(
+                    &self.material,
+                    p.radius[s.i as usize],
+                    p.radius[s.j as usize],
+                );
+                self.contact_law.stored_energy(&cp, &s.state)
+            })
+            .sum();
+        let walls: f64 = self
+            .walls
+            .iter()
+            .flat_map(|w| w.slots.iter())
+            .map(|s| {
+                let cp = assign::wall_contact(&self.material, p.radius[s.particle as usize]);
+                self.contact_law.stored_energy(&cp, &s.state)
+            })
+            .sum();
+        bonds + contacts + walls
+    }
+
+    /// Kinetic energy [J] (physical masses, half-step velocities).
+    pub fn kinetic_energy(&self) -> f64 {
+        self.particles.kinetic_energy()
+    }
+
+    /// Mean resultant force on free particles divided by the mean interaction force magnitude:
+    /// the PFC "mean unbalanced force ratio" (0 at static equilibrium) [-].
+    pub fn unbalanced_force_ratio(&self) -> f64 {
+        let p = &self.particles;
+        let free: Vec<usize> = (0..p.len()).filter(|&k| p.fixed[k] & FIX_VELOCITY == 0).collect();
+        if free.is_empty() {
+            return 0.0;
+        }
+        let unbalanced = free.iter().map(|&k| p.force[k].norm()).sum::<f64>() / free.len() as f64;
+        let mut sum = 0.0;
+        let mut count = 0usize;
+        for (s, f) in self.contacts.slots.iter().zip(&self.contacts.forces) {
+            if s.state.touching {
+                sum += f.force_on_j.norm();
+                count += 1;
+            }
+        }
+        for (b, f) in self.bonds.bonds.iter().zip(&self.bonds.forces) {
+            if !b.broken {
+                sum += f.force_on_j.norm();
+                count += 1;
+            }
+        }
+        if count == 0 || sum == 0.0 {
+            return if unbalanced == 0.0 { 0.0 } else { f64::INFINITY };
+        }
+        unbalanced / (sum / count as f64)
+    }
+
+    /// Per-particle incidence of the bond store (for diagnostics and tests).
+    pub fn bond_adjacency(&self) -> &Adjacency {
+        &self.bonds.adjacency
+    }
+}
+
+/// F + F_d with Cundall local damping F_d,k = −α·|F_k|·sign(v_k) (sign 0 at rest).
+#[inline]
+fn damped(f: &V3, v: &V3, alpha: f64) -> V3 {
+    if alpha == 0.0 {
+        return *f;
+    }
+    V3::from_fn(|k, _| {
+        let s = if v[k] > 0.0 {
+            1.0
+        } else if v[k] < 0.0 {
+            -1.0
+        } else {
+            0.0
+        };
+        f[k] - alpha * f[k].abs() * s
+    })
+}

@@ -1,0 +1,12 @@
+//! rockdem: a bonded-particle discrete-element engine for rock specimens (PFC-style linear parallel
+//! bond), with lab-test protocols, cross-engine decks and measurement-driven diagnosis.
+//!
+//! SI units inside the engine; units are spelt out in every config and output name.
+#![warn(missing_docs)]
+
+pub mod config;
+pub mod engine;
+pub mod error;
+pub mod specimen;
+
+pub use error::{Error, Result};

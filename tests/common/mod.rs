@@ -1,0 +1,66 @@
+//! Shared builders for the physics tests: small assemblies with known geometry.
+#![allow(dead_code)]
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rockdem::config::{EngineConfig, EngineParams, Material, MaterialConfig};
+use rockdem::engine::V3;
+
+/// Material with the given overrides applied to the defaults.
+pub fn material(f: impl FnOnce(&mut MaterialConfig)) -> Material {
+    let mut m = MaterialConfig::default();
+    f(&mut m);
+    m.validate().expect("test material is valid")
+}
+
+/// Engine parameters with the given overrides.
+pub fn engine(f: impl FnOnce(&mut EngineConfig)) -> EngineParams {
+    let mut e = EngineConfig {
+        threads: 1,
+        ..Default::default()
+    };
+    f(&mut e);
+    e.validate().expect("test engine config is valid")
+}
+
+/// A jittered cubic block of `n`³ spheres with radii uniform in [0.8, 1.2]·r, centres on a lattice
+/// of spacing 2.1·r with ±0.05·r jitter (so neighbours are separated by small gaps), seeded.
+pub fn jittered_block(n: usize, r: f64, seed: u64) -> (Vec<V3>, Vec<f64>) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut pos = Vec::new();
+    let mut rad = Vec::new();
+    for z in 0..n {
+        for y in 0..n {
+            for x in 0..n {
+                let j = V3::new(
+                    rng.random_range(-0.05..0.05),
+                    rng.random_range(-0.05..0.05),
+                    rng.random_range(-0.05..0.05),
+                ) * r;
+                pos.push(V3::new(x as f64, y as f64, z as f64) * 2.1 * r + j);
+                rad.push(r * rng.random_range(0.8..0.95));
+            }
+        }
+    }
+    (pos, rad)
+}
+
+/// Random velocities (uniform in a cube of half-width `v` [m/s]) and spins (half-width `w` [rad/s]).
+pub fn random_velocities(n: usize, v: f64, w: f64, seed: u64) -> (Vec<V3>, Vec<V3>) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut vel = Vec::new();
+    let mut spin = Vec::new();
+    for _ in 0..n {
+        vel.push(V3::new(
+            rng.random_range(-v..v),
+            rng.random_range(-v..v),
+            rng.random_range(-v..v),
+        ));
+        spin.push(V3::new(
+            rng.random_range(-w..w),
+            rng.random_range(-w..w),
+            rng.random_range(-w..w),
+        ));
+    }
+    (vel, spin)
+}
