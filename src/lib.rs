@@ -4,6 +4,7 @@
 //! SI units inside the engine; units are spelt out in every config and output name.
 #![warn(missing_docs)]
 
+pub mod bench;
 pub mod config;
 pub mod engine;
 pub mod error;
