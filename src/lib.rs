@@ -8,6 +8,7 @@ pub mod bench;
 pub mod config;
 pub mod engine;
 pub mod error;
+pub mod genesis;
 pub mod specimen;
 
 pub use error::{Error, Result};

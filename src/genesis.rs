@@ -1,0 +1,1 @@
+//! Specimen genesis (being written).
