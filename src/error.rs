@@ -102,8 +102,16 @@ pub fn check_range(
     hi: f64,
     hi_inclusive: bool,
 ) -> Result<f64> {
-    let lo_ok = if lo_inclusive { value >= lo } else { value > lo };
-    let hi_ok = if hi_inclusive { value <= hi } else { value < hi };
+    let lo_ok = if lo_inclusive {
+        value >= lo
+    } else {
+        value > lo
+    };
+    let hi_ok = if hi_inclusive {
+        value <= hi
+    } else {
+        value < hi
+    };
     if value.is_finite() && lo_ok && hi_ok {
         Ok(value)
     } else {

@@ -32,7 +32,9 @@ impl Spheres {
             message: m,
         };
         let text = std::fs::read_to_string(path).map_err(|e| {
-            err(format!("cannot read it ({e}); give the path of a CSV file with header x,y,z,radius"))
+            err(format!(
+                "cannot read it ({e}); give the path of a CSV file with header x,y,z,radius"
+            ))
         })?;
         let mut rdr = csv::ReaderBuilder::new()
             .trim(csv::Trim::All)
@@ -56,20 +58,34 @@ impl Spheres {
             .collect::<Result<_>>()?;
         let mut s = Spheres::default();
         for (k, rec) in rdr.records().enumerate() {
-            let line = rec.as_ref().ok().and_then(|r| r.position()).map(|p| p.line()).unwrap_or(k as u64 + 2);
+            let line = rec
+                .as_ref()
+                .ok()
+                .and_then(|r| r.position())
+                .map(|p| p.line())
+                .unwrap_or(k as u64 + 2);
             let rec = rec.map_err(|e| err(format!("line {line}: {e}")))?;
             let mut v = [0.0; 4];
             for (c, &col) in cols.iter().enumerate() {
                 let field = rec.get(col).unwrap_or("");
                 v[c] = field.parse::<f64>().map_err(|_| {
-                    err(format!("line {line}, column `{}`: `{field}` is not a number", want[c]))
+                    err(format!(
+                        "line {line}, column `{}`: `{field}` is not a number",
+                        want[c]
+                    ))
                 })?;
                 if !v[c].is_finite() {
-                    return Err(err(format!("line {line}, column `{}`: value is not finite", want[c])));
+                    return Err(err(format!(
+                        "line {line}, column `{}`: value is not finite",
+                        want[c]
+                    )));
                 }
             }
             if v[3] <= 0.0 {
-                return Err(err(format!("line {line}, column `radius`: {} m must be > 0", v[3])));
+                return Err(err(format!(
+                    "line {line}, column `radius`: {} m must be > 0",
+                    v[3]
+                )));
             }
             if v[3] > 0.1 {
                 return Err(err(format!(
@@ -105,7 +121,11 @@ impl Spheres {
             .fold(V3::repeat(f64::INFINITY), |a, p| a.inf(p));
         let key = |p: &V3| -> (i64, i64, i64) {
             let c = (p - lo) / cell;
-            (c[2].floor() as i64, c[1].floor() as i64, c[0].floor() as i64)
+            (
+                c[2].floor() as i64,
+                c[1].floor() as i64,
+                c[0].floor() as i64,
+            )
         };
         let mut order: Vec<usize> = (0..self.len()).collect();
         order.sort_by_key(|&k| (key(&self.positions[k]), k));
@@ -119,7 +139,10 @@ impl Spheres {
 /// an interrupted run never leaves a half-written file.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     use std::io::Write;
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     let io = |e: std::io::Error| Error::Io {
         path: path.display().to_string(),
         source: e,

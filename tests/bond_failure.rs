@@ -70,7 +70,12 @@ fn tension_breaks_at_tensile_strength_times_area() {
     run_until_break(&mut sim, 10_000_000);
     let b = sim.breaks[0];
     assert_eq!(b.mode, BreakMode::Tensile);
-    assert!(b.normal_force_n >= strength * (1.0 - 1e-12), "{} < {}", b.normal_force_n, strength);
+    assert!(
+        b.normal_force_n >= strength * (1.0 - 1e-12),
+        "{} < {}",
+        b.normal_force_n,
+        strength
+    );
     assert!(
         b.normal_force_n - strength <= df * (1.0 + 1e-6),
         "overshoot {} N > one load step {} N",
@@ -118,10 +123,18 @@ fn shear_case(phi_deg: f64, precompress_m: f64) {
     let tau = b.shear_force_n / area();
     assert_relative_eq!(tau, b.max_shear_stress_pa, max_relative = 1e-12);
     assert!(tau >= tau_c * (1.0 - 1e-12), "τ̄ {tau} < τ̄c {tau_c}");
-    assert!(tau - tau_c <= dtau * (1.0 + 1e-6) + 1e-9 * tau_c, "overshoot {} > {}", tau - tau_c, dtau);
+    assert!(
+        tau - tau_c <= dtau * (1.0 + 1e-6) + 1e-9 * tau_c,
+        "overshoot {} > {}",
+        tau - tau_c,
+        dtau
+    );
     if precompress_m > 0.0 {
         assert!(sigma < 0.0, "bond should be in compression, σ = {sigma}");
-        assert!(tau_c > coh_mpa * 1e6, "compression must raise the shear strength");
+        assert!(
+            tau_c > coh_mpa * 1e6,
+            "compression must raise the shear strength"
+        );
     }
 }
 
@@ -149,8 +162,15 @@ fn bending_with_beta_one_breaks_in_tension_at_analytic_moment() {
     assert_eq!(b.mode, BreakMode::Tensile);
     let m_break = 5e6 * inertia() / R; // σ̄c·Ī/R̄
     assert!(b.bending_moment_nm >= m_break * (1.0 - 1e-9));
-    assert!(b.bending_moment_nm - m_break <= dm * (1.0 + 1e-6), "overshoot");
-    assert!(b.shear_force_n < 1e-9 * 5e6 * area(), "no shear expected, got {}", b.shear_force_n);
+    assert!(
+        b.bending_moment_nm - m_break <= dm * (1.0 + 1e-6),
+        "overshoot"
+    );
+    assert!(
+        b.shear_force_n < 1e-9 * 5e6 * area(),
+        "no shear expected, got {}",
+        b.shear_force_n
+    );
 }
 
 #[test]

@@ -60,14 +60,21 @@ fn undamped_bonded_cluster_conserves_energy_over_20000_steps() {
     // ≈ 0.3 for the stiffest mode) that amplitude is ≤ 2.5 %; the drift of the running mean over
     // 2·10⁴ steps must stay below 1e-3 (round-off and the second-order frame rotation only).
     let mut sim = bonded_block(0.0, 0.2, 1);
-    assert!(sim.bonds.bonds.len() > 100, "{} bonds", sim.bonds.bonds.len());
+    assert!(
+        sim.bonds.bonds.len() > 100,
+        "{} bonds",
+        sim.bonds.bonds.len()
+    );
     let n = 20_000;
     let e: Vec<f64> = (0..n).map(|_| step_energy(&mut sim)).collect();
     assert!(sim.breaks.is_empty());
     assert_eq!(sim.contacts.touching(), 0, "test assumes no contact forms");
     let e0 = e[0];
     let max_dev = e.iter().map(|x| (x - e0).abs()).fold(0.0, f64::max) / e0;
-    assert!(max_dev < 0.025, "energy oscillation {max_dev:.3e} above the (ωΔt)²/4 bound");
+    assert!(
+        max_dev < 0.025,
+        "energy oscillation {max_dev:.3e} above the (ωΔt)²/4 bound"
+    );
     let mean = |s: &[f64]| s.iter().sum::<f64>() / s.len() as f64;
     let drift = (mean(&e[n - 2000..]) - mean(&e[..2000])) / e0;
     assert!(drift.abs() < 1e-3, "secular energy drift {drift:.3e}");
@@ -79,7 +86,10 @@ fn damped_bonded_cluster_comes_to_rest() {
     let ke0 = sim.kinetic_energy();
     sim.run(20_000).unwrap();
     let ke = sim.kinetic_energy();
-    assert!(ke < 1e-8 * ke0, "kinetic energy {ke:.3e} J vs initial {ke0:.3e} J");
+    assert!(
+        ke < 1e-8 * ke0,
+        "kinetic energy {ke:.3e} J vs initial {ke0:.3e} J"
+    );
 }
 
 #[test]
@@ -122,8 +132,13 @@ fn rigid_rotation_carries_bond_forces_and_moments_unchanged() {
     sim.params.timestep = Some(dt);
     sim.dt = dt;
     let center = (sim.particles.position[0] + sim.particles.position[1]) * 0.5;
-    let x0 = [sim.particles.position[0] - center, sim.particles.position[1] - center];
-    let rot = |t: f64| nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(axis), omega * t);
+    let x0 = [
+        sim.particles.position[0] - center,
+        sim.particles.position[1] - center,
+    ];
+    let rot = |t: f64| {
+        nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(axis), omega * t)
+    };
     for k in 0..steps {
         // Positions exactly on the rotation, velocities the instantaneous rigid field Ω × (x − c).
         // (Half-step velocities of a discrete rotation differ from it by O(Ω²Δt·L), a
@@ -140,14 +155,25 @@ fn rigid_rotation_carries_bond_forces_and_moments_unchanged() {
     let s1 = sim.bonds.bonds[0].state;
     let q = rot(steps as f64 * dt);
     assert_relative_eq!(s1.normal_force, s0.normal_force, max_relative = 1e-9);
-    assert_relative_eq!(s1.shear_force.norm(), s0.shear_force.norm(), max_relative = 1e-9);
-    assert_relative_eq!(s1.bending_moment.norm(), s0.bending_moment.norm(), max_relative = 1e-9);
+    assert_relative_eq!(
+        s1.shear_force.norm(),
+        s0.shear_force.norm(),
+        max_relative = 1e-9
+    );
+    assert_relative_eq!(
+        s1.bending_moment.norm(),
+        s0.bending_moment.norm(),
+        max_relative = 1e-9
+    );
     assert_relative_eq!(s1.twisting_moment, s0.twisting_moment, max_relative = 1e-9);
     // Direction error: per step O((ωΔt)²), over N steps ≈ (π/2)·ωΔt ≈ 2.5e-4; allow 1e-3.
     let dir = |a: V3, b: V3| (a.normalize() - b.normalize()).norm();
     let e_fs = dir(s1.shear_force, q * s0.shear_force);
     let e_mb = dir(s1.bending_moment, q * s0.bending_moment);
-    assert!(e_fs < 1e-3, "shear force direction error {e_fs:.3e} (bending {e_mb:.3e})");
+    assert!(
+        e_fs < 1e-3,
+        "shear force direction error {e_fs:.3e} (bending {e_mb:.3e})"
+    );
     assert!(e_mb < 1e-3, "bending moment direction error {e_mb:.3e}");
 }
 
@@ -168,7 +194,10 @@ fn rigid_translation_and_spin_of_a_free_cluster_create_no_bond_force() {
         .map(|f| f.force_on_j.norm())
         .fold(0.0, f64::max);
     let scale = sim.bonds.bonds[0].params.kn_area * 1e-3; // force of a 1 µm stretch
-    assert!(fmax < 1e-6 * scale, "max bond force {fmax:.3e} N under pure translation");
+    assert!(
+        fmax < 1e-6 * scale,
+        "max bond force {fmax:.3e} N under pure translation"
+    );
 }
 
 #[test]
@@ -204,8 +233,15 @@ fn newtons_third_law_forces_and_moments_sum_to_zero() {
         }
         touching = touching.max(sim.contacts.touching());
         if scale > 0.0 {
-            assert!(f.norm() <= 1e-12 * scale, "step {}: net force {f:?} vs Σ|F| {scale}", sim.step_count);
-            assert!(m.norm() <= 1e-12 * mscale, "net moment {m:?} vs scale {mscale}");
+            assert!(
+                f.norm() <= 1e-12 * scale,
+                "step {}: net force {f:?} vs Σ|F| {scale}",
+                sim.step_count
+            );
+            assert!(
+                m.norm() <= 1e-12 * mscale,
+                "net moment {m:?} vs scale {mscale}"
+            );
             checked += 1;
         }
     }
@@ -247,7 +283,10 @@ fn sphere_on_wall_starts_sliding_at_mu_times_normal_force() {
         let s = sim.walls[0].slots[0].state;
         assert_relative_eq!(s.normal_force, fn_, max_relative = 1e-9);
         let ft = s.shear_force.norm();
-        assert!(ft <= mu * fn_ * (1.0 + 1e-12), "shear force above the Coulomb limit");
+        assert!(
+            ft <= mu * fn_ * (1.0 + 1e-12),
+            "shear force above the Coulomb limit"
+        );
         if s.sliding {
             first_slip = Some(k);
             assert_relative_eq!(ft, mu * fn_, max_relative = 1e-12);
@@ -262,7 +301,10 @@ fn sphere_on_wall_starts_sliding_at_mu_times_normal_force() {
     let k = first_slip.expect("sphere never slid") as f64;
     // Sliding starts in the first step where ks·u would exceed μ·Fn.
     let k_expected = (mu * fn_ / (ks * v * sim.dt)).ceil() - 1.0;
-    assert!((k - k_expected).abs() <= 1.0, "slid at step {k}, expected {k_expected}");
+    assert!(
+        (k - k_expected).abs() <= 1.0,
+        "slid at step {k}, expected {k_expected}"
+    );
     // The sphere pushes the floor down with Fn; the floor pushes it up with the same force.
     assert_relative_eq!(sim.walls[0].force_on_wall[2], -fn_, max_relative = 1e-9);
     assert_relative_eq!(sim.particles.force[0][2], fn_, max_relative = 1e-9);
@@ -271,7 +313,9 @@ fn sphere_on_wall_starts_sliding_at_mu_times_normal_force() {
 fn stiff_chain(timestep: Option<f64>) -> rockdem::Result<Simulation> {
     let r = 0.5e-3;
     let n = 20;
-    let pos: Vec<V3> = (0..n).map(|k| V3::new(k as f64 * 2.0 * r, 0.0, 0.0)).collect();
+    let pos: Vec<V3> = (0..n)
+        .map(|k| V3::new(k as f64 * 2.0 * r, 0.0, 0.0))
+        .collect();
     let mat = common::material(|m| {
         m.bond_modulus_gpa = 100.0;
         m.contact_modulus_gpa = 100.0;
@@ -305,14 +349,19 @@ fn too_large_timestep_is_rejected_with_the_safe_step_named() {
     let crit = stiff_chain(None).unwrap().critical_dt;
     let err = stiff_chain(Some(3.0 * crit)).unwrap_err();
     match &err {
-        Error::TimestepTooLarge { safe_s, given_s, .. } => {
+        Error::TimestepTooLarge {
+            safe_s, given_s, ..
+        } => {
             assert_relative_eq!(*safe_s, 0.8 * crit, max_relative = 1e-12);
             assert_relative_eq!(*given_s, 3.0 * crit, max_relative = 1e-12);
         }
         e => panic!("wrong error {e:?}"),
     }
     let msg = err.to_string();
-    assert!(msg.contains("timestep_s") && msg.contains(&format!("{:.4e}", 0.8 * crit)), "{msg}");
+    assert!(
+        msg.contains("timestep_s") && msg.contains(&format!("{:.4e}", 0.8 * crit)),
+        "{msg}"
+    );
 }
 
 #[test]

@@ -18,7 +18,13 @@ pub struct NeighborGrid {
 
 impl NeighborGrid {
     /// All pairs closer than Ri + Rj + `extra` [m], sorted by (i, j), written to `out`.
-    pub fn find_pairs(&mut self, pos: &[V3], radius: &[f64], extra: f64, out: &mut Vec<(u32, u32)>) {
+    pub fn find_pairs(
+        &mut self,
+        pos: &[V3],
+        radius: &[f64],
+        extra: f64,
+        out: &mut Vec<(u32, u32)>,
+    ) {
         out.clear();
         let n = pos.len();
         if n < 2 {
@@ -92,7 +98,8 @@ impl NeighborGrid {
                                 if x < 0 || x >= dims[0] as i64 {
                                     continue;
                                 }
-                                let cell = x as usize + dims[0] * (y as usize + dims[1] * z as usize);
+                                let cell =
+                                    x as usize + dims[0] * (y as usize + dims[1] * z as usize);
                                 for &j in &cell_items
                                     [cell_start[cell] as usize..cell_start[cell + 1] as usize]
                                 {

@@ -118,7 +118,12 @@ pub struct SimulationBuilder {
 
 impl SimulationBuilder {
     /// Start from particle centres and radii [m].
-    pub fn new(material: Material, params: EngineParams, positions: Vec<V3>, radii: Vec<f64>) -> Self {
+    pub fn new(
+        material: Material,
+        params: EngineParams,
+        positions: Vec<V3>,
+        radii: Vec<f64>,
+    ) -> Self {
         Self {
             material,
             params,
@@ -166,7 +171,9 @@ impl SimulationBuilder {
             }
         }
         if n > u32::MAX as usize / 2 {
-            return Err(Error::Setup(format!("{n} particles is more than supported")));
+            return Err(Error::Setup(format!(
+                "{n} particles is more than supported"
+            )));
         }
         let particles = Particles::new(&self.positions, &self.radii, self.material.density);
         let mut grid = NeighborGrid::default();
@@ -184,21 +191,34 @@ impl SimulationBuilder {
                     .copied()
                     .filter(|&(i, j)| {
                         let (i, j) = (i as usize, j as usize);
-                        (self.positions[j] - self.positions[i]).norm() - self.radii[i] - self.radii[j] <= *g
+                        (self.positions[j] - self.positions[i]).norm()
+                            - self.radii[i]
+                            - self.radii[j]
+                            <= *g
                     })
                     .collect()
             }
             BondRule::DistanceFactor(f) => {
                 if !(f.is_finite() && *f >= 1.0) {
-                    return Err(crate::error::invalid("bond_distance_factor", f, "a finite factor >= 1"));
+                    return Err(crate::error::invalid(
+                        "bond_distance_factor",
+                        f,
+                        "a finite factor >= 1",
+                    ));
                 }
-                grid.find_pairs(&self.positions, &self.radii, (f - 1.0) * 2.0 * r_max, &mut pairs);
+                grid.find_pairs(
+                    &self.positions,
+                    &self.radii,
+                    (f - 1.0) * 2.0 * r_max,
+                    &mut pairs,
+                );
                 pairs
                     .iter()
                     .copied()
                     .filter(|&(i, j)| {
                         let (i, j) = (i as usize, j as usize);
-                        (self.positions[j] - self.positions[i]).norm() < f * (self.radii[i] + self.radii[j])
+                        (self.positions[j] - self.positions[i]).norm()
+                            < f * (self.radii[i] + self.radii[j])
                     })
                     .collect()
             }
@@ -219,7 +239,9 @@ impl SimulationBuilder {
             let delta = self.positions[ju] - self.positions[iu];
             let d = delta.norm();
             if d == 0.0 {
-                return Err(Error::Setup(format!("particles {i} and {j} share a centre")));
+                return Err(Error::Setup(format!(
+                    "particles {i} and {j} share a centre"
+                )));
             }
             bonds.push(Bond {
                 id: id as u32,
@@ -235,8 +257,11 @@ impl SimulationBuilder {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(self.params.threads.max(1))
             .build()
-            .map_err(|e| Error::Setup(format!("cannot start {} threads: {e}", self.params.threads)))?;
-        let skin = self.params.verlet_skin_fraction * particles.mean_radius().max(f64::MIN_POSITIVE);
+            .map_err(|e| {
+                Error::Setup(format!("cannot start {} threads: {e}", self.params.threads))
+            })?;
+        let skin =
+            self.params.verlet_skin_fraction * particles.mean_radius().max(f64::MIN_POSITIVE);
         let mut sim = Simulation {
             material: self.material,
             params: self.params,
@@ -412,7 +437,11 @@ impl Simulation {
             max_d2 = max_d2.max((x - x0).norm_squared());
         }
         let max_d = max_d2.sqrt();
-        let wall_moved = self.walls.iter().map(|w| w.moved_since_build).fold(0.0, f64::max);
+        let wall_moved = self
+            .walls
+            .iter()
+            .map(|w| w.moved_since_build)
+            .fold(0.0, f64::max);
         max_d > half || max_d + wall_moved > self.skin
     }
 
@@ -450,7 +479,8 @@ impl Simulation {
             w.moved_since_build = 0.0;
         }
         self.pos_at_build.clear();
-        self.pos_at_build.extend_from_slice(&self.particles.position);
+        self.pos_at_build
+            .extend_from_slice(&self.particles.position);
         self.timers.rebuilds += 1;
     }
 
@@ -468,7 +498,10 @@ impl Simulation {
     fn choose_timestep(&mut self) -> Result<()> {
         let (kt, kr) = self.stiffness();
         if self.params.density_scaling {
-            let dt = self.params.timestep.expect("validated: density scaling needs timestep_s");
+            let dt = self
+                .params
+                .timestep
+                .expect("validated: density scaling needs timestep_s");
             self.max_mass_scale = timestep::apply_density_scaling(
                 &mut self.particles,
                 &kt,
@@ -607,7 +640,12 @@ impl Simulation {
     /// Serial scan (only in steps with breaks) so records come in bond order.
     fn record_breaks(&mut self) {
         let p = &self.particles;
-        for b in self.bonds.bonds.iter_mut().filter(|b| b.break_mode.is_some() && b.pending_record) {
+        for b in self
+            .bonds
+            .bonds
+            .iter_mut()
+            .filter(|b| b.break_mode.is_some() && b.pending_record)
+        {
             b.pending_record = false;
             let s = &b.state;
             let (i, j) = (b.i as usize, b.j as usize);
@@ -648,8 +686,12 @@ impl Simulation {
             .for_each(|(p, (f, t))| {
                 let mut force = V3::zeros();
                 let mut torque = V3::zeros();
-                contacts.adjacency.accumulate(p, &contacts.forces, &mut force, &mut torque);
-                bonds.adjacency.accumulate(p, &bonds.forces, &mut force, &mut torque);
+                contacts
+                    .adjacency
+                    .accumulate(p, &contacts.forces, &mut force, &mut torque);
+                bonds
+                    .adjacency
+                    .accumulate(p, &bonds.forces, &mut force, &mut torque);
                 *f = force;
                 *t = torque;
             });
@@ -735,7 +777,11 @@ impl Simulation {
                     *w += damped(&torque[k], w, alpha) * (inv_i[k] * dt);
                 }
                 *x += *v * dt;
-                let finite = x.iter().chain(v.iter()).chain(w.iter()).all(|c| c.is_finite());
+                let finite = x
+                    .iter()
+                    .chain(v.iter())
+                    .chain(w.iter())
+                    .all(|c| c.is_finite());
                 IntegrateStats {
                     max_disp2: (*x - pos_at_build[k]).norm_squared(),
                     max_mobility: v.norm() * dt / radius[k],
@@ -762,7 +808,9 @@ impl Simulation {
             w.current_area = match w.area {
                 WallArea::Fixed(a) => a,
                 WallArea::CylinderSection(c) => match snapshot.get(c) {
-                    Some(WallShape::Cylinder { radius, .. }) => std::f64::consts::PI * radius * radius,
+                    Some(WallShape::Cylinder { radius, .. }) => {
+                        std::f64::consts::PI * radius * radius
+                    }
                     _ => 0.0,
                 },
                 WallArea::CylinderLateral { bottom, top } => {
@@ -799,7 +847,8 @@ impl Simulation {
                 } => {
                     let inward = if w.stiffness > 0.0 {
                         let gain = relaxation * w.current_area / (w.stiffness * dt);
-                        (gain * (target_stress_pa - w.stress())).clamp(-max_speed_m_s, max_speed_m_s)
+                        (gain * (target_stress_pa - w.stress()))
+                            .clamp(-max_speed_m_s, max_speed_m_s)
                     } else {
                         max_speed_m_s
                     };
@@ -871,7 +920,9 @@ impl Simulation {
     /// the PFC "mean unbalanced force ratio" (0 at static equilibrium) [-].
     pub fn unbalanced_force_ratio(&self) -> f64 {
         let p = &self.particles;
-        let free: Vec<usize> = (0..p.len()).filter(|&k| p.fixed[k] & FIX_VELOCITY == 0).collect();
+        let free: Vec<usize> = (0..p.len())
+            .filter(|&k| p.fixed[k] & FIX_VELOCITY == 0)
+            .collect();
         if free.is_empty() {
             return 0.0;
         }
@@ -891,7 +942,11 @@ impl Simulation {
             }
         }
         if count == 0 || sum == 0.0 {
-            return if unbalanced == 0.0 { 0.0 } else { f64::INFINITY };
+            return if unbalanced == 0.0 {
+                0.0
+            } else {
+                f64::INFINITY
+            };
         }
         unbalanced / (sum / count as f64)
     }

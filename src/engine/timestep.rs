@@ -100,7 +100,9 @@ pub fn apply_density_scaling(
     for p in 0..particles.len() {
         let m = particles.mass[p].max(kt[p] * t2);
         let i = particles.inertia[p].max(kr[p] * t2);
-        max_factor = max_factor.max(m / particles.mass[p]).max(i / particles.inertia[p]);
+        max_factor = max_factor
+            .max(m / particles.mass[p])
+            .max(i / particles.inertia[p]);
         particles.inv_mass[p] = 1.0 / m;
         particles.inv_inertia[p] = 1.0 / i;
     }

@@ -64,3 +64,21 @@ pub fn random_velocities(n: usize, v: f64, w: f64, seed: u64) -> (Vec<V3>, Vec<V
     }
     (vel, spin)
 }
+
+/// Jittered lattice of spheres (as [`jittered_block`]) cut to a cylinder of the given diameter and
+/// height [m], axis z, bottom at z = 0; returns positions, radii.
+pub fn lattice_cylinder(diameter: f64, height: f64, r: f64, seed: u64) -> (Vec<V3>, Vec<f64>) {
+    let n = ((diameter.max(height)) / (2.1 * r)).ceil() as usize + 1;
+    let (pos, rad) = jittered_block(n, r, seed);
+    let c = V3::new(0.5 * diameter, 0.5 * diameter, 0.0);
+    let mut out = (Vec::new(), Vec::new());
+    for (p, r) in pos.into_iter().zip(rad) {
+        let q = p - c + V3::new(0.0, 0.0, 1.2 * r);
+        if (q[0] * q[0] + q[1] * q[1]).sqrt() + 1.2 * r < 0.5 * diameter && q[2] + 1.2 * r < height
+        {
+            out.0.push(q);
+            out.1.push(r);
+        }
+    }
+    out
+}
