@@ -134,6 +134,12 @@ pub struct RunReport {
     pub particle_steps_per_second: f64,
     /// Per-stage times of the median repeat.
     pub stages: Stages,
+    /// On-CPU time of all threads during the timed steps of the median repeat [s] (idle rayon
+    /// workers spin, so this can exceed the useful work).
+    pub cpu_s: Option<f64>,
+    /// Time threads were runnable but waiting for a core during the timed steps of the median
+    /// repeat, ÷ (wall time × threads) [-]: the share stolen by other processes on a shared machine.
+    pub runqueue_wait_share: Option<f64>,
     /// FNV-1a hash of the bit patterns of positions, velocities and spins after the first repeat.
     pub state_hash: String,
 }
@@ -636,6 +642,7 @@ fn precompress(
 #[derive(Debug, Clone, Copy)]
 struct Measurement {
     wall_s: f64,
+    sched: Option<SchedTimes>,
     timers: StageTimers,
     bonds: usize,
     touching: usize,
@@ -645,9 +652,14 @@ struct Measurement {
 fn measure(sim: &mut Simulation, warmup: u64, steps: u64) -> Result<Measurement> {
     sim.run(warmup).context("warm-up steps")?;
     let before = sim.timers;
+    let sched0 = sched_times();
     let t0 = Instant::now();
     sim.run(steps).context("timed steps")?;
     let wall_s = t0.elapsed().as_secs_f64();
+    let sched = sched_times().zip(sched0).map(|(a, b)| SchedTimes {
+        on_cpu_s: a.on_cpu_s - b.on_cpu_s,
+        runqueue_wait_s: a.runqueue_wait_s - b.runqueue_wait_s,
+    });
     let after = sim.timers;
     let timers = StageTimers {
         neighbor_search_s: after.neighbor_search_s - before.neighbor_search_s,
@@ -667,6 +679,7 @@ fn measure(sim: &mut Simulation, warmup: u64, steps: u64) -> Result<Measurement>
     }
     Ok(Measurement {
         wall_s,
+        sched,
         timers,
         bonds: sim.bonds.intact(),
         touching: sim.contacts.touching(),
@@ -719,6 +732,10 @@ fn summarize(
             other: st((m.wall_s - covered).max(0.0)),
             rebuilds: t.rebuilds,
         },
+        cpu_s: m.sched.map(|x| x.on_cpu_s),
+        runqueue_wait_share: m
+            .sched
+            .map(|x| x.runqueue_wait_s / (m.wall_s * threads as f64)),
         state_hash: format!("{hash:016x}"),
     }
 }
@@ -741,6 +758,31 @@ fn state_hash(sim: &Simulation) -> u64 {
         }
     }
     h
+}
+
+/// CPU time of all threads of this process, from /proc/self/task/*/schedstat (Linux).
+#[derive(Debug, Clone, Copy)]
+struct SchedTimes {
+    on_cpu_s: f64,
+    runqueue_wait_s: f64,
+}
+
+fn sched_times() -> Option<SchedTimes> {
+    let mut t = SchedTimes {
+        on_cpu_s: 0.0,
+        runqueue_wait_s: 0.0,
+    };
+    for entry in std::fs::read_dir("/proc/self/task").ok()? {
+        let Ok(s) = std::fs::read_to_string(entry.ok()?.path().join("schedstat")) else {
+            continue; // thread exited meanwhile
+        };
+        let mut f = s
+            .split_whitespace()
+            .map(|x| x.parse::<f64>().unwrap_or(0.0));
+        t.on_cpu_s += f.next()? * 1e-9;
+        t.runqueue_wait_s += f.next()? * 1e-9;
+    }
+    Some(t)
 }
 
 /// Resident set size of this process [bytes], from /proc/self/status (None elsewhere).
@@ -791,8 +833,15 @@ fn print_report(r: &BenchReport) {
     }
     println!();
     println!(
-        "{:>7} {:>12} {:>22} {:>16} {:>10} {:>8}",
-        "threads", "us/p-step", "repeats", "p-steps/s", "ms/step", "rebuilds"
+        "{:>7} {:>12} {:>22} {:>16} {:>10} {:>8} {:>10} {:>12}",
+        "threads",
+        "us/p-step",
+        "repeats",
+        "p-steps/s",
+        "ms/step",
+        "rebuilds",
+        "stolen",
+        "cpu-us/p-st"
     );
     for run in &r.runs {
         let reps: Vec<String> = run
@@ -801,13 +850,27 @@ fn print_report(r: &BenchReport) {
             .map(|x| format!("{x:.3}"))
             .collect();
         println!(
-            "{:>7} {:>12.4} {:>22} {:>16.3e} {:>10.3} {:>8}",
+            "{:>7} {:>12.4} {:>22} {:>16.3e} {:>10.3} {:>8} {:>10} {:>12}",
             run.threads,
             run.us_per_particle_step,
             reps.join(" "),
             run.particle_steps_per_second,
             run.wall_s / run.steps as f64 * 1e3,
-            run.stages.rebuilds
+            run.stages.rebuilds,
+            run.runqueue_wait_share
+                .map(|x| format!("{:.1}%", 100.0 * x))
+                .unwrap_or_else(|| "-".into()),
+            run.cpu_s
+                .map(|c| format!("{:.4}", c / (run.steps as f64 * run.particles as f64) * 1e6))
+                .unwrap_or_else(|| "-".into())
+        );
+    }
+    if r.runs
+        .iter()
+        .any(|x| x.runqueue_wait_share.unwrap_or(0.0) > 0.05)
+    {
+        println!(
+            "(stolen = share of the time the bench threads waited for a core: other processes were running, timings are inflated;\n cpu-us/p-st = on-CPU time of all threads per particle-step, the less noisy figure for 1 thread)"
         );
     }
     println!();

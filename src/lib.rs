@@ -9,6 +9,10 @@ pub mod config;
 pub mod engine;
 pub mod error;
 pub mod genesis;
+pub mod measure;
+pub mod output;
+pub mod protocol;
+pub mod run;
 pub mod specimen;
 
 pub use error::{Error, Result};

@@ -1,0 +1,591 @@
+//! `rockdem run`: a whole lab study from one config file: specimen (generated or loaded), one test
+//! per confining stress (run in parallel across cores), macro properties, Mohr–Coulomb fit, result
+//! files and a printed report.
+//!
+//! The embedded default config ([`DEFAULT_CONFIG`], `configs/gpm-baseline.toml`) is the paper's GPM
+//! specimen at σ3 = 3, 6, 9 MPa with the baseline micro-parameters its §4 implies.
+
+use crate::config::{EngineConfig, EngineParams, Material, MaterialConfig};
+use crate::error::{Error, Result, check_range};
+use crate::genesis::{Specimen, SpecimenConfig, generate};
+use crate::measure::{CurveProperties, MohrCoulombFit, curve_properties, mohr_coulomb};
+use crate::output::{StagedDir, write_cracks, write_curve, write_vtk};
+use crate::protocol::{Phase, StopReason, TestConfig, TestKind, TestRun};
+use crate::specimen::write_atomic;
+use serde::{Deserialize, Serialize};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::Instant;
+
+/// The embedded default study (the paper's GPM baseline).
+pub const DEFAULT_CONFIG: &str = include_str!("../configs/gpm-baseline.toml");
+
+/// Output options (`[output]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputConfig {
+    /// Axial strains at which VTK files are written [-].
+    pub vtk_at_strains: Vec<f64>,
+    /// Also write VTK files at the peak and at the end of each test.
+    pub vtk_at_peak_and_end: bool,
+}
+
+impl Default for OutputConfig {
+    fn default() -> Self {
+        Self {
+            vtk_at_strains: vec![],
+            vtk_at_peak_and_end: true,
+        }
+    }
+}
+
+/// A whole study as written in a TOML file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RunConfig {
+    /// Name of the study (output folder name).
+    pub name: String,
+    /// Specimen genesis settings (used unless `specimen_path` is given).
+    pub specimen: SpecimenConfig,
+    /// Load the specimen from a folder written by `rockdem specimen` (spheres.csv + specimen.json)
+    /// instead of generating it. Relative paths are relative to the config file.
+    pub specimen_path: Option<PathBuf>,
+    /// Micro-parameters.
+    pub material: MaterialConfig,
+    /// Engine settings.
+    pub engine: EngineConfig,
+    /// Test protocol.
+    pub test: TestConfig,
+    /// Output options.
+    pub output: OutputConfig,
+}
+
+impl Default for RunConfig {
+    fn default() -> Self {
+        Self {
+            name: "study".into(),
+            specimen: SpecimenConfig::default(),
+            specimen_path: None,
+            material: MaterialConfig::default(),
+            engine: EngineConfig::default(),
+            test: TestConfig::default(),
+            output: OutputConfig::default(),
+        }
+    }
+}
+
+impl RunConfig {
+    /// Parse TOML text; `origin` names the file in errors. Unknown keys are rejected by name.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Self> {
+        let cfg: RunConfig = toml::from_str(text).map_err(|e| Error::Config {
+            path: origin.to_string(),
+            message: e.to_string(),
+        })?;
+        Ok(cfg)
+    }
+
+    /// Read a config file (relative `specimen_path` resolved against its folder).
+    pub fn read(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::Io {
+            path: path.display().to_string(),
+            source: e,
+        })?;
+        let mut cfg = Self::from_toml(&text, &path.display().to_string())?;
+        if let Some(p) = &cfg.specimen_path
+            && p.is_relative()
+        {
+            cfg.specimen_path = Some(path.parent().unwrap_or(Path::new(".")).join(p));
+        }
+        Ok(cfg)
+    }
+
+    /// The embedded default.
+    pub fn embedded_default() -> Self {
+        Self::from_toml(DEFAULT_CONFIG, "<embedded gpm-baseline.toml>").expect("embedded config is valid")
+    }
+
+    /// Validate everything before any work is done.
+    pub fn validate(&self) -> Result<(Material, EngineParams)> {
+        let m = self.material.validate()?;
+        let e = self.engine.validate()?;
+        if self.specimen_path.is_none() {
+            self.specimen.validate()?;
+        }
+        self.test.validate()?;
+        for &s in &self.output.vtk_at_strains {
+            check_range("output.vtk_at_strains", s, 0.0, false, self.test.max_axial_strain, true)?;
+        }
+        Ok((m, e))
+    }
+}
+
+/// Results of one test, as written to its `summary.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct TestSummary {
+    /// Test kind.
+    pub test: TestKind,
+    /// Target confining stress [MPa].
+    pub confining_mpa: f64,
+    /// Peak deviatoric stress [MPa].
+    pub peak_deviatoric_stress_mpa: f64,
+    /// σ1 at peak [MPa].
+    pub peak_axial_stress_mpa: f64,
+    /// Axial strain at peak [-].
+    pub axial_strain_at_peak: f64,
+    /// Young's modulus, tangent at 50 % of peak [GPa] (same as `youngs_modulus_tangent50_gpa`).
+    pub youngs_modulus_gpa: f64,
+    /// Tangent modulus at 50 % of peak [GPa].
+    pub youngs_modulus_tangent50_gpa: f64,
+    /// Secant modulus at 50 % of peak [GPa].
+    pub youngs_modulus_secant50_gpa: f64,
+    /// Poisson's ratio (40–60 % window) [-].
+    pub poisson_ratio: f64,
+    /// Tensile bond breaks during loading.
+    pub cracks_tensile: u64,
+    /// Shear bond breaks during loading.
+    pub cracks_shear: u64,
+    /// Tensile share of loading cracks [-].
+    pub tensile_crack_fraction: f64,
+    /// Loading cracks per specimen volume [1/mm³].
+    pub crack_density_per_mm3: f64,
+    /// Bond breaks during consolidation (not in the counts above).
+    pub cracks_during_consolidation: usize,
+    /// True when the curve fell below 95 % of the peak afterwards.
+    pub peak_confirmed: bool,
+    /// Why loading stopped.
+    pub stop_reason: Option<StopReason>,
+    /// Particles.
+    pub particles: usize,
+    /// Bonds installed.
+    pub bonds: usize,
+    /// Specimen porosity [-].
+    pub porosity: f64,
+    /// Steps of consolidation.
+    pub consolidation_steps: u64,
+    /// Total steps.
+    pub steps: u64,
+    /// Time step [s].
+    pub timestep_s: f64,
+    /// Density scaling on.
+    pub density_scaling: bool,
+    /// Largest inertial mass factor [-].
+    pub max_mass_scale: f64,
+    /// Axial strain rate [1/s].
+    pub axial_strain_rate_per_s: f64,
+    /// Mean unbalanced force ratio over pre-peak loading [-].
+    pub unbalanced_force_ratio_mean_prepeak: f64,
+    /// Maximum unbalanced force ratio over pre-peak loading [-].
+    pub unbalanced_force_ratio_max_prepeak: f64,
+    /// Inertial number at peak [-].
+    pub inertial_number: f64,
+    /// Wall-clock time of this test [s].
+    pub wall_clock_s: f64,
+}
+
+/// Whole-study summary (`summary.json` at the top of the output folder).
+#[derive(Debug, Clone, Serialize)]
+pub struct StudySummary {
+    /// rockdem version.
+    pub rockdem_version: String,
+    /// Study name.
+    pub name: String,
+    /// Specimen facts.
+    pub specimen: SpecimenSummary,
+    /// One entry per test.
+    pub tests: Vec<TestSummary>,
+    /// Mohr–Coulomb fit to the peaks (two or more confinements).
+    pub mohr_coulomb: Option<MohrCoulombFit>,
+    /// Wall-clock time of the whole study [s].
+    pub wall_clock_s: f64,
+    /// Threads per test and tests run at once.
+    pub parallelism: Parallelism,
+    /// The fully resolved configuration.
+    pub config: RunConfig,
+}
+
+/// How work was spread over cores.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Parallelism {
+    /// Tests run concurrently.
+    pub concurrent_tests: usize,
+    /// Threads per test.
+    pub threads_per_test: usize,
+}
+
+/// Specimen facts for the summary.
+#[derive(Debug, Clone, Serialize)]
+pub struct SpecimenSummary {
+    /// Particles.
+    pub particles: usize,
+    /// Bonds.
+    pub bonds: usize,
+    /// Porosity [-].
+    pub porosity: f64,
+    /// Diameter [mm].
+    pub diameter_mm: f64,
+    /// Height [mm].
+    pub height_mm: f64,
+    /// Smallest radius [mm].
+    pub radius_min_mm: f64,
+    /// Largest radius [mm].
+    pub radius_max_mm: f64,
+    /// Mean radius [mm].
+    pub radius_mean_mm: f64,
+    /// Seed.
+    pub seed: u64,
+}
+
+/// Obtain the specimen: load it, or generate it.
+pub fn prepare_specimen(cfg: &RunConfig, material: &Material, engine: &EngineParams) -> Result<Specimen> {
+    match &cfg.specimen_path {
+        Some(p) => Specimen::read(p),
+        None => generate(&cfg.specimen, material, engine),
+    }
+}
+
+fn summarize_test(run: &TestRun, specimen: &Specimen, wall_clock_s: f64) -> TestSummary {
+    let props: Option<CurveProperties> = curve_properties(&run.curve);
+    let nan = f64::NAN;
+    let (t, s) = run.loading_cracks();
+    let total = t + s;
+    let pre = props.map(|p| &run.curve[..=p.peak_index]).unwrap_or(&run.curve[..]);
+    let ufr_mean = if pre.is_empty() {
+        nan
+    } else {
+        pre.iter().map(|c| c.unbalanced_force_ratio).sum::<f64>() / pre.len() as f64
+    };
+    let ufr_max = pre.iter().map(|c| c.unbalanced_force_ratio).fold(0.0, f64::max);
+    let e_t = props.map(|p| p.youngs_modulus_tangent50_gpa).unwrap_or(nan);
+    TestSummary {
+        test: run.config.kind,
+        confining_mpa: run.sigma3_pa / 1e6,
+        peak_deviatoric_stress_mpa: props.map(|p| p.peak_deviatoric_stress_mpa).unwrap_or(nan),
+        peak_axial_stress_mpa: props.map(|p| run.curve[p.peak_index].axial_stress_mpa).unwrap_or(nan),
+        axial_strain_at_peak: props.map(|p| p.axial_strain_at_peak).unwrap_or(nan),
+        youngs_modulus_gpa: e_t,
+        youngs_modulus_tangent50_gpa: e_t,
+        youngs_modulus_secant50_gpa: props.map(|p| p.youngs_modulus_secant50_gpa).unwrap_or(nan),
+        poisson_ratio: props.map(|p| p.poisson_ratio).unwrap_or(nan),
+        cracks_tensile: t,
+        cracks_shear: s,
+        tensile_crack_fraction: if total > 0 { t as f64 / total as f64 } else { nan },
+        crack_density_per_mm3: total as f64 / (specimen.volume_m3() * 1e9),
+        cracks_during_consolidation: run.load_start.map(|l| l.breaks_before).unwrap_or(0),
+        peak_confirmed: props.map(|p| p.peak_confirmed).unwrap_or(false),
+        stop_reason: match run.phase {
+            Phase::Done(r) => Some(r),
+            _ => None,
+        },
+        particles: specimen.len(),
+        bonds: specimen.bonds.len(),
+        porosity: specimen.porosity,
+        consolidation_steps: run.consolidation_steps,
+        steps: run.sim.step_count,
+        timestep_s: run.sim.dt,
+        density_scaling: run.sim.params.density_scaling,
+        max_mass_scale: run.sim.max_mass_scale,
+        axial_strain_rate_per_s: run.config.axial_strain_rate_per_s,
+        unbalanced_force_ratio_mean_prepeak: ufr_mean,
+        unbalanced_force_ratio_max_prepeak: ufr_max,
+        inertial_number: run.inertial_number(),
+        wall_clock_s,
+    }
+}
+
+/// Live progress of one test, shared with the display thread.
+#[derive(Debug, Clone, Copy, Default)]
+struct Progress {
+    sigma3_mpa: f64,
+    axial_strain: f64,
+    q_mpa: f64,
+    cracks: u64,
+    consolidating: bool,
+    done: bool,
+    started: Option<Instant>,
+}
+
+fn test_dir_name(kind: TestKind, sigma3: f64) -> String {
+    match kind {
+        TestKind::Ucs => "ucs".into(),
+        TestKind::Triaxial => format!("sigma3_{}mpa", format!("{sigma3}").replace('.', "p")),
+    }
+}
+
+/// Run one test to the end, writing its files into `dir`.
+#[allow(clippy::too_many_arguments)]
+fn run_one(
+    specimen: &Specimen,
+    material: &Material,
+    engine: &EngineParams,
+    cfg: &RunConfig,
+    sigma3: f64,
+    dir: &Path,
+    progress: &Mutex<Vec<Progress>>,
+    slot: usize,
+) -> Result<TestSummary> {
+    let t0 = Instant::now();
+    std::fs::create_dir_all(dir.join("vtk")).map_err(|e| Error::Io {
+        path: dir.display().to_string(),
+        source: e,
+    })?;
+    let mut run = TestRun::new(specimen, material, engine, &cfg.test, sigma3)?;
+    let mut vtk_targets: Vec<f64> = cfg.output.vtk_at_strains.clone();
+    vtk_targets.sort_by(f64::total_cmp);
+    let mut next_vtk = 0;
+    progress.lock().unwrap()[slot].started = Some(t0);
+    while !run.is_done() {
+        run.advance(500)?;
+        let ea = run.axial_strain();
+        while next_vtk < vtk_targets.len() && ea >= vtk_targets[next_vtk] && run.load_start.is_some() {
+            write_vtk(&dir.join("vtk"), &format!("strain_{:.4}", vtk_targets[next_vtk]), &run.sim)?;
+            next_vtk += 1;
+        }
+        let (t, s) = run.loading_cracks();
+        let mut p = progress.lock().unwrap();
+        p[slot].axial_strain = ea;
+        p[slot].q_mpa = run.deviatoric_stress_mpa();
+        p[slot].cracks = if run.load_start.is_some() { t + s } else { 0 };
+        p[slot].consolidating = run.load_start.is_none();
+    }
+    if cfg.output.vtk_at_peak_and_end {
+        write_vtk(&dir.join("vtk"), "end", &run.sim)?;
+    }
+    write_curve(&dir.join("curve.csv"), &run.curve)?;
+    let from = run.load_start.map(|l| l.breaks_before).unwrap_or(0);
+    write_cracks(&dir.join("cracks.csv"), &run.sim.breaks, from)?;
+    let summary = summarize_test(&run, specimen, t0.elapsed().as_secs_f64());
+    let json = serde_json::to_string_pretty(&summary).map_err(|e| Error::Setup(e.to_string()))?;
+    write_atomic(&dir.join("summary.json"), json.as_bytes())?;
+    progress.lock().unwrap()[slot].done = true;
+    Ok(summary)
+}
+
+fn draw_progress(p: &[Progress], max_strain: f64) -> String {
+    let parts: Vec<String> = p
+        .iter()
+        .map(|t| {
+            let state = if t.done {
+                "done".to_string()
+            } else if t.started.is_none() {
+                "queued".to_string()
+            } else if t.consolidating {
+                "consolidating".to_string()
+            } else {
+                let frac = (t.axial_strain / max_strain).clamp(1e-6, 1.0);
+                let el = t.started.map(|s| s.elapsed().as_secs_f64()).unwrap_or(0.0);
+                let eta = el * (1.0 - frac) / frac;
+                format!(
+                    "ε {:.3}% q {:.2} MPa cracks {} ETA≤{:.0}s",
+                    100.0 * t.axial_strain,
+                    t.q_mpa,
+                    t.cracks,
+                    eta
+                )
+            };
+            format!("[σ3 {} MPa: {state}]", t.sigma3_mpa)
+        })
+        .collect();
+    parts.join(" ")
+}
+
+/// Everything a finished study produced.
+#[derive(Debug)]
+pub struct StudyResult {
+    /// The summary (also written to `summary.json`).
+    pub summary: StudySummary,
+    /// Final output folder.
+    pub out_dir: PathBuf,
+}
+
+/// Run a study and write its folder `out_dir` (staged, then moved into place).
+pub fn run_study(cfg: &RunConfig, out_dir: &Path, overwrite: bool, quiet: bool) -> Result<StudyResult> {
+    let t0 = Instant::now();
+    let (material, engine) = cfg.validate()?;
+    let staged = StagedDir::new(out_dir, overwrite)?;
+    let cores = engine.threads.max(1);
+    let sigmas = cfg.test.confinements_mpa();
+    let concurrent = cores.min(sigmas.len()).max(1);
+    let per_test = (cores / concurrent).max(1);
+    let mut eng_test = engine;
+    eng_test.threads = per_test;
+    let show = !quiet && std::io::stderr().is_terminal();
+    if !quiet {
+        eprintln!(
+            "rockdem {}: {} — preparing the specimen…",
+            env!("CARGO_PKG_VERSION"),
+            cfg.name
+        );
+    }
+    let specimen = prepare_specimen(cfg, &material, &engine)?;
+    specimen.write(&staged.path().join("specimen"))?;
+    if !quiet {
+        eprintln!(
+            "specimen: {} particles, {} bonds, porosity {:.3}; running {} test(s), {} at a time",
+            specimen.len(),
+            specimen.bonds.len(),
+            specimen.porosity,
+            sigmas.len(),
+            concurrent
+        );
+    }
+    let progress = Mutex::new(
+        sigmas
+            .iter()
+            .map(|&s| Progress {
+                sigma3_mpa: s,
+                ..Default::default()
+            })
+            .collect::<Vec<_>>(),
+    );
+    let next = Mutex::new(0usize);
+    let results: Mutex<Vec<Option<Result<TestSummary>>>> = Mutex::new((0..sigmas.len()).map(|_| None).collect());
+    let finished = std::sync::atomic::AtomicBool::new(false);
+    std::thread::scope(|scope| {
+        if show {
+            scope.spawn(|| {
+                while !finished.load(std::sync::atomic::Ordering::Relaxed) {
+                    std::thread::sleep(std::time::Duration::from_millis(500));
+                    let line = draw_progress(&progress.lock().unwrap(), cfg.test.max_axial_strain);
+                    eprint!("\r\x1b[2K{line}");
+                }
+                eprintln!();
+            });
+        }
+        let workers: Vec<_> = (0..concurrent)
+            .map(|_| {
+                scope.spawn(|| {
+                    loop {
+                        let k = {
+                            let mut n = next.lock().unwrap();
+                            let k = *n;
+                            *n += 1;
+                            k
+                        };
+                        if k >= sigmas.len() {
+                            break;
+                        }
+                        let dir = staged.path().join(test_dir_name(cfg.test.kind, sigmas[k]));
+                        let r = run_one(&specimen, &material, &eng_test, cfg, sigmas[k], &dir, &progress, k);
+                        let failed = r.is_err();
+                        results.lock().unwrap()[k] = Some(r);
+                        if failed {
+                            break;
+                        }
+                    }
+                })
+            })
+            .collect();
+        for w in workers {
+            let _ = w.join();
+        }
+        finished.store(true, std::sync::atomic::Ordering::Relaxed);
+    });
+    let mut tests = Vec::new();
+    for (k, r) in results.into_inner().unwrap().into_iter().enumerate() {
+        match r {
+            Some(Ok(s)) => tests.push(s),
+            Some(Err(e)) => {
+                return Err(Error::Setup(format!("test at σ3 = {} MPa failed: {e}", sigmas[k])));
+            }
+            None => {
+                return Err(Error::Setup(format!(
+                    "test at σ3 = {} MPa did not run because another test failed",
+                    sigmas[k]
+                )));
+            }
+        }
+    }
+    let mc = if tests.len() >= 2 {
+        let s3: Vec<f64> = tests.iter().map(|t| t.confining_mpa).collect();
+        let s1: Vec<f64> = tests.iter().map(|t| t.confining_mpa + t.peak_deviatoric_stress_mpa).collect();
+        mohr_coulomb(&s3, &s1)
+    } else {
+        None
+    };
+    let radii = &specimen.spheres.radii;
+    let summary = StudySummary {
+        rockdem_version: env!("CARGO_PKG_VERSION").to_string(),
+        name: cfg.name.clone(),
+        specimen: SpecimenSummary {
+            particles: specimen.len(),
+            bonds: specimen.bonds.len(),
+            porosity: specimen.porosity,
+            diameter_mm: specimen.diameter_m * 1e3,
+            height_mm: specimen.height_m * 1e3,
+            radius_min_mm: radii.iter().cloned().fold(f64::INFINITY, f64::min) * 1e3,
+            radius_max_mm: radii.iter().cloned().fold(0.0, f64::max) * 1e3,
+            radius_mean_mm: radii.iter().sum::<f64>() / radii.len() as f64 * 1e3,
+            seed: specimen.seed,
+        },
+        tests,
+        mohr_coulomb: mc,
+        wall_clock_s: t0.elapsed().as_secs_f64(),
+        parallelism: Parallelism {
+            concurrent_tests: concurrent,
+            threads_per_test: per_test,
+        },
+        config: cfg.clone(),
+    };
+    let json = serde_json::to_string_pretty(&summary).map_err(|e| Error::Setup(e.to_string()))?;
+    write_atomic(&staged.path().join("summary.json"), json.as_bytes())?;
+    let report = format_report(&summary);
+    write_atomic(&staged.path().join("report.txt"), report.as_bytes())?;
+    let out_dir = staged.commit()?;
+    Ok(StudyResult { summary, out_dir })
+}
+
+/// The paper's experimental triaxial results (§2.2): σ3 [MPa], peak q [MPa], E [GPa], ν.
+pub const PAPER_EXPERIMENT: [(f64, f64, f64, f64); 3] =
+    [(3.0, 22.39, 2.93, 0.234), (6.0, 33.82, 4.73, 0.257), (9.0, 46.14, 6.06, 0.209)];
+
+/// Plain-text lab report of a study, with the paper's experiment next to it where σ3 matches.
+pub fn format_report(s: &StudySummary) -> String {
+    use std::fmt::Write as _;
+    let mut o = String::new();
+    let sp = &s.specimen;
+    let _ = writeln!(o, "rockdem {} — {}", s.rockdem_version, s.name);
+    let _ = writeln!(
+        o,
+        "specimen: {:.1} mm × {:.1} mm, {} particles (R {:.3}–{:.3} mm, mean {:.3} mm), {} bonds, porosity {:.3}, seed {}",
+        sp.diameter_mm, sp.height_mm, sp.particles, sp.radius_min_mm, sp.radius_max_mm, sp.radius_mean_mm, sp.bonds, sp.porosity, sp.seed
+    );
+    let _ = writeln!(o);
+    let _ = writeln!(
+        o,
+        "{:>8} {:>10} {:>9} {:>8} {:>8} {:>7} {:>7} {:>7} {:>8} {:>9} {:>8}  {}",
+        "σ3 MPa", "q_peak MPa", "ε_peak %", "E50t GPa", "E50s GPa", "ν", "tens.", "shear", "tens.frac", "mean UFR", "wall s", "paper exp. (q, E, ν)"
+    );
+    for t in &s.tests {
+        let paper = PAPER_EXPERIMENT
+            .iter()
+            .find(|p| (p.0 - t.confining_mpa).abs() < 1e-9)
+            .map(|p| format!("{:.2} MPa, {:.2} GPa, {:.3}", p.1, p.2, p.3))
+            .unwrap_or_default();
+        let _ = writeln!(
+            o,
+            "{:>8.2} {:>10.2} {:>9.3} {:>8.2} {:>8.2} {:>7.3} {:>7} {:>7} {:>8.3} {:>9.1e} {:>8.0}  {}",
+            t.confining_mpa,
+            t.peak_deviatoric_stress_mpa,
+            100.0 * t.axial_strain_at_peak,
+            t.youngs_modulus_tangent50_gpa,
+            t.youngs_modulus_secant50_gpa,
+            t.poisson_ratio,
+            t.cracks_tensile,
+            t.cracks_shear,
+            t.tensile_crack_fraction,
+            t.unbalanced_force_ratio_mean_prepeak,
+            t.wall_clock_s,
+            paper
+        );
+    }
+    if let Some(mc) = &s.mohr_coulomb {
+        let _ = writeln!(
+            o,
+            "\nMohr–Coulomb fit (σ1 = {:.2} + {:.3}·σ3 MPa): c = {:.2} MPa, φ = {:.2}°, rms residual {:.2} MPa  (paper exp.: c = 2.30 MPa, φ = 41.62°; paper GPM: 2.23 MPa, 41.84°)",
+            mc.intercept_mpa, mc.slope, mc.cohesion_mpa, mc.friction_angle_deg, mc.rms_residual_mpa
+        );
+    }
+    let _ = writeln!(o, "\nwall clock {:.0} s ({} test(s) at a time, {} thread(s) each)", s.wall_clock_s, s.parallelism.concurrent_tests, s.parallelism.threads_per_test);
+    o
+}
