@@ -181,7 +181,14 @@ impl Psd {
                     ));
                 }
                 for (k, &r) in e.iter().enumerate() {
-                    check_range(&format!("psd.radius_edges_mm[{k}]"), r, 0.0, false, 100.0, true)?;
+                    check_range(
+                        &format!("psd.radius_edges_mm[{k}]"),
+                        r,
+                        0.0,
+                        false,
+                        100.0,
+                        true,
+                    )?;
                 }
                 if e.windows(2).any(|p| p[1] <= p[0]) {
                     return Err(invalid(
@@ -194,11 +201,22 @@ impl Psd {
                     return Err(invalid(
                         "psd.volume_fractions",
                         format!("{} values", w.len()),
-                        &format!("one fraction per bin: {} values for {} edges", e.len() - 1, e.len()),
+                        &format!(
+                            "one fraction per bin: {} values for {} edges",
+                            e.len() - 1,
+                            e.len()
+                        ),
                     ));
                 }
                 for (k, &f) in w.iter().enumerate() {
-                    check_range(&format!("psd.volume_fractions[{k}]"), f, 0.0, true, 1.0, true)?;
+                    check_range(
+                        &format!("psd.volume_fractions[{k}]"),
+                        f,
+                        0.0,
+                        true,
+                        1.0,
+                        true,
+                    )?;
                 }
                 let sum: f64 = w.iter().sum();
                 if (sum - 1.0).abs() > 1e-6 {
@@ -255,7 +273,10 @@ impl Psd {
 
     /// Number-mean radius [mm].
     pub fn number_mean_radius_mm(&self) -> f64 {
-        self.number_segments().iter().map(|&(a, b, n)| n * 0.5 * (a + b)).sum()
+        self.number_segments()
+            .iter()
+            .map(|&(a, b, n)| n * 0.5 * (a + b))
+            .sum()
     }
 
     /// Number standard deviation of the radius [mm].
@@ -792,7 +813,9 @@ fn build(
     vel: Option<Vec<V3>>,
     walls: Vec<Wall>,
 ) -> Result<Simulation> {
-    let mut sim = SimulationBuilder::new(mat, params, pos, radii).walls(walls).build()?;
+    let mut sim = SimulationBuilder::new(mat, params, pos, radii)
+        .walls(walls)
+        .build()?;
     if let Some(v) = vel {
         sim.particles.velocity = v;
     }
@@ -820,7 +843,11 @@ fn trace(sim: &Simulation, tag: &str) {
     if std::env::var("GTRACE").is_err() {
         return;
     }
-    let w: Vec<String> = sim.walls.iter().map(|w| format!("{:.0}", w.stress())).collect();
+    let w: Vec<String> = sim
+        .walls
+        .iter()
+        .map(|w| format!("{:.0}", w.stress()))
+        .collect();
     eprintln!(
         "{tag} step {} ratio {:.4} ke {:.3e} touching {} walls {:?} r {:?}",
         sim.step_count,
@@ -828,7 +855,13 @@ fn trace(sim: &Simulation, tag: &str) {
         sim.kinetic_energy(),
         sim.contacts.touching(),
         w,
-        sim.walls.iter().map(|w| match w.shape { WallShape::Plane{point,..}=>point[2], WallShape::Cylinder{radius,..}=>radius}).collect::<Vec<_>>()
+        sim.walls
+            .iter()
+            .map(|w| match w.shape {
+                WallShape::Plane { point, .. } => point[2],
+                WallShape::Cylinder { radius, .. } => radius,
+            })
+            .collect::<Vec<_>>()
     );
 }
 
@@ -959,7 +992,11 @@ fn gap_pairs(pos: &[V3], radii: &[f64], gap: f64) -> Vec<(u32, u32)> {
 
 /// Generate a specimen (see the module docs for the procedure). `material` supplies the contact
 /// modulus and density; `engine` the threads, Verlet skin and time-step safety.
-pub fn generate(cfg: &SpecimenConfig, material: &Material, engine: &EngineParams) -> Result<Specimen> {
+pub fn generate(
+    cfg: &SpecimenConfig,
+    material: &Material,
+    engine: &EngineParams,
+) -> Result<Specimen> {
     cfg.validate()?;
     if cfg.locked_in_stress_mpa * 1e6 > 0.01 * material.contact_modulus {
         return Err(invalid(
@@ -992,7 +1029,9 @@ pub fn generate(cfg: &SpecimenConfig, material: &Material, engine: &EngineParams
     radii.reverse(); // largest first for the random addition
     let drawn_mean = radii.iter().sum::<f64>() / n as f64;
 
-    let f0 = (PLACEMENT_SOLID_FRACTION / (1.0 - cfg.target_porosity)).cbrt().min(0.9);
+    let f0 = (PLACEMENT_SOLID_FRACTION / (1.0 - cfg.target_porosity))
+        .cbrt()
+        .min(0.9);
     let scaled = |f: f64| radii.iter().map(|r| r * f).collect::<Vec<f64>>();
     let pos = place_random(&scaled(f0), rc, h, &mut rng)?;
 
@@ -1026,15 +1065,29 @@ pub fn generate(cfg: &SpecimenConfig, material: &Material, engine: &EngineParams
     // Compaction at COMPACTION_STRESS_FACTOR·σ0, then the locked-in stress σ0, with stress servos
     // on all three walls.
     let s0 = cfg.locked_in_stress_mpa * 1e6;
-    let sc = (COMPACTION_STRESS_FACTOR * s0).min(0.01 * material.contact_modulus).max(s0);
+    let cf: f64 = std::env::var("CF")
+        .map(|v| v.parse().unwrap())
+        .unwrap_or(COMPACTION_STRESS_FACTOR);
+    let sc = (cf * s0).min(0.01 * material.contact_modulus).max(s0);
     let vmax = SERVO_MAX_SPEED_RADII_PER_STEP * drawn_mean / sim.dt;
-    let (compaction_steps, _) = servo_to(&mut sim, sc, vmax, SERVO_STEPS)?;
+    let (compaction_steps, _) = if sc > s0 {
+        servo_to(&mut sim, sc, vmax, SERVO_STEPS)?
+    } else {
+        (0, true)
+    };
+    if std::env::var("GSUM").is_ok() {
+        eprintln!("compaction {compaction_steps}");
+    }
     if let Ok(d) = std::env::var("DAMP") {
         sim.params.local_damping = d.parse().unwrap();
     }
     let (servo_steps, converged) = servo_to(&mut sim, s0, vmax, SERVO_STEPS)?;
     let servo_steps = servo_steps + compaction_steps;
-    let wall_stress_pa = [sim.walls[0].stress(), sim.walls[1].stress(), sim.walls[2].stress()];
+    let wall_stress_pa = [
+        sim.walls[0].stress(),
+        sim.walls[1].stress(),
+        sim.walls[2].stress(),
+    ];
     let unbalanced = sim.unbalanced_force_ratio();
     let z_bottom = match sim.walls[0].shape {
         WallShape::Plane { point, .. } => point[2],
@@ -1063,7 +1116,10 @@ pub fn generate(cfg: &SpecimenConfig, material: &Material, engine: &EngineParams
                 count[i as usize] += 1;
                 count[j as usize] += 1;
             }
-            let keep: Vec<bool> = count.iter().map(|&c| c >= cfg.min_contacts_floater).collect();
+            let keep: Vec<bool> = count
+                .iter()
+                .map(|&c| c >= cfg.min_contacts_floater)
+                .collect();
             let drop_now = keep.iter().filter(|k| !**k).count();
             if drop_now == 0 {
                 break;
@@ -1106,11 +1162,16 @@ pub fn generate(cfg: &SpecimenConfig, material: &Material, engine: &EngineParams
         .iter()
         .filter(|&&(i, j)| {
             let (i, j) = (i as usize, j as usize);
-            (spheres.positions[j] - spheres.positions[i]).norm() < spheres.radii[i] + spheres.radii[j]
+            (spheres.positions[j] - spheres.positions[i]).norm()
+                < spheres.radii[i] + spheres.radii[j]
         })
         .count();
     let np = spheres.len();
-    let solid: f64 = spheres.radii.iter().map(|r| 4.0 / 3.0 * PI * r * r * r).sum();
+    let solid: f64 = spheres
+        .radii
+        .iter()
+        .map(|r| 4.0 / 3.0 * PI * r * r * r)
+        .sum();
     let porosity = 1.0 - solid / (PI * r_final * r_final * height);
     let report = GenesisReport {
         particles_generated: n,

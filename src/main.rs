@@ -54,7 +54,9 @@ fn main() -> Result<()> {
             quiet,
         } => {
             let mut cfg = match &config {
-                Some(p) => RunConfig::read(p).with_context(|| format!("reading {}", p.display()))?,
+                Some(p) => {
+                    RunConfig::read(p).with_context(|| format!("reading {}", p.display()))?
+                }
                 None => RunConfig::embedded_default(),
             };
             if let Some(s) = scale {

@@ -79,10 +79,10 @@ pub fn curve_properties(curve: &[CurvePoint]) -> Option<CurveProperties> {
     if curve.len() < 3 {
         return None;
     }
-    let (peak_index, peak) = curve
-        .iter()
-        .enumerate()
-        .max_by(|a, b| a.1.deviatoric_stress_mpa.total_cmp(&b.1.deviatoric_stress_mpa))?;
+    let (peak_index, peak) = curve.iter().enumerate().max_by(|a, b| {
+        a.1.deviatoric_stress_mpa
+            .total_cmp(&b.1.deviatoric_stress_mpa)
+    })?;
     let q_peak = peak.deviatoric_stress_mpa;
     if q_peak <= 0.0 {
         return None;
@@ -112,7 +112,8 @@ pub fn curve_properties(curve: &[CurvePoint]) -> Option<CurveProperties> {
     for w in pre.windows(2) {
         let (a, b) = (w[0], w[1]);
         if a.deviatoric_stress_mpa < half && b.deviatoric_stress_mpa >= half {
-            let t = (half - a.deviatoric_stress_mpa) / (b.deviatoric_stress_mpa - a.deviatoric_stress_mpa);
+            let t = (half - a.deviatoric_stress_mpa)
+                / (b.deviatoric_stress_mpa - a.deviatoric_stress_mpa);
             let eps = a.axial_strain + t * (b.axial_strain - a.axial_strain) - e0;
             if eps > 0.0 {
                 secant = half / eps / 1e3;

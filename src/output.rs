@@ -51,7 +51,11 @@ pub fn write_cracks(path: &Path, breaks: &[BondBreak], loading_from: usize) -> R
         "step,time_s,phase,bond_id,particle_i,particle_j,x_m,y_m,z_m,normal_x,normal_y,normal_z,mode,bond_radius_m,normal_force_n,shear_force_n,bending_moment_nm,twisting_moment_nm,max_normal_stress_pa,max_shear_stress_pa\n",
     );
     for (k, b) in breaks.iter().enumerate() {
-        let phase = if k >= loading_from { "loading" } else { "consolidation" };
+        let phase = if k >= loading_from {
+            "loading"
+        } else {
+            "consolidation"
+        };
         let mode = match b.mode {
             BreakMode::Tensile => "tensile",
             BreakMode::Shear => "shear",
@@ -93,13 +97,17 @@ fn vtk_points(s: &mut String, pts: impl ExactSizeIterator<Item = V3>) {
 pub fn write_vtk(dir: &Path, tag: &str, sim: &Simulation) -> Result<()> {
     let p = &sim.particles;
     let n = p.len();
-    let mut s = String::from("# vtk DataFile Version 3.0\nrockdem particles\nASCII\nDATASET POLYDATA\n");
+    let mut s =
+        String::from("# vtk DataFile Version 3.0\nrockdem particles\nASCII\nDATASET POLYDATA\n");
     vtk_points(&mut s, p.position.iter().copied());
     let _ = writeln!(s, "VERTICES {} {}", n, 2 * n);
     for k in 0..n {
         let _ = writeln!(s, "1 {k}");
     }
-    let _ = writeln!(s, "POINT_DATA {n}\nSCALARS radius_m double 1\nLOOKUP_TABLE default");
+    let _ = writeln!(
+        s,
+        "POINT_DATA {n}\nSCALARS radius_m double 1\nLOOKUP_TABLE default"
+    );
     for r in &p.radius {
         let _ = writeln!(s, "{r:e}");
     }
@@ -112,13 +120,18 @@ pub fn write_vtk(dir: &Path, tag: &str, sim: &Simulation) -> Result<()> {
     write_atomic(&dir.join(format!("particles_{tag}.vtk")), s.as_bytes())?;
 
     let bonds: Vec<_> = sim.bonds.bonds.iter().filter(|b| !b.broken).collect();
-    let mut s = String::from("# vtk DataFile Version 3.0\nrockdem bonds\nASCII\nDATASET POLYDATA\n");
+    let mut s =
+        String::from("# vtk DataFile Version 3.0\nrockdem bonds\nASCII\nDATASET POLYDATA\n");
     vtk_points(&mut s, p.position.iter().copied());
     let _ = writeln!(s, "LINES {} {}", bonds.len(), 3 * bonds.len());
     for b in &bonds {
         let _ = writeln!(s, "2 {} {}", b.i, b.j);
     }
-    let _ = writeln!(s, "CELL_DATA {}\nSCALARS normal_force_n double 1\nLOOKUP_TABLE default", bonds.len());
+    let _ = writeln!(
+        s,
+        "CELL_DATA {}\nSCALARS normal_force_n double 1\nLOOKUP_TABLE default",
+        bonds.len()
+    );
     for b in &bonds {
         let _ = writeln!(s, "{:e}", b.state.normal_force);
     }
@@ -137,14 +150,24 @@ pub fn write_vtk(dir: &Path, tag: &str, sim: &Simulation) -> Result<()> {
             pts.push(V3::from(c.position) + (u * t.cos() + w * t.sin()) * c.bond_radius_m);
         }
     }
-    let mut s = String::from("# vtk DataFile Version 3.0\nrockdem cracks\nASCII\nDATASET POLYDATA\n");
+    let mut s =
+        String::from("# vtk DataFile Version 3.0\nrockdem cracks\nASCII\nDATASET POLYDATA\n");
     vtk_points(&mut s, pts.into_iter());
-    let _ = writeln!(s, "POLYGONS {} {}", cracks.len(), cracks.len() * (SIDES + 1));
+    let _ = writeln!(
+        s,
+        "POLYGONS {} {}",
+        cracks.len(),
+        cracks.len() * (SIDES + 1)
+    );
     for k in 0..cracks.len() {
         let ids: Vec<String> = (0..SIDES).map(|m| (k * SIDES + m).to_string()).collect();
         let _ = writeln!(s, "{SIDES} {}", ids.join(" "));
     }
-    let _ = writeln!(s, "CELL_DATA {}\nSCALARS mode int 1\nLOOKUP_TABLE default", cracks.len());
+    let _ = writeln!(
+        s,
+        "CELL_DATA {}\nSCALARS mode int 1\nLOOKUP_TABLE default",
+        cracks.len()
+    );
     for c in cracks {
         let _ = writeln!(s, "{}", if c.mode == BreakMode::Tensile { 1 } else { 2 });
     }
@@ -168,12 +191,18 @@ impl StagedDir {
                 target.display()
             )));
         }
-        let parent = target.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        let parent = target
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
         std::fs::create_dir_all(parent).map_err(|e| Error::Io {
             path: parent.display().to_string(),
             source: e,
         })?;
-        let name = target.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
+        let name = target
+            .file_name()
+            .map(|n| n.to_string_lossy().to_string())
+            .unwrap_or_default();
         let tmp = tempfile::Builder::new()
             .prefix(&format!(".{name}.partial-"))
             .tempdir_in(parent)

@@ -111,8 +111,22 @@ impl TestConfig {
             100.0,
             true,
         )?;
-        check_range("test.max_axial_strain", self.max_axial_strain, 0.0, false, 0.5, true)?;
-        check_range("test.post_peak_drop", self.post_peak_drop, 0.0, false, 1.0, true)?;
+        check_range(
+            "test.max_axial_strain",
+            self.max_axial_strain,
+            0.0,
+            false,
+            0.5,
+            true,
+        )?;
+        check_range(
+            "test.post_peak_drop",
+            self.post_peak_drop,
+            0.0,
+            false,
+            1.0,
+            true,
+        )?;
         check_range(
             "test.post_peak_window_strain",
             self.post_peak_window_strain,
@@ -148,7 +162,14 @@ impl TestConfig {
         if self.consolidation_max_steps == 0 {
             return Err(invalid("test.consolidation_max_steps", 0, "at least 1"));
         }
-        check_range("test.servo_relaxation", self.servo_relaxation, 0.0, false, 1.0, true)?;
+        check_range(
+            "test.servo_relaxation",
+            self.servo_relaxation,
+            0.0,
+            false,
+            1.0,
+            true,
+        )?;
         check_range(
             "test.servo_max_speed_m_s",
             self.servo_max_speed_m_s,
@@ -377,7 +398,10 @@ impl TestRun {
 
     /// Bond breaks since loading started: (tensile, shear).
     pub fn loading_cracks(&self) -> (u64, u64) {
-        let from = self.load_start.map(|s| s.breaks_before).unwrap_or(usize::MAX);
+        let from = self
+            .load_start
+            .map(|s| s.breaks_before)
+            .unwrap_or(usize::MAX);
         let mut t = 0;
         let mut s = 0;
         for b in self.sim.breaks.iter().skip(from) {
@@ -398,7 +422,7 @@ impl TestRun {
             match self.phase {
                 Phase::Consolidating { converged_checks } => {
                     self.consolidation_steps += 1;
-                    if self.consolidation_steps % CHECK_EVERY == 0 {
+                    if self.consolidation_steps.is_multiple_of(CHECK_EVERY) {
                         self.check_consolidation(converged_checks)?;
                     }
                 }
@@ -413,7 +437,10 @@ impl TestRun {
         let ok_stress = self.sim.walls.iter().all(|w| match w.motion {
             WallMotion::Servo {
                 target_stress_pa, ..
-            } => (w.stress() - target_stress_pa).abs() <= self.config.consolidation_tolerance * target_stress_pa,
+            } => {
+                (w.stress() - target_stress_pa).abs()
+                    <= self.config.consolidation_tolerance * target_stress_pa
+            }
             _ => true,
         });
         let ufr = self.sim.unbalanced_force_ratio();
@@ -549,8 +576,13 @@ impl TestRun {
         }
         self.record();
         self.next_record_strain += self.config.record_every_strain;
-        let q = self.curve.last().map(|c| c.deviatoric_stress_mpa).unwrap_or(0.0);
-        let below = self.peak_q_mpa > 0.0 && q < (1.0 - self.config.post_peak_drop) * self.peak_q_mpa;
+        let q = self
+            .curve
+            .last()
+            .map(|c| c.deviatoric_stress_mpa)
+            .unwrap_or(0.0);
+        let below =
+            self.peak_q_mpa > 0.0 && q < (1.0 - self.config.post_peak_drop) * self.peak_q_mpa;
         self.below_since_strain = match (below, self.below_since_strain) {
             (true, None) => Some(ea),
             (true, s) => s,

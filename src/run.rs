@@ -102,7 +102,8 @@ impl RunConfig {
 
     /// The embedded default.
     pub fn embedded_default() -> Self {
-        Self::from_toml(DEFAULT_CONFIG, "<embedded gpm-baseline.toml>").expect("embedded config is valid")
+        Self::from_toml(DEFAULT_CONFIG, "<embedded gpm-baseline.toml>")
+            .expect("embedded config is valid")
     }
 
     /// Validate everything before any work is done.
@@ -114,7 +115,14 @@ impl RunConfig {
         }
         self.test.validate()?;
         for &s in &self.output.vtk_at_strains {
-            check_range("output.vtk_at_strains", s, 0.0, false, self.test.max_axial_strain, true)?;
+            check_range(
+                "output.vtk_at_strains",
+                s,
+                0.0,
+                false,
+                self.test.max_axial_strain,
+                true,
+            )?;
         }
         Ok((m, e))
     }
@@ -237,7 +245,11 @@ pub struct SpecimenSummary {
 }
 
 /// Obtain the specimen: load it, or generate it.
-pub fn prepare_specimen(cfg: &RunConfig, material: &Material, engine: &EngineParams) -> Result<Specimen> {
+pub fn prepare_specimen(
+    cfg: &RunConfig,
+    material: &Material,
+    engine: &EngineParams,
+) -> Result<Specimen> {
     match &cfg.specimen_path {
         Some(p) => Specimen::read(p),
         None => generate(&cfg.specimen, material, engine),
@@ -249,19 +261,26 @@ fn summarize_test(run: &TestRun, specimen: &Specimen, wall_clock_s: f64) -> Test
     let nan = f64::NAN;
     let (t, s) = run.loading_cracks();
     let total = t + s;
-    let pre = props.map(|p| &run.curve[..=p.peak_index]).unwrap_or(&run.curve[..]);
+    let pre = props
+        .map(|p| &run.curve[..=p.peak_index])
+        .unwrap_or(&run.curve[..]);
     let ufr_mean = if pre.is_empty() {
         nan
     } else {
         pre.iter().map(|c| c.unbalanced_force_ratio).sum::<f64>() / pre.len() as f64
     };
-    let ufr_max = pre.iter().map(|c| c.unbalanced_force_ratio).fold(0.0, f64::max);
+    let ufr_max = pre
+        .iter()
+        .map(|c| c.unbalanced_force_ratio)
+        .fold(0.0, f64::max);
     let e_t = props.map(|p| p.youngs_modulus_tangent50_gpa).unwrap_or(nan);
     TestSummary {
         test: run.config.kind,
         confining_mpa: run.sigma3_pa / 1e6,
         peak_deviatoric_stress_mpa: props.map(|p| p.peak_deviatoric_stress_mpa).unwrap_or(nan),
-        peak_axial_stress_mpa: props.map(|p| run.curve[p.peak_index].axial_stress_mpa).unwrap_or(nan),
+        peak_axial_stress_mpa: props
+            .map(|p| run.curve[p.peak_index].axial_stress_mpa)
+            .unwrap_or(nan),
         axial_strain_at_peak: props.map(|p| p.axial_strain_at_peak).unwrap_or(nan),
         youngs_modulus_gpa: e_t,
         youngs_modulus_tangent50_gpa: e_t,
@@ -269,7 +288,11 @@ fn summarize_test(run: &TestRun, specimen: &Specimen, wall_clock_s: f64) -> Test
         poisson_ratio: props.map(|p| p.poisson_ratio).unwrap_or(nan),
         cracks_tensile: t,
         cracks_shear: s,
-        tensile_crack_fraction: if total > 0 { t as f64 / total as f64 } else { nan },
+        tensile_crack_fraction: if total > 0 {
+            t as f64 / total as f64
+        } else {
+            nan
+        },
         crack_density_per_mm3: total as f64 / (specimen.volume_m3() * 1e9),
         cracks_during_consolidation: run.load_start.map(|l| l.breaks_before).unwrap_or(0),
         peak_confirmed: props.map(|p| p.peak_confirmed).unwrap_or(false),
@@ -337,8 +360,15 @@ fn run_one(
     while !run.is_done() {
         run.advance(500)?;
         let ea = run.axial_strain();
-        while next_vtk < vtk_targets.len() && ea >= vtk_targets[next_vtk] && run.load_start.is_some() {
-            write_vtk(&dir.join("vtk"), &format!("strain_{:.4}", vtk_targets[next_vtk]), &run.sim)?;
+        while next_vtk < vtk_targets.len()
+            && ea >= vtk_targets[next_vtk]
+            && run.load_start.is_some()
+        {
+            write_vtk(
+                &dir.join("vtk"),
+                &format!("strain_{:.4}", vtk_targets[next_vtk]),
+                &run.sim,
+            )?;
             next_vtk += 1;
         }
         let (t, s) = run.loading_cracks();
@@ -399,7 +429,12 @@ pub struct StudyResult {
 }
 
 /// Run a study and write its folder `out_dir` (staged, then moved into place).
-pub fn run_study(cfg: &RunConfig, out_dir: &Path, overwrite: bool, quiet: bool) -> Result<StudyResult> {
+pub fn run_study(
+    cfg: &RunConfig,
+    out_dir: &Path,
+    overwrite: bool,
+    quiet: bool,
+) -> Result<StudyResult> {
     let t0 = Instant::now();
     let (material, engine) = cfg.validate()?;
     let staged = StagedDir::new(out_dir, overwrite)?;
@@ -439,7 +474,8 @@ pub fn run_study(cfg: &RunConfig, out_dir: &Path, overwrite: bool, quiet: bool) 
             .collect::<Vec<_>>(),
     );
     let next = Mutex::new(0usize);
-    let results: Mutex<Vec<Option<Result<TestSummary>>>> = Mutex::new((0..sigmas.len()).map(|_| None).collect());
+    let results: Mutex<Vec<Option<Result<TestSummary>>>> =
+        Mutex::new((0..sigmas.len()).map(|_| None).collect());
     let finished = std::sync::atomic::AtomicBool::new(false);
     std::thread::scope(|scope| {
         if show {
@@ -466,7 +502,9 @@ pub fn run_study(cfg: &RunConfig, out_dir: &Path, overwrite: bool, quiet: bool) 
                             break;
                         }
                         let dir = staged.path().join(test_dir_name(cfg.test.kind, sigmas[k]));
-                        let r = run_one(&specimen, &material, &eng_test, cfg, sigmas[k], &dir, &progress, k);
+                        let r = run_one(
+                            &specimen, &material, &eng_test, cfg, sigmas[k], &dir, &progress, k,
+                        );
                         let failed = r.is_err();
                         results.lock().unwrap()[k] = Some(r);
                         if failed {
@@ -486,7 +524,10 @@ pub fn run_study(cfg: &RunConfig, out_dir: &Path, overwrite: bool, quiet: bool) 
         match r {
             Some(Ok(s)) => tests.push(s),
             Some(Err(e)) => {
-                return Err(Error::Setup(format!("test at σ3 = {} MPa failed: {e}", sigmas[k])));
+                return Err(Error::Setup(format!(
+                    "test at σ3 = {} MPa failed: {e}",
+                    sigmas[k]
+                )));
             }
             None => {
                 return Err(Error::Setup(format!(
@@ -498,7 +539,10 @@ pub fn run_study(cfg: &RunConfig, out_dir: &Path, overwrite: bool, quiet: bool) 
     }
     let mc = if tests.len() >= 2 {
         let s3: Vec<f64> = tests.iter().map(|t| t.confining_mpa).collect();
-        let s1: Vec<f64> = tests.iter().map(|t| t.confining_mpa + t.peak_deviatoric_stress_mpa).collect();
+        let s1: Vec<f64> = tests
+            .iter()
+            .map(|t| t.confining_mpa + t.peak_deviatoric_stress_mpa)
+            .collect();
         mohr_coulomb(&s3, &s1)
     } else {
         None
@@ -536,8 +580,11 @@ pub fn run_study(cfg: &RunConfig, out_dir: &Path, overwrite: bool, quiet: bool) 
 }
 
 /// The paper's experimental triaxial results (§2.2): σ3 [MPa], peak q [MPa], E [GPa], ν.
-pub const PAPER_EXPERIMENT: [(f64, f64, f64, f64); 3] =
-    [(3.0, 22.39, 2.93, 0.234), (6.0, 33.82, 4.73, 0.257), (9.0, 46.14, 6.06, 0.209)];
+pub const PAPER_EXPERIMENT: [(f64, f64, f64, f64); 3] = [
+    (3.0, 22.39, 2.93, 0.234),
+    (6.0, 33.82, 4.73, 0.257),
+    (9.0, 46.14, 6.06, 0.209),
+];
 
 /// Plain-text lab report of a study, with the paper's experiment next to it where σ3 matches.
 pub fn format_report(s: &StudySummary) -> String {
@@ -548,13 +595,31 @@ pub fn format_report(s: &StudySummary) -> String {
     let _ = writeln!(
         o,
         "specimen: {:.1} mm × {:.1} mm, {} particles (R {:.3}–{:.3} mm, mean {:.3} mm), {} bonds, porosity {:.3}, seed {}",
-        sp.diameter_mm, sp.height_mm, sp.particles, sp.radius_min_mm, sp.radius_max_mm, sp.radius_mean_mm, sp.bonds, sp.porosity, sp.seed
+        sp.diameter_mm,
+        sp.height_mm,
+        sp.particles,
+        sp.radius_min_mm,
+        sp.radius_max_mm,
+        sp.radius_mean_mm,
+        sp.bonds,
+        sp.porosity,
+        sp.seed
     );
     let _ = writeln!(o);
     let _ = writeln!(
         o,
-        "{:>8} {:>10} {:>9} {:>8} {:>8} {:>7} {:>7} {:>7} {:>8} {:>9} {:>8}  {}",
-        "σ3 MPa", "q_peak MPa", "ε_peak %", "E50t GPa", "E50s GPa", "ν", "tens.", "shear", "tens.frac", "mean UFR", "wall s", "paper exp. (q, E, ν)"
+        "{:>8} {:>10} {:>9} {:>8} {:>8} {:>7} {:>7} {:>7} {:>8} {:>9} {:>8}  paper exp. (q, E, ν)",
+        "σ3 MPa",
+        "q_peak MPa",
+        "ε_peak %",
+        "E50t GPa",
+        "E50s GPa",
+        "ν",
+        "tens.",
+        "shear",
+        "tens.frac",
+        "mean UFR",
+        "wall s"
     );
     for t in &s.tests {
         let paper = PAPER_EXPERIMENT
@@ -586,6 +651,10 @@ pub fn format_report(s: &StudySummary) -> String {
             mc.intercept_mpa, mc.slope, mc.cohesion_mpa, mc.friction_angle_deg, mc.rms_residual_mpa
         );
     }
-    let _ = writeln!(o, "\nwall clock {:.0} s ({} test(s) at a time, {} thread(s) each)", s.wall_clock_s, s.parallelism.concurrent_tests, s.parallelism.threads_per_test);
+    let _ = writeln!(
+        o,
+        "\nwall clock {:.0} s ({} test(s) at a time, {} thread(s) each)",
+        s.wall_clock_s, s.parallelism.concurrent_tests, s.parallelism.threads_per_test
+    );
     o
 }

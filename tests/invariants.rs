@@ -1,6 +1,8 @@
 //! Invariants of the engine: energy conservation without damping, rest with damping, objectivity
 //! under rigid motion, Newton's third law, sliding at μ·Fn, time-step stability, determinism.
 
+#![allow(clippy::needless_range_loop)] // index loops over particles read clearer here
+
 mod common;
 
 use approx::assert_relative_eq;

@@ -46,7 +46,11 @@ fn secant_is_below_tangent_for_a_concave_up_start() {
     let c: Vec<CurvePoint> = (0..=60)
         .map(|k| {
             let eps = k as f64 * 1e-4;
-            let q = if eps < 0.001 { 1000.0 * eps } else { 1.0 + 5000.0 * (eps - 0.001) };
+            let q = if eps < 0.001 {
+                1000.0 * eps
+            } else {
+                1.0 + 5000.0 * (eps - 0.001)
+            };
             point(eps, q, 0.0)
         })
         .collect();
@@ -66,8 +70,16 @@ fn mohr_coulomb_fit_reproduces_the_papers_experimental_c_and_phi() {
     let q = [22.39, 33.82, 46.14];
     let s1: Vec<f64> = s3.iter().zip(q).map(|(a, b)| a + b).collect();
     let f = mohr_coulomb(&s3, &s1).unwrap();
-    assert!((f.friction_angle_deg - 41.62).abs() < 0.02, "φ = {}", f.friction_angle_deg);
-    assert!((f.cohesion_mpa - 2.30).abs() < 0.03, "c = {}", f.cohesion_mpa);
+    assert!(
+        (f.friction_angle_deg - 41.62).abs() < 0.02,
+        "φ = {}",
+        f.friction_angle_deg
+    );
+    assert!(
+        (f.cohesion_mpa - 2.30).abs() < 0.03,
+        "c = {}",
+        f.cohesion_mpa
+    );
     assert!(f.rms_residual_mpa < 0.5);
 }
 

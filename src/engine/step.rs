@@ -164,7 +164,7 @@ impl SimulationBuilder {
             )));
         }
         for (p, (&r, x)) in self.radii.iter().zip(&self.positions).enumerate() {
-            if !(r.is_finite() && r > 0.0) || !x.iter().all(|c| c.is_finite()) {
+            if !(r.is_finite() && r > 0.0 && x.iter().all(|c| c.is_finite())) {
                 return Err(Error::Setup(format!(
                     "particle {p}: radius {r} m and position {x:?} must be finite, radius > 0"
                 )));
