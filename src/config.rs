@@ -66,7 +66,7 @@ impl Default for MaterialConfig {
 }
 
 /// Validated material, SI units throughout.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Material {
     /// Density [kg/m³].
     pub density: f64,
@@ -224,7 +224,7 @@ impl Default for EngineConfig {
 }
 
 /// Validated engine parameters.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct EngineParams {
     /// α [-].
     pub local_damping: f64,

@@ -888,18 +888,43 @@ fn cycle_stage(sim: &mut Simulation, mean_radius: f64, cap: u64) -> Result<u64> 
 /// Set every particle velocity and spin to zero (kinetic-energy quench, if enabled).
 /// Advance `n` steps; with global quench, velocities are zeroed whenever the power ΣF·v < 0.
 fn advance(sim: &mut Simulation, n: u64) -> Result<()> {
-    if std::env::var("FIRE").is_err() {
+    let mode = std::env::var("FIRE").unwrap_or_default();
+    if mode.is_empty() {
         return sim.run(n);
     }
+    let mix = mode == "mix";
+    thread_local! { static ALPHA: std::cell::Cell<(f64, u64)> = const { std::cell::Cell::new((0.1, 0)) }; }
     for _ in 0..n {
         sim.step()?;
-        let p = &sim.particles;
-        let power: f64 = p.force.iter().zip(&p.velocity).map(|(f, v)| f.dot(v)).sum();
-        if power < 0.0 {
-            for v in &mut sim.particles.velocity {
+        let p = &mut sim.particles;
+        let mut power = 0.0;
+        let mut v2 = 0.0;
+        let mut a2 = 0.0;
+        for k in 0..p.len() {
+            let a = p.force[k] * p.inv_mass[k];
+            power += p.force[k].dot(&p.velocity[k]);
+            v2 += p.velocity[k].norm_squared();
+            a2 += a.norm_squared();
+        }
+        let (mut alpha, mut npos) = ALPHA.with(|c| c.get());
+        if power <= 0.0 {
+            for v in &mut p.velocity {
                 *v = V3::zeros();
             }
+            alpha = 0.1;
+            npos = 0;
+        } else if mix && a2 > 0.0 {
+            let scale = alpha * (v2 / a2).sqrt();
+            for k in 0..p.len() {
+                let a = p.force[k] * p.inv_mass[k];
+                p.velocity[k] = p.velocity[k] * (1.0 - alpha) + a * scale;
+            }
+            npos += 1;
+            if npos > 5 {
+                alpha *= 0.99;
+            }
         }
+        ALPHA.with(|c| c.set((alpha, npos)));
     }
     Ok(())
 }

@@ -26,6 +26,9 @@ enum Command {
         /// Replace an existing output folder (only once the new results are complete).
         #[arg(long)]
         overwrite: bool,
+        /// Continue the tests of an interrupted run from their checkpoints (same config).
+        #[arg(long)]
+        resume: bool,
         /// Geometric scale of the specimen (overrides `specimen.scale`; e.g. 0.4 for a quick look).
         #[arg(long)]
         scale: Option<f64>,
@@ -49,6 +52,7 @@ fn main() -> Result<()> {
             config,
             out,
             overwrite,
+            resume,
             scale,
             threads,
             quiet,
@@ -66,7 +70,7 @@ fn main() -> Result<()> {
                 cfg.engine.threads = t;
             }
             let out = out.unwrap_or_else(|| PathBuf::from("results").join(&cfg.name));
-            let res = run_study(&cfg, &out, overwrite, quiet)?;
+            let res = run_study(&cfg, &out, overwrite || resume, resume, quiet)?;
             if !quiet {
                 println!("{}", format_report(&res.summary));
                 println!("results in {}", res.out_dir.display());

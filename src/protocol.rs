@@ -132,7 +132,7 @@ impl TestConfig {
             self.post_peak_window_strain,
             0.0,
             true,
-            self.max_axial_strain,
+            0.5,
             true,
         )?;
         check_range(
@@ -262,6 +262,25 @@ pub struct TestRun {
 
 const CHECK_EVERY: u64 = 100;
 
+/// Serialisable state of a [`TestRun`] (checkpoint payload).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct TestRunState {
+    sim: crate::engine::step::SimulationState,
+    config: TestConfig,
+    sigma3_pa: f64,
+    phase: Phase,
+    curve: Vec<CurvePoint>,
+    load_start: Option<LoadStart>,
+    consolidation_steps: u64,
+    shell: Vec<(u32, f64)>,
+    next_record_strain: f64,
+    peak_q_mpa: f64,
+    peak_strain: f64,
+    below_since_strain: Option<f64>,
+}
+
+const CHECKPOINT_MAGIC: &[u8; 16] = b"rockdem-ckpt-v1\n";
+
 impl TestRun {
     /// Set up the test: walls at the specimen boundary, bonds installed, servos on.
     pub fn new(
@@ -348,6 +367,66 @@ impl TestRun {
             peak_q_mpa: f64::NEG_INFINITY,
             peak_strain: 0.0,
             below_since_strain: None,
+        })
+    }
+
+    /// Serialise the whole test state. `key` (e.g. a hash of the config and specimen) is stored and
+    /// must match on [`TestRun::restore`], so a checkpoint is never resumed under another setup.
+    pub fn checkpoint(&self, key: u64) -> Result<Vec<u8>> {
+        let state = TestRunState {
+            sim: self.sim.save_state(),
+            config: self.config.clone(),
+            sigma3_pa: self.sigma3_pa,
+            phase: self.phase,
+            curve: self.curve.clone(),
+            load_start: self.load_start,
+            consolidation_steps: self.consolidation_steps,
+            shell: self.shell.clone(),
+            next_record_strain: self.next_record_strain,
+            peak_q_mpa: self.peak_q_mpa,
+            peak_strain: self.peak_strain,
+            below_since_strain: self.below_since_strain,
+        };
+        let mut out = CHECKPOINT_MAGIC.to_vec();
+        out.extend_from_slice(&key.to_le_bytes());
+        bincode::serialize_into(&mut out, &state)
+            .map_err(|e| Error::Setup(format!("checkpoint encoding failed: {e}")))?;
+        Ok(out)
+    }
+
+    /// Continue a test from [`TestRun::checkpoint`] bytes with `threads` worker threads.
+    pub fn restore(bytes: &[u8], key: u64, threads: usize) -> Result<Self> {
+        let head = CHECKPOINT_MAGIC.len() + 8;
+        if bytes.len() < head || &bytes[..CHECKPOINT_MAGIC.len()] != CHECKPOINT_MAGIC {
+            return Err(Error::Setup(
+                "not a rockdem checkpoint (or from another version)".into(),
+            ));
+        }
+        let stored = u64::from_le_bytes(
+            bytes[CHECKPOINT_MAGIC.len()..head]
+                .try_into()
+                .expect("8 bytes"),
+        );
+        if stored != key {
+            return Err(Error::Setup(
+                "the checkpoint belongs to a different config or specimen; delete it or run without --resume".into(),
+            ));
+        }
+        let s: TestRunState = bincode::deserialize(&bytes[head..])
+            .map_err(|e| Error::Setup(format!("checkpoint is damaged: {e}")))?;
+        Ok(Self {
+            sim: Simulation::from_state(s.sim, threads)?,
+            config: s.config,
+            sigma3_pa: s.sigma3_pa,
+            phase: s.phase,
+            curve: s.curve,
+            load_start: s.load_start,
+            consolidation_steps: s.consolidation_steps,
+            shell: s.shell,
+            next_record_strain: s.next_record_strain,
+            peak_q_mpa: s.peak_q_mpa,
+            peak_strain: s.peak_strain,
+            below_since_strain: s.below_since_strain,
         })
     }
 

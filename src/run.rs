@@ -27,8 +27,10 @@ pub const DEFAULT_CONFIG: &str = include_str!("../configs/gpm-baseline.toml");
 pub struct OutputConfig {
     /// Axial strains at which VTK files are written [-].
     pub vtk_at_strains: Vec<f64>,
-    /// Also write VTK files at the peak and at the end of each test.
+    /// Also write VTK files at the end of each test.
     pub vtk_at_peak_and_end: bool,
+    /// Write a checkpoint of each running test this often (wall clock) [s]; 0 = never.
+    pub checkpoint_every_s: f64,
 }
 
 impl Default for OutputConfig {
@@ -36,6 +38,7 @@ impl Default for OutputConfig {
         Self {
             vtk_at_strains: vec![],
             vtk_at_peak_and_end: true,
+            checkpoint_every_s: 60.0,
         }
     }
 }
@@ -114,6 +117,14 @@ impl RunConfig {
             self.specimen.validate()?;
         }
         self.test.validate()?;
+        check_range(
+            "output.checkpoint_every_s",
+            self.output.checkpoint_every_s,
+            0.0,
+            true,
+            1e6,
+            true,
+        )?;
         for &s in &self.output.vtk_at_strains {
             check_range(
                 "output.vtk_at_strains",
@@ -346,13 +357,22 @@ fn run_one(
     dir: &Path,
     progress: &Mutex<Vec<Progress>>,
     slot: usize,
+    ckpt: &Checkpoints,
 ) -> Result<TestSummary> {
     let t0 = Instant::now();
     std::fs::create_dir_all(dir.join("vtk")).map_err(|e| Error::Io {
         path: dir.display().to_string(),
         source: e,
     })?;
-    let mut run = TestRun::new(specimen, material, engine, &cfg.test, sigma3)?;
+    let name = dir
+        .file_name()
+        .map(|n| n.to_string_lossy().to_string())
+        .unwrap_or_default();
+    let mut run = match ckpt.load(&name, engine.threads)? {
+        Some(r) => r,
+        None => TestRun::new(specimen, material, engine, &cfg.test, sigma3)?,
+    };
+    let mut last_ckpt = Instant::now();
     let mut vtk_targets: Vec<f64> = cfg.output.vtk_at_strains.clone();
     vtk_targets.sort_by(f64::total_cmp);
     let mut next_vtk = 0;
@@ -370,6 +390,12 @@ fn run_one(
                 &run.sim,
             )?;
             next_vtk += 1;
+        }
+        if cfg.output.checkpoint_every_s > 0.0
+            && last_ckpt.elapsed().as_secs_f64() >= cfg.output.checkpoint_every_s
+        {
+            ckpt.save(&name, &run)?;
+            last_ckpt = Instant::now();
         }
         let (t, s) = run.loading_cracks();
         let mut p = progress.lock().unwrap();
@@ -428,11 +454,102 @@ pub struct StudyResult {
     pub out_dir: PathBuf,
 }
 
-/// Run a study and write its folder `out_dir` (staged, then moved into place).
+/// 64-bit FNV-1a hash (stable across runs and platforms), used to key checkpoints.
+pub fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf29ce484222325;
+    for b in bytes {
+        h ^= *b as u64;
+        h = h.wrapping_mul(0x100000001b3);
+    }
+    h
+}
+
+/// Checkpoint files of a study: `<out>.checkpoint/<test>.bin`, keyed by config and specimen.
+#[derive(Debug)]
+pub struct Checkpoints {
+    dir: PathBuf,
+    key: u64,
+    resume: bool,
+}
+
+impl Checkpoints {
+    /// Checkpoints for results folder `out_dir`; `resume` makes [`Checkpoints::load`] look for them.
+    pub fn new(out_dir: &Path, cfg: &RunConfig, specimen: &Specimen, resume: bool) -> Self {
+        let mut bytes = serde_json::to_vec(cfg).unwrap_or_default();
+        for (x, r) in specimen
+            .spheres
+            .positions
+            .iter()
+            .zip(&specimen.spheres.radii)
+        {
+            for v in [x[0], x[1], x[2], *r] {
+                bytes.extend_from_slice(&v.to_bits().to_le_bytes());
+            }
+        }
+        let mut name = out_dir
+            .file_name()
+            .map(|n| n.to_os_string())
+            .unwrap_or_default();
+        name.push(".checkpoint");
+        Self {
+            dir: out_dir.with_file_name(name),
+            key: fnv1a(&bytes),
+            resume,
+        }
+    }
+
+    /// Folder holding the checkpoint files.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    fn file(&self, test: &str) -> PathBuf {
+        self.dir.join(format!("{test}.bin"))
+    }
+
+    /// Save one test's state (atomically).
+    pub fn save(&self, test: &str, run: &TestRun) -> Result<()> {
+        std::fs::create_dir_all(&self.dir).map_err(|e| Error::Io {
+            path: self.dir.display().to_string(),
+            source: e,
+        })?;
+        write_atomic(&self.file(test), &run.checkpoint(self.key)?)
+    }
+
+    /// The saved state of `test`, when resuming and one exists.
+    pub fn load(&self, test: &str, threads: usize) -> Result<Option<TestRun>> {
+        let f = self.file(test);
+        if !self.resume || !f.exists() {
+            return Ok(None);
+        }
+        let bytes = std::fs::read(&f).map_err(|e| Error::Io {
+            path: f.display().to_string(),
+            source: e,
+        })?;
+        TestRun::restore(&bytes, self.key, threads)
+            .map(Some)
+            .map_err(|e| Error::Setup(format!("{}: {e}", f.display())))
+    }
+
+    /// Remove all checkpoints (after the study completed).
+    pub fn clear(&self) -> Result<()> {
+        if self.dir.exists() {
+            std::fs::remove_dir_all(&self.dir).map_err(|e| Error::Io {
+                path: self.dir.display().to_string(),
+                source: e,
+            })?;
+        }
+        Ok(())
+    }
+}
+
+/// Run a study and write its folder `out_dir` (staged, then moved into place). With `resume`,
+/// tests continue from the checkpoints of an interrupted run of the same config.
 pub fn run_study(
     cfg: &RunConfig,
     out_dir: &Path,
     overwrite: bool,
+    resume: bool,
     quiet: bool,
 ) -> Result<StudyResult> {
     let t0 = Instant::now();
@@ -454,6 +571,7 @@ pub fn run_study(
     }
     let specimen = prepare_specimen(cfg, &material, &engine)?;
     specimen.write(&staged.path().join("specimen"))?;
+    let ckpt = Checkpoints::new(out_dir, cfg, &specimen, resume);
     if !quiet {
         eprintln!(
             "specimen: {} particles, {} bonds, porosity {:.3}; running {} test(s), {} at a time",
@@ -504,6 +622,7 @@ pub fn run_study(
                         let dir = staged.path().join(test_dir_name(cfg.test.kind, sigmas[k]));
                         let r = run_one(
                             &specimen, &material, &eng_test, cfg, sigmas[k], &dir, &progress, k,
+                            &ckpt,
                         );
                         let failed = r.is_err();
                         results.lock().unwrap()[k] = Some(r);
@@ -576,6 +695,7 @@ pub fn run_study(
     let report = format_report(&summary);
     write_atomic(&staged.path().join("report.txt"), report.as_bytes())?;
     let out_dir = staged.commit()?;
+    ckpt.clear()?;
     Ok(StudyResult { summary, out_dir })
 }
 

@@ -12,10 +12,11 @@
 //! division by geometry.
 
 use crate::config::Material;
+use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
 /// Stiffness and friction of one linear contact.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ContactParams {
     /// Normal stiffness [N/m].
     pub kn: f64,
@@ -49,7 +50,7 @@ pub fn wall_contact(mat: &Material, r: f64) -> ContactParams {
 }
 
 /// Constants of one parallel bond, precomputed at installation.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct BondParams {
     /// Bond radius R̄ [m].
     pub radius: f64,

@@ -6,9 +6,10 @@ use super::PairForce;
 use super::adjacency::Adjacency;
 use super::assign::BondParams;
 use super::laws::{BondState, BreakMode};
+use serde::{Deserialize, Serialize};
 
 /// One intact bond.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Bond {
     /// Stable bond id (index at installation), used in crack records and for seeding.
     pub id: u32,
@@ -49,6 +50,23 @@ impl BondStore {
         let mut s = Self {
             installed: bonds.len(),
             bonds,
+            ..Default::default()
+        };
+        s.reindex(n_particles);
+        s
+    }
+
+    /// Store restored from a checkpoint (broken bonds awaiting compaction included).
+    pub fn restore(
+        bonds: Vec<Bond>,
+        installed: usize,
+        needs_compaction: bool,
+        n_particles: usize,
+    ) -> Self {
+        let mut s = Self {
+            installed,
+            bonds,
+            needs_compaction,
             ..Default::default()
         };
         s.reindex(n_particles);

@@ -6,9 +6,10 @@
 use super::PairForce;
 use super::adjacency::Adjacency;
 use super::laws::ContactState;
+use serde::{Deserialize, Serialize};
 
 /// One candidate pair and its contact history.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ContactSlot {
     /// Lower particle index.
     pub i: u32,
@@ -51,6 +52,16 @@ impl ContactStore {
         self.forces.clear();
         self.forces.resize(self.slots.len(), PairForce::default());
         self.adjacency = Adjacency::build(n_particles, self.slots.iter().map(|s| (s.i, s.j)));
+    }
+
+    /// Store with exactly these slots (a restored checkpoint), incidence rebuilt.
+    pub fn from_slots(slots: Vec<ContactSlot>, n_particles: usize) -> Self {
+        let adjacency = Adjacency::build(n_particles, slots.iter().map(|s| (s.i, s.j)));
+        Self {
+            forces: vec![PairForce::default(); slots.len()],
+            slots,
+            adjacency,
+        }
     }
 
     /// Number of pairs currently touching.

@@ -6,6 +6,7 @@
 //! 1/m, 1/I only when density scaling is on (see [`crate::engine::timestep`]).
 
 use super::V3;
+use serde::{Deserialize, Serialize};
 
 /// Bit flag: translational velocity is prescribed (forces do not change it).
 pub const FIX_VELOCITY: u8 = 1;
@@ -13,7 +14,7 @@ pub const FIX_VELOCITY: u8 = 1;
 pub const FIX_SPIN: u8 = 2;
 
 /// All particle state, indexed by particle id (0..n).
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct Particles {
     /// Centre position [m].
     pub position: Vec<V3>,

@@ -29,14 +29,14 @@ use super::{PairForce, V3};
 use crate::config::{EngineParams, Material};
 use crate::error::{Error, Result};
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 use std::time::Instant;
 
 const MIN_CHUNK: usize = 256;
 
 /// Wall-clock seconds spent in each pipeline stage, summed over steps.
-#[derive(Debug, Clone, Copy, Default, Serialize)]
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
 pub struct StageTimers {
     /// Neighbour search and store rebuilds.
     pub neighbor_search_s: f64,
@@ -57,7 +57,7 @@ pub struct StageTimers {
 }
 
 /// One bond break ("crack"), as recorded at the step it happened.
-#[derive(Debug, Clone, Copy, Serialize)]
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
 pub struct BondBreak {
     /// Step number.
     pub step: u64,
@@ -337,6 +337,30 @@ pub struct Simulation {
     pool: Arc<rayon::ThreadPool>,
 }
 
+/// Everything needed to continue a simulation bit-identically (a checkpoint). Scratch buffers and
+/// per-particle incidence lists are rebuilt on restore.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct SimulationState {
+    material: Material,
+    params: EngineParams,
+    particles: Particles,
+    contact_slots: Vec<super::contacts::ContactSlot>,
+    bonds: Vec<Bond>,
+    bonds_installed: usize,
+    bonds_need_compaction: bool,
+    walls: Vec<Wall>,
+    contact_law: ContactLaw,
+    dt: f64,
+    time: f64,
+    step_count: u64,
+    breaks: Vec<BondBreak>,
+    timers: StageTimers,
+    critical_dt: f64,
+    max_mass_scale: f64,
+    pos_at_build: Vec<V3>,
+    skin: f64,
+}
+
 #[derive(Clone, Copy)]
 struct IntegrateStats {
     max_disp2: f64,
@@ -345,6 +369,67 @@ struct IntegrateStats {
 }
 
 impl Simulation {
+    /// Capture the full state (see [`SimulationState`]).
+    pub fn save_state(&self) -> SimulationState {
+        SimulationState {
+            material: self.material,
+            params: self.params,
+            particles: self.particles.clone(),
+            contact_slots: self.contacts.slots.clone(),
+            bonds: self.bonds.bonds.clone(),
+            bonds_installed: self.bonds.installed,
+            bonds_need_compaction: self.bonds.needs_compaction,
+            walls: self.walls.clone(),
+            contact_law: self.contact_law,
+            dt: self.dt,
+            time: self.time,
+            step_count: self.step_count,
+            breaks: self.breaks.clone(),
+            timers: self.timers,
+            critical_dt: self.critical_dt,
+            max_mass_scale: self.max_mass_scale,
+            pos_at_build: self.pos_at_build.clone(),
+            skin: self.skin,
+        }
+    }
+
+    /// Continue from a saved state with `threads` worker threads (results do not depend on it).
+    pub fn from_state(s: SimulationState, threads: usize) -> Result<Self> {
+        let n = s.particles.len();
+        if s.pos_at_build.len() != n {
+            return Err(Error::Setup(
+                "checkpoint is inconsistent (particle arrays differ in length)".into(),
+            ));
+        }
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads.max(1))
+            .build()
+            .map_err(|e| Error::Setup(format!("cannot start {threads} threads: {e}")))?;
+        let mut params = s.params;
+        params.threads = threads.max(1);
+        Ok(Self {
+            material: s.material,
+            params,
+            contacts: ContactStore::from_slots(s.contact_slots, n),
+            bonds: BondStore::restore(s.bonds, s.bonds_installed, s.bonds_need_compaction, n),
+            particles: s.particles,
+            walls: s.walls,
+            contact_law: s.contact_law,
+            dt: s.dt,
+            time: s.time,
+            step_count: s.step_count,
+            breaks: s.breaks,
+            timers: s.timers,
+            critical_dt: s.critical_dt,
+            max_mass_scale: s.max_mass_scale,
+            grid: NeighborGrid::default(),
+            pairs_scratch: Vec::new(),
+            pos_at_build: s.pos_at_build,
+            skin: s.skin,
+            pool: Arc::new(pool),
+        })
+    }
+
     /// Verlet skin [m].
     pub fn skin(&self) -> f64 {
         self.skin

@@ -21,10 +21,10 @@
 
 use super::V3;
 use super::laws::ContactState;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Shape and position of a wall.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum WallShape {
     /// Infinite plane through `point` with unit `normal` pointing into the specimen.
     Plane {
@@ -45,7 +45,7 @@ pub enum WallShape {
 }
 
 /// How a wall moves.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum WallMotion {
     /// At rest.
     Fixed,
@@ -64,7 +64,7 @@ pub enum WallMotion {
 }
 
 /// How the loaded area of a wall (for its stress) is obtained.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum WallArea {
     /// A fixed area [m²].
     Fixed(f64),
@@ -80,7 +80,7 @@ pub enum WallArea {
 }
 
 /// One wall contact candidate with its history.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct WallSlot {
     /// Particle index.
     pub particle: u32,
@@ -89,7 +89,7 @@ pub struct WallSlot {
 }
 
 /// A wall with its motion, candidates and measured load.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Wall {
     /// Name used in outputs ("bottom", "top", "sleeve").
     pub name: String,

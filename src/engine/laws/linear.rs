@@ -12,9 +12,10 @@
 use crate::engine::assign::ContactParams;
 use crate::engine::geom::{FrameRotation, PairGeom, rotate_with_pair};
 use crate::engine::{PairForce, V3};
+use serde::{Deserialize, Serialize};
 
 /// History of one contact (also used for particle–wall contacts).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct ContactState {
     /// Shear force on j [N], in the contact plane.
     pub shear_force: V3,

@@ -23,7 +23,7 @@ pub use parallel_bond::{BondState, BreakMode};
 
 /// The particle–particle (and particle–wall) contact law in use.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(rename_all = "snake_case")]
 pub enum ContactLaw {
     /// PFC `linear`: kn = πr²E*/L, ks = kn/κ*, Coulomb friction.
     #[default]

@@ -18,10 +18,10 @@
 use crate::engine::assign::BondParams;
 use crate::engine::geom::{FrameRotation, PairGeom, rotate_with_pair};
 use crate::engine::{PairForce, V3};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// How a bond failed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum BreakMode {
     /// σ̄ reached σ̄c.
@@ -31,7 +31,7 @@ pub enum BreakMode {
 }
 
 /// Force/moment history of one bond.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct BondState {
     /// F̄n [N], tension positive.
     pub normal_force: f64,

@@ -1,0 +1,265 @@
+//! The lab-test protocols on reduced specimens: servo confinement during loading, loading-rate
+//! independence of the modulus, thread-count and save/reload invariance, checkpoint/resume, UCS,
+//! and bad input.
+
+use rockdem::config::{EngineConfig, EngineParams, Material, MaterialConfig};
+use rockdem::genesis::{Specimen, SpecimenConfig, generate};
+use rockdem::protocol::{TestConfig, TestKind, TestRun};
+use rockdem::run::{RunConfig, run_study};
+use std::sync::OnceLock;
+
+fn material() -> Material {
+    MaterialConfig::default().validate().unwrap()
+}
+
+fn engine(threads: usize) -> EngineParams {
+    EngineConfig {
+        threads,
+        ..Default::default()
+    }
+    .validate()
+    .unwrap()
+}
+
+/// A reduced GPM specimen (scale 0.35: ≈ 9 × 18 mm, ~300 particles), generated once per binary.
+fn specimen() -> &'static Specimen {
+    static S: OnceLock<Specimen> = OnceLock::new();
+    S.get_or_init(|| {
+        let cfg = SpecimenConfig {
+            scale: 0.35,
+            seed: 5,
+            ..Default::default()
+        };
+        generate(&cfg, &material(), &engine(2)).unwrap()
+    })
+}
+
+fn test_config(rate: f64, max_strain: f64) -> TestConfig {
+    TestConfig {
+        axial_strain_rate_per_s: rate,
+        max_axial_strain: max_strain,
+        record_every_strain: max_strain / 50.0,
+        ..Default::default()
+    }
+}
+
+fn run_to_end(run: &mut TestRun) {
+    while !run.is_done() {
+        run.advance(10_000).unwrap();
+    }
+}
+
+#[test]
+fn servo_holds_sigma3_within_two_percent_during_triaxial_loading() {
+    let mut run = TestRun::new(
+        specimen(),
+        &material(),
+        &engine(2),
+        &test_config(2.0, 0.006),
+        3.0,
+    )
+    .unwrap();
+    run_to_end(&mut run);
+    assert!(run.curve.len() > 40);
+    let worst = run
+        .curve
+        .iter()
+        .map(|c| (c.confining_stress_mpa - 3.0).abs() / 3.0)
+        .fold(0.0, f64::max);
+    // The servo corrects a relative error in ~1/α = 5 steps; at 2/s the sleeve stress moves by far
+    // less than 1 % per step, so a 2 % band is a real check of the control loop.
+    assert!(worst < 0.02, "σ3 strayed by {:.2} %", 100.0 * worst);
+    let last = run.curve.last().unwrap();
+    assert!(
+        last.deviatoric_stress_mpa > 1.0,
+        "the specimen must be loaded: q = {}",
+        last.deviatoric_stress_mpa
+    );
+}
+
+/// Secant modulus q/ε_a at 0.1 % axial strain (elastic range: few bonds broken), GPa.
+fn modulus_at_strain(rate: f64) -> f64 {
+    let mut run = TestRun::new(
+        specimen(),
+        &material(),
+        &engine(2),
+        &test_config(rate, 0.0012),
+        3.0,
+    )
+    .unwrap();
+    run_to_end(&mut run);
+    let c = run
+        .curve
+        .iter()
+        .find(|c| c.axial_strain >= 0.001)
+        .expect("reached 0.1 %");
+    c.deviatoric_stress_mpa / c.axial_strain / 1e3
+}
+
+#[test]
+fn elastic_modulus_does_not_depend_on_loading_rate_once_quasi_static() {
+    let e2 = modulus_at_strain(2.0);
+    let e1 = modulus_at_strain(1.0);
+    assert!(e1 > 0.1, "modulus {e1} GPa");
+    // Halving a quasi-static rate must not change the modulus by more than 2 %.
+    let rel = (e2 - e1).abs() / e1;
+    assert!(
+        rel < 0.02,
+        "E = {e1:.4} GPa at 1/s, {e2:.4} GPa at 2/s ({:.2} %)",
+        100.0 * rel
+    );
+}
+
+#[test]
+fn results_do_not_change_with_thread_count() {
+    let cfg = test_config(4.0, 0.004);
+    let mut a = TestRun::new(specimen(), &material(), &engine(1), &cfg, 6.0).unwrap();
+    let mut b = TestRun::new(specimen(), &material(), &engine(2), &cfg, 6.0).unwrap();
+    run_to_end(&mut a);
+    run_to_end(&mut b);
+    assert_eq!(a.curve, b.curve);
+    assert_eq!(a.sim.breaks.len(), b.sim.breaks.len());
+}
+
+#[test]
+fn saved_and_reloaded_specimen_reproduces_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    specimen().write(dir.path()).unwrap();
+    let back = Specimen::read(dir.path()).unwrap();
+    assert_eq!(back.spheres, specimen().spheres);
+    assert_eq!(back.bonds, specimen().bonds);
+    let cfg = test_config(4.0, 0.002);
+    let mut a = TestRun::new(specimen(), &material(), &engine(2), &cfg, 3.0).unwrap();
+    let mut b = TestRun::new(&back, &material(), &engine(2), &cfg, 3.0).unwrap();
+    run_to_end(&mut a);
+    run_to_end(&mut b);
+    assert_eq!(a.curve, b.curve);
+}
+
+#[test]
+fn checkpoint_and_resume_give_the_uninterrupted_result() {
+    let cfg = test_config(4.0, 0.004);
+    let mut whole = TestRun::new(specimen(), &material(), &engine(2), &cfg, 3.0).unwrap();
+    run_to_end(&mut whole);
+    let mut first = TestRun::new(specimen(), &material(), &engine(2), &cfg, 3.0).unwrap();
+    // Interrupt in the middle of axial loading (after consolidation).
+    let stop = whole.sim.step_count / 2;
+    first.advance(stop).unwrap();
+    assert!(first.load_start.is_some() && !first.is_done());
+    let bytes = first.checkpoint(42).unwrap();
+    drop(first);
+    assert!(
+        TestRun::restore(&bytes, 43, 1).is_err(),
+        "a checkpoint of another setup must be refused"
+    );
+    let mut resumed = TestRun::restore(&bytes, 42, 1).unwrap();
+    run_to_end(&mut resumed);
+    assert_eq!(resumed.curve, whole.curve);
+    assert_eq!(resumed.sim.step_count, whole.sim.step_count);
+    let bits = |r: &TestRun| -> Vec<u64> {
+        r.sim
+            .particles
+            .position
+            .iter()
+            .flat_map(|p| p.iter().map(|c| c.to_bits()).collect::<Vec<_>>())
+            .collect()
+    };
+    assert_eq!(bits(&resumed), bits(&whole));
+}
+
+#[test]
+fn ucs_runs_without_a_sleeve_and_reaches_a_peak() {
+    let cfg = TestConfig {
+        kind: TestKind::Ucs,
+        ..test_config(4.0, 0.02)
+    };
+    let mut run = TestRun::new(specimen(), &material(), &engine(2), &cfg, 0.0).unwrap();
+    assert_eq!(run.sim.walls.len(), 2, "UCS has no lateral boundary");
+    run_to_end(&mut run);
+    let p = rockdem::measure::curve_properties(&run.curve).unwrap();
+    assert!(
+        p.peak_deviatoric_stress_mpa > 0.5,
+        "UCS peak {} MPa",
+        p.peak_deviatoric_stress_mpa
+    );
+    assert!(run.curve.iter().all(|c| c.confining_stress_mpa == 0.0));
+    assert!(
+        p.peak_confirmed,
+        "a UCS test of a bonded specimen must fail within 2 % strain"
+    );
+}
+
+#[test]
+fn unknown_config_key_is_rejected_by_name() {
+    let err = RunConfig::from_toml(
+        "[test]\nconfining_mpa = [3.0]\nconfinig_pressure = 3\n",
+        "x.toml",
+    )
+    .unwrap_err();
+    let msg = err.to_string();
+    assert!(
+        msg.contains("confinig_pressure") && msg.contains("x.toml"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn unreachable_confinement_fails_clearly_and_leaves_no_partial_results() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("study");
+    let mut cfg = RunConfig {
+        specimen: SpecimenConfig {
+            scale: 0.3,
+            ..Default::default()
+        },
+        ..RunConfig::default()
+    };
+    cfg.test.confining_mpa = vec![3.0];
+    cfg.test.consolidation_max_steps = 300; // far too few to reach 3 MPa
+    let err = run_study(&cfg, &out, false, false, true)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("could not bring the specimen to 3.000 MPa"),
+        "{err}"
+    );
+    assert!(
+        err.contains("consolidation_max_steps"),
+        "the message must name the fix: {err}"
+    );
+    assert!(!out.exists(), "no results folder after a failed run");
+    let leftovers: Vec<_> = std::fs::read_dir(tmp.path()).unwrap().collect();
+    assert!(leftovers.is_empty(), "no partial files: {leftovers:?}");
+}
+
+#[test]
+fn unreadable_specimen_file_is_reported_with_its_path() {
+    let cfg = RunConfig {
+        specimen_path: Some("/nonexistent/specimen".into()),
+        ..RunConfig::default()
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let err = run_study(&cfg, &tmp.path().join("o"), false, false, true)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("/nonexistent/specimen"), "{err}");
+}
+
+#[test]
+fn out_of_range_protocol_values_name_the_field() {
+    let mut cfg = RunConfig::default();
+    cfg.test.confining_mpa = vec![3.0, -1.0];
+    let err = cfg.validate().unwrap_err().to_string();
+    assert!(
+        err.contains("test.confining_mpa") && err.contains("-1"),
+        "{err}"
+    );
+    let mut cfg = RunConfig::default();
+    cfg.test.axial_strain_rate_per_s = 0.0;
+    assert!(
+        cfg.validate()
+            .unwrap_err()
+            .to_string()
+            .contains("axial_strain_rate_per_s")
+    );
+}
