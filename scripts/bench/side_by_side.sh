@@ -69,7 +69,7 @@ work=$(mktemp -d "${TMPDIR:-/tmp}/rockdem-side-by-side.XXXXXX")
 if [[ $keep == 0 ]]; then trap 'rm -rf "$work"' EXIT; else echo "work folder: $work" >&2; fi
 cp "$anchors"/* "$work"/
 chmod -R u+w "$work"
-results="$work/results.tsv"   # case  engine  threads  us_per_particle_step  note
+results="$work/results.tsv"   # case  engine  threads  us_per_particle_step  dt_s  note
 : > "$results"
 
 median() { python3 -c 'import sys,statistics; v=sorted(float(x) for x in sys.argv[1:]); print(v[(len(v)-1)//2])' "$@"; }
@@ -90,7 +90,7 @@ r = json.load(open(sys.argv[1]))
 for run in r["runs"]:
     note = "coord %.2f, bonds/particle %.2f%s" % (run["coordination"], run["bonds_per_particle"],
                                                   "" if r["deterministic"] else ", NOT DETERMINISTIC")
-    print("%s\trockdem\t%d\t%.4f\t%s" % (sys.argv[2], run["threads"], run["us_per_particle_step"], note))
+    print("%s\trockdem\t%d\t%.4f\t%.4e\t%s" % (sys.argv[2], run["threads"], run["us_per_particle_step"], run["dt_s"], note))
 EOF
 done
 
@@ -106,12 +106,12 @@ if [[ $run_yade == 1 ]]; then
 import json, sys
 line = [l for l in open(sys.argv[1]) if l.startswith("RESULT ")][-1]
 r = json.loads(line[len("RESULT "):])
-print("%.6f %.2f" % (r["us_per_particle_step"], r["bonds_per_particle"]))' "$work/yade-$t-$k.log") \
+print("%.6f %.4e %.2f" % (r["us_per_particle_step"], r["dt"], r["bonds_per_particle"]))' "$work/yade-$t-$k.log") \
                 || fail "no RESULT line in $work/yade-$t-$k.log"
-            vals+=("${v%% *}")
-            bpp=${v##* }
+            read -r us dt bpp <<< "$v"
+            vals+=("$us")
         done
-        printf 'bonded\tyade-jcfpm\t%s\t%s\t%s\n' "$t" "$(median "${vals[@]}")" \
+        printf 'bonded\tyade-jcfpm\t%s\t%s\t%s\t%s\n' "$t" "$(median "${vals[@]}")" "$dt" \
             "bonded partners/particle $bpp (= 2 x bonds/particle)" >> "$results"
     done
 fi
@@ -146,11 +146,11 @@ cpp = float(rows[-1][4]) if rows else float("nan")
 print("%.6f %.2f" % (float(t) / (int(n) * int(atoms)) * 1e6, cpp))
 EOF
                 ) || fail "cannot read the timing in $work/$log"
-                vals+=("${v%% *}")
-                cpp=${v##* }
+                read -r us cpp <<< "$v"
+                vals+=("$us")
             done
-            name=liggghts-$variant
-            printf 'unbonded\t%s\t%s\t%s\t%s\n' "$name" "$t" "$(median "${vals[@]}")" \
+            dt=$(sed -n 's/^variable *dt *equal *\([0-9.eE+-]*\).*/\1/p' "$work/liggghts_triax.in")
+            printf 'unbonded\t%s\t%s\t%s\t%s\t%s\n' "liggghts-$variant" "$t" "$(median "${vals[@]}")" "${dt:-nan}" \
                 "coord $cpp (contact/atom)" >> "$results"
         done
     done
@@ -160,15 +160,20 @@ fi
 python3 - "$results" "$steps" "$repeats" <<'EOF'
 import sys
 rows = [l.rstrip("\n").split("\t") for l in open(sys.argv[1]) if l.strip()]
-ours = {(r[0], r[2]): float(r[3]) for r in rows if r[1] == "rockdem"}
+ours = {(r[0], r[2]): (float(r[3]), float(r[4])) for r in rows if r[1] == "rockdem"}
 print("side by side: %s timed steps, median of %s runs, us per particle-step (lower is faster)" % (sys.argv[2], sys.argv[3]))
-print("ratio = engine us / rockdem us for the same case and thread count (> 1: rockdem faster)")
+print("ratio = engine us / rockdem us for the same case and thread count (> 1: rockdem faster);")
+print("per sim. time = the same ratio for equal simulated time (us/particle-step / dt): the engines use different time steps")
 print()
-print("| case | engine | threads | us/particle-step | ratio vs rockdem | notes |")
-print("|---|---|---|---|---|---|")
-for case, engine, t, us, note in rows:
-    us = float(us)
+print("| case | engine | threads | us/particle-step | dt [s] | ratio vs rockdem | ratio per sim. time | notes |")
+print("|---|---|---|---|---|---|---|---|")
+for case, engine, t, us, dt, note in rows:
+    us, dt = float(us), float(dt)
     ref = ours.get((case, t))
-    ratio = "-" if engine == "rockdem" or ref is None else "%.2f" % (us / ref)
-    print("| %s | %s | %s | %.3f | %s | %s |" % (case, engine, t, us, ratio, note))
+    if engine == "rockdem" or ref is None:
+        ratio = per_time = "-"
+    else:
+        ratio = "%.2f" % (us / ref[0])
+        per_time = "%.2f" % ((us / dt) / (ref[0] / ref[1]))
+    print("| %s | %s | %s | %.3f | %.3e | %s | %s | %s |" % (case, engine, t, us, dt, ratio, per_time, note))
 EOF
