@@ -12,6 +12,7 @@ pub mod genesis;
 pub mod measure;
 pub mod output;
 pub mod protocol;
+pub mod reference;
 pub mod run;
 pub mod specimen;
 

@@ -699,12 +699,15 @@ pub fn run_study(
     Ok(StudyResult { summary, out_dir })
 }
 
-/// The paper's experimental triaxial results (§2.2): σ3 [MPa], peak q [MPa], E [GPa], ν.
-pub const PAPER_EXPERIMENT: [(f64, f64, f64, f64); 3] = [
-    (3.0, 22.39, 2.93, 0.234),
-    (6.0, 33.82, 4.73, 0.257),
-    (9.0, 46.14, 6.06, 0.209),
-];
+/// The paper's experiment at this σ3 (from `reference/paper.toml`): peak q [MPa], E [GPa], ν.
+pub fn paper_experiment(sigma3_mpa: f64) -> Option<(f64, f64, f64)> {
+    if (sigma3_mpa - sigma3_mpa.round()).abs() > 1e-9 {
+        return None;
+    }
+    let k = sigma3_mpa.round() as i64;
+    let v = |q: &str| crate::reference::value(&format!("exp.{q}.s3_{k}"));
+    Some((v("peak")?, v("youngs")?, v("poisson")?))
+}
 
 /// Plain-text lab report of a study, with the paper's experiment next to it where σ3 matches.
 pub fn format_report(s: &StudySummary) -> String {
@@ -742,10 +745,8 @@ pub fn format_report(s: &StudySummary) -> String {
         "wall s"
     );
     for t in &s.tests {
-        let paper = PAPER_EXPERIMENT
-            .iter()
-            .find(|p| (p.0 - t.confining_mpa).abs() < 1e-9)
-            .map(|p| format!("{:.2} MPa, {:.2} GPa, {:.3}", p.1, p.2, p.3))
+        let paper = paper_experiment(t.confining_mpa)
+            .map(|p| format!("{:.2} MPa, {:.2} GPa, {:.3}", p.0, p.1, p.2))
             .unwrap_or_default();
         let _ = writeln!(
             o,
