@@ -20,6 +20,9 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MaterialConfig {
+    /// Install parallel bonds (false: the same specimen as an unbonded granular material, e.g. to
+    /// compare with LIGGGHTS, which has no bond model).
+    pub bonded: bool,
     /// Particle (grain) density ρ [kg/m³]. Assumption: quartz, 2650.
     pub density_kg_m3: f64,
     /// Effective modulus E* of the linear contact [GPa]: kn = π r² E*/(R1+R2).
@@ -49,6 +52,7 @@ pub struct MaterialConfig {
 impl Default for MaterialConfig {
     fn default() -> Self {
         Self {
+            bonded: true,
             density_kg_m3: 2650.0,
             contact_modulus_gpa: 1.0,
             contact_stiffness_ratio: 0.2,
@@ -68,6 +72,8 @@ impl Default for MaterialConfig {
 /// Validated material, SI units throughout.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Material {
+    /// Parallel bonds installed.
+    pub bonded: bool,
     /// Density [kg/m³].
     pub density: f64,
     /// E* [Pa].
@@ -174,6 +180,7 @@ impl MaterialConfig {
         )?;
         let muw = check_range("wall_friction", self.wall_friction, 0.0, true, inf, false)?;
         Ok(Material {
+            bonded: self.bonded,
             density,
             contact_modulus: e * 1e9,
             contact_stiffness_ratio: kr,

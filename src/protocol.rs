@@ -350,7 +350,11 @@ impl TestRun {
             specimen.spheres.radii.clone(),
         )
         .walls(walls)
-        .bonds(specimen.bond_rule())
+        .bonds(if material.bonded {
+            specimen.bond_rule()
+        } else {
+            crate::engine::step::BondRule::None
+        })
         .build()?;
         Ok(Self {
             sim,
