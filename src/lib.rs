@@ -6,6 +6,8 @@
 
 pub mod bench;
 pub mod config;
+pub mod crossval;
+pub mod decks;
 pub mod engine;
 pub mod error;
 pub mod genesis;

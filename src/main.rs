@@ -43,6 +43,10 @@ enum Command {
     DefaultConfig,
     /// Time the engine on a specimen file: µs per particle-step and per-stage times.
     Bench(rockdem::bench::BenchArgs),
+    /// Write a YADE or LIGGGHTS input deck for a config and its specimen.
+    Deck(rockdem::decks::DeckArgs),
+    /// Run the same specimen in rockdem, YADE and LIGGGHTS and compare metric by metric.
+    Crossval(rockdem::crossval::CrossvalArgs),
 }
 
 fn main() -> Result<()> {
@@ -82,5 +86,7 @@ fn main() -> Result<()> {
             Ok(())
         }
         Command::Bench(args) => rockdem::bench::run(&args),
+        Command::Deck(args) => rockdem::decks::deck_command(&args),
+        Command::Crossval(args) => rockdem::crossval::run(&args),
     }
 }
