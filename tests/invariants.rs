@@ -149,6 +149,7 @@ fn rigid_rotation_carries_bond_forces_and_moments_unchanged() {
         for p in 0..2 {
             let xr = rot(t) * x0[p];
             sim.particles.position[p] = center + xr;
+            sim.request_rebuild();
             sim.particles.velocity[p] = (axis * omega).cross(&xr);
             sim.particles.angular_velocity[p] = axis * omega;
         }

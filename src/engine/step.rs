@@ -280,6 +280,7 @@ impl SimulationBuilder {
             grid,
             pairs_scratch: Vec::new(),
             pos_at_build: Vec::new(),
+            max_disp_since_build: 0.0,
             skin,
             pool: Arc::new(pool),
         };
@@ -333,6 +334,7 @@ pub struct Simulation {
     grid: NeighborGrid,
     pairs_scratch: Vec<(u32, u32)>,
     pos_at_build: Vec<V3>,
+    max_disp_since_build: f64,
     skin: f64,
     pool: Arc<rayon::ThreadPool>,
 }
@@ -358,6 +360,7 @@ pub struct SimulationState {
     critical_dt: f64,
     max_mass_scale: f64,
     pos_at_build: Vec<V3>,
+    max_disp_since_build: f64,
     skin: f64,
 }
 
@@ -389,6 +392,7 @@ impl Simulation {
             critical_dt: self.critical_dt,
             max_mass_scale: self.max_mass_scale,
             pos_at_build: self.pos_at_build.clone(),
+            max_disp_since_build: self.max_disp_since_build,
             skin: self.skin,
         }
     }
@@ -425,6 +429,7 @@ impl Simulation {
             grid: NeighborGrid::default(),
             pairs_scratch: Vec::new(),
             pos_at_build: s.pos_at_build,
+            max_disp_since_build: s.max_disp_since_build,
             skin: s.skin,
             pool: Arc::new(pool),
         })
@@ -474,6 +479,7 @@ impl Simulation {
         self.wall_stage();
         let t5 = Instant::now();
         let stats = self.integrate_stage();
+        self.max_disp_since_build = stats.max_disp2.sqrt();
         self.move_walls();
         let t6 = Instant::now();
         self.time += self.dt;
@@ -515,13 +521,15 @@ impl Simulation {
         }
     }
 
+    /// Force a neighbour-list rebuild before the next step. Call it after moving particles by hand
+    /// (the step pipeline tracks displacements only through its own integration).
+    pub fn request_rebuild(&mut self) {
+        self.max_disp_since_build = f64::INFINITY;
+    }
+
     fn needs_rebuild(&self) -> bool {
         let half = 0.5 * self.skin;
-        let mut max_d2: f64 = 0.0;
-        for (x, x0) in self.particles.position.iter().zip(&self.pos_at_build) {
-            max_d2 = max_d2.max((x - x0).norm_squared());
-        }
-        let max_d = max_d2.sqrt();
+        let max_d = self.max_disp_since_build;
         let wall_moved = self
             .walls
             .iter()
@@ -566,6 +574,7 @@ impl Simulation {
         self.pos_at_build.clear();
         self.pos_at_build
             .extend_from_slice(&self.particles.position);
+        self.max_disp_since_build = 0.0;
         self.timers.rebuilds += 1;
     }
 
