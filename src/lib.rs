@@ -17,5 +17,6 @@ pub mod protocol;
 pub mod reference;
 pub mod run;
 pub mod specimen;
+pub mod sweep;
 
 pub use error::{Error, Result};

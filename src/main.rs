@@ -41,6 +41,23 @@ enum Command {
     },
     /// Print the embedded default config (a starting point for your own).
     DefaultConfig,
+    /// Run a parameter sweep (a config with a `[sweep]` table), or with --jobs write it out as
+    /// independent job files plus a manifest for a cluster batch system.
+    Sweep {
+        /// Config with a `[sweep]` table.
+        config: PathBuf,
+        /// Write job files + manifest.json into this folder instead of running.
+        #[arg(long)]
+        jobs: Option<PathBuf>,
+        /// Output folder for a local run [default: results/<name>-sweep].
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Collect the results of a written-out sweep (its manifest.json) into one table.
+    Gather {
+        /// manifest.json written by `rockdem sweep --jobs`.
+        manifest: PathBuf,
+    },
     /// Time the engine on a specimen file: µs per particle-step and per-stage times.
     Bench(rockdem::bench::BenchArgs),
     /// Write a YADE or LIGGGHTS input deck for a config and its specimen.
@@ -81,6 +98,54 @@ fn main() -> Result<()> {
             }
             Ok(())
         }
+        Command::Sweep { config, jobs, out } => {
+            let text = std::fs::read_to_string(&config)
+                .with_context(|| format!("reading {}", config.display()))?;
+            let origin = config.display().to_string();
+            let (base, spec) = rockdem::sweep::parse(&text, &origin)?;
+            let list = rockdem::sweep::expand(&base, &spec, &origin)?;
+            match jobs {
+                Some(dir) => {
+                    let m = rockdem::sweep::write_jobs(&dir, &spec, &list)?;
+                    println!(
+                        "wrote {} job files and {}",
+                        m.jobs.len(),
+                        dir.join("manifest.json").display()
+                    );
+                    println!(
+                        "run each with: rockdem run {}/job_NNN.toml --out {}/results/job_NNN",
+                        dir.display(),
+                        dir.display()
+                    );
+                    println!(
+                        "then: rockdem gather {}",
+                        dir.join("manifest.json").display()
+                    );
+                }
+                None => {
+                    let name = list
+                        .first()
+                        .map(|j| j.config.name.clone())
+                        .unwrap_or_default();
+                    let dir = out
+                        .unwrap_or_else(|| PathBuf::from("results").join(format!("{name}-sweep")));
+                    let m = rockdem::sweep::write_jobs(&dir, &spec, &list)?;
+                    for (j, job) in m.jobs.iter().zip(&list) {
+                        eprintln!(
+                            "sweep {} = {} ({} of {})",
+                            spec.parameter,
+                            job.value,
+                            j.index + 1,
+                            list.len()
+                        );
+                        run_study(&job.config, &dir.join(&j.results), true, false, true)?;
+                    }
+                    print_gathered(&dir.join("manifest.json"))?;
+                }
+            }
+            Ok(())
+        }
+        Command::Gather { manifest } => print_gathered(&manifest),
         Command::DefaultConfig => {
             print!("{}", rockdem::run::DEFAULT_CONFIG);
             Ok(())
@@ -89,4 +154,38 @@ fn main() -> Result<()> {
         Command::Deck(args) => rockdem::decks::deck_command(&args),
         Command::Crossval(args) => rockdem::crossval::run(&args),
     }
+}
+
+fn print_gathered(manifest: &std::path::Path) -> Result<()> {
+    let (m, rows) = rockdem::sweep::gather(manifest)?;
+    println!(
+        "{:>12} {:>8} {:>12} {:>10} {:>9} {:>8} {:>8}",
+        m.sweep.parameter.rsplit('.').next().unwrap_or(""),
+        "σ3 MPa",
+        "q_peak MPa",
+        "ε_peak %",
+        "E50 GPa",
+        "ν",
+        "tens.fr"
+    );
+    for (value, summary) in rows {
+        match summary {
+            None => println!("{value:>12} (no results yet)"),
+            Some(s) => {
+                for t in s["tests"].as_array().into_iter().flatten() {
+                    let f = |k: &str| t[k].as_f64().unwrap_or(f64::NAN);
+                    println!(
+                        "{value:>12} {:>8.2} {:>12.2} {:>10.3} {:>9.2} {:>8.3} {:>8.3}",
+                        f("confining_mpa"),
+                        f("peak_deviatoric_stress_mpa"),
+                        100.0 * f("axial_strain_at_peak"),
+                        f("youngs_modulus_gpa"),
+                        f("poisson_ratio"),
+                        f("tensile_crack_fraction")
+                    );
+                }
+            }
+        }
+    }
+    Ok(())
 }
