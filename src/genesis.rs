@@ -8,31 +8,42 @@
 //!    drawn by *stratified inverse-CDF sampling* of the number distribution: the k-th radius is
 //!    F⁻¹((k + u_k)/N), u_k uniform in [0, 1) (ChaCha8 seeded by [`SpecimenConfig::seed`]). Each of
 //!    the N equal-probability strata gets exactly one radius, so the sample mean differs from the
-//!    PSD's number-mean by less than (r_max − r_min)/N (≤ 0.003 mm for 250 particles of the default
+//!    PSD's number-mean by less than (r_max − r_min)/N (0.0027 mm for 250 particles of the default
 //!    PSD), against σ/√N ≈ 0.01 mm for independent draws.
 //! 2. **Place.** Random sequential addition (largest first) of non-overlapping spheres at reduced
 //!    radii f₀·R inside the vessel, f₀ = min(0.9, (0.25/(1 − n₀))^⅓) (solid fraction 0.25 at f₀,
 //!    which random addition fills easily; f₀ ≈ 0.75 at n₀ = 0.40).
-//! 3. **Grow.** Radii are raised to f₀ + (1 − f₀)·k/K (K = [`GROWTH_STAGES`]) inside fixed walls
-//!    (planes z = 0 and z = H, a cylinder of radius D/2). Each stage rebuilds the [`Simulation`] with
-//!    the new radii, carrying positions and velocities over, and cycles until the mean unbalanced
-//!    force ratio is below [`EQUILIBRIUM_RATIO`] (at most [`STEPS_PER_STAGE`] steps), then the full
-//!    size assembly is cycled to the same ratio (at most [`RELAX_STEPS`]).
-//! 4. **Locked-in stress.** The three walls become stress servos ([`WallMotion::Servo`], platen area
-//!    π(D/2)², sleeve area πDH) with target σ₀ = [`SpecimenConfig::locked_in_stress_mpa`], and the
-//!    assembly is cycled until every wall stress is within [`STRESS_TOLERANCE`]·σ₀ of σ₀ and the
-//!    ratio is below [`EQUILIBRIUM_RATIO`], on two consecutive checks [`CHECK_EVERY`] steps apart
-//!    (at most [`SERVO_STEPS`] steps; the outcome is recorded in [`GenesisReport::converged`]).
-//!    A loose assembly (n₀ above the jamming porosity) is compacted by the walls; an over-dense one
-//!    (n₀ below it) pushes them out. Either way the final porosity is the jamming porosity of
-//!    frictionless spheres in this vessel at σ₀, which depends mostly on the PSD and on the
-//!    vessel-to-particle size ratio (wall layers are looser): n₀ fixes the particle count, not the
-//!    porosity. Full-size specimens come out close to 0.40; scale-0.4 ones ~0.02–0.04 looser.
+//! 3. **Grow** (frictionless, fixed walls: planes z = 0 and z = H, a cylinder of radius D/2). Radii
+//!    are raised to f₀ + (1 − f₀)·k/K, k = 1…K = [`GROWTH_STAGES`]. Each stage rebuilds the
+//!    [`Simulation`] with the new radii, carrying positions and velocities over, and cycles until the
+//!    largest overlap is below [`STAGE_OVERLAP_TOLERANCE`]·R̄ or the mean unbalanced force ratio is
+//!    below [`EQUILIBRIUM_RATIO`] (at most [`STEPS_PER_STAGE`] steps); the full-size assembly is then
+//!    cycled to the ratio (at most [`RELAX_STEPS`]).
+//! 4. **Compact, then lock in σ₀** with stress servos on all three walls ([`WallMotion::Servo`],
+//!    platen area π(D/2)², sleeve area πDH): first to the compaction stress σc = [`COMPACTION_STRESS_FACTOR`]·σ₀
+//!    (at most 1 % of E*), then down to σ₀ = [`SpecimenConfig::locked_in_stress_mpa`] in
+//!    [`LOCK_IN_RAMP_STAGES`] geometric steps σc·(σ₀/σc)^(k/K). The compaction and the last
+//!    unloading step cycle until every wall stress is within [`STRESS_TOLERANCE`] of its target and
+//!    the ratio is below [`EQUILIBRIUM_RATIO`] on two consecutive checks [`CHECK_EVERY`] steps apart
+//!    (the intermediate steps need the stresses only; step caps [`COMPACTION_STEPS`],
+//!    [`LOCK_IN_STEPS`]; outcome in [`GenesisReport::converged`]). The servo set points get
+//!    integral action ([`SERVO_INTEGRAL_GAIN`]): a frictionless packing creeps at low stress and a
+//!    purely proportional servo would lag the target by a steady few per cent.
+//!    *Why the detour through σc*: the relaxation time of a packing in time steps grows like
+//!    √(E*/σ) (E*/σ₀ = 10⁴ here), and frictionless packings near jamming relax slowly; compacting at
+//!    σc (E*/σc = 200) is several times faster, and unloading a jammed packing moves particles by a
+//!    fraction of the compaction overlaps (≲ 1 % of R). Unloading in steps rather than at once
+//!    halves the lock-in cost (less elastic energy released at a time). A loose assembly (n₀ above the jamming porosity) is compacted by the walls; an
+//!    over-dense one (n₀ below it) pushes them out. Either way the final porosity is the jamming
+//!    porosity of frictionless spheres in this vessel, set mostly by the PSD and by the
+//!    vessel-to-particle size ratio (wall layers are looser): **n₀ fixes the particle count, not the
+//!    porosity**. Measured with the default PSD: ≈ 0.38 at full size, 0.42–0.44 at scale 0.4.
 //! 5. **Floaters** (if [`SpecimenConfig::remove_floaters`]): particles with fewer than
 //!    [`SpecimenConfig::min_contacts_floater`] neighbours within the bond gap are removed, repeatedly
 //!    (removing one can make a neighbour a floater) until none is left, so every particle of the
 //!    specimen ends with at least that many bonds. Wall contacts are not counted (the walls of the
-//!    test protocols are not bonded). Floaters are mostly the small "rattlers" of the packing, so this
+//!    test protocols are not bonded). Floaters are mostly the small "rattlers" of the packing
+//!    (1.5 % of the particles of a full-size GPM, 0.2 % of an HPM, ~5 % at scale 0.4), so this
 //!    raises the mean radius slightly (reported).
 //! 6. **Recentre and bond.** The specimen is shifted so that its axis is x = y = 0 and it spans
 //!    z ∈ [0, H] with the final wall positions (recorded as [`Specimen::diameter_m`] and
@@ -41,16 +52,21 @@
 //!    of PFC `contact method bond gap` and of [`BondRule::GapTolerance`], evaluated on the final
 //!    coordinates, so both give the same set).
 //!
-//! # Genesis contact model
+//! # Genesis contact model and integration
 //! The material's contact modulus E* sets the normal stiffness kn = πr²E*/(R₁+R₂) (and the wall
-//! stiffness), as in PFC genesis. Friction (particle and wall) is zero, as P&C 2004 prescribe, so
-//! particles rearrange into a dense, isotropic packing. With μ = 0 the shear force of the linear law
-//! is identically zero whatever ks is, so ks only enters the critical time-step estimate; genesis
-//! therefore uses κ* = [`GENESIS_STIFFNESS_RATIO`] (ks ≈ 0) instead of the material's κ*, which would
-//! only shorten the time step (κ* = 0.2 means ks = 5kn, ~3.5× more steps) without changing any force.
-//! Local damping is [`GENESIS_DAMPING`] (PFC default), the time step automatic (critical estimate ×
-//! the caller's safety factor), no density scaling. Threads, Verlet skin and safety come from the
-//! caller's [`EngineParams`]; the result is bit-identical for any thread count.
+//! stiffness), as in PFC genesis, so the overlaps left at σ₀ are those the test protocols' contacts
+//! see (the locked-in stress survives the rebuild). Friction (particle and wall) is zero, as P&C
+//! 2004 prescribe, so particles rearrange into a dense, isotropic packing. With μ = 0 the shear
+//! force of the linear law is identically zero whatever ks is, so ks only enters the critical
+//! time-step estimate; genesis therefore uses κ* = [`GENESIS_STIFFNESS_RATIO`] (ks ≈ 0) instead of
+//! the material's κ*, which would only shorten the step (κ* = 0.2 means ks = 5kn, ~3.5× more steps)
+//! without changing any force. Local damping is [`GENESIS_DAMPING`] (PFC default). Growth uses the
+//! automatic step (critical estimate × the caller's safety factor); from stage 4 on, **density
+//! scaling** (PFC `timestep scale`; allowed because only the static end state is kept) runs at
+//! [`GENESIS_TIMESTEP_FACTOR`] × that step, masses raised where needed (recorded in
+//! [`GenesisReport::density_scaling`] and [`GenesisReport::max_mass_scale`]); it shortens genesis by
+//! ~1.4×. Threads, Verlet skin and safety come from the caller's [`EngineParams`]; the result is
+//! bit-identical for any thread count.
 //!
 //! Porosity is 1 − Σ(4/3)πR³ / (π(D/2)²H) with the final wall positions (overlaps, ~10⁻⁴ R at
 //! 0.1 MPa, are not subtracted).
@@ -73,28 +89,38 @@ pub const GROWTH_STAGES: usize = 10;
 pub const STEPS_PER_STAGE: u64 = 200;
 /// Step cap of the fixed-wall relaxation at full size.
 pub const RELAX_STEPS: u64 = 500;
-/// Step cap of the stress-servo (locked-in stress) phase.
-pub const SERVO_STEPS: u64 = 20_000;
-/// Step cap of one resting-wall equilibration within the servo phases.
-pub const HOLD_STEPS: u64 = 1_000;
+/// Step cap of the compaction to σc.
+pub const COMPACTION_STEPS: u64 = 12_000;
+/// Step cap of the locked-in stress phase (unloading from σc to σ₀ and equilibrium).
+pub const LOCK_IN_STEPS: u64 = 12_000;
+/// Unloading stages from σc to σ₀ (geometric), the last one with the equilibrium criterion.
+pub const LOCK_IN_RAMP_STAGES: u32 = 5;
 /// Steps between equilibrium checks.
 pub const CHECK_EVERY: u64 = 50;
-/// Mean unbalanced force ratio ([`Simulation::unbalanced_force_ratio`]) regarded as equilibrium [-].
-pub const EQUILIBRIUM_RATIO: f64 = 1e-2;
-/// Relative tolerance on each wall stress at the end of the servo phase [-].
+/// Mean unbalanced force ratio ([`Simulation::unbalanced_force_ratio`], the PFC "mechanical ratio
+/// average") regarded as static equilibrium [-]. 2·10⁻² rather than PFC's customary 10⁻² because
+/// frictionless packings at E*/σ₀ = 10⁴ creep towards it slowly (measured: 10⁻² costs ~2× the
+/// steps); at σ₀ = 0.1 MPa the residual forces are a few mN, ~3·10⁻⁴ of a bond's tensile strength
+/// with the default material.
+pub const EQUILIBRIUM_RATIO: f64 = 2e-2;
+/// Relative tolerance on each wall stress at the end of a servo phase [-].
 pub const STRESS_TOLERANCE: f64 = 0.05;
 /// Servo relaxation factor α (wall speed G·Δσ, G = α·A/(Σkn·Δt)) [-].
 pub const SERVO_RELAXATION: f64 = 0.2;
+/// Integral gain on the servo set points, per check [-] (see the servo phases in the module docs).
+pub const SERVO_INTEGRAL_GAIN: f64 = 0.5;
 /// Servo speed limit as a fraction of the mean radius per time step [-].
 pub const SERVO_MAX_SPEED_RADII_PER_STEP: f64 = 1e-3;
-/// Compaction stress before the locked-in stress, as a multiple of σ₀ (capped at 1 % of E*) [-].
-pub const COMPACTION_STRESS_FACTOR: f64 = 20.0;
-/// Growth stage ends when the largest overlap is below this fraction of the mean radius [-].
+/// Compaction stress σc as a multiple of σ₀ (capped at 1 % of E*, at least σ₀) [-].
+pub const COMPACTION_STRESS_FACTOR: f64 = 50.0;
+/// A growth stage ends when the largest overlap is below this fraction of the mean radius [-].
 pub const STAGE_OVERLAP_TOLERANCE: f64 = 0.01;
 /// Local damping during genesis [-] (PFC default 0.7).
 pub const GENESIS_DAMPING: f64 = 0.7;
 /// Contact stiffness ratio κ* = kn/ks used during genesis [-] (shear is inactive at μ = 0).
 pub const GENESIS_STIFFNESS_RATIO: f64 = 1e6;
+/// Density-scaled time step of stages 4 on, as a multiple of the automatic step after growth [-].
+pub const GENESIS_TIMESTEP_FACTOR: f64 = 2.0;
 /// Solid fraction of the random placement at reduced radii [-].
 const PLACEMENT_SOLID_FRACTION: f64 = 0.25;
 /// Largest particle count accepted.
@@ -143,7 +169,7 @@ impl Default for Psd {
     /// average radius. This is a sieve-style gradation of a quartz-sand printing powder, upscaled to
     /// that mean: radius bins on the ASTM E11 sieve series (diameters 1.00, 1.18, 1.40, 1.70, 2.00,
     /// 2.36 mm: sieves No. 18, 16, 14, 12, 10, 8), mass retained 5 / 15 / 36 / 31 / 13 %, a unimodal
-    /// gradation with d_max/d_min = 2.36 and uniformity coefficient d₆₀/d₁₀ ≈ 1.35, typical of a
+    /// gradation with d_max/d_min = 2.36 and uniformity coefficient d₆₀/d₁₀ ≈ 1.4 (by mass), typical of a
     /// narrowly graded foundry/printing sand. Its number-mean radius is 0.7500 mm (the paper's
     /// condition), number standard deviation 0.148 mm, mean sphere volume 1.98 mm³ (≈ 7,400
     /// particles in the 25 × 50 mm vessel at n₀ = 0.40). Real printing sands are finer
@@ -355,7 +381,8 @@ pub struct SpecimenConfig {
     pub hpm_radius_mm: f64,
     /// Target porosity n₀ [-], in [0.26, 0.70]: sets the particle count. Assumption: 0.40, the
     /// porosity of the speed-yardstick packing (solid fraction 0.60); the paper does not give one.
-    /// The porosity reached differs (see the module docs) and is reported.
+    /// The porosity reached is the packing's own (≈ 0.38 at full size, see the module docs) and is
+    /// reported in [`Specimen::porosity`].
     pub target_porosity: f64,
     /// Isotropic locked-in stress σ₀ applied by the servo walls at the end of genesis [MPa].
     /// Default 0.1 MPa (PFC practice: ~1 % of the UCS, low enough not to affect strength).
@@ -365,10 +392,11 @@ pub struct SpecimenConfig {
     /// Floater threshold [-] (PFC: fewer than 3 contacts). At most 12.
     pub min_contacts_floater: usize,
     /// Bond installation gap g [mm]: pairs with surface gap d − (R₁+R₂) ≤ g are bonded (PFC
-    /// `contact method bond gap`). Default 0.0375 mm = 0.05 × the mean radius: it bonds every
-    /// contact (overlap ~10⁻⁴ R at 0.1 MPa) plus the near-contacts a frictionless packing leaves
-    /// open by a hair, while staying far below the gap to second neighbours (~0.3 R); see the
-    /// genesis report for the resulting bonds per particle. At most the smallest radius.
+    /// `contact method bond gap`). Default 0.0375 mm = 0.05 × the mean radius (an assumption; the
+    /// paper gives none): every contact (overlap ~10⁻⁴ R at 0.1 MPa) plus the near-contacts a
+    /// frictionless packing leaves open by a hair, where a binder bridge would form. Measured on the
+    /// full-size GPM: 5.2 contacts per particle (g = 0) → 6.5 bonds per particle (g = 0.0375 mm),
+    /// 7.1 at 0.075 mm, 8.0 at 0.15 mm; HPM 5.4 → 6.7. At most the smallest radius.
     pub bond_gap_mm: f64,
     /// Random seed (placement and radii); same seed and config → bit-identical specimen.
     pub seed: u64,
@@ -527,18 +555,28 @@ pub struct GenesisReport {
     pub floaters_removed: usize,
     /// Number-mean radius of the drawn particles (before floater removal) [m].
     pub drawn_mean_radius_m: f64,
+    /// Number-mean radius of the final particles [m].
+    pub mean_radius_m: f64,
     /// Radius factor f₀ of the random placement [-].
     pub initial_radius_factor: f64,
     /// Steps of the growth stages.
     pub growth_steps: u64,
     /// Steps of the fixed-wall relaxation at full size.
     pub relax_steps: u64,
-    /// Steps of the stress-servo phase.
-    pub servo_steps: u64,
-    /// Last automatic time step [s].
+    /// Steps of the compaction to σc.
+    pub compaction_steps: u64,
+    /// Steps of the locked-in stress phase.
+    pub lock_in_steps: u64,
+    /// Compaction stress σc [Pa].
+    pub compaction_stress_pa: f64,
+    /// The compaction met its tolerances within its step cap.
+    pub compaction_converged: bool,
+    /// Time step of the servo phases [s].
     pub timestep_s: f64,
-    /// Density scaling was used (always false: genesis uses physical masses).
+    /// Density scaling was used in the servo phases (inertial masses raised; static state only).
     pub density_scaling: bool,
+    /// Largest inertial mass scale factor applied [-] (1 = none).
+    pub max_mass_scale: f64,
     /// Contact stiffness ratio κ* used during genesis [-] (shear inactive, μ = 0).
     pub genesis_contact_stiffness_ratio: f64,
     /// Local damping during genesis [-].
@@ -547,7 +585,8 @@ pub struct GenesisReport {
     pub wall_stress_pa: [f64; 3],
     /// Final mean unbalanced force ratio [-].
     pub unbalanced_force_ratio: f64,
-    /// True when the servo phase met its stress and equilibrium tolerances within its step cap.
+    /// True when the locked-in stress phase met its stress and equilibrium tolerances within its
+    /// step cap.
     pub converged: bool,
     /// Mean particle–particle contacts (overlapping pairs) per particle of the final specimen [-].
     pub contacts_per_particle: f64,
@@ -822,47 +861,39 @@ fn build(
     Ok(sim)
 }
 
+/// Rebuild `sim` with new radii and/or parameters, carrying positions, velocities and walls.
+fn rebuild(
+    sim: Simulation,
+    mat: Material,
+    params: EngineParams,
+    radii: Vec<f64>,
+) -> Result<Simulation> {
+    let Simulation {
+        particles, walls, ..
+    } = sim;
+    build(
+        mat,
+        params,
+        particles.position,
+        radii,
+        Some(particles.velocity),
+        walls,
+    )
+}
+
 /// Cycle `sim` until the unbalanced force ratio is ≤ `ratio` (checked every [`CHECK_EVERY`] steps,
 /// at least one check) or `cap` steps. Returns the steps taken.
 fn cycle_to_ratio(sim: &mut Simulation, ratio: f64, cap: u64) -> Result<u64> {
     let mut steps = 0;
     while steps < cap {
         let n = CHECK_EVERY.min(cap - steps);
-        advance(sim, n)?;
+        sim.run(n)?;
         steps += n;
-        quench(sim);
-        trace(sim, "relax");
         if sim.unbalanced_force_ratio() <= ratio {
             break;
         }
     }
     Ok(steps)
-}
-
-fn trace(sim: &Simulation, tag: &str) {
-    if std::env::var("GTRACE").is_err() {
-        return;
-    }
-    let w: Vec<String> = sim
-        .walls
-        .iter()
-        .map(|w| format!("{:.0}", w.stress()))
-        .collect();
-    eprintln!(
-        "{tag} step {} ratio {:.4} ke {:.3e} touching {} walls {:?} r {:?}",
-        sim.step_count,
-        sim.unbalanced_force_ratio(),
-        sim.kinetic_energy(),
-        sim.contacts.touching(),
-        w,
-        sim.walls
-            .iter()
-            .map(|w| match w.shape {
-                WallShape::Plane { point, .. } => point[2],
-                WallShape::Cylinder { radius, .. } => radius,
-            })
-            .collect::<Vec<_>>()
-    );
 }
 
 /// Growth-stage cycling: until the largest particle–particle overlap is below
@@ -872,10 +903,8 @@ fn cycle_stage(sim: &mut Simulation, mean_radius: f64, cap: u64) -> Result<u64> 
     let mut steps = 0;
     while steps < cap {
         let n = CHECK_EVERY.min(cap - steps);
-        advance(sim, n)?;
+        sim.run(n)?;
         steps += n;
-        quench(sim);
-        trace(sim, "grow");
         if max_overlap(sim) <= STAGE_OVERLAP_TOLERANCE * mean_radius
             || sim.unbalanced_force_ratio() <= EQUILIBRIUM_RATIO
         {
@@ -883,62 +912,6 @@ fn cycle_stage(sim: &mut Simulation, mean_radius: f64, cap: u64) -> Result<u64> 
         }
     }
     Ok(steps)
-}
-
-/// Set every particle velocity and spin to zero (kinetic-energy quench, if enabled).
-/// Advance `n` steps; with global quench, velocities are zeroed whenever the power ΣF·v < 0.
-fn advance(sim: &mut Simulation, n: u64) -> Result<()> {
-    let mode = std::env::var("FIRE").unwrap_or_default();
-    if mode.is_empty() {
-        return sim.run(n);
-    }
-    let mix = mode == "mix";
-    thread_local! { static ALPHA: std::cell::Cell<(f64, u64)> = const { std::cell::Cell::new((0.1, 0)) }; }
-    for _ in 0..n {
-        sim.step()?;
-        let p = &mut sim.particles;
-        let mut power = 0.0;
-        let mut v2 = 0.0;
-        let mut a2 = 0.0;
-        for k in 0..p.len() {
-            let a = p.force[k] * p.inv_mass[k];
-            power += p.force[k].dot(&p.velocity[k]);
-            v2 += p.velocity[k].norm_squared();
-            a2 += a.norm_squared();
-        }
-        let (mut alpha, mut npos) = ALPHA.with(|c| c.get());
-        if power <= 0.0 {
-            for v in &mut p.velocity {
-                *v = V3::zeros();
-            }
-            alpha = 0.1;
-            npos = 0;
-        } else if mix && a2 > 0.0 {
-            let scale = alpha * (v2 / a2).sqrt();
-            for k in 0..p.len() {
-                let a = p.force[k] * p.inv_mass[k];
-                p.velocity[k] = p.velocity[k] * (1.0 - alpha) + a * scale;
-            }
-            npos += 1;
-            if npos > 5 {
-                alpha *= 0.99;
-            }
-        }
-        ALPHA.with(|c| c.set((alpha, npos)));
-    }
-    Ok(())
-}
-
-fn quench(sim: &mut Simulation) {
-    if std::env::var("QUENCH").is_err() {
-        return;
-    }
-    for v in &mut sim.particles.velocity {
-        *v = V3::zeros();
-    }
-    for w in &mut sim.particles.angular_velocity {
-        *w = V3::zeros();
-    }
 }
 
 /// Largest particle–particle overlap [m].
@@ -954,53 +927,58 @@ fn max_overlap(sim: &Simulation) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// Bring every wall stress within [`STRESS_TOLERANCE`] of `target` [Pa] and the packing to
-/// equilibrium, at most `cap` steps. Alternates two modes: stress servos on all walls until every
-/// wall stress is within tolerance on two consecutive checks; then walls at rest while cycling to
-/// the ratio [`EQUILIBRIUM_RATIO`] (at most [`HOLD_STEPS`]); done if the stresses are still within
-/// tolerance, otherwise back to the servo. (Resting walls let the packing settle without the servo's
-/// corrections feeding it motion.) Returns (steps, converged); walls are left at rest.
-fn servo_to(sim: &mut Simulation, target: f64, vmax: f64, cap: u64) -> Result<(u64, bool)> {
-    let servo = WallMotion::Servo {
-        target_stress_pa: target,
-        relaxation: SERVO_RELAXATION,
-        max_speed_m_s: vmax,
-    };
-    let stress_ok = |sim: &Simulation| {
-        sim.walls
-            .iter()
-            .all(|w| (w.stress() - target).abs() <= STRESS_TOLERANCE * target)
-    };
-    let set_motion = |sim: &mut Simulation, m: WallMotion| {
-        for w in &mut sim.walls {
-            w.motion = m;
-            w.speed = 0.0;
-        }
-    };
+/// Bring every wall stress within [`STRESS_TOLERANCE`] of `target` [Pa] and, if `equilibrium`,
+/// the packing to equilibrium (ratio ≤ [`EQUILIBRIUM_RATIO`]), both on two consecutive checks
+/// [`CHECK_EVERY`] steps apart, at most `cap` steps. Each wall runs a stress servo whose set point
+/// gets integral action from this loop: every check, set point += [`SERVO_INTEGRAL_GAIN`]·(target −
+/// measured) (kept within [0.5, 2]·target). A frictionless packing creeps (compacts slowly) at low
+/// stress, and the proportional servo then lags the target by a steady few per cent; the integral
+/// term removes that lag. Returns (steps, converged); walls are left at rest.
+fn servo_to(
+    sim: &mut Simulation,
+    target: f64,
+    vmax: f64,
+    cap: u64,
+    equilibrium: bool,
+) -> Result<(u64, bool)> {
+    let mut set_points = vec![target; sim.walls.len()];
     let mut steps = 0;
+    let mut good = 0;
     let mut converged = false;
-    'outer: while steps < cap {
-        set_motion(sim, servo);
-        let mut good = 0;
-        while good < 2 {
-            if steps >= cap {
-                break 'outer;
-            }
-            advance(sim, CHECK_EVERY)?;
-            steps += CHECK_EVERY;
-            quench(sim);
-            trace(sim, "servo");
-            good = if stress_ok(sim) { good + 1 } else { 0 };
+    while steps < cap {
+        for (w, &t) in sim.walls.iter_mut().zip(&set_points) {
+            w.motion = WallMotion::Servo {
+                target_stress_pa: t,
+                relaxation: SERVO_RELAXATION,
+                max_speed_m_s: vmax,
+            };
         }
-        set_motion(sim, WallMotion::Fixed);
-        let hold = HOLD_STEPS.min(cap.saturating_sub(steps)).max(CHECK_EVERY);
-        steps += cycle_to_ratio(sim, EQUILIBRIUM_RATIO, hold)?;
-        if stress_ok(sim) && sim.unbalanced_force_ratio() <= EQUILIBRIUM_RATIO {
+        sim.run(CHECK_EVERY)?;
+        steps += CHECK_EVERY;
+        let stress_ok = sim
+            .walls
+            .iter()
+            .all(|w| (w.stress() - target).abs() <= STRESS_TOLERANCE * target);
+        good = if stress_ok && (!equilibrium || sim.unbalanced_force_ratio() <= EQUILIBRIUM_RATIO) {
+            good + 1
+        } else {
+            0
+        };
+        if good >= 2 {
             converged = true;
             break;
         }
+        for (t, w) in set_points.iter_mut().zip(&sim.walls) {
+            if w.contacts > 0 {
+                *t = (*t + SERVO_INTEGRAL_GAIN * (target - w.stress()))
+                    .clamp(0.5 * target, 2.0 * target);
+            }
+        }
     }
-    set_motion(sim, WallMotion::Fixed);
+    for w in &mut sim.walls {
+        w.motion = WallMotion::Fixed;
+        w.speed = 0.0;
+    }
     Ok((steps, converged))
 }
 
@@ -1013,6 +991,14 @@ fn gap_pairs(pos: &[V3], radii: &[f64], gap: f64) -> Vec<(u32, u32)> {
         (pos[j] - pos[i]).norm() - radii[i] - radii[j] <= gap
     });
     pairs
+}
+
+/// Plane position along z of wall `k` [m].
+fn plane_z(w: &Wall) -> f64 {
+    match w.shape {
+        WallShape::Plane { point, .. } => point[2],
+        WallShape::Cylinder { .. } => unreachable!("walls 0 and 1 are the platens"),
+    }
 }
 
 /// Generate a specimen (see the module docs for the procedure). `material` supplies the contact
@@ -1073,65 +1059,66 @@ pub fn generate(
         ..*engine
     };
 
-    // Growth inside fixed walls.
+    // 3. Growth inside fixed walls, then relaxation at full size.
     let mut sim = build(mat, params, pos, scaled(f0), None, vessel_walls(rc, h))?;
     let mut growth_steps = 0;
     for k in 1..=GROWTH_STAGES {
-        let f = f0 + (1.0 - f0) * k as f64 / GROWTH_STAGES as f64;
-        let f = if k == GROWTH_STAGES { 1.0 } else { f };
-        let pos = std::mem::take(&mut sim.particles.position);
-        let vel = std::mem::take(&mut sim.particles.velocity);
-        let walls = std::mem::take(&mut sim.walls);
-        sim = build(mat, params, pos, scaled(f), Some(vel), walls)?;
+        let f = if k == GROWTH_STAGES {
+            1.0
+        } else {
+            f0 + (1.0 - f0) * k as f64 / GROWTH_STAGES as f64
+        };
+        sim = rebuild(sim, mat, params, scaled(f))?;
         growth_steps += cycle_stage(&mut sim, drawn_mean, STEPS_PER_STAGE)?;
     }
     let relax_steps = cycle_to_ratio(&mut sim, EQUILIBRIUM_RATIO, RELAX_STEPS)?;
 
-    // Compaction at COMPACTION_STRESS_FACTOR·σ0, then the locked-in stress σ0, with stress servos
-    // on all three walls.
+    // 4. Density-scaled servo phases: compaction at σc, then the locked-in stress σ0.
+    let scaled_params = EngineParams {
+        timestep: Some(GENESIS_TIMESTEP_FACTOR * sim.dt),
+        density_scaling: true,
+        ..params
+    };
+    let mut sim = rebuild(sim, mat, scaled_params, radii.clone())?;
     let s0 = cfg.locked_in_stress_mpa * 1e6;
-    let cf: f64 = std::env::var("CF")
-        .map(|v| v.parse().unwrap())
-        .unwrap_or(COMPACTION_STRESS_FACTOR);
-    let sc = (cf * s0).min(0.01 * material.contact_modulus).max(s0);
+    let sc = (COMPACTION_STRESS_FACTOR * s0)
+        .min(0.01 * material.contact_modulus)
+        .max(s0);
     let vmax = SERVO_MAX_SPEED_RADII_PER_STEP * drawn_mean / sim.dt;
-    let (compaction_steps, _) = if sc > s0 {
-        servo_to(&mut sim, sc, vmax, SERVO_STEPS)?
+    let (compaction_steps, compaction_converged) = if sc > s0 {
+        servo_to(&mut sim, sc, vmax, COMPACTION_STEPS, true)?
     } else {
         (0, true)
     };
-    if std::env::var("GSUM").is_ok() {
-        eprintln!("compaction {compaction_steps}");
+    // Unloading in geometric steps σc·(σ0/σc)^(k/K), stress only, then σ0 with equilibrium.
+    let mut lock_in_steps = 0;
+    for k in 1..LOCK_IN_RAMP_STAGES {
+        let t = sc * (s0 / sc).powf(k as f64 / LOCK_IN_RAMP_STAGES as f64);
+        let left = LOCK_IN_STEPS.saturating_sub(lock_in_steps);
+        lock_in_steps += servo_to(&mut sim, t, vmax, left, false)?.0;
     }
-    if let Ok(d) = std::env::var("DAMP") {
-        sim.params.local_damping = d.parse().unwrap();
-    }
-    let (servo_steps, converged) = servo_to(&mut sim, s0, vmax, SERVO_STEPS)?;
-    let servo_steps = servo_steps + compaction_steps;
+    let left = LOCK_IN_STEPS.saturating_sub(lock_in_steps);
+    let (last_steps, converged) = servo_to(&mut sim, s0, vmax, left, true)?;
+    lock_in_steps += last_steps;
     let wall_stress_pa = [
         sim.walls[0].stress(),
         sim.walls[1].stress(),
         sim.walls[2].stress(),
     ];
     let unbalanced = sim.unbalanced_force_ratio();
-    let z_bottom = match sim.walls[0].shape {
-        WallShape::Plane { point, .. } => point[2],
-        _ => unreachable!("wall 0 is the bottom plane"),
-    };
-    let z_top = match sim.walls[1].shape {
-        WallShape::Plane { point, .. } => point[2],
-        _ => unreachable!("wall 1 is the top plane"),
-    };
+    let z_bottom = plane_z(&sim.walls[0]);
+    let z_top = plane_z(&sim.walls[1]);
     let r_final = match sim.walls[2].shape {
         WallShape::Cylinder { radius, .. } => radius,
-        _ => unreachable!("wall 2 is the sleeve"),
+        WallShape::Plane { .. } => unreachable!("wall 2 is the sleeve"),
     };
     let dt = sim.dt;
-    let mut pos = std::mem::take(&mut sim.particles.position);
-    let mut rad = std::mem::take(&mut sim.particles.radius);
-    drop(sim);
+    let max_mass_scale = sim.max_mass_scale;
+    let Simulation { particles, .. } = sim;
+    let mut pos = particles.position;
+    let mut rad = particles.radius;
 
-    // Floaters: fewer than min_contacts neighbours within the bond gap, removed until none is left.
+    // 5. Floaters: fewer than min_contacts neighbours within the bond gap, removed until none is left.
     let gap = cfg.bond_gap_mm * 1e-3;
     let mut removed = 0;
     if cfg.remove_floaters && cfg.min_contacts_floater > 0 {
@@ -1158,20 +1145,17 @@ pub fn generate(
                 ));
             }
             removed += drop_now;
-            let mut k = 0;
-            pos.retain(|_| {
-                k += 1;
-                keep[k - 1]
-            });
-            let mut k = 0;
-            rad.retain(|_| {
-                k += 1;
-                keep[k - 1]
-            });
+            (pos, rad) = pos
+                .iter()
+                .zip(&rad)
+                .zip(&keep)
+                .filter(|(_, k)| **k)
+                .map(|((x, r), _)| (*x, *r))
+                .unzip();
         }
     }
 
-    // Recentre (the sleeve axis is already x = y = 0), sort spatially, bond.
+    // 6. Recentre (the sleeve axis is already x = y = 0), sort spatially, bond.
     for x in &mut pos {
         x[2] -= z_bottom;
     }
@@ -1202,12 +1186,17 @@ pub fn generate(
         particles_generated: n,
         floaters_removed: removed,
         drawn_mean_radius_m: drawn_mean,
+        mean_radius_m: spheres.radii.iter().sum::<f64>() / np as f64,
         initial_radius_factor: f0,
         growth_steps,
         relax_steps,
-        servo_steps,
+        compaction_steps,
+        lock_in_steps,
+        compaction_stress_pa: sc,
+        compaction_converged,
         timestep_s: dt,
-        density_scaling: false,
+        density_scaling: true,
+        max_mass_scale,
         genesis_contact_stiffness_ratio: GENESIS_STIFFNESS_RATIO,
         genesis_damping: GENESIS_DAMPING,
         wall_stress_pa,
