@@ -670,6 +670,80 @@ impl Specimen {
         vessel_walls(0.5 * self.diameter_m, self.height_m)
     }
 
+    /// A specimen from a plain sphere file (`x,y,z,radius` in metres, as YADE/LIGGGHTS decks and
+    /// [`Spheres::write_csv`] use): shifted so its axis is x = y = 0 (centre of the x–y bounding
+    /// box) and its bottom z = 0, with diameter and height from the sphere extents, bonds on every
+    /// pair with surface gap ≤ `cfg.bond_gap_mm` and `cfg` recorded as its config. The genesis
+    /// report of such a specimen has zero step counts (no genesis was run here).
+    pub fn from_spheres(mut spheres: Spheres, cfg: &SpecimenConfig) -> Result<Self> {
+        if spheres.is_empty() {
+            return Err(Error::Setup("the sphere file holds no spheres".into()));
+        }
+        let (mut lo, mut hi) = (V3::repeat(f64::INFINITY), V3::repeat(f64::NEG_INFINITY));
+        for (x, &r) in spheres.positions.iter().zip(&spheres.radii) {
+            lo = lo.inf(&(x - V3::repeat(r)));
+            hi = hi.sup(&(x + V3::repeat(r)));
+        }
+        let shift = V3::new(-0.5 * (lo[0] + hi[0]), -0.5 * (lo[1] + hi[1]), -lo[2]);
+        for x in &mut spheres.positions {
+            *x += shift;
+        }
+        let rc = spheres
+            .positions
+            .iter()
+            .zip(&spheres.radii)
+            .map(|(x, r)| x[0].hypot(x[1]) + r)
+            .fold(0.0, f64::max);
+        let height = hi[2] - lo[2];
+        let solid: f64 = spheres
+            .radii
+            .iter()
+            .map(|r| 4.0 / 3.0 * PI * r.powi(3))
+            .sum();
+        let porosity = 1.0 - solid / (PI * rc * rc * height);
+        let gap = cfg.bond_gap_mm * 1e-3;
+        let bonds = gap_pairs(&spheres.positions, &spheres.radii, gap);
+        let n = spheres.len();
+        let mean = spheres.radii.iter().sum::<f64>() / n as f64;
+        let report = GenesisReport {
+            particles_generated: n,
+            floaters_removed: 0,
+            drawn_mean_radius_m: mean,
+            mean_radius_m: mean,
+            initial_radius_factor: 1.0,
+            growth_steps: 0,
+            relax_steps: 0,
+            compaction_steps: 0,
+            lock_in_steps: 0,
+            compaction_stress_pa: 0.0,
+            compaction_converged: true,
+            timestep_s: 0.0,
+            density_scaling: false,
+            max_mass_scale: 1.0,
+            genesis_contact_stiffness_ratio: 0.0,
+            genesis_damping: 0.0,
+            wall_stress_pa: [0.0; 3],
+            unbalanced_force_ratio: 0.0,
+            converged: true,
+            contacts_per_particle: 0.0,
+            bonds_per_particle: 2.0 * bonds.len() as f64 / n as f64,
+        };
+        Ok(Self {
+            kind: cfg.kind,
+            spheres,
+            bonds,
+            porosity,
+            target_porosity: porosity,
+            diameter_m: 2.0 * rc,
+            height_m: height,
+            seed: cfg.seed,
+            locked_in_stress_pa: 0.0,
+            bond_gap_m: gap,
+            config: cfg.clone(),
+            report,
+        })
+    }
+
     /// Volume of the cylinder π(D/2)²H [m³].
     pub fn volume_m3(&self) -> f64 {
         PI * 0.25 * self.diameter_m * self.diameter_m * self.height_m

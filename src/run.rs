@@ -51,8 +51,10 @@ pub struct RunConfig {
     pub name: String,
     /// Specimen genesis settings (used unless `specimen_path` is given).
     pub specimen: SpecimenConfig,
-    /// Load the specimen from a folder written by `rockdem specimen` (spheres.csv + specimen.json)
-    /// instead of generating it. Relative paths are relative to the config file.
+    /// Load the specimen instead of generating it: a folder written by rockdem (`specimen/` of a
+    /// results folder: spheres.csv + specimen.json with its bonds), or a plain sphere CSV file
+    /// (`x,y,z,radius` in metres), bonded with `specimen.bond_gap_mm`. Relative paths are relative
+    /// to the config file.
     pub specimen_path: Option<PathBuf>,
     /// Micro-parameters.
     pub material: MaterialConfig,
@@ -262,6 +264,9 @@ pub fn prepare_specimen(
     engine: &EngineParams,
 ) -> Result<Specimen> {
     match &cfg.specimen_path {
+        Some(p) if p.is_file() => {
+            Specimen::from_spheres(crate::specimen::Spheres::read_csv(p)?, &cfg.specimen)
+        }
         Some(p) => Specimen::read(p),
         None => generate(&cfg.specimen, material, engine),
     }

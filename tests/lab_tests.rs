@@ -263,3 +263,40 @@ fn out_of_range_protocol_values_name_the_field() {
             .contains("axial_strain_rate_per_s")
     );
 }
+
+#[test]
+fn a_plain_sphere_csv_loads_as_a_specimen_with_the_same_bonds() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("spheres.csv");
+    specimen().spheres.write_csv(&csv).unwrap();
+    let back = Specimen::from_spheres(
+        rockdem::specimen::Spheres::read_csv(&csv).unwrap(),
+        &specimen().config,
+    )
+    .unwrap();
+    assert_eq!(back.len(), specimen().len());
+    assert_eq!(
+        back.bonds,
+        specimen().bonds,
+        "the gap rule on the same spheres gives the same bonds"
+    );
+    // Geometry from the sphere extents: the genesis walls are known only through the particles
+    // touching them (and the x–y bounding-box centre need not be the genesis axis), so allow 0.5 %.
+    let d = specimen().diameter_m;
+    assert!(
+        (back.diameter_m - d).abs() < 5e-3 * d,
+        "{} vs {}",
+        back.diameter_m,
+        d
+    );
+    assert!((back.height_m - specimen().height_m).abs() < 5e-3 * specimen().height_m);
+    let run = TestRun::new(
+        &back,
+        &material(),
+        &engine(1),
+        &test_config(4.0, 0.001),
+        3.0,
+    )
+    .unwrap();
+    assert_eq!(run.sim.bonds.bonds.len(), specimen().bonds.len());
+}
