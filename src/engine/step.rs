@@ -254,12 +254,7 @@ impl SimulationBuilder {
                 pending_record: false,
             });
         }
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(self.params.threads.max(1))
-            .build()
-            .map_err(|e| {
-                Error::Setup(format!("cannot start {} threads: {e}", self.params.threads))
-            })?;
+        let pool = new_pool(self.params.threads)?;
         let skin =
             self.params.verlet_skin_fraction * particles.mean_radius().max(f64::MIN_POSITIVE);
         let mut sim = Simulation {
@@ -282,7 +277,7 @@ impl SimulationBuilder {
             pos_at_build: Vec::new(),
             max_disp_since_build: 0.0,
             skin,
-            pool: Arc::new(pool),
+            pool,
         };
         sim.update_wall_areas();
         sim.rebuild();
@@ -405,10 +400,7 @@ impl Simulation {
                 "checkpoint is inconsistent (particle arrays differ in length)".into(),
             ));
         }
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads.max(1))
-            .build()
-            .map_err(|e| Error::Setup(format!("cannot start {threads} threads: {e}")))?;
+        let pool = new_pool(threads)?;
         let mut params = s.params;
         params.threads = threads.max(1);
         Ok(Self {
@@ -431,7 +423,7 @@ impl Simulation {
             pos_at_build: s.pos_at_build,
             max_disp_since_build: s.max_disp_since_build,
             skin: s.skin,
-            pool: Arc::new(pool),
+            pool,
         })
     }
 
@@ -1014,13 +1006,15 @@ impl Simulation {
     /// the PFC "mean unbalanced force ratio" (0 at static equilibrium) [-].
     pub fn unbalanced_force_ratio(&self) -> f64 {
         let p = &self.particles;
-        let free: Vec<usize> = (0..p.len())
-            .filter(|&k| p.fixed[k] & FIX_VELOCITY == 0)
-            .collect();
-        if free.is_empty() {
+        let (mut free, mut unbalanced) = (0usize, 0.0);
+        for k in (0..p.len()).filter(|&k| p.fixed[k] & FIX_VELOCITY == 0) {
+            free += 1;
+            unbalanced += p.force[k].norm();
+        }
+        if free == 0 {
             return 0.0;
         }
-        let unbalanced = free.iter().map(|&k| p.force[k].norm()).sum::<f64>() / free.len() as f64;
+        let unbalanced = unbalanced / free as f64;
         let mut sum = 0.0;
         let mut count = 0usize;
         for (s, f) in self.contacts.slots.iter().zip(&self.contacts.forces) {
@@ -1049,6 +1043,17 @@ impl Simulation {
     pub fn bond_adjacency(&self) -> &Adjacency {
         &self.bonds.adjacency
     }
+}
+
+/// A worker pool for one simulation. Each simulation owns its pool: concurrent simulations (one
+/// test per core) must not queue on a shared pool.
+fn new_pool(threads: usize) -> Result<Arc<rayon::ThreadPool>> {
+    let threads = threads.max(1);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| Error::Setup(format!("cannot start {threads} threads: {e}")))?;
+    Ok(Arc::new(pool))
 }
 
 /// F + F_d with Cundall local damping F_d,k = −α·|F_k|·sign(v_k) (sign 0 at rest).
