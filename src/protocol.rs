@@ -498,6 +498,11 @@ impl TestRun {
 
     /// Advance up to `max_steps` steps (fewer if the test finishes). Returns the steps taken.
     pub fn advance(&mut self, max_steps: u64) -> Result<u64> {
+        let pool = self.sim.pool();
+        pool.install(|| self.advance_in_pool(max_steps))
+    }
+
+    fn advance_in_pool(&mut self, max_steps: u64) -> Result<u64> {
         let mut taken = 0;
         while taken < max_steps && !self.is_done() {
             self.sim.step()?;

@@ -33,7 +33,8 @@ pub fn sphere_contact(mat: &Material, ri: f64, rj: f64) -> ContactParams {
     let kn = PI * r * r * mat.contact_modulus / (ri + rj);
     ContactParams {
         kn,
-        ks: kn / mat.contact_stiffness_ratio,
+        // Written as a product so the loop-invariant 1/κ* is hoisted out of the contact loop.
+        ks: kn * (1.0 / mat.contact_stiffness_ratio),
         friction: mat.friction,
     }
 }

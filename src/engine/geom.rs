@@ -78,11 +78,12 @@ pub fn pair_geom(
 
 /// Rotation carrying a pair's stored tangential vectors from the previous frame to the current one:
 /// the minimal rotation taking `n_old` to `n_new`, followed by a rotation by `twist_angle` [rad]
-/// about `n_new`.
+/// about `n_new`. Built once per pair and step, applied to each stored vector.
 #[derive(Debug, Clone, Copy)]
 pub struct FrameRotation {
     axis: V3,
     cos: f64,
+    inv_one_plus_cos: f64,
     n_new: V3,
     twist_cos: f64,
     twist_sin: f64,
@@ -90,51 +91,53 @@ pub struct FrameRotation {
 
 impl FrameRotation {
     /// Build the rotation (no trigonometric calls for the small angles of a DEM step).
-    #[inline]
+    #[inline(always)]
     pub fn new(n_old: &V3, n_new: &V3, twist_angle: f64) -> Self {
         let axis = n_old.cross(n_new);
         let cos = n_old.dot(n_new);
         let t2 = twist_angle * twist_angle;
         let (twist_sin, twist_cos) = if t2 < 1e-6 {
-            // Taylor series; truncation error < θ⁵/120 ≈ 1e-17 relative at θ = 1e-3.
+            // Taylor series; truncation error < θ⁷/5040 relative, below 1e-19 for θ < 1e-3.
+            const S3: f64 = 1.0 / 6.0;
+            const S5: f64 = 1.0 / 120.0;
+            const C4: f64 = 1.0 / 24.0;
             (
-                twist_angle * (1.0 - t2 / 6.0 * (1.0 - t2 / 20.0)),
-                1.0 - 0.5 * t2 * (1.0 - t2 / 12.0),
+                twist_angle * (1.0 - t2 * S3 + t2 * t2 * S5),
+                1.0 - 0.5 * t2 + t2 * t2 * C4,
             )
         } else {
             twist_angle.sin_cos()
         };
+        // A flipped normal (cos ≈ −1) never happens for a physical pair; it maps to a reflection.
+        let inv_one_plus_cos = if cos > -0.999_999 {
+            1.0 / (1.0 + cos)
+        } else {
+            0.0
+        };
         Self {
             axis,
             cos,
+            inv_one_plus_cos,
             n_new: *n_new,
             twist_cos,
             twist_sin,
         }
     }
-
-    /// Rotate `v`. Rodrigues' formula written without normalising the axis:
-    /// v' = c·v + a×v + (a·v)/(1 + c)·a, with a = n_old × n_new, c = n_old·n_new.
-    #[inline]
-    pub fn apply(&self, v: &V3) -> V3 {
-        let a = &self.axis;
-        let w = if self.cos > -0.999_999 {
-            v * self.cos + a.cross(v) + a * (a.dot(v) / (1.0 + self.cos))
-        } else {
-            // Normal flipped (never happens for a physical contact): reflect through the plane.
-            -v
-        };
-        let n = &self.n_new;
-        let along = n * n.dot(&w);
-        let perp = w - along;
-        along + perp * self.twist_cos + n.cross(&perp) * self.twist_sin
-    }
 }
 
-/// Rotate a stored tangential vector with the pair and remove any round-off component along the
-/// new normal.
-#[inline]
-pub fn rotate_with_pair(v: &V3, rot: &FrameRotation, n_new: &V3) -> V3 {
-    let w = rot.apply(v);
-    w - n_new * n_new.dot(&w)
+/// Rotate a stored tangential vector with the pair: Rodrigues' formula for the minimal rotation,
+/// written without normalising the axis (v' = c·v + a×v + (a·v)/(1 + c)·a with a = n_old × n_new,
+/// c = n_old·n_new), removal of any round-off component along the new normal, then the twist
+/// w·cos θ + (n × w)·sin θ about the new normal. The result lies in the new contact plane.
+#[inline(always)]
+pub fn rotate_with_pair(v: &V3, rot: &FrameRotation) -> V3 {
+    let a = &rot.axis;
+    let w = if rot.inv_one_plus_cos != 0.0 {
+        v * rot.cos + a.cross(v) + a * (a.dot(v) * rot.inv_one_plus_cos)
+    } else {
+        -v
+    };
+    let n = &rot.n_new;
+    let w = w - n * n.dot(&w);
+    w * rot.twist_cos + n.cross(&w) * rot.twist_sin
 }

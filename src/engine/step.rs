@@ -362,7 +362,7 @@ pub struct SimulationState {
 #[derive(Clone, Copy)]
 struct IntegrateStats {
     max_disp2: f64,
-    max_mobility: f64,
+    too_fast: bool,
     finite: bool,
 }
 
@@ -437,18 +437,30 @@ impl Simulation {
         self.pool.current_num_threads()
     }
 
-    /// Advance `n` steps.
+    /// Advance `n` steps (entering the worker pool once).
     pub fn run(&mut self, n: u64) -> Result<()> {
-        for _ in 0..n {
-            self.step()?;
-        }
-        Ok(())
+        let pool = Arc::clone(&self.pool);
+        pool.install(|| {
+            for _ in 0..n {
+                self.step_inner()?;
+            }
+            Ok(())
+        })
     }
 
     /// Advance one step through the fixed pipeline.
     pub fn step(&mut self) -> Result<()> {
+        if self.pool.current_thread_index().is_some() {
+            return self.step_inner();
+        }
         let pool = Arc::clone(&self.pool);
         pool.install(|| self.step_inner())
+    }
+
+    /// The simulation's worker pool: callers that step many times with their own logic in between
+    /// can enter it once (`pool.install(|| …)`); [`Simulation::step`] then runs without re-entering.
+    pub fn pool(&self) -> Arc<rayon::ThreadPool> {
+        Arc::clone(&self.pool)
     }
 
     fn step_inner(&mut self) -> Result<()> {
@@ -487,10 +499,13 @@ impl Simulation {
         if !stats.finite {
             return Err(self.unstable("a particle position or velocity became NaN or infinite"));
         }
-        if stats.max_mobility > 0.5 {
+        if stats.too_fast {
+            let p = &self.particles;
+            let (k, m) = (0..p.len())
+                .map(|k| (k, p.velocity[k].norm() * self.dt / p.radius[k]))
+                .fold((0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
             return Err(self.unstable(&format!(
-                "a particle moved {:.2} of its radius in one step (limit 0.5): runaway velocities",
-                stats.max_mobility
+                "particle {k} moved {m:.2} of its radius in one step (limit 0.5): runaway velocities"
             )));
         }
         Ok(())
@@ -837,6 +852,7 @@ impl Simulation {
 
     fn integrate_stage(&mut self) -> IntegrateStats {
         let dt = self.dt;
+        let dt2 = dt * dt;
         let alpha = self.params.local_damping;
         let p = &mut self.particles;
         let pos_at_build = &self.pos_at_build;
@@ -863,56 +879,55 @@ impl Simulation {
                     *w += damped(&torque[k], w, alpha) * (inv_i[k] * dt);
                 }
                 *x += *v * dt;
-                let finite = x
-                    .iter()
-                    .chain(v.iter())
-                    .chain(w.iter())
-                    .all(|c| c.is_finite());
+                // One sum carries any NaN/inf of the nine components.
+                let finite = (x.sum() + v.sum() + w.sum()).is_finite();
+                let r = radius[k];
                 IntegrateStats {
                     max_disp2: (*x - pos_at_build[k]).norm_squared(),
-                    max_mobility: v.norm() * dt / radius[k],
+                    too_fast: v.norm_squared() * dt2 > 0.25 * r * r,
                     finite,
                 }
             })
             .reduce(
                 || IntegrateStats {
                     max_disp2: 0.0,
-                    max_mobility: 0.0,
+                    too_fast: false,
                     finite: true,
                 },
                 |a, b| IntegrateStats {
                     max_disp2: a.max_disp2.max(b.max_disp2),
-                    max_mobility: a.max_mobility.max(b.max_mobility),
+                    too_fast: a.too_fast || b.too_fast,
                     finite: a.finite && b.finite,
                 },
             )
     }
 
     fn update_wall_areas(&mut self) {
-        let snapshot: Vec<WallShape> = self.walls.iter().map(|w| w.shape).collect();
-        for w in &mut self.walls {
-            w.current_area = match w.area {
+        for k in 0..self.walls.len() {
+            let shape = |i: usize| self.walls.get(i).map(|w| w.shape);
+            let area = match self.walls[k].area {
                 WallArea::Fixed(a) => a,
-                WallArea::CylinderSection(c) => match snapshot.get(c) {
+                WallArea::CylinderSection(c) => match shape(c) {
                     Some(WallShape::Cylinder { radius, .. }) => {
                         std::f64::consts::PI * radius * radius
                     }
                     _ => 0.0,
                 },
                 WallArea::CylinderLateral { bottom, top } => {
-                    let r = match w.shape {
+                    let r = match self.walls[k].shape {
                         WallShape::Cylinder { radius, .. } => radius,
                         _ => 0.0,
                     };
-                    match (snapshot.get(bottom), snapshot.get(top)) {
+                    match (shape(bottom), shape(top)) {
                         (
                             Some(WallShape::Plane { point: a, normal }),
                             Some(WallShape::Plane { point: b, .. }),
-                        ) => 2.0 * std::f64::consts::PI * r * (b - a).dot(normal).abs(),
+                        ) => 2.0 * std::f64::consts::PI * r * (b - a).dot(&normal).abs(),
                         _ => 0.0,
                     }
                 }
             };
+            self.walls[k].current_area = area;
         }
     }
 

@@ -35,7 +35,7 @@ pub struct LinearContact;
 
 impl LinearContact {
     /// Update the contact for one step and return its force and torques.
-    #[inline]
+    #[inline(always)]
     pub fn force(
         &self,
         g: &PairGeom,
@@ -61,7 +61,7 @@ impl LinearContact {
             V3::zeros()
         } else {
             let rot = FrameRotation::new(&s.normal_prev, &n, g.mean_spin_about_normal * dt);
-            rotate_with_pair(&s.shear_force, &rot, &n)
+            rotate_with_pair(&s.shear_force, &rot)
         };
         fs -= du_s * p.ks;
         let fn_ = p.kn * g.overlap;

@@ -83,7 +83,7 @@ pub fn shear_strength(p: &BondParams, normal_force: f64) -> f64 {
 }
 
 /// Update one bond; returns its force (zero if it broke this step) and the break mode, if any.
-#[inline]
+#[inline(always)]
 pub fn update(
     g: &PairGeom,
     p: &BondParams,
@@ -99,9 +99,9 @@ pub fn update(
     let dtheta_b = dtheta - n * dtheta_t;
 
     let fn_ = p.kn_area * (g.distance - s.rest_distance);
-    let fs = rotate_with_pair(&s.shear_force, &rot, &n) - du_s * p.ks_area;
+    let fs = rotate_with_pair(&s.shear_force, &rot) - du_s * p.ks_area;
     let mt = s.twisting_moment - p.ks_polar * dtheta_t;
-    let mb = rotate_with_pair(&s.bending_moment, &rot, &n) - dtheta_b * p.kn_inertia;
+    let mb = rotate_with_pair(&s.bending_moment, &rot) - dtheta_b * p.kn_inertia;
 
     let sigma_max = fn_ * p.inv_area + p.beta_r_over_i * mb.norm();
     let tau_max = fs.norm() * p.inv_area + p.beta_r_over_j * mt.abs();
