@@ -1,58 +1,68 @@
-//! Per-particle incidence lists (CSR) over an interaction store, used to gather pair forces into
-//! particle resultants in a fixed order. Each particle sums its interactions in increasing slot
-//! index, so the floating-point result is the same whatever the number of threads.
+//! Per-particle incidence (CSR) over an interaction store whose pairs are sorted by (i, j), used to
+//! gather pair forces into particle resultants in a fixed order. Particle p first sums the
+//! contiguous block of slots where it is `i` (a sequential read), then the slots where it is `j`
+//! in increasing slot order, so the floating-point result is the same whatever the number of
+//! threads.
 
 use super::{PairForce, V3};
 
-/// Compressed incidence: for particle p, `entries[start[p]..start[p+1]]` lists `(slot << 1) | side`
-/// with side 0 when p is the pair's `i`, 1 when it is `j`, in increasing slot order.
+/// Incidence lists: `i_start[p]..i_start[p+1]` are the slots with i = p (contiguous because the
+/// store is sorted by i); `j_slots[j_start[p]..j_start[p+1]]` the slots with j = p, ascending.
 #[derive(Debug, Clone, Default)]
 pub struct Adjacency {
-    start: Vec<u32>,
-    entries: Vec<u32>,
+    i_start: Vec<u32>,
+    j_start: Vec<u32>,
+    j_slots: Vec<u32>,
 }
 
 impl Adjacency {
-    /// Build from the pair list `(i, j)` of an interaction store over `n` particles.
+    /// Build from the pair list `(i, j)` of a store over `n` particles. Panics if the pairs are not
+    /// sorted by `i` (every store keeps them sorted by (i, j)).
     pub fn build(n: usize, pairs: impl Iterator<Item = (u32, u32)> + Clone) -> Self {
-        let mut start = vec![0u32; n + 1];
+        let mut i_start = vec![0u32; n + 1];
+        let mut j_start = vec![0u32; n + 1];
+        let mut last_i = 0u32;
         for (i, j) in pairs.clone() {
-            start[i as usize + 1] += 1;
-            start[j as usize + 1] += 1;
+            assert!(i >= last_i, "interaction store not sorted by i");
+            last_i = i;
+            i_start[i as usize + 1] += 1;
+            j_start[j as usize + 1] += 1;
         }
         for p in 0..n {
-            start[p + 1] += start[p];
+            i_start[p + 1] += i_start[p];
+            j_start[p + 1] += j_start[p];
         }
-        let mut fill = start.clone();
-        let mut entries = vec![0u32; start[n] as usize];
-        for (k, (i, j)) in pairs.enumerate() {
-            let k = k as u32;
-            entries[fill[i as usize] as usize] = k << 1;
-            fill[i as usize] += 1;
-            entries[fill[j as usize] as usize] = (k << 1) | 1;
+        let mut fill = j_start.clone();
+        let mut j_slots = vec![0u32; j_start[n] as usize];
+        for (k, (_, j)) in pairs.enumerate() {
+            j_slots[fill[j as usize] as usize] = k as u32;
             fill[j as usize] += 1;
         }
-        Self { start, entries }
+        Self {
+            i_start,
+            j_start,
+            j_slots,
+        }
     }
 
     /// Add this store's contributions to particle `p`'s force and torque.
-    #[inline]
+    #[inline(always)]
     pub fn accumulate(&self, p: usize, forces: &[PairForce], force: &mut V3, torque: &mut V3) {
-        let (a, b) = (self.start[p] as usize, self.start[p + 1] as usize);
-        for &e in &self.entries[a..b] {
-            let pf = &forces[(e >> 1) as usize];
-            if e & 1 == 0 {
-                *force -= pf.force_on_j;
-                *torque += pf.torque_on_i;
-            } else {
-                *force += pf.force_on_j;
-                *torque += pf.torque_on_j;
-            }
+        let (a, b) = (self.i_start[p] as usize, self.i_start[p + 1] as usize);
+        for pf in &forces[a..b] {
+            *force -= pf.force_on_j;
+            *torque += pf.torque_on_i;
+        }
+        let (a, b) = (self.j_start[p] as usize, self.j_start[p + 1] as usize);
+        for &k in &self.j_slots[a..b] {
+            let pf = &forces[k as usize];
+            *force += pf.force_on_j;
+            *torque += pf.torque_on_j;
         }
     }
 
-    /// Slots incident to particle `p` (with side bit), in increasing slot order.
-    pub fn incident(&self, p: usize) -> &[u32] {
-        &self.entries[self.start[p] as usize..self.start[p + 1] as usize]
+    /// Number of interactions of particle `p` in this store.
+    pub fn degree(&self, p: usize) -> usize {
+        (self.i_start[p + 1] - self.i_start[p] + self.j_start[p + 1] - self.j_start[p]) as usize
     }
 }

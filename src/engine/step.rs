@@ -230,7 +230,11 @@ impl SimulationBuilder {
                         )));
                     }
                 }
-                p.clone()
+                // The store keeps bonds sorted by (i, j); ids follow that order.
+                let mut sorted = p.clone();
+                sorted.sort_unstable();
+                sorted.dedup();
+                sorted
             }
         };
         let mut bonds = Vec::with_capacity(bond_pairs.len());
