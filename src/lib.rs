@@ -14,6 +14,7 @@ pub mod genesis;
 pub mod measure;
 pub mod output;
 pub mod protocol;
+pub mod reproduce;
 pub mod reference;
 pub mod run;
 pub mod specimen;

@@ -60,6 +60,9 @@ enum Command {
     },
     /// Time the engine on a specimen file: µs per particle-step and per-stage times.
     Bench(rockdem::bench::BenchArgs),
+    /// Re-run the paper's study (baseline, five sweeps, cracks, cyclic saturation) and write a
+    /// Markdown report with SVG figures comparing every paper number with rockdem's.
+    Reproduce(rockdem::reproduce::ReproduceArgs),
     /// Write a YADE or LIGGGHTS input deck for a config and its specimen.
     Deck(rockdem::decks::DeckArgs),
     /// Run the same specimen in rockdem, YADE and LIGGGHTS and compare metric by metric.
@@ -151,6 +154,7 @@ fn main() -> Result<()> {
             Ok(())
         }
         Command::Bench(args) => rockdem::bench::run(&args),
+        Command::Reproduce(args) => rockdem::reproduce::run(&args),
         Command::Deck(args) => rockdem::decks::deck_command(&args),
         Command::Crossval(args) => rockdem::crossval::run(&args),
     }
