@@ -28,8 +28,6 @@ pub struct PairGeom {
     pub distance: f64,
     /// Overlap Ri + Rj − d [m] (negative = gap).
     pub overlap: f64,
-    /// Contact point [m].
-    pub contact_point: V3,
     /// xc − xi [m].
     pub branch_i: V3,
     /// xc − xj [m].
@@ -48,7 +46,6 @@ pub struct PairGeom {
 pub fn pair_geom(
     delta: V3,
     distance: f64,
-    xi: &V3,
     ri: f64,
     rj: f64,
     vi: &V3,
@@ -56,18 +53,16 @@ pub fn pair_geom(
     wi: &V3,
     wj: &V3,
 ) -> PairGeom {
-    let normal = delta / distance;
+    let normal = delta * (1.0 / distance);
     let overlap = ri + rj - distance;
     let a = 0.5 * (distance + ri - rj);
     let branch_i = normal * a;
     let branch_j = branch_i - delta;
-    let contact_point = xi + branch_i;
     let relative_velocity = (vj + wj.cross(&branch_j)) - (vi + wi.cross(&branch_i));
     PairGeom {
         normal,
         distance,
         overlap,
-        contact_point,
         branch_i,
         branch_j,
         relative_velocity,
@@ -77,67 +72,54 @@ pub fn pair_geom(
 }
 
 /// Rotation carrying a pair's stored tangential vectors from the previous frame to the current one:
-/// the minimal rotation taking `n_old` to `n_new`, followed by a rotation by `twist_angle` [rad]
-/// about `n_new`. Built once per pair and step, applied to each stored vector.
+/// the rotation by the vector θ = n_old × n_new + φ·n_new, i.e. the minimal rotation taking the old
+/// normal to the new one combined with the twist φ [rad] of the pair about its normal (mean spin ×
+/// Δt). Rodrigues' formula without normalising the axis,
+///   v' = v + f₁·(θ × v) + f₂·(θ × (θ × v)),  f₁ = sin|θ|/|θ|,  f₂ = (1 − cos|θ|)/|θ|²,
+/// preserves |v| exactly; f₁, f₂ come from their Taylor series for the tiny angles of a DEM step.
+/// (Using sin|θ| = |n_old × n_new| as the angle of the minimal rotation is exact to O(|θ|³) per
+/// step, below round-off for |θ| < 1e-5.) Built once per pair and step, applied to each vector.
 #[derive(Debug, Clone, Copy)]
 pub struct FrameRotation {
-    axis: V3,
-    cos: f64,
-    inv_one_plus_cos: f64,
+    theta: V3,
+    f1: f64,
+    f2: f64,
     n_new: V3,
-    twist_cos: f64,
-    twist_sin: f64,
 }
 
 impl FrameRotation {
     /// Build the rotation (no trigonometric calls for the small angles of a DEM step).
     #[inline(always)]
     pub fn new(n_old: &V3, n_new: &V3, twist_angle: f64) -> Self {
-        let axis = n_old.cross(n_new);
-        let cos = n_old.dot(n_new);
-        let t2 = twist_angle * twist_angle;
-        let (twist_sin, twist_cos) = if t2 < 1e-6 {
-            // Taylor series; truncation error < θ⁷/5040 relative, below 1e-19 for θ < 1e-3.
+        let theta = n_old.cross(n_new) + n_new * twist_angle;
+        let t2 = theta.norm_squared();
+        let (f1, f2) = if t2 < 1e-8 {
+            // Truncation error below |θ|⁴/5040 ≈ 2e-20 relative for |θ| < 1e-4.
             const S3: f64 = 1.0 / 6.0;
             const S5: f64 = 1.0 / 120.0;
-            const C4: f64 = 1.0 / 24.0;
-            (
-                twist_angle * (1.0 - t2 * S3 + t2 * t2 * S5),
-                1.0 - 0.5 * t2 + t2 * t2 * C4,
-            )
+            const C2: f64 = 1.0 / 24.0;
+            const C4: f64 = 1.0 / 720.0;
+            (1.0 - t2 * S3 + t2 * t2 * S5, 0.5 - t2 * C2 + t2 * t2 * C4)
         } else {
-            twist_angle.sin_cos()
-        };
-        // A flipped normal (cos ≈ −1) never happens for a physical pair; it maps to a reflection.
-        let inv_one_plus_cos = if cos > -0.999_999 {
-            1.0 / (1.0 + cos)
-        } else {
-            0.0
+            let t = t2.sqrt();
+            let (s, c) = t.sin_cos();
+            (s / t, (1.0 - c) / t2)
         };
         Self {
-            axis,
-            cos,
-            inv_one_plus_cos,
+            theta,
+            f1,
+            f2,
             n_new: *n_new,
-            twist_cos,
-            twist_sin,
         }
     }
 }
 
-/// Rotate a stored tangential vector with the pair: Rodrigues' formula for the minimal rotation,
-/// written without normalising the axis (v' = c·v + a×v + (a·v)/(1 + c)·a with a = n_old × n_new,
-/// c = n_old·n_new), removal of any round-off component along the new normal, then the twist
-/// w·cos θ + (n × w)·sin θ about the new normal. The result lies in the new contact plane.
+/// Rotate a stored tangential vector with the pair ([`FrameRotation`]) and remove any round-off
+/// component along the new normal, so the result lies in the new contact plane.
 #[inline(always)]
 pub fn rotate_with_pair(v: &V3, rot: &FrameRotation) -> V3 {
-    let a = &rot.axis;
-    let w = if rot.inv_one_plus_cos != 0.0 {
-        v * rot.cos + a.cross(v) + a * (a.dot(v) * rot.inv_one_plus_cos)
-    } else {
-        -v
-    };
+    let tv = rot.theta.cross(v);
+    let w = v + tv * rot.f1 + rot.theta.cross(&tv) * rot.f2;
     let n = &rot.n_new;
-    let w = w - n * n.dot(&w);
-    w * rot.twist_cos + n.cross(&w) * rot.twist_sin
+    w - n * n.dot(&w)
 }

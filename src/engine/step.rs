@@ -685,7 +685,6 @@ impl Simulation {
                 let g = pair_geom(
                     delta,
                     d2.sqrt(),
-                    &p.position[i],
                     ri,
                     rj,
                     &p.velocity[i],
@@ -717,7 +716,6 @@ impl Simulation {
                 let g = pair_geom(
                     delta,
                     delta.norm(),
-                    &p.position[i],
                     p.radius[i],
                     p.radius[j],
                     &p.velocity[i],
@@ -831,7 +829,6 @@ impl Simulation {
                     normal: n,
                     distance: r + gap,
                     overlap,
-                    contact_point: x + branch_i,
                     branch_i,
                     branch_j: V3::zeros(),
                     relative_velocity: v_wall - (p.velocity[i] + wi.cross(&branch_i)),
