@@ -583,6 +583,10 @@ pub struct GenesisReport {
     pub genesis_damping: f64,
     /// Final stresses on bottom, top and lateral wall [Pa] (compression positive).
     pub wall_stress_pa: [f64; 3],
+    /// Stresses on the same walls exerted by the final specimen, after floater removal (a removed
+    /// floater that touched a wall no longer carries its share) [Pa].
+    #[serde(default)]
+    pub final_wall_stress_pa: [f64; 3],
     /// Final mean unbalanced force ratio [-].
     pub unbalanced_force_ratio: f64,
     /// True when the locked-in stress phase met its stress and equilibrium tolerances within its
@@ -723,6 +727,7 @@ impl Specimen {
             genesis_contact_stiffness_ratio: 0.0,
             genesis_damping: 0.0,
             wall_stress_pa: [0.0; 3],
+            final_wall_stress_pa: [0.0; 3],
             unbalanced_force_ratio: 0.0,
             converged: true,
             contacts_per_particle: 0.0,
@@ -1256,6 +1261,26 @@ pub fn generate(
         .map(|r| 4.0 / 3.0 * PI * r * r * r)
         .sum();
     let porosity = 1.0 - solid / (PI * r_final * r_final * height);
+    // Wall stresses of the final packing (after floater removal, which can unload a wall that a
+    // removed particle touched): one force evaluation at rest between the final walls.
+    let final_wall_stress_pa = {
+        let mut probe = build(
+            mat,
+            params,
+            spheres.positions.clone(),
+            spheres.radii.clone(),
+            None,
+            vessel_walls(r_final, height),
+        )?;
+        probe.particles.fixed =
+            vec![crate::engine::particles::FIX_VELOCITY | crate::engine::particles::FIX_SPIN; np];
+        probe.step()?;
+        [
+            probe.walls[0].stress(),
+            probe.walls[1].stress(),
+            probe.walls[2].stress(),
+        ]
+    };
     let report = GenesisReport {
         particles_generated: n,
         floaters_removed: removed,
@@ -1274,6 +1299,7 @@ pub fn generate(
         genesis_contact_stiffness_ratio: GENESIS_STIFFNESS_RATIO,
         genesis_damping: GENESIS_DAMPING,
         wall_stress_pa,
+        final_wall_stress_pa,
         unbalanced_force_ratio: unbalanced,
         converged,
         contacts_per_particle: 2.0 * contacts as f64 / np as f64,
