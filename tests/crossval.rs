@@ -1,0 +1,284 @@
+//! Cross-validation on the reduced GPM specimen (scale 0.35, ~300 spheres) at σ3 = 3 MPa:
+//! rockdem vs YADE JCFpm (bonded, β̄ = 0 mapping) and rockdem unbonded vs LIGGGHTS-PUBLIC.
+//!
+//! The engines run once (shared by the tests below, in parallel on the available cores; about a
+//! minute on 2 cores). Tests that need YADE or LIGGGHTS **fail** when `CI=true` and the engine is
+//! missing, and are skipped locally with the install command printed.
+//!
+//! The tolerances are the crossval defaults (src/crossval.rs): YADE E50 ±5 %, peak ±10 %,
+//! tensile-crack fraction ±0.10; LIGGGHTS peak and E50 ±10 %. They are asserted as they are: a
+//! comparison that does not agree fails with the measured table and the documented reason.
+
+use rockdem::crossval::{
+    self, CrossvalConfig, CrossvalReport, EngineName, RunStatus, Verdict, find_executable,
+};
+use rockdem::run::RunConfig;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+fn config_path() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("src/decks/configs/crossval-gpm.toml")
+}
+
+fn reduced_config() -> (RunConfig, CrossvalConfig) {
+    let (mut cfg, mut xv) = crossval::read_config(&config_path()).unwrap();
+    cfg.specimen.scale = 0.35;
+    xv.sigma3_mpa = Some(3.0);
+    (cfg, xv)
+}
+
+fn in_ci() -> bool {
+    std::env::var("CI").map(|v| v == "true").unwrap_or(false)
+}
+
+/// True when the engine can run; otherwise fails in CI and returns false (skip) locally.
+fn engine_available(command: &str) -> bool {
+    if find_executable(command).is_some() {
+        return true;
+    }
+    let msg = format!("`{command}` is not installed: {}", crossval::INSTALL_HINT);
+    if in_ci() {
+        panic!("CI=true and {msg}");
+    }
+    eprintln!("skipping: {msg}");
+    false
+}
+
+struct Shared {
+    report: CrossvalReport,
+    text: String,
+    _dir: tempfile::TempDir,
+}
+
+/// One cross-validation with every installed engine, shared by the tests of this binary.
+fn shared() -> &'static Shared {
+    static S: OnceLock<Shared> = OnceLock::new();
+    S.get_or_init(|| {
+        let (cfg, xv) = reduced_config();
+        let mut engines = vec![EngineName::Rockdem];
+        if find_executable(&xv.yade.command).is_some() {
+            engines.push(EngineName::Yade);
+        }
+        if find_executable(&xv.liggghts.command).is_some() {
+            engines.push(EngineName::Liggghts);
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let keep = std::env::var_os("ROCKDEM_CROSSVAL_KEEP").map(PathBuf::from);
+        let out = keep.clone().unwrap_or_else(|| dir.path().join("crossval"));
+        let report = crossval::run_crossval(&cfg, &xv, &engines, &out, true).unwrap();
+        let text = crossval::format_report(&report);
+        eprintln!("{text}");
+        Shared {
+            report,
+            text,
+            _dir: dir,
+        }
+    })
+}
+
+fn assert_comparison(engine_key: &str, why: &str) {
+    let s = shared();
+    let o = s
+        .report
+        .outcome(engine_key)
+        .unwrap_or_else(|| panic!("{engine_key} did not run:\n{}", s.text));
+    assert_eq!(
+        o.status,
+        RunStatus::Ok,
+        "{engine_key} did not produce results:\n{}",
+        s.text
+    );
+    let c = s
+        .report
+        .comparisons
+        .iter()
+        .find(|c| c.engine == engine_key && !c.diagnostic)
+        .unwrap_or_else(|| panic!("no comparison for {engine_key}:\n{}", s.text));
+    let failed: Vec<String> = c
+        .metrics
+        .iter()
+        .filter(|m| m.pass == Some(false))
+        .map(|m| format!("{} ({:+.3})", m.metric, m.difference))
+        .collect();
+    assert_eq!(
+        c.verdict,
+        Verdict::Pass,
+        "{}: outside tolerance: {}.\n{why}\n{}",
+        c.title,
+        failed.join(", "),
+        s.text
+    );
+}
+
+#[test]
+fn yade_jcfpm_agrees_with_rockdem_bonded() {
+    let (_, xv) = reduced_config();
+    if !engine_available(&xv.yade.command) {
+        return;
+    }
+    assert_comparison(
+        "yade",
+        "Known cause (measured by the diagnostic run in the same table): JCFpm has no bond moment, \
+         while PFC's parallel bond keeps its bending/twisting stiffness for betabar = 0; with that \
+         stiffness removed from rockdem the YADE comparison agrees (see \
+         yade_jcfpm_agrees_with_rockdem_without_bond_moments).",
+    );
+}
+
+/// The diagnosis behind the YADE comparison: rockdem's bond bending/twisting stiffness (which JCFpm
+/// lacks) is the main cause of the differences, so removing it from rockdem must bring every judged
+/// metric closer to YADE. (The diagnostic comparison's own verdict against the YADE tolerances is
+/// reported in the table; the remaining E difference of a few % is the friction of rockdem's sliding
+/// linear part, which JCFpm cannot represent either.)
+#[test]
+fn yade_difference_is_mostly_rockdems_bond_moment_stiffness() {
+    let (_, xv) = reduced_config();
+    if !engine_available(&xv.yade.command) {
+        return;
+    }
+    let s = shared();
+    let main = s
+        .report
+        .comparisons
+        .iter()
+        .find(|c| c.engine == "yade" && !c.diagnostic)
+        .unwrap_or_else(|| panic!("no YADE comparison:\n{}", s.text));
+    let diag = s
+        .report
+        .comparisons
+        .iter()
+        .find(|c| c.engine == "yade" && c.diagnostic)
+        .unwrap_or_else(|| panic!("no diagnostic comparison:\n{}", s.text));
+    for name in [
+        "youngs_modulus_tangent50_gpa",
+        "peak_deviatoric_stress_mpa",
+        "tensile_crack_fraction",
+    ] {
+        let (a, b) = (main.metric(name).unwrap(), diag.metric(name).unwrap());
+        assert!(
+            b.difference.abs() < a.difference.abs(),
+            "{name}: removing rockdem's bond moments should reduce the difference to YADE \
+             ({:+.3} -> {:+.3}):\n{}",
+            a.difference,
+            b.difference,
+            s.text
+        );
+    }
+    let m = diag.metric("peak_deviatoric_stress_mpa").unwrap();
+    assert!(
+        m.pass == Some(true),
+        "without bond moments the peak should agree within the YADE tolerance:\n{}",
+        s.text
+    );
+}
+
+#[test]
+fn liggghts_agrees_with_rockdem_unbonded() {
+    let (_, xv) = reduced_config();
+    if !engine_available(&xv.liggghts.command) {
+        return;
+    }
+    assert_comparison(
+        "liggghts",
+        "LIGGGHTS cannot check bonds, cracks or Cundall local damping (viscous contact damping \
+         instead); E50 of a ~300-sphere granular curve is sensitive to rearrangement plateaus in \
+         the 40-60 % window (compare the secant modulus in the table).",
+    );
+}
+
+#[test]
+fn rockdem_reference_runs_use_one_fixed_time_step() {
+    let s = shared();
+    let b = s.report.outcome("rockdem-bonded").unwrap();
+    let u = s.report.outcome("rockdem-unbonded");
+    assert_eq!(b.status, RunStatus::Ok, "{}", s.text);
+    assert!(b.dt_s > 0.0);
+    if let Some(y) = s.report.outcome("yade") {
+        assert_eq!(y.dt_s, b.dt_s, "YADE runs with rockdem's time step");
+    }
+    if let (Some(u), Some(l)) = (u, s.report.outcome("liggghts")) {
+        assert_eq!(
+            l.dt_s, u.dt_s,
+            "LIGGGHTS runs with rockdem's (unbonded) time step"
+        );
+    }
+    let svg = std::fs::read_to_string(s.report.out_dir.join("curves.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("<polyline"));
+    assert!(s.report.out_dir.join("crossval.json").exists());
+}
+
+/// Missing and crashing engines get a clear line; the other results are kept. Quick: a short
+/// test on the reduced specimen with fake engine commands.
+#[test]
+fn missing_or_crashing_engine_is_reported_and_others_kept() {
+    let (mut cfg, mut xv) = reduced_config();
+    cfg.test.max_axial_strain = 0.002;
+    cfg.test.record_every_strain = 0.0001;
+    xv.diagnose_bond_moments = false;
+    xv.yade.command = "/nonexistent/yade".into();
+    xv.liggghts.command = "false".into();
+    if find_executable("false").is_none() {
+        eprintln!("skipping: no `false` executable");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let report = crossval::run_crossval(
+        &cfg,
+        &xv,
+        &[EngineName::Rockdem, EngineName::Yade, EngineName::Liggghts],
+        dir.path(),
+        true,
+    )
+    .unwrap();
+    let text = crossval::format_report(&report);
+    let y = report.outcome("yade").unwrap();
+    match &y.status {
+        RunStatus::Missing { message } => {
+            assert!(
+                message.contains("apt-get install -y yade liggghts"),
+                "{message}"
+            )
+        }
+        s => panic!("yade should be missing, got {s:?}\n{text}"),
+    }
+    let l = report.outcome("liggghts").unwrap();
+    match &l.status {
+        RunStatus::Failed { message } => assert!(message.contains("exited"), "{message}"),
+        s => panic!("liggghts should have failed, got {s:?}\n{text}"),
+    }
+    for k in ["rockdem-bonded", "rockdem-unbonded"] {
+        let o = report.outcome(k).unwrap();
+        assert_eq!(o.status, RunStatus::Ok, "{text}");
+        assert!(o.metrics.is_some(), "{k} keeps its results:\n{text}");
+    }
+    assert!(
+        report
+            .comparisons
+            .iter()
+            .all(|c| c.verdict == Verdict::NotRun),
+        "{text}"
+    );
+    assert!(
+        text.contains("yade MISSING") && text.contains("liggghts FAILED"),
+        "{text}"
+    );
+}
+
+#[test]
+fn unparsable_outputs_are_reported_with_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let curve = dir.path().join("curve.csv");
+    std::fs::write(&curve, "step,time_s\n1,garbage\n").unwrap();
+    let e = format!("{:#}", crossval::parse_curve(&curve).unwrap_err());
+    assert!(e.contains("curve.csv"), "{e}");
+    let cracks = dir.path().join("cracks_yade.txt");
+    std::fs::write(
+        &cracks,
+        "iter time p0 p1 p2 type size norm0 norm1 norm2 nrg onJnt\n10 0 0 0 0 1 0 0 0 1 0 0\n12 0 0 0 0 2 0 0 0 1 0 0\n5 0 0 0 0 1 0 0 0 1 0 0\n",
+    )
+    .unwrap();
+    assert_eq!(crossval::parse_yade_cracks(&cracks, 6).unwrap(), (1, 1));
+    std::fs::write(&cracks, "iter time\n10 0 0 0 0 7\n").unwrap();
+    let e = format!("{:#}", crossval::parse_yade_cracks(&cracks, 0).unwrap_err());
+    assert!(e.contains("not a crack record"), "{e}");
+}
