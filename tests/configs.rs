@@ -10,7 +10,8 @@ fn shipped_configs_are_valid() {
         let p = e.unwrap().path();
         if p.extension().is_some_and(|x| x == "toml") {
             let cfg = RunConfig::read(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
-            cfg.validate().unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+            cfg.validate()
+                .unwrap_or_else(|e| panic!("{}: {e}", p.display()));
             n += 1;
         }
     }
