@@ -18,6 +18,7 @@ pub mod reference;
 pub mod reproduce;
 pub mod run;
 pub mod specimen;
+pub mod svg;
 pub mod sweep;
 
 pub use error::{Error, Result};
