@@ -4,4 +4,4 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh || { [ "${CI:-}" = "true" ] && { echo "setup failed: YADE/LIGGGHTS are required in CI" >&2; exit 1; }; echo "setup: YADE/LIGGGHTS not installed; engine cross-checks will be skipped locally" >&2; }
-cargo test --all-targets "$@"
+cargo test --all-targets --no-fail-fast "$@"
