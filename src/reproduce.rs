@@ -56,9 +56,9 @@
 use crate::config::{EngineParams, MaterialConfig};
 use crate::error::{Error, Result};
 use crate::genesis::{Specimen, SpecimenKind};
-use crate::measure::{CurvePoint, MohrCoulombFit, curve_properties, linear_fit, mohr_coulomb};
+use crate::measure::{CurvePoint, MohrCoulombFit, linear_fit, mohr_coulomb};
 use crate::output::{StagedDir, write_curve};
-use crate::protocol::{Phase, TestKind, TestRun};
+use crate::protocol::{TestKind, TestRun};
 use crate::reference::{self, Entry};
 use crate::run::RunConfig;
 use crate::specimen::write_atomic;
@@ -822,46 +822,29 @@ pub struct Outcome {
 impl Outcome {
     /// From a finished test.
     pub fn from_run(run: &TestRun, specimen: &Specimen, wall_clock_s: f64) -> Self {
-        let nan = f64::NAN;
-        let props = curve_properties(&run.curve);
-        let (t, s) = run.loading_cracks();
-        let pre = props
-            .map(|p| &run.curve[..=p.peak_index])
-            .unwrap_or(&run.curve[..]);
-        let ufr = if pre.is_empty() {
-            nan
-        } else {
-            pre.iter().map(|c| c.unbalanced_force_ratio).sum::<f64>() / pre.len() as f64
-        };
+        let t = crate::run::summarize_test(run, specimen, wall_clock_s);
         Self {
-            peak_deviatoric_stress_mpa: props.map(|p| p.peak_deviatoric_stress_mpa).unwrap_or(nan),
-            axial_strain_at_peak: props.map(|p| p.axial_strain_at_peak).unwrap_or(nan),
-            youngs_modulus_gpa: props.map(|p| p.youngs_modulus_tangent50_gpa).unwrap_or(nan),
-            youngs_modulus_secant50_gpa: props
-                .map(|p| p.youngs_modulus_secant50_gpa)
-                .unwrap_or(nan),
-            poisson_ratio: props.map(|p| p.poisson_ratio).unwrap_or(nan),
-            cracks_tensile: t,
-            cracks_shear: s,
-            tensile_crack_fraction: if t + s > 0 {
-                t as f64 / (t + s) as f64
-            } else {
-                nan
-            },
-            crack_density_per_mm3: (t + s) as f64 / (specimen.volume_m3() * 1e9),
-            cracks_during_consolidation: run.load_start.map(|l| l.breaks_before).unwrap_or(0)
-                as u64,
-            peak_confirmed: props.map(|p| p.peak_confirmed).unwrap_or(false),
-            stop_reason: match run.phase {
-                Phase::Done(r) => serde_json::to_value(r)
+            peak_deviatoric_stress_mpa: t.peak_deviatoric_stress_mpa,
+            axial_strain_at_peak: t.axial_strain_at_peak,
+            youngs_modulus_gpa: t.youngs_modulus_tangent50_gpa,
+            youngs_modulus_secant50_gpa: t.youngs_modulus_secant50_gpa,
+            poisson_ratio: t.poisson_ratio,
+            cracks_tensile: t.cracks_tensile,
+            cracks_shear: t.cracks_shear,
+            tensile_crack_fraction: t.tensile_crack_fraction,
+            crack_density_per_mm3: t.crack_density_per_mm3,
+            cracks_during_consolidation: t.cracks_during_consolidation as u64,
+            peak_confirmed: t.peak_confirmed,
+            stop_reason: match t.stop_reason {
+                Some(r) => serde_json::to_value(r)
                     .ok()
                     .and_then(|v| v.as_str().map(String::from))
                     .unwrap_or_default(),
-                _ => "unfinished".into(),
+                None => "unfinished".into(),
             },
-            unbalanced_force_ratio_mean_prepeak: ufr,
-            inertial_number: run.inertial_number(),
-            steps: run.sim.step_count,
+            unbalanced_force_ratio_mean_prepeak: t.unbalanced_force_ratio_mean_prepeak,
+            inertial_number: t.inertial_number,
+            steps: t.steps,
             wall_clock_s,
             curve: run.curve.clone(),
         }

@@ -272,7 +272,9 @@ pub fn prepare_specimen(
     }
 }
 
-fn summarize_test(run: &TestRun, specimen: &Specimen, wall_clock_s: f64) -> TestSummary {
+/// Macro properties, crack statistics and run facts of a finished (or stopped) test: the one place
+/// where a test's summary numbers are derived (`rockdem run`, `reproduce`).
+pub fn summarize_test(run: &TestRun, specimen: &Specimen, wall_clock_s: f64) -> TestSummary {
     let props: Option<CurveProperties> = curve_properties(&run.curve);
     let nan = f64::NAN;
     let (t, s) = run.loading_cracks();
