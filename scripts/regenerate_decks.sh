@@ -1,26 +1,26 @@
 #!/usr/bin/env bash
 # Regenerates the stored YADE and LIGGGHTS decks of the paper's GPM and HPM specimens, full size and
-# reduced (scale 0.35), from the cross-validation configs in src/decks/configs/:
+# reduced (scale 0.5), from the cross-validation configs in src/decks/configs/:
 #
-#   yade_scripts/{gpm,gpm-s0.35,hpm,hpm-s0.35}/      triax.py spheres.txt bonds.txt deck.json
-#   liggghts_inputs/{gpm,gpm-s0.35,hpm,hpm-s0.35}/   triax.in spheres.data mesh_*.stl deck.json
+#   yade_scripts/{gpm,gpm-s0.5,hpm,hpm-s0.5}/      triax.py spheres.txt bonds.txt deck.json
+#   liggghts_inputs/{gpm,gpm-s0.5,hpm,hpm-s0.5}/   triax.in spheres.data mesh_*.stl deck.json
 #
 # Each specimen is generated once (rockdem genesis, as `rockdem run` does) and both decks are written
 # from it, so the YADE and LIGGGHTS decks of one folder name load the identical sphere set.
 #
 #   scripts/regenerate_decks.sh            # all eight decks (the full-size specimens take ~20 s each)
-#   scripts/regenerate_decks.sh --reduced  # only the scale-0.35 decks
+#   scripts/regenerate_decks.sh --reduced  # only the scale-0.5 decks
 #
 # Run a deck from its folder with the command in its header (or in deck.json), e.g.
-#   (cd yade_scripts/gpm-s0.35 && yade -n -x -j1 triax.py > yade.log 2>&1)
-#   (cd liggghts_inputs/gpm-s0.35 && liggghts -echo none -in triax.in -log log.liggghts > liggghts.log 2>&1)
-# or let rockdem run and compare everything: rockdem crossval src/decks/configs/crossval-gpm.toml --scale 0.35
+#   (cd yade_scripts/gpm-s0.5 && yade -n -x -j1 triax.py > yade.log 2>&1)
+#   (cd liggghts_inputs/gpm-s0.5 && liggghts -echo none -in triax.in -log log.liggghts > liggghts.log 2>&1)
+# or let rockdem run and compare everything: rockdem crossval src/decks/configs/crossval-gpm.toml --scale 0.5
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-scales=("1.0" "0.35")
+scales=("1.0" "0.5")
 if [[ "${1:-}" == "--reduced" ]]; then
-    scales=("0.35")
+    scales=("0.5")
 fi
 
 cargo build --release --quiet

@@ -45,6 +45,11 @@ pub struct MaterialConfig {
     pub bond_friction_angle_deg: f64,
     /// Moment-contribution factor β̄ in [0, 1] (1 = Potyondy & Cundall 2004).
     pub moment_contribution_factor: f64,
+    /// Bonds resist relative rotation: bending stiffness k̄n·Ī and twisting stiffness k̄s·J̄
+    /// (true: PFC's parallel bond, also for β̄ = 0). false: the bond transmits force only, like
+    /// YADE's JCFpm and LAMMPS' `bpm/spring` — the exact cross-validation mapping to JCFpm needs it
+    /// (src/decks/yade.rs). β̄ is then irrelevant (the bond moments stay zero).
+    pub bond_moment_stiffness: bool,
     /// Friction coefficient of particle–wall contacts [-] (0: frictionless platens and sleeve).
     pub wall_friction: f64,
 }
@@ -64,6 +69,7 @@ impl Default for MaterialConfig {
             bond_cohesion_mpa: 10.0,
             bond_friction_angle_deg: 10.0,
             moment_contribution_factor: 1.0,
+            bond_moment_stiffness: true,
             wall_friction: 0.0,
         }
     }
@@ -96,6 +102,8 @@ pub struct Material {
     pub bond_friction_angle: f64,
     /// β̄ [-].
     pub moment_contribution_factor: f64,
+    /// Bond bending/twisting stiffness present.
+    pub bond_moment_stiffness: bool,
     /// Wall friction μ_w [-].
     pub wall_friction: f64,
 }
@@ -192,6 +200,7 @@ impl MaterialConfig {
             bond_cohesion: coh * 1e6,
             bond_friction_angle: phi.to_radians(),
             moment_contribution_factor: beta,
+            bond_moment_stiffness: self.bond_moment_stiffness,
             wall_friction: muw,
         })
     }

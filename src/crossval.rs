@@ -29,10 +29,11 @@
 //! - LIGGGHTS: peak ±10 %, E50 ±10 % (an unbonded granular curve is strongly non-linear, so its E50
 //!   is sensitive to the peak and to the damping type; stiffnesses are per size class).
 //!
-//! **Diagnostic run** (`diagnose_bond_moments`, default on when YADE runs): rockdem once more with
-//! the bending and twisting stiffness of every bond set to zero (JCFpm transmits no bond moment,
-//! whereas PFC's parallel bond always has k̄nĪ and k̄sJ̄, also for β̄ = 0). It is reported next to the
-//! YADE comparison so that the share of the difference due to bond moments is measured, not guessed.
+//! **Bond moments.** JCFpm transmits no bond moment, whereas PFC's parallel bond always has k̄nĪ and
+//! k̄sJ̄, also for β̄ = 0. The exact mapping therefore needs rockdem's `bond_moment_stiffness = false`
+//! (the shipped crossval configs set it). **Diagnostic run** (`diagnose_bond_moments`, default on
+//! when YADE runs): rockdem once more with `bond_moment_stiffness` flipped, reported next to the
+//! YADE comparison, so that the share of the difference due to bond moments is measured, not guessed.
 
 use crate::config::{EngineParams, Material};
 use crate::decks::{self, Deck, DeckEngine, DeckSetup, LiggghtsOptions, YadeOptions};
@@ -217,7 +218,7 @@ pub struct CrossvalConfig {
     pub jobs: usize,
     /// Wall-clock limit per external engine run [s].
     pub timeout_s: f64,
-    /// Also run rockdem without bond bending/twisting stiffness next to YADE (diagnostic).
+    /// Also run rockdem with `bond_moment_stiffness` flipped next to YADE (diagnostic).
     pub diagnose_bond_moments: bool,
     /// Fixed time step of every engine = rockdem's step at installation × this factor, in (0, 1]
     /// (see [`decks::rockdem_reference`]).
@@ -374,7 +375,7 @@ pub struct Metrics {
 /// One engine run.
 #[derive(Debug, Clone, Serialize)]
 pub struct EngineOutcome {
-    /// Key ("rockdem-bonded", "rockdem-no-bond-moments", "yade", "rockdem-unbonded", "liggghts").
+    /// Key ("rockdem-bonded", "rockdem-moments-flipped", "yade", "rockdem-unbonded", "liggghts").
     pub key: String,
     /// Label in tables and plots.
     pub label: String,
@@ -511,7 +512,7 @@ impl CrossvalReport {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Job {
     RockdemBonded,
-    RockdemNoMoments,
+    RockdemMomentsFlipped,
     RockdemUnbonded,
     Yade,
     Liggghts,
@@ -521,7 +522,7 @@ impl Job {
     fn key(self) -> &'static str {
         match self {
             Job::RockdemBonded => "rockdem-bonded",
-            Job::RockdemNoMoments => "rockdem-no-bond-moments",
+            Job::RockdemMomentsFlipped => "rockdem-moments-flipped",
             Job::RockdemUnbonded => "rockdem-unbonded",
             Job::Yade => "yade",
             Job::Liggghts => "liggghts",
@@ -775,18 +776,24 @@ fn clear_dir(dir: &Path) -> Result<()> {
 
 fn run_rockdem(p: &Prepared<'_>, job: Job) -> EngineOutcome {
     let t0 = Instant::now();
-    let (bonded, no_moments) = match job {
+    let (bonded, flip_moments) = match job {
         Job::RockdemBonded => (true, false),
-        Job::RockdemNoMoments => (true, true),
+        Job::RockdemMomentsFlipped => (true, true),
         _ => (false, false),
     };
-    let (mat, eng, dt, _) = if bonded { p.bonded } else { p.unbonded };
+    let (mut mat, eng, dt, _) = if bonded { p.bonded } else { p.unbonded };
+    if flip_moments {
+        mat.bond_moment_stiffness = !mat.bond_moment_stiffness;
+    }
     let label = match job {
         Job::RockdemBonded => format!(
             "rockdem (bonded, betabar = {})",
             mat.moment_contribution_factor
         ),
-        Job::RockdemNoMoments => "rockdem, no bond moments (diagnostic)".into(),
+        Job::RockdemMomentsFlipped if mat.bond_moment_stiffness => {
+            "rockdem with PFC bond moment stiffness (diagnostic)".into()
+        }
+        Job::RockdemMomentsFlipped => "rockdem without bond moment stiffness (diagnostic)".into(),
         _ => "rockdem (unbonded)".into(),
     };
     let dir = p.out.join(job.key());
@@ -797,12 +804,6 @@ fn run_rockdem(p: &Prepared<'_>, job: Job) -> EngineOutcome {
         let mut e = eng;
         e.timestep = Some(dt);
         let mut run = TestRun::new(p.specimen, &mat, &e, &p.cfg.test, p.sigma3)?;
-        if no_moments {
-            for b in run.sim.bonds.bonds.iter_mut() {
-                b.params.kn_inertia = 0.0;
-                b.params.ks_polar = 0.0;
-            }
-        }
         clear_dir(&dir)?;
         while !run.is_done() {
             run.advance(10_000)?;
@@ -1101,15 +1102,19 @@ fn compare(
 }
 
 /// What the YADE comparison cannot check (the deck header's list, short form).
-pub fn yade_limitations(o: &YadeOptions, beta: f64) -> Vec<String> {
-    let mut v = vec![
-        "JCFpm transmits no bond moment: rockdem's bond bending/twisting stiffness (present also for betabar = 0) has no counterpart".to_string(),
+pub fn yade_limitations(o: &YadeOptions, mat: &Material) -> Vec<String> {
+    let beta = mat.moment_contribution_factor;
+    let mut v = Vec::new();
+    if mat.bond_moment_stiffness {
+        v.push("JCFpm transmits no bond moment: rockdem's bond bending/twisting stiffness (bond_moment_stiffness = true, present also for betabar = 0) has no counterpart; set bond_moment_stiffness = false for the exact mapping".to_string());
+    }
+    v.extend([
         "one normal spring: rockdem's bonded pair is kb + kl in compression and kb in tension; JCFpm uses the compression value for overlapping pairs".into(),
         "one shear spring and one Mohr-Coulomb limit: the friction mu Fn_l of rockdem's sliding linear part beside an intact bond is absent".into(),
         "rockdem's linear part is absolute (genesis overlaps carry force at the start); JCFpm bonds start stress-free".into(),
         format!("lateral boundary: a polygon of {} segments (rockdem: a cylinder); YADE's damping variant uses v + a dt/2", o.sleeve_segments),
-    ];
-    if beta > 0.0 {
+    ]);
+    if beta > 0.0 && mat.bond_moment_stiffness {
         v.push(format!(
             "betabar = {beta} > 0: rockdem adds bond moments to the bond stresses; JCFpm cannot, so the strength mapping is not exact"
         ));
@@ -1165,7 +1170,7 @@ pub fn run_crossval(
         jobs.push(Job::RockdemBonded);
     }
     if want(EngineName::Yade) && xv.diagnose_bond_moments {
-        jobs.push(Job::RockdemNoMoments);
+        jobs.push(Job::RockdemMomentsFlipped);
     }
     if want(EngineName::Liggghts) {
         jobs.push(Job::Liggghts);
@@ -1178,7 +1183,7 @@ pub fn run_crossval(
     }
     let needs_bonded = jobs
         .iter()
-        .any(|j| matches!(j, Job::Yade | Job::RockdemBonded | Job::RockdemNoMoments));
+        .any(|j| matches!(j, Job::Yade | Job::RockdemBonded | Job::RockdemMomentsFlipped));
     let needs_unbonded = jobs
         .iter()
         .any(|j| matches!(j, Job::Liggghts | Job::RockdemUnbonded));
@@ -1244,7 +1249,7 @@ pub fn run_crossval(
     let mut outcomes = results.into_inner().unwrap();
     let order = [
         Job::RockdemBonded,
-        Job::RockdemNoMoments,
+        Job::RockdemMomentsFlipped,
         Job::Yade,
         Job::RockdemUnbonded,
         Job::Liggghts,
@@ -1261,17 +1266,28 @@ pub fn run_crossval(
             r,
             &xv.tolerance.yade,
             false,
-            yade_limitations(&xv.yade, beta),
+            yade_limitations(&xv.yade, &prepared.bonded.0),
         ));
     }
-    if let (Some(y), Some(r)) = (find("yade"), find("rockdem-no-bond-moments")) {
+    if let (Some(y), Some(r)) = (find("yade"), find("rockdem-moments-flipped")) {
+        let (title, note) = if prepared.bonded.0.bond_moment_stiffness {
+            (
+                "YADE JCFpm vs rockdem without bond moment stiffness (diagnostic: isolates the bond-moment share)",
+                "rockdem run with bond_moment_stiffness = false (JCFpm's force-only bond); the model under study keeps PFC's bending/twisting stiffness",
+            )
+        } else {
+            (
+                "YADE JCFpm vs rockdem with PFC bond moment stiffness (diagnostic: what JCFpm cannot represent)",
+                "rockdem run with bond_moment_stiffness = true (PFC linearpbond, bending k_n I and twisting k_s J also for betabar = 0); JCFpm has no counterpart",
+            )
+        };
         comparisons.push(compare(
-            "YADE JCFpm vs rockdem without bond moments (diagnostic: isolates the bond-moment share)",
+            title,
             y,
             r,
             &xv.tolerance.yade,
             true,
-            vec!["rockdem run with every bond's bending and twisting stiffness set to 0 (JCFpm has none); not a PFC model".into()],
+            vec![note.into()],
         ));
     }
     if let (Some(l), Some(r)) = (find("liggghts"), find("rockdem-unbonded")) {
@@ -1609,7 +1625,7 @@ pub struct CrossvalArgs {
     /// Output folder [default: results/<name>-crossval].
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Geometric scale of the specimen (overrides `specimen.scale`; e.g. 0.35 for a quick check).
+    /// Geometric scale of the specimen (overrides `specimen.scale`; e.g. 0.5 for a quick check).
     #[arg(long)]
     pub scale: Option<f64>,
     /// Confining stress [MPa] (overrides `crossval.sigma3_mpa`).

@@ -287,14 +287,15 @@ pub(crate) fn header_common(s: &DeckSetup<'_>, engine: DeckEngine) -> Vec<String
     ];
     if m.bonded {
         h.push(format!(
-            "  bonds: Ebar* = {} GPa, kappabar* = {}, lambdabar = {}, sigmabar_c = {} MPa, cbar = {} MPa, phibar = {} deg, betabar = {}.",
+            "  bonds: Ebar* = {} GPa, kappabar* = {}, lambdabar = {}, sigmabar_c = {} MPa, cbar = {} MPa, phibar = {} deg, betabar = {}, bond moment stiffness {}.",
             m.bond_modulus / 1e9,
             m.bond_stiffness_ratio,
             m.bond_radius_multiplier,
             m.bond_tensile_strength / 1e6,
             m.bond_cohesion / 1e6,
             m.bond_friction_angle.to_degrees(),
-            m.moment_contribution_factor
+            m.moment_contribution_factor,
+            if m.bond_moment_stiffness { "on" } else { "off" }
         ));
     } else {
         h.push("  unbonded (material.bonded = false): no bonds are installed.".into());

@@ -29,8 +29,10 @@
 //!    tension; JCFpm has one kn (the compression value for overlapping pairs);
 //! 2. one spring, one limit: the Coulomb friction μ·F_l of rockdem's sliding linear part, in parallel
 //!    with an intact bond, is absent in JCFpm;
-//! 3. moments: rockdem's bond always has bending (k̄nĪ) and twisting (k̄sJ̄) stiffness, and for β̄ > 0
-//!    the moments enter σ̄, τ̄; JCFpm transmits no moment (exact strength mapping only for β̄ = 0);
+//! 3. moments: PFC's bond has bending (k̄nĪ) and twisting (k̄sJ̄) stiffness also for β̄ = 0, and for
+//!    β̄ > 0 the moments enter σ̄, τ̄; JCFpm transmits no moment. Exact only with rockdem's
+//!    `bond_moment_stiffness = false` (which the shipped crossval configs set); otherwise the deck
+//!    header says so;
 //! 4. locked-in forces: rockdem's linear part is absolute (genesis overlaps carry force), JCFpm bonds
 //!    start stress-free;
 //! 5. the sleeve is a polygon of `sleeve_segments` planes (rockdem: a true cylinder);
@@ -194,11 +196,13 @@ fn mapping_lines(s: &DeckSetup<'_>, o: &YadeOptions) -> Vec<String> {
         "What differs from rockdem (JCFpm cannot express it):".into(),
         "  1. tension/compression asymmetry: rockdem kb + kl in compression, kb in tension; JCFpm one kn.".into(),
         "  2. one spring, one limit: the friction mu Fn_l of rockdem's sliding linear part beside an intact bond is absent.".into(),
-        "  3. moments: rockdem's bond has bending/twisting stiffness (also for betabar = 0); JCFpm transmits no moment.".into(),
-        "  4. locked-in forces: rockdem's linear part is absolute (genesis overlaps carry force); JCFpm bonds start at 0.".into(),
-        "  5. polygonal sleeve (rockdem: cylinder); YADE unbalancedForce() also averages over wall contacts.".into(),
+        "  3. locked-in forces: rockdem's linear part is absolute (genesis overlaps carry force); JCFpm bonds start at 0.".into(),
+        "  4. polygonal sleeve (rockdem: cylinder); YADE unbalancedForce() also averages over wall contacts.".into(),
     ];
-    if m.moment_contribution_factor > 0.0 {
+    if m.bond_moment_stiffness {
+        h.push("  5. moments: rockdem's bond has bending/twisting stiffness (bond_moment_stiffness = true, also for betabar = 0); JCFpm transmits no moment (set it false for the exact mapping).".into());
+    }
+    if m.bond_moment_stiffness && m.moment_contribution_factor > 0.0 {
         h.push(format!(
             "  WARNING: betabar = {} > 0: rockdem adds the bond moments to sigmabar/taubar; this deck cannot (strength differs).",
             m.moment_contribution_factor

@@ -88,13 +88,14 @@ pub fn parallel_bond(mat: &Material, ri: f64, rj: f64) -> BondParams {
     let kn = mat.bond_modulus / (ri + rj);
     let ks = kn / mat.bond_stiffness_ratio;
     let beta = mat.moment_contribution_factor;
+    let moments = if mat.bond_moment_stiffness { 1.0 } else { 0.0 };
     BondParams {
         radius,
         area,
         kn_area: kn * area,
         ks_area: ks * area,
-        kn_inertia: kn * inertia,
-        ks_polar: ks * polar,
+        kn_inertia: moments * kn * inertia,
+        ks_polar: moments * ks * polar,
         inv_area: 1.0 / area,
         beta_r_over_i: beta * radius / inertia,
         beta_r_over_j: beta * radius / polar,

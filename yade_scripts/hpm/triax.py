@@ -4,11 +4,11 @@
 # Specimen: Hpm, 8318 spheres (R 0.7500-0.7500 mm, mean 0.7500 mm), 27809 rockdem bond pairs, D = 24.7749 mm, H = 49.7493 mm,
 #   porosity 0.3871, seed 1, scale 1, bond gap 0.0375 mm, locked-in stress 0.1 MPa.
 # Material (rockdem, PFC linearpbond): E* = 1 GPa, kappa* = 0.2, mu = 0.2, wall mu = 0, density 2650 kg/m3;
-#   bonds: Ebar* = 1 GPa, kappabar* = 0.2, lambdabar = 1, sigmabar_c = 10 MPa, cbar = 10 MPa, phibar = 10 deg, betabar = 0.
+#   bonds: Ebar* = 1 GPa, kappabar* = 0.2, lambdabar = 1, sigmabar_c = 10 MPa, cbar = 10 MPa, phibar = 10 deg, betabar = 0, bond moment stiffness off.
 # Protocol (rockdem protocol.rs): servo consolidation to sigma3 = 3 MPa (tolerance 0.01, unbalanced force <= 0.01, checked every 100 steps,
 #   5 consecutive checks, at most 400000 steps; servo alpha 0.2, v_max 0.2 m/s), then both platens at 0.5 x 10/s x H0 with sigma3
 #   held; a point every 0.00005 axial strain; stop at 0.03 axial strain or 20 % below the peak for 0.002 strain.
-# Time step 6.933974176168845e-8 s (fixed: rockdem's step for this specimen x crossval.timestep_factor); rockdem local damping alpha = 0.7; Verlet skin 1.50000000000005e-4 m.
+# Time step 7.867955520368085e-8 s (fixed: rockdem's step for this specimen x crossval.timestep_factor); rockdem local damping alpha = 0.7; Verlet skin 1.50000000000005e-4 m.
 #
 # Model: YADE JCFpm (JCFpmMat + Ip2_JCFpmMat_JCFpmMat_JCFpmPhys + Law2_ScGeom_JCFpmPhys_JointedCohesiveFrictionalPM,
 #   recordCracks=True). Per-pair constants come from rockdem (assign.rs): kb = kbar_n Abar, ksb = kbar_s Abar,
@@ -26,9 +26,8 @@
 # What differs from rockdem (JCFpm cannot express it):
 #   1. tension/compression asymmetry: rockdem kb + kl in compression, kb in tension; JCFpm one kn.
 #   2. one spring, one limit: the friction mu Fn_l of rockdem's sliding linear part beside an intact bond is absent.
-#   3. moments: rockdem's bond has bending/twisting stiffness (also for betabar = 0); JCFpm transmits no moment.
-#   4. locked-in forces: rockdem's linear part is absolute (genesis overlaps carry force); JCFpm bonds start at 0.
-#   5. polygonal sleeve (rockdem: cylinder); YADE unbalancedForce() also averages over wall contacts.
+#   3. locked-in forces: rockdem's linear part is absolute (genesis overlaps carry force); JCFpm bonds start at 0.
+#   4. polygonal sleeve (rockdem: cylinder); YADE unbalancedForce() also averages over wall contacts.
 #
 # Run (from this folder; YADE writes its files into the current directory):
 #     yade -n -x -j1 triax.py > yade.log 2>&1
@@ -48,7 +47,7 @@ from yade import utils
 # ---------------------------------------------------------------- parameters (written by rockdem)
 NAME = "crossval-hpm"
 ROCKDEM_VERSION = "0.1.0"
-DT = 6.933974176168845e-8
+DT = 7.867955520368085e-8
 DAMPING = 7e-1
 DENSITY = 2.65e3
 RADIUS = 1.238744192203165e-2

@@ -1,0 +1,464 @@
+# -*- coding: utf-8 -*-
+# rockdem yade deck `crossval-gpm-s0.5`, written by rockdem 0.1.0 (`rockdem deck --engine yade`). Regenerate, do not edit.
+#
+# Specimen: Gpm, 902 spheres (R 0.5007-1.1764 mm, mean 0.7548 mm), 2711 rockdem bond pairs, D = 12.5218 mm, H = 24.9276 mm,
+#   porosity 0.4091, seed 1, scale 0.5, bond gap 0.0375 mm, locked-in stress 0.1 MPa.
+# Material (rockdem, PFC linearpbond): E* = 1 GPa, kappa* = 0.2, mu = 0.2, wall mu = 0, density 2650 kg/m3;
+#   bonds: Ebar* = 1 GPa, kappabar* = 0.2, lambdabar = 1, sigmabar_c = 10 MPa, cbar = 10 MPa, phibar = 10 deg, betabar = 0, bond moment stiffness off.
+# Protocol (rockdem protocol.rs): servo consolidation to sigma3 = 3 MPa (tolerance 0.01, unbalanced force <= 0.01, checked every 100 steps,
+#   5 consecutive checks, at most 400000 steps; servo alpha 0.2, v_max 0.2 m/s), then both platens at 0.5 x 10/s x H0 with sigma3
+#   held; a point every 0.00005 axial strain; stop at 0.03 axial strain or 20 % below the peak for 0.002 strain.
+# Time step 8.070669244222141e-8 s (fixed: rockdem's step for this specimen x crossval.timestep_factor); rockdem local damping alpha = 0.7; Verlet skin 1.5095614916546036e-4 m.
+#
+# Model: YADE JCFpm (JCFpmMat + Ip2_JCFpmMat_JCFpmMat_JCFpmPhys + Law2_ScGeom_JCFpmPhys_JointedCohesiveFrictionalPM,
+#   recordCracks=True). Per-pair constants come from rockdem (assign.rs): kb = kbar_n Abar, ksb = kbar_s Abar,
+#   kl = pi r^2 E*/L, ksl = kl/kappa*, Abar = pi Rbar^2 (bonds.txt). Mapping of an intact bond:
+#   - bonds exactly on rockdem's pairs (createInteraction at iteration 0), stress-free (JCFpm initD);
+#   - kn = kb + kl if the pair overlaps, else kb (re-evaluated at the start of loading, force kept);
+#   - ks = ksb (shear = "bond": rockdem's linear part of a bonded pair slides at mu Fn_l early on);
+#   - FnMax = sigmabar_c Abar (tension = "force": same break force, break extension x kb/kn);
+#   - FsMax = cbar Abar ks/ksb, tan(phi) = tan(phibar) (ks/ksb)(kb/kn): JCFpm's |Fs| > FsMax + Fn tan(phi) is
+#     rockdem's bond criterion |Fbar_s| >= cbar Abar - Fbar_n tan(phibar) with the bond shares (exact for betabar = 0);
+#   - broken bonds and new contacts: rockdem's linear law (kn = kl, ks = ksl, mu, absolute overlap), every 50 steps;
+#   - walls: kn = pi R E* = 2 R E_sphere (E_sphere = pi E*/2, walls 1e6 x stiffer), ks = kn/kappa*, wall mu;
+#   - lateral: rigid polygon of 36 segments moved radially by rockdem's servo law (rockdem: rigid servo cylinder);
+#   - damping: NewtonIntegrator(damping = 0.7) (YADE's variant of Cundall local damping, uses v + a dt/2).
+# What differs from rockdem (JCFpm cannot express it):
+#   1. tension/compression asymmetry: rockdem kb + kl in compression, kb in tension; JCFpm one kn.
+#   2. one spring, one limit: the friction mu Fn_l of rockdem's sliding linear part beside an intact bond is absent.
+#   3. locked-in forces: rockdem's linear part is absolute (genesis overlaps carry force); JCFpm bonds start at 0.
+#   4. polygonal sleeve (rockdem: cylinder); YADE unbalancedForce() also averages over wall contacts.
+#
+# Run (from this folder; YADE writes its files into the current directory):
+#     yade -n -x -j1 triax.py > yade.log 2>&1
+# Reads  spheres.txt (x y z r [m], line k = rockdem particle k = YADE body k) and
+#        bonds.txt   (i j kn_bond ks_bond kn_linear ks_linear area: rockdem's own per-pair constants).
+# Writes curve.csv   (rockdem's curve.csv columns: strains and stresses compression positive, MPa),
+#        cracks_yade.txt (JCFpm crack file: iter time x y z type(1 tensile, 2 shear) size n nrg onJnt),
+#        status.json (state, stop reason, step counts, crack counts, wall clock).
+import json
+import math
+import os
+import sys
+import time
+
+from yade import utils
+
+# ---------------------------------------------------------------- parameters (written by rockdem)
+NAME = "crossval-gpm-s0.5"
+ROCKDEM_VERSION = "0.1.0"
+DT = 8.070669244222141e-8
+DAMPING = 7e-1
+DENSITY = 2.65e3
+RADIUS = 6.260916233634945e-3
+HEIGHT = 2.4927617232554013e-2
+VERLET_DIST = 1.5095614916546036e-4
+SIGMA3 = 3e6
+STRAIN_RATE = 1e1
+MAX_AXIAL_STRAIN = 3e-2
+POST_PEAK_DROP = 2e-1
+POST_PEAK_WINDOW = 2e-3
+RECORD_EVERY_STRAIN = 5e-5
+CONSOLIDATION_TOLERANCE = 1e-2
+CONSOLIDATION_UFR = 1e-2
+CONSOLIDATION_MAX_STEPS = 400000
+CHECK_EVERY = 100
+SERVO_ALPHA = 2e-1
+SERVO_VMAX = 2e-1
+SERVO_EVERY = 1
+CONTACT_MODULUS = 1e9
+CONTACT_KAPPA = 2e-1
+FRICTION = 2e-1
+WALL_FRICTION = 0.0
+SPHERE_YOUNG = 1.5707963267948966e9
+BOND_TENSILE_STRENGTH = 1e7
+BOND_COHESION = 1e7
+BOND_TAN_PHI = 1.7632698070846498e-1
+LATERAL = "sleeve"
+SLEEVE_SEGMENTS = 36
+TENSION_MATCH = "force"
+SHEAR_MATCH = "bond"
+REMAP_AT_LOADING = True
+REMAP_EVERY = 50
+# ---------------------------------------------------------------- end of parameters
+
+HERE = os.getcwd()
+T_START = time.time()
+STATUS = {'engine': 'yade', 'deck': NAME, 'rockdem_version': ROCKDEM_VERSION, 'state': 'starting'}
+
+
+def fpath(name):
+	return os.path.join(HERE, name)
+
+
+def write_status(**kw):
+	STATUS.update(kw)
+	STATUS['wall_clock_s'] = time.time() - T_START
+	STATUS['iter'] = O.iter
+	tmp = fpath('status.json.tmp')
+	with open(tmp, 'w') as f:
+		json.dump(STATUS, f, indent=1, sort_keys=True)
+	os.replace(tmp, fpath('status.json'))
+
+
+def fail(msg):
+	write_status(state='failed', error=msg)
+	print('ROCKDEM-DECK ERROR: ' + msg)
+	sys.stdout.flush()
+	O.pause()
+
+
+def read_rows(name, ncol):
+	rows = []
+	with open(fpath(name)) as f:
+		for line in f:
+			line = line.strip()
+			if not line or line.startswith('#'):
+				continue
+			v = line.split()
+			if len(v) != ncol:
+				raise ValueError('%s: expected %d columns, got %d: %r' % (name, ncol, len(v), line))
+			rows.append(v)
+	return rows
+
+
+# ---------------------------------------------------------------- materials
+# Spheres: JCFpmMat. young/poisson only matter for contacts that Ip2 creates itself (walls, and
+# sphere pairs that touch for the first time); bonded pairs get rockdem's constants below.
+# Walls: FrictMat, 1e6 x stiffer, so that Ip2_FrictMat's harmonic mean gives
+# kn = 2 E R = pi R E* = rockdem's wall contact (assign::wall_contact), ks = kn * poisson = kn / kappa*.
+rock = O.materials.append(
+        JCFpmMat(
+                young=SPHERE_YOUNG,
+                poisson=1.0 / CONTACT_KAPPA,
+                frictionAngle=math.atan(FRICTION),
+                residualFrictionAngle=math.atan(FRICTION),
+                density=DENSITY,
+                tensileStrength=BOND_TENSILE_STRENGTH,  # > 0 or Ip2 makes no cohesive contact; FnMax, FsMax set per bond
+                cohesion=BOND_COHESION,
+                label='rock'
+        )
+)
+wallmat = O.materials.append(
+        FrictMat(young=1e6 * SPHERE_YOUNG, poisson=1.0 / CONTACT_KAPPA, frictionAngle=math.atan(WALL_FRICTION), density=DENSITY, label='wall')
+)
+
+# ---------------------------------------------------------------- bodies
+spheres = [tuple(float(x) for x in r) for r in read_rows('spheres.txt', 4)]
+NS = len(spheres)
+O.bodies.append([utils.sphere((x, y, z), r, material=rock) for x, y, z, r in spheres])
+RADII = [r for _, _, _, r in spheres]
+
+bot = O.bodies.append(utils.wall((0, 0, 0), axis=2, sense=1, material=wallmat))
+top = O.bodies.append(utils.wall((0, 0, HEIGHT), axis=2, sense=-1, material=wallmat))
+
+# Lateral boundary: a polygon of SLEEVE_SEGMENTS planar segments (2 facets each) whose apothem is
+# RADIUS, spanning -0.25 H .. 1.25 H.
+#   LATERAL = 'sleeve': rigid; every step all segments move radially with one speed from the same servo
+#     law as rockdem's cylinder sleeve (rockdem walls.rs), so this is rockdem's boundary up to the
+#     polygon (stress = sum of normal forces / (perimeter x H)).
+#   LATERAL = 'facets': examples/concrete/triax.py: each facet is a free body (x, y translation only)
+#     pushed inwards with SIGMA3 x area every step: a segmented flexible membrane (no servo).
+NSEG = SLEEVE_SEGMENTS
+TANP = math.tan(math.pi / NSEG)
+DIRS = [Vector3(math.cos(2 * math.pi * k / NSEG), math.sin(2 * math.pi * k / NSEG), 0) for k in range(NSEG)]
+FACETS = []  # (body id, segment index)
+z_lo, z_hi = -0.25 * HEIGHT, 1.25 * HEIGHT
+rv = RADIUS / math.cos(math.pi / NSEG)
+for k in range(NSEG):
+	a0, a1 = 2 * math.pi * (k - 0.5) / NSEG, 2 * math.pi * (k + 0.5) / NSEG
+	p0 = Vector3(rv * math.cos(a0), rv * math.sin(a0), 0)
+	p1 = Vector3(rv * math.cos(a1), rv * math.sin(a1), 0)
+	v1, v2 = p0 + Vector3(0, 0, z_lo), p1 + Vector3(0, 0, z_lo)
+	v3, v4 = p1 + Vector3(0, 0, z_hi), p0 + Vector3(0, 0, z_hi)
+	for tri in ((v1, v2, v3), (v1, v3, v4)):
+		fid = O.bodies.append(utils.facet(tri, material=wallmat, fixed=(LATERAL == 'sleeve')))
+		FACETS.append((fid, k))
+FACET_IDS = [fid for fid, _ in FACETS]
+if LATERAL == 'facets':
+	m_mean = sum(O.bodies[i].state.mass for i in range(NS)) / NS
+	for fid, _ in FACETS:
+		b = O.bodies[fid]
+		b.state.mass = m_mean
+		b.state.blockedDOFs = 'XYZz'
+	FACET_AREA = {fid: O.bodies[fid].shape.area for fid, _ in FACETS}
+
+# ---------------------------------------------------------------- engines
+O.engines = [
+        ForceResetter(),
+        InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Wall_Aabb(), Bo1_Facet_Aabb()], verletDist=VERLET_DIST, label='collider'),
+        InteractionLoop(
+                [Ig2_Sphere_Sphere_ScGeom(), Ig2_Wall_Sphere_ScGeom(), Ig2_Facet_Sphere_ScGeom()],
+                [Ip2_JCFpmMat_JCFpmMat_JCFpmPhys(cohesiveTresholdIteration=1, label='ip2'),
+                 Ip2_FrictMat_FrictMat_FrictPhys()],
+                [Law2_ScGeom_JCFpmPhys_JointedCohesiveFrictionalPM(recordCracks=True, Key='yade', label='law'),
+                 Law2_ScGeom_FrictPhys_CundallStrack()],
+        ),
+        PyRunner(iterPeriod=1, command='control()', label='controller'),
+        NewtonIntegrator(damping=DAMPING, gravity=(0, 0, 0), label='newton'),
+]
+O.dt = DT
+
+# ---------------------------------------------------------------- bonds: exactly rockdem's pairs
+# Created explicitly at iteration 0 (cohesiveTresholdIteration = 1 makes them cohesive), then no new
+# contact is ever cohesive. JCFpm takes initD = the penetration at its first step: bonds are
+# stress-free (as rockdem's parallel bond).
+BONDS = {}
+for r in read_rows('bonds.txt', 7):
+	i, j = int(r[0]), int(r[1])
+	BONDS[(i, j)] = tuple(float(x) for x in r[2:])
+
+
+def pair_key(inter):
+	return (min(inter.id1, inter.id2), max(inter.id1, inter.id2))
+
+
+def bond_constants(key, touching):
+	"""JCFpm kn, ks, FnMax, FsMax, tan(phi) of one intact bond (see the header for the mapping)."""
+	kb, ksb, kl, ksl, area = BONDS[key]
+	kn = kb + kl if touching else kb
+	if SHEAR_MATCH == 'both' and touching:
+		ks = ksb + ksl
+	else:
+		ks = ksb
+	fnmax = BOND_TENSILE_STRENGTH * area
+	if TENSION_MATCH == 'extension':
+		fnmax *= kn / kb
+	fsmax = BOND_COHESION * area * ks / ksb
+	tanphi = BOND_TAN_PHI * (ks / ksb) * (kb / kn)
+	return kn, ks, fnmax, fsmax, tanphi
+
+
+def apply_bond(inter, touching, keep_force):
+	ph = inter.phys
+	kn, ks, fnmax, fsmax, tanphi = bond_constants(pair_key(inter), touching)
+	if keep_force and kn != ph.kn:
+		# keep the current normal force: Fn = kn (pen - initD)
+		pen = inter.geom.penetrationDepth
+		fn = ph.kn * (pen - ph.initD)
+		ph.initD = pen - fn / kn
+	ph.kn, ph.ks, ph.FnMax, ph.FsMax, ph.tanFrictionAngle = kn, ks, fnmax, fsmax, tanphi
+
+
+n_touch0 = 0
+for (i, j) in sorted(BONDS):
+	inter = utils.createInteraction(i, j)
+	if not isinstance(inter.phys, JCFpmPhys) or not inter.phys.isCohesive:
+		raise RuntimeError('bond (%d, %d) was not created cohesive (%s)' % (i, j, type(inter.phys).__name__))
+	touching = inter.geom.penetrationDepth > 0
+	n_touch0 += touching
+	apply_bond(inter, touching, False)
+ip2.cohesiveTresholdIteration = 0  # from now on Ip2 makes ordinary frictional contacts only
+
+
+def linear_constants(i, j):
+	"""rockdem's linear contact (assign::sphere_contact): kn = pi r^2 E*/(R1+R2), ks = kn/kappa*."""
+	ri, rj = RADII[i], RADII[j]
+	r = min(ri, rj)
+	kn = math.pi * r * r * CONTACT_MODULUS / (ri + rj)
+	return kn, kn / CONTACT_KAPPA
+
+
+def remap_unbonded():
+	"""Give every non-cohesive sphere pair rockdem's linear law: broken bonds (JCFpm keeps the bond
+	stiffness and friction after a shear break) and contacts Ip2 created (Ip2's 2E R1R2/(R1+R2)).
+	initD = 0 makes the normal force absolute (kn x overlap), as rockdem's linear part; the shear
+	force keeps the linear spring's share and is capped by the law at mu Fn on the next step."""
+	n = 0
+	for inter in O.interactions:
+		if not inter.isReal or inter.id1 >= NS or inter.id2 >= NS:
+			continue
+		ph = inter.phys
+		if ph.isCohesive:
+			continue
+		kn, ks = linear_constants(inter.id1, inter.id2)
+		if ph.kn == kn and ph.initD == 0.0 and ph.tanFrictionAngle == FRICTION:
+			continue
+		if ph.ks > 0:
+			ph.shearForce = ph.shearForce * (ks / ph.ks)
+		ph.kn, ph.ks, ph.initD, ph.tanFrictionAngle, ph.FnMax, ph.FsMax = kn, ks, 0.0, FRICTION, 0.0, 0.0
+		n += 1
+	return n
+
+
+def remap_bonds_at_loading():
+	"""Re-evaluate 'touching' for every intact bond at the start of loading (rockdem's linear part of
+	a bonded pair is active only while the spheres overlap), keeping each bond's current force."""
+	changed = 0
+	for inter in O.interactions:
+		if not inter.isReal or inter.id1 >= NS or inter.id2 >= NS or not inter.phys.isCohesive:
+			continue
+		if pair_key(inter) not in BONDS:
+			continue
+		kn_before = inter.phys.kn
+		apply_bond(inter, inter.geom.penetrationDepth > 0, True)
+		changed += inter.phys.kn != kn_before
+	return changed
+
+
+# ---------------------------------------------------------------- measurement and servo
+def contact_sums(ids):
+	"""Sum of normal forces and normal stiffnesses of the touching contacts of these wall bodies."""
+	fn = kn = 0.0
+	for b in ids:
+		for inter in O.interactions.withBody(b):
+			if not inter.isReal:
+				continue
+			fn += inter.phys.normalForce.norm()
+			kn += inter.phys.kn
+	return fn, kn
+
+
+def servo_speed(stress, target, area, ksum):
+	"""rockdem's wall servo (walls.rs): inward speed alpha A/(sum kn dt) (target - stress), capped."""
+	if ksum <= 0:
+		return SERVO_VMAX
+	v = SERVO_ALPHA * area / (ksum * DT) * (target - stress)
+	return max(-SERVO_VMAX, min(SERVO_VMAX, v))
+
+
+def apothem():
+	if LATERAL == 'sleeve':
+		fid, k = FACETS[0]
+		return O.bodies[fid].state.pos.dot(DIRS[k])
+	return sum(O.bodies[fid].state.pos.dot(DIRS[k]) for fid, k in FACETS) / len(FACETS)
+
+
+S = {'phase': 'consolidating', 'checks': 0, 'cons_steps': 0}
+CURVE = None
+
+
+def measure():
+	h = O.bodies[top].state.pos[2] - O.bodies[bot].state.pos[2]
+	r = apothem()
+	a_platen = NSEG * r * r * TANP
+	a_lateral = 2 * NSEG * r * TANP * h
+	fb, kb = contact_sums([bot])
+	ft, kt = contact_sums([top])
+	fs, ks = contact_sums(FACET_IDS)
+	S.update(h=h, r=r, sb=fb / a_platen, st=ft / a_platen, ss=fs / a_lateral)
+	return (a_platen, kb, kt), (a_lateral, ks)
+
+
+def start_loading():
+	S['phase'] = 'loading'
+	S['h0'], S['r0'] = S['h'], S['r']
+	S['load_iter'] = O.iter
+	S['t0'], S['s0'] = law.nbTensCracks, law.nbShearCracks
+	S['remapped_at_loading'] = remap_bonds_at_loading() if REMAP_AT_LOADING else 0
+	v = 0.5 * STRAIN_RATE * S['h0']
+	O.bodies[bot].state.vel = Vector3(0, 0, v)
+	O.bodies[top].state.vel = Vector3(0, 0, -v)
+	S['peak'], S['below_since'] = -float('inf'), None
+	S['next'] = 0.0
+	global CURVE
+	CURVE = open(fpath('curve.csv'), 'w')
+	CURVE.write('step,time_s,axial_strain,lateral_strain,volumetric_strain,deviatoric_stress_mpa,'
+	            'axial_stress_mpa,confining_stress_mpa,cracks_tensile,cracks_shear,unbalanced_force_ratio\n')
+	write_status(state='loading', consolidation_steps=S['cons_steps'], load_start_iter=O.iter,
+	             cracks_during_consolidation=law.nbTensCracks + law.nbShearCracks,
+	             bonds_remapped_at_loading=S['remapped_at_loading'])
+	record()
+	S['next'] = RECORD_EVERY_STRAIN
+
+
+def record():
+	ea = (S['h0'] - S['h']) / S['h0']
+	el = -(S['r'] - S['r0']) / S['r0']
+	s1 = 0.5 * (S['sb'] + S['st']) / 1e6
+	s3 = S['ss'] / 1e6
+	q = s1 - s3
+	ct, cs = law.nbTensCracks - S['t0'], law.nbShearCracks - S['s0']
+	CURVE.write('%d,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%d,%d,%.17g\n' %
+	            (O.iter, O.time, ea, el, ea + 2 * el, q, s1, s3, ct, cs, unbalancedForce()))
+	CURVE.flush()
+	if q > S['peak']:
+		S['peak'] = q
+	return ea, q
+
+
+def finish(reason):
+	S['phase'] = 'done'
+	CURVE.close()
+	write_status(state='done', stop_reason=reason, steps=O.iter,
+	             cracks_tensile=law.nbTensCracks - S['t0'], cracks_shear=law.nbShearCracks - S['s0'],
+	             peak_deviatoric_stress_mpa=S['peak'])
+	O.pause()
+
+
+def control():
+	try:
+		control_step()
+	except Exception as e:  # any Python error ends the run with a readable status
+		import traceback
+		traceback.print_exc()
+		fail('%s: %s' % (type(e).__name__, e))
+
+
+def control_step():
+	if S['phase'] == 'done':
+		return
+	platen, sleeve = measure()
+	consolidating = S['phase'] == 'consolidating'
+	if O.iter % SERVO_EVERY == 0:
+		if consolidating:
+			a, kb, kt = platen
+			O.bodies[bot].state.vel = Vector3(0, 0, servo_speed(S['sb'], SIGMA3, a, kb * SERVO_EVERY))
+			O.bodies[top].state.vel = Vector3(0, 0, -servo_speed(S['st'], SIGMA3, a, kt * SERVO_EVERY))
+		if LATERAL == 'sleeve':
+			a, ks = sleeve
+			vr = -servo_speed(S['ss'], SIGMA3, a, ks * SERVO_EVERY)
+			for fid, k in FACETS:
+				O.bodies[fid].state.vel = DIRS[k] * vr
+	if LATERAL == 'facets':
+		# free facets pushed inwards with sigma3 x area; only their radial motion is kept (the
+		# tangential part of the contact force and of the velocity is removed), else they slide apart
+		for fid, k in FACETS:
+			d = DIRS[k]
+			b = O.bodies[fid]
+			f = O.forces.f(fid)
+			# the facets span 1.5 H: push with sigma3 over the part between the platens only
+			push = SIGMA3 * FACET_AREA[fid] * S['h'] / (z_hi - z_lo)
+			O.forces.addF(fid, d * (f.dot(d) - push) - f)
+			b.state.vel = d * b.state.vel.dot(d)
+	if REMAP_EVERY > 0 and O.iter % REMAP_EVERY == 0:
+		remap_unbonded()
+	if consolidating:
+		S['cons_steps'] += 1
+		if S['cons_steps'] % CHECK_EVERY == 0:
+			walls = [S['sb'], S['st'], S['ss']] if LATERAL == 'sleeve' else [S['sb'], S['st']]
+			ok = all(abs(s - SIGMA3) <= CONSOLIDATION_TOLERANCE * SIGMA3 for s in walls)
+			ok = ok and unbalancedForce() <= CONSOLIDATION_UFR
+			S['checks'] = S['checks'] + 1 if ok else 0
+			if S['checks'] >= 5:
+				start_loading()
+			elif S['cons_steps'] >= CONSOLIDATION_MAX_STEPS:
+				fail('consolidation did not converge within %d steps (platens %.3f / %.3f MPa, lateral %.3f MPa, '
+				     'unbalanced force %.3g)' % (S['cons_steps'], S['sb'] / 1e6, S['st'] / 1e6, S['ss'] / 1e6, unbalancedForce()))
+		return
+	ea = (S['h0'] - S['h']) / S['h0']
+	if ea + 1e-15 < S['next']:
+		return
+	ea, q = record()
+	S['next'] += RECORD_EVERY_STRAIN
+	below = S['peak'] > 0 and q < (1 - POST_PEAK_DROP) * S['peak']
+	if not below:
+		S['below_since'] = None
+	elif S['below_since'] is None:
+		S['below_since'] = ea
+	if S['below_since'] is not None and ea - S['below_since'] >= POST_PEAK_WINDOW:
+		finish('post_peak_drop')
+	elif ea >= MAX_AXIAL_STRAIN:
+		finish('strain_limit')
+
+
+write_status(state='consolidating', particles=NS, bonds=len(BONDS), bonds_touching_at_start=n_touch0, dt_s=O.dt,
+             lateral=LATERAL, sleeve_segments=NSEG)
+print('rockdem deck %s: %d spheres, %d bonds (%d touching), dt %.4e s' % (NAME, NS, len(BONDS), n_touch0, O.dt))
+sys.stdout.flush()
+O.run()
+O.wait()
+if STATUS['state'] not in ('done', 'failed'):
+	fail('the run stopped before the test finished')
+print('rockdem deck %s: %s after %d steps (%.1f s)' % (NAME, STATUS['state'], O.iter, time.time() - T_START))
+sys.stdout.flush()
