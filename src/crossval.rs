@@ -803,7 +803,8 @@ fn run_rockdem(p: &Prepared<'_>, job: Job) -> EngineOutcome {
     let res = (|| -> Result<RunResult> {
         let mut e = eng;
         e.timestep = Some(dt);
-        let mut run = TestRun::new(p.specimen, &mat, &e, &p.cfg.test, p.sigma3)?;
+        let mut run =
+            TestRun::with_effects(p.specimen, &mat, &e, &p.cfg.test, p.sigma3, &p.cfg.effects)?;
         clear_dir(&dir)?;
         while !run.is_done() {
             run.advance(10_000)?;
@@ -867,6 +868,7 @@ fn run_external(p: &Prepared<'_>, job: Job) -> EngineOutcome {
         sigma3_mpa: p.sigma3,
         dt_s: dt,
         skin_m: skin,
+        effects: &p.cfg.effects,
     };
     // a fresh folder: results of an earlier run must never be parsed as this run's
     let deck = clear_dir(&dir)
@@ -1181,9 +1183,12 @@ pub fn run_crossval(
     if jobs.is_empty() {
         bail!("no engine to run: give --engines rockdem,yade,liggghts (or a subset)");
     }
-    let needs_bonded = jobs
-        .iter()
-        .any(|j| matches!(j, Job::Yade | Job::RockdemBonded | Job::RockdemMomentsFlipped));
+    let needs_bonded = jobs.iter().any(|j| {
+        matches!(
+            j,
+            Job::Yade | Job::RockdemBonded | Job::RockdemMomentsFlipped
+        )
+    });
     let needs_unbonded = jobs
         .iter()
         .any(|j| matches!(j, Job::Liggghts | Job::RockdemUnbonded));

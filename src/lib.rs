@@ -5,13 +5,20 @@
 #![warn(missing_docs)]
 
 pub mod bench;
+pub mod compare;
 pub mod config;
 pub mod crossval;
 pub mod decks;
+pub mod diagnose;
+pub mod effects;
 pub mod engine;
 pub mod error;
 pub mod genesis;
+pub mod history;
+pub mod lab;
 pub mod measure;
+pub mod measured;
+pub mod model;
 pub mod output;
 pub mod protocol;
 pub mod reference;

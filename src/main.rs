@@ -67,6 +67,19 @@ enum Command {
     Deck(rockdem::decks::DeckArgs),
     /// Run the same specimen in rockdem, YADE and LIGGGHTS and compare metric by metric.
     Crossval(rockdem::crossval::CrossvalArgs),
+    /// Run a model at the measured confinements and report where it fails (per test, per curve
+    /// phase, per property, in words), with overlay plots.
+    Compare(rockdem::lab::LabArgs),
+    /// Switch on each physical effect the model lacks, fit it, and rank the effects by how much of
+    /// the misfit they remove.
+    Diagnose(rockdem::lab::DiagnoseArgs),
+    /// Fit micro-parameters (and effect parameters) to measurements; writes the calibrated model.
+    Calibrate(rockdem::lab::CalibrateArgs),
+    /// Print a model's compare/calibrate history and plot its error across versions.
+    History(rockdem::lab::HistoryArgs),
+    /// Write synthetic measurements from a model (its curves plus Gaussian noise), e.g. to check
+    /// that `diagnose` finds an effect hidden in them.
+    Synthesize(rockdem::lab::SynthesizeArgs),
 }
 
 fn main() -> Result<()> {
@@ -157,6 +170,11 @@ fn main() -> Result<()> {
         Command::Reproduce(args) => rockdem::reproduce::run(&args),
         Command::Deck(args) => rockdem::decks::deck_command(&args),
         Command::Crossval(args) => rockdem::crossval::run(&args),
+        Command::Compare(args) => rockdem::lab::compare_command(&args),
+        Command::Diagnose(args) => rockdem::lab::diagnose_command(&args),
+        Command::Calibrate(args) => rockdem::lab::calibrate_command(&args),
+        Command::History(args) => rockdem::lab::history_command(&args),
+        Command::Synthesize(args) => rockdem::lab::synthesize_command(&args),
     }
 }
 

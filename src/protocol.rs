@@ -290,6 +290,18 @@ impl TestRun {
         config: &TestConfig,
         sigma3_mpa: f64,
     ) -> Result<Self> {
+        Self::with_effects(specimen, material, engine, config, sigma3_mpa, &[])
+    }
+
+    /// [`TestRun::new`] with physical effects switched on ([`crate::effects`]).
+    pub fn with_effects(
+        specimen: &Specimen,
+        material: &Material,
+        engine: &EngineParams,
+        config: &TestConfig,
+        sigma3_mpa: f64,
+        effects: &[crate::effects::Effect],
+    ) -> Result<Self> {
         config.validate()?;
         let r = 0.5 * specimen.diameter_m;
         let h = specimen.height_m;
@@ -350,6 +362,7 @@ impl TestRun {
             specimen.spheres.radii.clone(),
         )
         .walls(walls)
+        .effects(effects)
         .bonds(if material.bonded {
             specimen.bond_rule()
         } else {

@@ -1117,12 +1117,13 @@ impl Exec<'_> {
             threads: 1,
             ..engine
         };
-        let mut run = TestRun::new(
+        let mut run = TestRun::with_effects(
             specimen,
             &material,
             &engine,
             &spec.config.test,
             spec.sigma3(),
+            &spec.config.effects,
         )
         .map_err(|e| e.to_string())?;
         while !run.is_done() {

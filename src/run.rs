@@ -64,6 +64,9 @@ pub struct RunConfig {
     pub test: TestConfig,
     /// Output options.
     pub output: OutputConfig,
+    /// Physical effects switched on (`[[effects]]` tables, `kind = ...`; none by default), see
+    /// [`crate::effects`].
+    pub effects: Vec<crate::effects::Effect>,
 }
 
 impl Default for RunConfig {
@@ -76,6 +79,7 @@ impl Default for RunConfig {
             engine: EngineConfig::default(),
             test: TestConfig::default(),
             output: OutputConfig::default(),
+            effects: Vec::new(),
         }
     }
 }
@@ -115,6 +119,7 @@ impl RunConfig {
     pub fn validate(&self) -> Result<(Material, EngineParams)> {
         let m = self.material.validate()?;
         let e = self.engine.validate()?;
+        crate::effects::validate_all(&self.effects)?;
         if self.specimen_path.is_none() {
             self.specimen.validate()?;
         }
@@ -319,7 +324,7 @@ pub fn summarize_test(run: &TestRun, specimen: &Specimen, wall_clock_s: f64) -> 
             _ => None,
         },
         particles: specimen.len(),
-        bonds: specimen.bonds.len(),
+        bonds: run.sim.bonds.bonds.len(),
         porosity: specimen.porosity,
         consolidation_steps: run.consolidation_steps,
         steps: run.sim.step_count,
@@ -377,7 +382,7 @@ fn run_one(
         .unwrap_or_default();
     let mut run = match ckpt.load(&name, engine.threads)? {
         Some(r) => r,
-        None => TestRun::new(specimen, material, engine, &cfg.test, sigma3)?,
+        None => TestRun::with_effects(specimen, material, engine, &cfg.test, sigma3, &cfg.effects)?,
     };
     let mut last_ckpt = Instant::now();
     let mut vtk_targets: Vec<f64> = cfg.output.vtk_at_strains.clone();

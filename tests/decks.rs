@@ -91,6 +91,7 @@ fn setup<'a>(sp: SpecimenView<'a>, m: &'a Material, t: &'a TestConfig) -> DeckSe
         sigma3_mpa: 3.0,
         dt_s: 1e-7,
         skin_m: 1.5e-4,
+        effects: &[],
     }
 }
 
@@ -177,7 +178,18 @@ fn yade_bond_constants_are_rockdems_own() {
         let c = assign::sphere_contact(&m, ri, rj);
         let v: Vec<f64> = row[2..].iter().map(|x| x.parse().unwrap()).collect();
         // shortest round-trip formatting: bit-identical
-        assert_eq!(v, vec![b.kn_area, b.ks_area, c.kn, c.ks, b.area]);
+        assert_eq!(
+            v,
+            vec![
+                b.kn_area,
+                b.ks_area,
+                c.kn,
+                c.ks,
+                b.area,
+                b.tensile_strength,
+                b.cohesion
+            ]
+        );
     }
     let spheres = deck.file("spheres.txt").unwrap();
     let first: Vec<f64> = spheres
@@ -326,4 +338,62 @@ crack_count_rel = nan
     let e = rockdem::crossval::parse_config("[tset]\n", "<test>", std::path::Path::new("."))
         .unwrap_err();
     assert!(format!("{e:#}").contains("tset"), "{e:#}");
+}
+
+/// Bond effects reach the YADE deck through its per-bond list: the rows are exactly the bonds a
+/// rockdem simulation with the same effects installs, with their scattered strengths; the header
+/// states each effect's mapping.
+#[test]
+fn yade_deck_carries_rockdems_bond_effects() {
+    use rockdem::effects::Effect;
+    use rockdem::effects::partial_bonding::PartialBonding;
+    use rockdem::effects::strength_scatter::StrengthScatter;
+    use rockdem::engine::SimulationBuilder;
+    use rockdem::engine::step::BondRule;
+    let (spheres, bonds) = tiny_spheres();
+    let sp = view(&spheres, &bonds);
+    let m = material(true);
+    let t = test_config();
+    let effects = vec![
+        Effect::PartialBonding(PartialBonding {
+            unbonded_fraction: 0.3,
+            seed: 2,
+        }),
+        Effect::StrengthScatter(StrengthScatter::default()),
+    ];
+    let mut s = setup(sp, &m, &t);
+    s.effects = &effects;
+    let deck = decks::yade::deck(&s, &YadeOptions::default()).unwrap();
+    let rows: Vec<Vec<f64>> = deck
+        .file("bonds.txt")
+        .unwrap()
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .map(|l| l.split_whitespace().map(|x| x.parse().unwrap()).collect())
+        .collect();
+    let sim = SimulationBuilder::new(
+        m,
+        rockdem::config::EngineConfig::default().validate().unwrap(),
+        spheres.positions.clone(),
+        spheres.radii.clone(),
+    )
+    .bonds(BondRule::Pairs(bonds.clone()))
+    .effects(&effects)
+    .build()
+    .unwrap();
+    assert!(rows.len() < bonds.len(), "partial bonding removed some");
+    assert_eq!(rows.len(), sim.bonds.bonds.len());
+    let mut rows = rows;
+    rows.sort_by(|a, b| (a[0], a[1]).partial_cmp(&(b[0], b[1])).unwrap());
+    for (r, b) in rows.iter().zip(&sim.bonds.bonds) {
+        assert_eq!((r[0] as u32, r[1] as u32), (b.i, b.j));
+        assert_eq!(r[7], b.params.tensile_strength);
+        assert_eq!(r[8], b.params.cohesion);
+    }
+    let script = deck.file("triax.py").unwrap();
+    assert!(
+        script.contains("Physical effect partial_bonding"),
+        "header names the effect"
+    );
+    assert!(script.contains("Physical effect strength_scatter"));
 }

@@ -136,6 +136,9 @@ pub struct DeckSetup<'a> {
     pub dt_s: f64,
     /// Verlet skin [m] (rockdem's).
     pub skin_m: f64,
+    /// The model's physical effects (bond effects enter the YADE bond list; each effect's mapping
+    /// is stated in the deck header).
+    pub effects: &'a [crate::effects::Effect],
 }
 
 /// One file of a deck.
@@ -321,6 +324,21 @@ pub(crate) fn header_common(s: &DeckSetup<'_>, engine: DeckEngine) -> Vec<String
         s.local_damping,
         num(s.skin_m)
     ));
+    if s.effects.is_empty() {
+        h.push("Physical effects: none.".into());
+    }
+    for e in s.effects {
+        let support = e.get().deck_support();
+        let how = match engine {
+            DeckEngine::Yade => support.yade,
+            DeckEngine::Liggghts => support.liggghts,
+        };
+        h.push(format!(
+            "Physical effect {}: {} -> in this deck: {how}",
+            e.kind(),
+            e.get().describe()
+        ));
+    }
     h
 }
 
@@ -429,6 +447,7 @@ pub fn deck_for_config(
         sigma3_mpa: sigma3,
         dt_s: dt,
         skin_m: skin,
+        effects: &cfg.effects,
     };
     let deck = match engine {
         DeckEngine::Yade => yade::deck(&setup, &xv.yade)?,

@@ -294,24 +294,38 @@ pub fn spheres_file(s: &DeckSetup<'_>) -> String {
     o
 }
 
-/// `bonds.txt`: i j kn_bond ks_bond kn_linear ks_linear area, rockdem's constants
-/// ([`assign::parallel_bond`], [`assign::sphere_contact`]) for every bond pair.
+/// `bonds.txt`: i j kn_bond ks_bond kn_linear ks_linear area tensile_strength cohesion, rockdem's
+/// constants ([`assign::parallel_bond`] after the model's physical effects,
+/// [`crate::effects::assign_bond_with`]; [`assign::sphere_contact`]) for every bond rockdem installs.
 pub fn bonds_file(s: &DeckSetup<'_>) -> String {
     let sp = s.specimen;
     let r = &sp.spheres.radii;
-    let mut o = String::with_capacity(sp.bonds.len() * 100);
-    o.push_str("# i j kn_bond[N/m] ks_bond[N/m] kn_linear[N/m] ks_linear[N/m] bond_area[m2] (rockdem assign.rs)\n");
+    let x = &sp.spheres.positions;
+    let mut o = String::with_capacity(sp.bonds.len() * 120);
+    o.push_str("# i j kn_bond[N/m] ks_bond[N/m] kn_linear[N/m] ks_linear[N/m] bond_area[m2] tensile_strength[Pa] cohesion[Pa] (rockdem assign.rs + effects)\n");
     if !s.material.bonded {
         return o;
     }
     for &(i, j) in sp.bonds {
-        let (ri, rj) = (r[i as usize], r[j as usize]);
-        let b = assign::parallel_bond(s.material, ri, rj);
+        let (iu, ju) = (i as usize, j as usize);
+        let (ri, rj) = (r[iu], r[ju]);
+        let site = crate::effects::BondSite {
+            i,
+            j,
+            position_i: x[iu],
+            position_j: x[ju],
+            radius_i: ri,
+            radius_j: rj,
+        };
+        let base = assign::parallel_bond(s.material, ri, rj);
+        let Some(b) = crate::effects::assign_bond_with(s.effects, &site, base) else {
+            continue;
+        };
         let c = assign::sphere_contact(s.material, ri, rj);
         let _ = writeln!(
             o,
-            "{i} {j} {:e} {:e} {:e} {:e} {:e}",
-            b.kn_area, b.ks_area, c.kn, c.ks, b.area
+            "{i} {j} {:e} {:e} {:e} {:e} {:e} {:e} {:e}",
+            b.kn_area, b.ks_area, c.kn, c.ks, b.area, b.tensile_strength, b.cohesion
         );
     }
     o

@@ -4,7 +4,8 @@
 # Run (from this folder; YADE writes its files into the current directory):
 #     yade -n -x -j1 triax.py > yade.log 2>&1
 # Reads  spheres.txt (x y z r [m], line k = rockdem particle k = YADE body k) and
-#        bonds.txt   (i j kn_bond ks_bond kn_linear ks_linear area: rockdem's own per-pair constants).
+#        bonds.txt   (i j kn_bond ks_bond kn_linear ks_linear area tensile_strength cohesion: rockdem's own
+#                     per-bond constants, after its physical effects).
 # Writes curve.csv   (rockdem's curve.csv columns: strains and stresses compression positive, MPa),
 #        cracks_yade.txt (JCFpm crack file: iter time x y z type(1 tensile, 2 shear) size n nrg onJnt),
 #        status.json (state, stop reason, step counts, crack counts, wall clock).
@@ -142,7 +143,7 @@ O.dt = DT
 # contact is ever cohesive. JCFpm takes initD = the penetration at its first step: bonds are
 # stress-free (as rockdem's parallel bond).
 BONDS = {}
-for r in read_rows('bonds.txt', 7):
+for r in read_rows('bonds.txt', 9):
 	i, j = int(r[0]), int(r[1])
 	BONDS[(i, j)] = tuple(float(x) for x in r[2:])
 
@@ -153,16 +154,16 @@ def pair_key(inter):
 
 def bond_constants(key, touching):
 	"""JCFpm kn, ks, FnMax, FsMax, tan(phi) of one intact bond (see the header for the mapping)."""
-	kb, ksb, kl, ksl, area = BONDS[key]
+	kb, ksb, kl, ksl, area, tensile, cohesion = BONDS[key]
 	kn = kb + kl if touching else kb
 	if SHEAR_MATCH == 'both' and touching:
 		ks = ksb + ksl
 	else:
 		ks = ksb
-	fnmax = BOND_TENSILE_STRENGTH * area
+	fnmax = tensile * area
 	if TENSION_MATCH == 'extension':
 		fnmax *= kn / kb
-	fsmax = BOND_COHESION * area * ks / ksb
+	fsmax = cohesion * area * ks / ksb
 	tanphi = BOND_TAN_PHI * (ks / ksb) * (kb / kn)
 	return kn, ks, fnmax, fsmax, tanphi
 

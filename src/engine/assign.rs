@@ -24,6 +24,9 @@ pub struct ContactParams {
     pub ks: f64,
     /// Friction coefficient [-].
     pub friction: f64,
+    /// Effective radius R̃ = R1R2/(R1+R2) [m] (ball–wall: R_ball), used by the Hertz–Mindlin and
+    /// rolling-resistance laws.
+    pub effective_radius: f64,
 }
 
 /// Linear contact between two spheres.
@@ -36,6 +39,7 @@ pub fn sphere_contact(mat: &Material, ri: f64, rj: f64) -> ContactParams {
         // Written as a product so the loop-invariant 1/κ* is hoisted out of the contact loop.
         ks: kn * (1.0 / mat.contact_stiffness_ratio),
         friction: mat.friction,
+        effective_radius: ri * rj / (ri + rj),
     }
 }
 
@@ -47,6 +51,7 @@ pub fn wall_contact(mat: &Material, r: f64) -> ContactParams {
         kn,
         ks: kn / mat.contact_stiffness_ratio,
         friction: mat.wall_friction,
+        effective_radius: r,
     }
 }
 

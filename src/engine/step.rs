@@ -27,6 +27,7 @@ use super::timestep;
 use super::walls::{Wall, WallArea, WallMotion, WallShape, WallSlot};
 use super::{PairForce, V3};
 use crate::config::{EngineParams, Material};
+use crate::effects::{BondSite, Effect};
 use crate::error::{Error, Result};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -114,6 +115,7 @@ pub struct SimulationBuilder {
     walls: Vec<Wall>,
     bond_rule: BondRule,
     contact_law: ContactLaw,
+    effects: Vec<Effect>,
 }
 
 impl SimulationBuilder {
@@ -131,7 +133,8 @@ impl SimulationBuilder {
             radii,
             walls: Vec::new(),
             bond_rule: BondRule::None,
-            contact_law: ContactLaw::Linear,
+            contact_law: ContactLaw::LINEAR,
+            effects: Vec::new(),
         }
     }
 
@@ -153,8 +156,18 @@ impl SimulationBuilder {
         self
     }
 
+    /// Switch on physical effects ([`crate::effects`]): their material, contact-law and bond hooks
+    /// are applied in [`SimulationBuilder::build`].
+    pub fn effects(mut self, effects: &[Effect]) -> Self {
+        self.effects = effects.to_vec();
+        self
+    }
+
     /// Build: install bonds (stress-free), find contacts, choose the time step.
-    pub fn build(self) -> Result<Simulation> {
+    pub fn build(mut self) -> Result<Simulation> {
+        crate::effects::validate_all(&self.effects)?;
+        self.material = crate::effects::material_with(&self.effects, &self.material);
+        self.contact_law = crate::effects::contact_law_with(&self.effects, self.contact_law);
         let n = self.positions.len();
         if self.radii.len() != n {
             return Err(Error::Setup(format!(
@@ -238,7 +251,7 @@ impl SimulationBuilder {
             }
         };
         let mut bonds = Vec::with_capacity(bond_pairs.len());
-        for (id, &(i, j)) in bond_pairs.iter().enumerate() {
+        for &(i, j) in &bond_pairs {
             let (iu, ju) = (i as usize, j as usize);
             let delta = self.positions[ju] - self.positions[iu];
             let d = delta.norm();
@@ -247,11 +260,23 @@ impl SimulationBuilder {
                     "particles {i} and {j} share a centre"
                 )));
             }
-            bonds.push(Bond {
-                id: id as u32,
+            let site = BondSite {
                 i,
                 j,
-                params: assign::parallel_bond(&self.material, self.radii[iu], self.radii[ju]),
+                position_i: self.positions[iu],
+                position_j: self.positions[ju],
+                radius_i: self.radii[iu],
+                radius_j: self.radii[ju],
+            };
+            let base = assign::parallel_bond(&self.material, self.radii[iu], self.radii[ju]);
+            let Some(params) = crate::effects::assign_bond_with(&self.effects, &site, base) else {
+                continue;
+            };
+            bonds.push(Bond {
+                id: bonds.len() as u32,
+                i,
+                j,
+                params,
                 state: BondState::new(delta / d, d),
                 broken: false,
                 break_mode: None,
@@ -518,6 +543,7 @@ impl Simulation {
     fn unstable(&self, reason: &str) -> Error {
         let (kt, kr) = timestep::stiffness_sums(
             &self.material,
+            &self.contact_law,
             &self.particles,
             &self.contacts,
             &self.bonds,
@@ -592,6 +618,7 @@ impl Simulation {
     fn stiffness(&self) -> (Vec<f64>, Vec<f64>) {
         timestep::stiffness_sums(
             &self.material,
+            &self.contact_law,
             &self.particles,
             &self.contacts,
             &self.bonds,
@@ -836,7 +863,7 @@ impl Simulation {
                     mean_spin_about_normal: 0.5 * wi.dot(&n),
                 };
                 let cp = assign::wall_contact(mat, r);
-                let f = law.force(&g, &cp, dt, &mut slot.state);
+                let f = law.wall_force(&g, &cp, dt, &mut slot.state);
                 p.force[i] -= f.force_on_j;
                 p.torque[i] += f.torque_on_i;
                 total += f.force_on_j;

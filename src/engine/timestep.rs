@@ -2,7 +2,9 @@
 //!
 //! For each particle p, translational and rotational stiffness sums over its bonds, touching
 //! contacts and wall contacts:
-//!   k_t = Σ (k_n + k_s) [N/m],   k_r = Σ (k_s·b² + k_bend + k_twist) [N·m/rad],
+//!   k_t = Σ (k_n + k_s) [N/m],   k_r = Σ (k_s·b² + k_bend + k_twist + k_roll) [N·m/rad],
+//! with the contact law's tangent stiffnesses ([`ContactLaw::tangent_stiffness`]: constant for the
+//! linear law, at the current overlap with a floor for Hertz–Mindlin)
 //! with b the branch length to the contact point. The estimate is
 //!   Δt_crit = min_p min( √(m_p/k_t), √(I_p/k_r) ),
 //! PFC's per-body rule (Itasca PFC docs, "timestep constraints"). For central differences the exact
@@ -18,6 +20,7 @@
 use super::assign;
 use super::bonds::BondStore;
 use super::contacts::ContactStore;
+use super::laws::ContactLaw;
 use super::particles::Particles;
 use super::walls::Wall;
 use crate::config::Material;
@@ -25,6 +28,7 @@ use crate::config::Material;
 /// Per-particle stiffness sums (k_t, k_r).
 pub fn stiffness_sums(
     mat: &Material,
+    law: &ContactLaw,
     particles: &Particles,
     contacts: &ContactStore,
     bonds: &BondStore,
@@ -42,11 +46,13 @@ pub fn stiffness_sums(
     for s in contacts.slots.iter().filter(|s| s.state.touching) {
         let (i, j) = (s.i as usize, s.j as usize);
         let p = assign::sphere_contact(mat, rad[i], rad[j]);
+        let d = (pos[j] - pos[i]).norm();
+        let (kn, ks, k_roll) = law.tangent_stiffness(&p, rad[i] + rad[j] - d, true);
         let (bi, bj) = branch(i, j);
-        kt[i] += p.kn + p.ks;
-        kt[j] += p.kn + p.ks;
-        kr[i] += p.ks * bi * bi;
-        kr[j] += p.ks * bj * bj;
+        kt[i] += kn + ks;
+        kt[j] += kn + ks;
+        kr[i] += ks * bi * bi + k_roll;
+        kr[j] += ks * bj * bj + k_roll;
     }
     for b in bonds.bonds.iter().filter(|b| !b.broken) {
         let (i, j) = (b.i as usize, b.j as usize);
@@ -61,15 +67,17 @@ pub fn stiffness_sums(
         for s in w.slots.iter().filter(|s| s.state.touching) {
             let i = s.particle as usize;
             let p = assign::wall_contact(mat, rad[i]);
-            kt[i] += p.kn + p.ks;
-            kr[i] += p.ks * rad[i] * rad[i];
+            let (kn, ks, _) = law.tangent_stiffness(&p, s.state.normal_force / p.kn, false);
+            kt[i] += kn + ks;
+            kr[i] += ks * rad[i] * rad[i];
         }
     }
     for i in 0..n {
         if kt[i] == 0.0 {
             let p = assign::sphere_contact(mat, rad[i], rad[i]);
-            kt[i] = p.kn + p.ks;
-            kr[i] = p.ks * rad[i] * rad[i];
+            let (kn, ks, k_roll) = law.tangent_stiffness(&p, 0.0, true);
+            kt[i] = kn + ks;
+            kr[i] = ks * rad[i] * rad[i] + k_roll;
         }
     }
     (kt, kr)

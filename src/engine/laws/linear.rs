@@ -27,6 +27,9 @@ pub struct ContactState {
     pub touching: bool,
     /// True when the last update hit the Coulomb limit.
     pub sliding: bool,
+    /// Rolling-resistance moment on j [N·m] (zero unless the contact law has rolling resistance,
+    /// [`crate::engine::laws::rolling`]).
+    pub rolling_moment: V3,
 }
 
 /// The linear contact law (stateless; parameters come from [`ContactParams`]).
@@ -43,43 +46,7 @@ impl LinearContact {
         dt: f64,
         s: &mut ContactState,
     ) -> PairForce {
-        if g.overlap <= 0.0 {
-            if s.touching {
-                *s = ContactState::default();
-            }
-            return PairForce::default();
-        }
-        let n = g.normal;
-        if !s.touching {
-            s.touching = true;
-            s.shear_force = V3::zeros();
-            s.normal_prev = n;
-        }
-        let vrel = g.relative_velocity;
-        let du_s = (vrel - n * vrel.dot(&n)) * dt;
-        let mut fs = if s.shear_force == V3::zeros() {
-            V3::zeros()
-        } else {
-            let rot = FrameRotation::new(&s.normal_prev, &n, g.mean_spin_about_normal * dt);
-            rotate_with_pair(&s.shear_force, &rot)
-        };
-        fs -= du_s * p.ks;
-        let fn_ = p.kn * g.overlap;
-        let limit = p.friction * fn_;
-        let fs2 = fs.norm_squared();
-        s.sliding = fs2 > limit * limit;
-        if s.sliding {
-            fs *= limit / fs2.sqrt();
-        }
-        s.shear_force = fs;
-        s.normal_prev = n;
-        s.normal_force = fn_;
-        let f_j = n * fn_ + fs;
-        PairForce {
-            force_on_j: f_j,
-            torque_on_i: g.branch_i.cross(&(-f_j)),
-            torque_on_j: g.branch_j.cross(&f_j),
-        }
+        normal_and_shear_update(g, dt, s, p.friction, |overlap| (p.kn * overlap, p.ks))
     }
 
     /// Elastic energy Fn²/(2kn) + |Fs|²/(2ks) [J].
@@ -89,5 +56,55 @@ impl LinearContact {
             return 0.0;
         }
         0.5 * s.normal_force * s.normal_force / p.kn + 0.5 * s.shear_force.norm_squared() / p.ks
+    }
+}
+
+/// The update shared by the absolute-normal, incremental-shear contact laws (linear, Hertz–Mindlin):
+/// `normal(δ)` gives the normal force Fn(δ) [N] and the current shear stiffness ks [N/m]; the shear
+/// force is carried with the pair, incremented by −ks·Δus and capped at μ·Fn (Coulomb).
+#[inline(always)]
+pub(crate) fn normal_and_shear_update(
+    g: &PairGeom,
+    dt: f64,
+    s: &mut ContactState,
+    friction: f64,
+    normal: impl FnOnce(f64) -> (f64, f64),
+) -> PairForce {
+    if g.overlap <= 0.0 {
+        if s.touching {
+            *s = ContactState::default();
+        }
+        return PairForce::default();
+    }
+    let n = g.normal;
+    if !s.touching {
+        s.touching = true;
+        s.shear_force = V3::zeros();
+        s.normal_prev = n;
+    }
+    let vrel = g.relative_velocity;
+    let du_s = (vrel - n * vrel.dot(&n)) * dt;
+    let mut fs = if s.shear_force == V3::zeros() {
+        V3::zeros()
+    } else {
+        let rot = FrameRotation::new(&s.normal_prev, &n, g.mean_spin_about_normal * dt);
+        rotate_with_pair(&s.shear_force, &rot)
+    };
+    let (fn_, ks) = normal(g.overlap);
+    fs -= du_s * ks;
+    let limit = friction * fn_;
+    let fs2 = fs.norm_squared();
+    s.sliding = fs2 > limit * limit;
+    if s.sliding {
+        fs *= limit / fs2.sqrt();
+    }
+    s.shear_force = fs;
+    s.normal_prev = n;
+    s.normal_force = fn_;
+    let f_j = n * fn_ + fs;
+    PairForce {
+        force_on_j: f_j,
+        torque_on_i: g.branch_i.cross(&(-f_j)),
+        torque_on_j: g.branch_j.cross(&f_j),
     }
 }

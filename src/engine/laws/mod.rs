@@ -6,32 +6,59 @@
 //! Laws are pure functions of the pair kinematics ([`crate::engine::geom::PairGeom`]), the
 //! parameters built by [`crate::engine::assign`], and their own history state.
 //!
-//! To add a contact law: write one file with a struct that has a `force` method of the same shape as
-//! [`linear::LinearContact::force`], and add one variant to [`ContactLaw`] (and its `match` arm).
-//! The step loop, stores and CLI do not change.
+//! - [`hertz`]: Hertz–Mindlin contact (stiffness grows with the contact force);
+//! - [`rolling`]: rolling resistance added to either contact law.
+//!
+//! The contact law in use is a [`ContactLaw`]: a normal/shear stiffness model
+//! ([`ContactStiffness`]) plus optional rolling resistance. To add a contact law: write one file
+//! here with a `force` method of the shape of [`linear::LinearContact::force`] (the shared
+//! [`linear::normal_and_shear_update`] does the shear history), add one variant to
+//! [`ContactStiffness`] and its arms below, and expose it to configs as a physical effect
+//! (`src/effects/`). The step loop, stores and CLI do not change.
 
+pub mod hertz;
 pub mod linear;
 pub mod parallel_bond;
+pub mod rolling;
 
 use super::PairForce;
 use super::assign::ContactParams;
 use super::geom::PairGeom;
 use serde::{Deserialize, Serialize};
 
+pub use hertz::HertzMindlin;
 pub use linear::{ContactState, LinearContact};
 pub use parallel_bond::{BondState, BreakMode};
+pub use rolling::RollingResistance;
 
-/// The particle–particle (and particle–wall) contact law in use.
+/// Normal/shear stiffness model of the contacts.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
-pub enum ContactLaw {
+pub enum ContactStiffness {
     /// PFC `linear`: kn = πr²E*/L, ks = kn/κ*, Coulomb friction.
     #[default]
     Linear,
+    /// Hertz–Mindlin ([`hertz`]): stiffness grows with the contact force.
+    HertzMindlin(HertzMindlin),
+}
+
+/// The particle–particle (and particle–wall) contact law in use.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct ContactLaw {
+    /// Normal and shear force model.
+    pub stiffness: ContactStiffness,
+    /// Rolling resistance at particle–particle contacts ([`rolling`]); none by default.
+    pub rolling: Option<RollingResistance>,
 }
 
 impl ContactLaw {
-    /// Contact force for one pair this step; updates the pair's history.
+    /// PFC's `linear` contact, no rolling resistance.
+    pub const LINEAR: ContactLaw = ContactLaw {
+        stiffness: ContactStiffness::Linear,
+        rolling: None,
+    };
+
+    /// Contact force for one particle–particle pair this step; updates the pair's history.
     #[inline]
     pub fn force(
         &self,
@@ -40,16 +67,74 @@ impl ContactLaw {
         dt: f64,
         state: &mut ContactState,
     ) -> PairForce {
-        match self {
-            ContactLaw::Linear => LinearContact.force(g, p, dt, state),
+        match &self.rolling {
+            None => self.wall_force(g, p, dt, state),
+            Some(r) => {
+                let normal_prev = state.normal_prev;
+                let mut out = self.wall_force(g, p, dt, state);
+                let ks = self.shear_stiffness(p, state);
+                r.apply(g, p, ks, dt, &normal_prev, state, &mut out);
+                out
+            }
         }
     }
 
-    /// Elastic energy stored in one contact [J].
+    /// Contact force without rolling resistance (particle–wall contacts).
+    #[inline(always)]
+    pub fn wall_force(
+        &self,
+        g: &PairGeom,
+        p: &ContactParams,
+        dt: f64,
+        state: &mut ContactState,
+    ) -> PairForce {
+        match &self.stiffness {
+            ContactStiffness::Linear => LinearContact.force(g, p, dt, state),
+            ContactStiffness::HertzMindlin(h) => h.force(g, p, dt, state),
+        }
+    }
+
+    /// Current shear stiffness of a contact [N/m].
+    #[inline]
+    fn shear_stiffness(&self, p: &ContactParams, state: &ContactState) -> f64 {
+        match &self.stiffness {
+            ContactStiffness::Linear => p.ks,
+            ContactStiffness::HertzMindlin(h) => h.shear_stiffness(p, state.normal_force),
+        }
+    }
+
+    /// Stiffness for the time-step estimate at `overlap` [m]: (k_n, k_s [N/m], k_roll [N·m/rad]).
+    /// `with_rolling` is false for wall contacts.
+    pub fn tangent_stiffness(
+        &self,
+        p: &ContactParams,
+        overlap: f64,
+        with_rolling: bool,
+    ) -> (f64, f64, f64) {
+        let (kn, ks) = match &self.stiffness {
+            ContactStiffness::Linear => (p.kn, p.ks),
+            ContactStiffness::HertzMindlin(h) => h.tangent_stiffness(p, overlap),
+        };
+        let kr = match (&self.rolling, with_rolling) {
+            (Some(r), true) => r.stiffness(p, ks),
+            _ => 0.0,
+        };
+        (kn, ks, kr)
+    }
+
+    /// Elastic energy stored in one contact [J] (rolling spring included).
     #[inline]
     pub fn stored_energy(&self, p: &ContactParams, state: &ContactState) -> f64 {
-        match self {
-            ContactLaw::Linear => LinearContact.stored_energy(p, state),
+        let base = match &self.stiffness {
+            ContactStiffness::Linear => LinearContact.stored_energy(p, state),
+            ContactStiffness::HertzMindlin(h) => h.stored_energy(p, state),
+        };
+        match &self.rolling {
+            Some(r) if state.touching && state.rolling_moment != super::V3::zeros() => {
+                let kr = r.stiffness(p, self.shear_stiffness(p, state));
+                base + 0.5 * state.rolling_moment.norm_squared() / kr
+            }
+            _ => base,
         }
     }
 }

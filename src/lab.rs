@@ -1,0 +1,304 @@
+//! The measurement commands: `compare`, `diagnose`, `calibrate`, `history` (argument structs and
+//! their glue; the work is in [`crate::compare`], [`crate::diagnose`], [`crate::history`]).
+//!
+//! Run cost: every command runs the model at the measured confinements, on one specimen, one
+//! thread per run, runs in parallel (`--jobs`), cached in `<out>/cache` (a repeated command with an
+//! unchanged model simulates nothing). `--scale` and `--rate` override the model's specimen scale
+//! and loading rate for cheap exploratory runs (a diagnosis at scale 0.35 and 10/s takes minutes;
+//! say so when reporting numbers from it).
+
+use crate::diagnose::{
+    CalibrateOptions, DiagnoseOptions, calibrate, default_parameters, diagnose, features,
+    format_calibration, format_diagnosis,
+};
+use crate::measured::Measurements;
+use crate::model::{Evaluator, misfit};
+use crate::run::RunConfig;
+use anyhow::{Context, Result};
+use clap::Args;
+use std::path::{Path, PathBuf};
+
+/// Arguments shared by compare, diagnose and calibrate.
+#[derive(Debug, Clone, Args)]
+pub struct LabArgs {
+    /// Model config (a `rockdem run` TOML, with optional `[[effects]]`).
+    pub model: PathBuf,
+    /// Measurements: a CSV file, a folder of CSVs or a measured.toml manifest (measurements/README.md).
+    pub measured: PathBuf,
+    /// Output folder [default: results/<model name>-<command>].
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Specimen scale (overrides `specimen.scale`).
+    #[arg(long)]
+    pub scale: Option<f64>,
+    /// Axial strain rate [1/s] (overrides `test.axial_strain_rate_per_s`).
+    #[arg(long)]
+    pub rate: Option<f64>,
+    /// Runs at once (0 = all cores).
+    #[arg(long, default_value_t = 0)]
+    pub jobs: usize,
+    /// Do not append to the model's history file.
+    #[arg(long)]
+    pub no_history: bool,
+}
+
+/// `rockdem diagnose` arguments.
+#[derive(Debug, Clone, Args)]
+pub struct DiagnoseArgs {
+    /// Model, measurements and run settings.
+    #[command(flatten)]
+    pub lab: LabArgs,
+    /// Grid points per effect in the first search stage.
+    #[arg(long, default_value_t = 4)]
+    pub grid: usize,
+    /// Bracket-halving rounds after the grid (2 runs per confinement each).
+    #[arg(long, default_value_t = 3)]
+    pub rounds: usize,
+    /// Minimum fraction of the misfit an effect must remove to count.
+    #[arg(long, default_value_t = 0.3)]
+    pub min_improvement: f64,
+}
+
+/// `rockdem calibrate` arguments.
+#[derive(Debug, Clone, Args)]
+pub struct CalibrateArgs {
+    /// Model, measurements and run settings.
+    #[command(flatten)]
+    pub lab: LabArgs,
+    /// Parameters to fit, comma separated (default: material.modulus_gpa, bond_cohesion_mpa,
+    /// bond_tensile_strength_mpa, stiffness_ratio, friction, bond_friction_angle_deg and the first
+    /// parameter of each enabled effect).
+    #[arg(long, value_delimiter = ',')]
+    pub params: Vec<String>,
+    /// Maximum model evaluations (each = one run per confinement).
+    #[arg(long, default_value_t = 40)]
+    pub budget: usize,
+    /// Calibrated model file [default: <model>-calibrated.toml next to the model].
+    #[arg(long)]
+    pub write: Option<PathBuf>,
+}
+
+/// `rockdem history` arguments.
+#[derive(Debug, Clone, Args)]
+pub struct HistoryArgs {
+    /// Model config whose history to show.
+    pub model: PathBuf,
+}
+
+struct Setup {
+    model: RunConfig,
+    measured: Measurements,
+    eval: Evaluator,
+    out: PathBuf,
+}
+
+fn setup(a: &LabArgs, command: &str) -> Result<Setup> {
+    let mut model =
+        RunConfig::read(&a.model).with_context(|| format!("reading {}", a.model.display()))?;
+    if let Some(s) = a.scale {
+        model.specimen.scale = s;
+    }
+    if let Some(r) = a.rate {
+        model.test.axial_strain_rate_per_s = r;
+    }
+    model.validate()?;
+    let measured = Measurements::read(&a.measured)
+        .with_context(|| format!("reading measurements {}", a.measured.display()))?;
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("results").join(format!("{}-{command}", model.name)));
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    eprintln!(
+        "rockdem {command}: {} vs {} at sigma3 = {:?} MPa (specimen scale {}, rate {}/s)",
+        model.name,
+        measured.name,
+        measured.confinements_mpa(),
+        model.specimen.scale,
+        model.test.axial_strain_rate_per_s
+    );
+    let eval = Evaluator::new(&model, a.jobs, Some(out.join("cache")))?;
+    Ok(Setup {
+        model,
+        measured,
+        eval,
+        out,
+    })
+}
+
+fn record(
+    a: &LabArgs,
+    command: &str,
+    model_file: &Path,
+    model: &RunConfig,
+    s: &Setup,
+    runs: usize,
+) -> Result<()> {
+    if a.no_history {
+        return Ok(());
+    }
+    let s3 = s.measured.confinements_mpa();
+    let tests = s.eval.evaluate(model, &s3)?;
+    let m = misfit(&s.measured, &tests);
+    let f = features(&s.measured, &tests, &m);
+    let e = crate::history::entry(command, model_file, model, &s.measured.name, &m, &f, runs);
+    let p = crate::history::append(model_file, &e)?;
+    eprintln!("history: {}", p.display());
+    Ok(())
+}
+
+/// `rockdem compare`.
+pub fn compare_command(a: &LabArgs) -> Result<()> {
+    let s = setup(a, "compare")?;
+    let tests = s.eval.evaluate(&s.model, &s.measured.confinements_mpa())?;
+    let c = crate::compare::compare(&s.measured, &s.model.name, &tests);
+    let md = crate::compare::write_outputs(
+        &s.out,
+        &c,
+        &s.measured,
+        &tests,
+        s.eval.runs(),
+        s.eval.cache_hits(),
+    )?;
+    println!(
+        "{}",
+        crate::compare::format_markdown(&c, s.eval.runs(), s.eval.cache_hits())
+    );
+    println!("report: {}", md.display());
+    record(a, "compare", &a.model, &s.model, &s, s.eval.runs())
+}
+
+/// `rockdem diagnose`.
+pub fn diagnose_command(a: &DiagnoseArgs) -> Result<()> {
+    let s = setup(&a.lab, "diagnose")?;
+    let d = diagnose(
+        &s.model,
+        &s.measured,
+        &s.eval,
+        &DiagnoseOptions {
+            grid_points: a.grid,
+            refine_rounds: a.rounds,
+            min_improvement: a.min_improvement,
+        },
+    )?;
+    let text = format_diagnosis(&d);
+    println!("{text}");
+    crate::specimen::write_atomic(&s.out.join("diagnosis.txt"), text.as_bytes())?;
+    crate::specimen::write_atomic(
+        &s.out.join("diagnosis.json"),
+        serde_json::to_string_pretty(&d)?.as_bytes(),
+    )?;
+    println!("report: {}", s.out.join("diagnosis.txt").display());
+    Ok(())
+}
+
+/// `rockdem calibrate`.
+pub fn calibrate_command(a: &CalibrateArgs) -> Result<()> {
+    let s = setup(&a.lab, "calibrate")?;
+    let params = if a.params.is_empty() {
+        default_parameters(&s.model)
+    } else {
+        a.params.clone()
+    };
+    let c = calibrate(
+        &s.model,
+        &s.measured,
+        &s.eval,
+        &CalibrateOptions {
+            parameters: params,
+            budget: a.budget,
+        },
+    )?;
+    let text = format_calibration(&c);
+    println!("{text}");
+    let target = a.write.clone().unwrap_or_else(|| {
+        let stem = a
+            .lab
+            .model
+            .file_stem()
+            .map(|s| s.to_string_lossy().to_string())
+            .unwrap_or_else(|| "model".into());
+        a.lab
+            .model
+            .with_file_name(format!("{stem}-calibrated.toml"))
+    });
+    let mut model = c.model.clone();
+    model.name = format!("{}-calibrated", model.name);
+    let body = format!(
+        "# Calibrated by `rockdem calibrate` against {} (misfit {:.4} -> {:.4}, {} simulations).\n{}",
+        s.measured.name,
+        c.start_misfit,
+        c.misfit,
+        c.runs,
+        toml::to_string(&model)?
+    );
+    crate::specimen::write_atomic(&target, body.as_bytes())?;
+    crate::specimen::write_atomic(
+        &s.out.join("calibration.json"),
+        serde_json::to_string_pretty(&c)?.as_bytes(),
+    )?;
+    println!("calibrated model: {}", target.display());
+    record(&a.lab, "calibrate", &target, &model, &s, c.runs)
+}
+
+/// `rockdem history`.
+pub fn history_command(a: &HistoryArgs) -> Result<()> {
+    let path = crate::history::path_for(&a.model);
+    let entries = crate::history::read(&path)?;
+    print!("{}", crate::history::format_table(&entries));
+    let svg = path.with_extension("svg");
+    crate::history::plot(&entries).write(&svg)?;
+    println!("plot: {}", svg.display());
+    Ok(())
+}
+
+/// `rockdem synthesize` arguments.
+#[derive(Debug, Clone, Args)]
+pub struct SynthesizeArgs {
+    /// Model config that plays the laboratory (e.g. with an effect the model under test lacks).
+    pub model: PathBuf,
+    /// Confining stresses [MPa], comma separated.
+    #[arg(long, value_delimiter = ',', default_values_t = vec![3.0, 6.0, 9.0])]
+    pub sigma3: Vec<f64>,
+    /// Noise standard deviation as a fraction of each test's peak.
+    #[arg(long, default_value_t = 0.01)]
+    pub noise: f64,
+    /// Noise seed.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Points per curve.
+    #[arg(long, default_value_t = 60)]
+    pub points: usize,
+    /// Specimen scale (overrides `specimen.scale`).
+    #[arg(long)]
+    pub scale: Option<f64>,
+    /// Axial strain rate [1/s] (overrides `test.axial_strain_rate_per_s`).
+    #[arg(long)]
+    pub rate: Option<f64>,
+    /// Curves CSV to write.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// `rockdem synthesize`: synthetic measurements from a model (curves + Gaussian noise).
+pub fn synthesize_command(a: &SynthesizeArgs) -> Result<()> {
+    let mut model =
+        RunConfig::read(&a.model).with_context(|| format!("reading {}", a.model.display()))?;
+    if let Some(s) = a.scale {
+        model.specimen.scale = s;
+    }
+    if let Some(r) = a.rate {
+        model.test.axial_strain_rate_per_s = r;
+    }
+    let eval = Evaluator::new(&model, 0, None)?;
+    let tests = eval.evaluate(&model, &a.sigma3)?;
+    crate::model::write_synthetic_curves(&a.out, &tests, a.noise, a.seed, a.points)?;
+    println!(
+        "{} curve(s), {} points each, noise {} x peak: {}",
+        tests.len(),
+        a.points,
+        a.noise,
+        a.out.display()
+    );
+    Ok(())
+}

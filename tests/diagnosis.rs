@@ -1,0 +1,191 @@
+//! The whole measurement loop on data with a hidden effect: rockdem itself plays the laboratory
+//! (base model + one effect, curves at σ3 = 3 and 9 MPa, Gaussian noise of 1 % of the peak, written
+//! as a curves CSV and read back through the measurement parser), the effect is hidden, and the
+//! loop runs from the base model:
+//! 1. `diagnose` must rank the hidden effect first (and, with no hidden effect, find none);
+//! 2. after adding the diagnosed effect and calibrating, the misfit must fall to the noise level:
+//!    within a factor [`NOISE_FACTOR`] of the misfit of the true model against the same noisy data.
+//!
+//! Why a factor and not "equal": on the 300-sphere reduced specimen the response is chaotic in the
+//! parameters — the true Hertz model (G = 10 GPa) has misfit 0.053 against its own noisy data, the
+//! same model at G = 10.005 GPa 0.095 (a different crack sequence) — so the noise level of a
+//! fitted model is the truth's misfit plus this run-to-run scatter, measured at up to 1.8× here.
+//!
+//! All cases share one specimen and one run cache (the candidate grids are the same models in
+//! every case, so they are simulated once). Runs at scale 0.35 and 10/s; about 5 minutes on 2 cores.
+
+use rockdem::diagnose::{CalibrateOptions, DiagnoseOptions, calibrate, diagnose};
+use rockdem::effects::Effect;
+use rockdem::effects::hertz_stiffness::HertzStiffness;
+use rockdem::effects::partial_bonding::PartialBonding;
+use rockdem::effects::rolling_resistance::RollingResistance;
+use rockdem::measured::Measurements;
+use rockdem::model::{Evaluator, misfit, write_synthetic_curves};
+use rockdem::run::RunConfig;
+use std::sync::OnceLock;
+
+/// Allowed ratio of the calibrated misfit to the true model's misfit (see the module docs).
+const NOISE_FACTOR: f64 = 2.5;
+const SIGMA3: [f64; 2] = [3.0, 9.0];
+
+fn base_model() -> RunConfig {
+    let mut m = RunConfig::embedded_default();
+    m.name = "hidden-effect-base".into();
+    m.specimen.scale = 0.35;
+    m.test.confining_mpa = SIGMA3.to_vec();
+    m.test.axial_strain_rate_per_s = 10.0;
+    m.test.max_axial_strain = 0.025;
+    m.test.post_peak_drop = 0.15;
+    m
+}
+
+fn evaluator() -> &'static Evaluator {
+    static E: OnceLock<Evaluator> = OnceLock::new();
+    E.get_or_init(|| Evaluator::new(&base_model(), 0, None).expect("specimen"))
+}
+
+struct Case {
+    measured: Measurements,
+    truth_misfit: f64,
+    _dir: tempfile::TempDir,
+}
+
+/// Synthetic lab data of `truth`, written and parsed as a user's file would be.
+fn lab_data(truth: &RunConfig, seed: u64) -> Case {
+    let eval = evaluator();
+    let tests = eval.evaluate(truth, &SIGMA3).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("lab.csv");
+    write_synthetic_curves(&file, &tests, 0.01, seed, 60).unwrap();
+    let measured = Measurements::read(&file).unwrap();
+    let truth_misfit = misfit(&measured, &tests).total;
+    Case {
+        measured,
+        truth_misfit,
+        _dir: dir,
+    }
+}
+
+fn with_effect(e: Effect) -> RunConfig {
+    let mut m = base_model();
+    m.effects.push(e);
+    m
+}
+
+/// Diagnose, add the top effect, calibrate its parameter with E* and c̄; print the table.
+fn run_loop(name: &str, hidden: Effect, seed: u64) {
+    let eval = evaluator();
+    let case = lab_data(&with_effect(hidden.clone()), seed);
+    let base = base_model();
+    let d = diagnose(&base, &case.measured, eval, &DiagnoseOptions::default()).unwrap();
+    eprintln!(
+        "== hidden {name}: truth misfit {:.4} (noise level)\n{}",
+        case.truth_misfit,
+        rockdem::diagnose::format_diagnosis(&d)
+    );
+    assert!(
+        d.base_misfit > 2.0 * case.truth_misfit,
+        "the hidden {name} should be visible above the noise: base {:.4} vs truth {:.4}",
+        d.base_misfit,
+        case.truth_misfit
+    );
+    assert!(d.found, "{name}: diagnosis found nothing: {}", d.verdict);
+    let top = &d.candidates[0];
+    assert_eq!(
+        top.kind,
+        hidden.kind(),
+        "{name} must rank first: {}",
+        d.verdict
+    );
+
+    let mut model = base.clone();
+    model.effects.push(top.effect.clone());
+    let p = format!("effects.{}.{}", top.kind, top.parameter.0);
+    let c = calibrate(
+        &model,
+        &case.measured,
+        eval,
+        &CalibrateOptions {
+            parameters: vec![
+                p,
+                "material.modulus_gpa".into(),
+                "material.bond_cohesion_mpa".into(),
+            ],
+            budget: 10,
+        },
+    )
+    .unwrap();
+    eprintln!("{}", rockdem::diagnose::format_calibration(&c));
+    let factor = c.misfit / case.truth_misfit;
+    eprintln!(
+        "hidden {name}: misfit base {:.4} -> diagnosed {:.4} -> calibrated {:.4}; truth {:.4}; calibrated/truth = {factor:.2}; {} + {} simulations",
+        d.base_misfit, top.misfit, c.misfit, case.truth_misfit, d.runs, c.runs
+    );
+    assert!(
+        c.misfit <= top.misfit + 1e-12,
+        "calibration keeps the best point"
+    );
+    assert!(
+        factor <= NOISE_FACTOR,
+        "{name}: calibrated misfit {:.4} is {factor:.2}x the noise level {:.4}",
+        c.misfit,
+        case.truth_misfit
+    );
+}
+
+#[test]
+fn hidden_hertz_stiffness_is_diagnosed_and_calibrated_to_the_noise() {
+    run_loop(
+        "hertz_stiffness",
+        Effect::HertzStiffness(HertzStiffness {
+            shear_modulus_gpa: 10.0,
+            poisson_ratio: 0.25,
+        }),
+        11,
+    );
+}
+
+#[test]
+fn hidden_rolling_resistance_is_diagnosed_and_calibrated_to_the_noise() {
+    run_loop(
+        "rolling_resistance",
+        Effect::RollingResistance(RollingResistance { coefficient: 0.3 }),
+        12,
+    );
+}
+
+#[test]
+fn hidden_partial_bonding_is_diagnosed_and_calibrated_to_the_noise() {
+    run_loop(
+        "partial_bonding",
+        Effect::PartialBonding(PartialBonding {
+            unbonded_fraction: 0.35,
+            seed: 5,
+        }),
+        13,
+    );
+}
+
+#[test]
+fn data_without_a_missing_effect_gets_no_invented_one() {
+    let eval = evaluator();
+    let case = lab_data(&base_model(), 14);
+    let d = diagnose(
+        &base_model(),
+        &case.measured,
+        eval,
+        &DiagnoseOptions::default(),
+    )
+    .unwrap();
+    eprintln!(
+        "== no hidden effect: truth misfit {:.4}\n{}",
+        case.truth_misfit,
+        rockdem::diagnose::format_diagnosis(&d)
+    );
+    assert!(!d.found, "invented an effect: {}", d.verdict);
+    assert!(
+        d.verdict.starts_with("no candidate effect helps"),
+        "{}",
+        d.verdict
+    );
+}
