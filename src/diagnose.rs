@@ -6,12 +6,15 @@
 //! a grid of `grid_points` values (cell centres, on a log scale where the parameter spans decades),
 //! then `refine_rounds` rounds of bracket halving (the two half-way points around the best value so
 //! far) — all candidate runs of a stage in parallel. Effects are ranked by the fraction of the base misfit
-//! they remove. An effect "helps" only when it removes at least `min_improvement` (default 30 %)
-//! of the misfit; when none does, the diagnosis says so instead of inventing one (a one-parameter
-//! fit can always absorb a little measurement noise, hence the threshold). For each candidate the
+//! they remove. A bonded specimen is chaotic in its parameters (a 0.1 % change of E* reorders the
+//! bond breaks and moves the misfit by several %), so the base model is also run with E* ∓ 0.1 %
+//! and the smallest of the three misfits is the *reference*: an effect "helps" only when it
+//! removes at least `min_improvement` (default 30 %) of the reference; when none does, the
+//! diagnosis says so instead of inventing one (a fitted parameter can always land on a lucky
+//! realisation, hence the reference and the threshold). For each candidate the
 //! report lists which error features it reduces (modulus, peak, strain at peak, ν, curve, E–σ3
-//! trend) by how much. Runs used = (grid + 2·rounds) × effects × confinements (+ the base), fewer
-//! with cache hits.
+//! trend) by how much. Runs used = ((grid + 2·rounds) × effects + 3) × confinements, fewer with
+//! cache hits.
 //!
 //! **Calibrate.** Derivative-free: (1) a sensitivity step using the known, nearly linear
 //! micro–macro relations (E ∝ E*, peak ∝ c̄ and σ̄c; Potyondy & Cundall 2004, and the paper's §4
@@ -83,7 +86,7 @@ pub struct Candidate {
     pub parameter: (String, f64),
     /// Misfit with the effect.
     pub misfit: f64,
-    /// Fraction of the base misfit removed.
+    /// Fraction of the reference misfit removed ([`Diagnosis::reference_misfit`]).
     pub reduction: f64,
     /// What the effect can explain (from the effect).
     pub explains: String,
@@ -96,6 +99,10 @@ pub struct Candidate {
 pub struct Diagnosis {
     /// Misfit of the model as given.
     pub base_misfit: f64,
+    /// Misfits of the model with E* perturbed by −0.1 % and +0.1 % (its run-to-run scatter).
+    pub base_scatter: Vec<f64>,
+    /// The smallest of the base misfit and its scatter: what an effect must improve on.
+    pub reference_misfit: f64,
     /// Candidates, best first.
     pub candidates: Vec<Candidate>,
     /// True when the best candidate removes at least the minimum fraction.
@@ -192,6 +199,22 @@ pub fn diagnose(
     }
     let base_tests = eval.evaluate(model, &s3)?;
     let base = misfit(measured, &base_tests);
+    // The base model's own run-to-run scatter: E* perturbed by ±0.1 % (no physical change).
+    let e0 = crate::model::get_parameter(model, "material.modulus_gpa")?;
+    let twins: Vec<RunConfig> = [0.999, 1.001]
+        .iter()
+        .map(|f| {
+            let mut m = model.clone();
+            set_parameter(&mut m, "material.modulus_gpa", e0 * f)?;
+            Ok(m)
+        })
+        .collect::<Result<_>>()?;
+    let twin_misfits: Vec<f64> = eval
+        .evaluate_many(&twins, &s3)?
+        .iter()
+        .map(|t| misfit(measured, t).total)
+        .collect();
+    let reference = twin_misfits.iter().cloned().fold(base.total, f64::min);
     let base_features = features(measured, &base_tests, &base);
     let mut candidates = Vec::new();
     for proto in Effect::catalogue() {
@@ -276,8 +299,8 @@ pub fn diagnose(
             effect,
             parameter: (fp.name.to_string(), v),
             misfit: mis,
-            reduction: if base.total > 0.0 {
-                1.0 - mis / base.total
+            reduction: if reference > 0.0 {
+                1.0 - mis / reference
             } else {
                 0.0
             },
@@ -311,7 +334,7 @@ pub fn diagnose(
                 c.parameter.0,
                 c.parameter.1,
                 detail,
-                base.total,
+                reference,
                 c.misfit,
                 100.0 * c.reduction
             )
@@ -320,13 +343,15 @@ pub fn diagnose(
             "no candidate effect helps: the best, {}, removes only {:.0} % of the misfit {:.4} (threshold {:.0} %); the remaining error is not one of the catalogued effects (or is noise)",
             c.kind,
             100.0 * c.reduction,
-            base.total,
+            reference,
             100.0 * opts.min_improvement
         ),
         None => "every catalogued effect is already in the model".into(),
     };
     Ok(Diagnosis {
         base_misfit: base.total,
+        base_scatter: twin_misfits,
+        reference_misfit: reference,
         candidates,
         found,
         verdict,
@@ -339,7 +364,11 @@ pub fn diagnose(
 /// Plain-text report of a diagnosis.
 pub fn format_diagnosis(d: &Diagnosis) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "base misfit {:.4}", d.base_misfit);
+    let _ = writeln!(
+        s,
+        "base misfit {:.4}; with E* -0.1 %/+0.1 % (run-to-run scatter) {:.4?}; reference {:.4}",
+        d.base_misfit, d.base_scatter, d.reference_misfit
+    );
     let _ = writeln!(
         s,
         "{:<20} {:>22} {:>9} {:>9}  features (error before -> after)",

@@ -126,6 +126,8 @@ fn setup(a: &LabArgs, command: &str) -> Result<Setup> {
     })
 }
 
+/// Append an entry for `model` (stored in `model_file`) to the history of the model file given
+/// on the command line (`a.model`): a calibrated model is the next version of that model.
 fn record(
     a: &LabArgs,
     command: &str,
@@ -142,7 +144,7 @@ fn record(
     let m = misfit(&s.measured, &tests);
     let f = features(&s.measured, &tests, &m);
     let e = crate::history::entry(command, model_file, model, &s.measured.name, &m, &f, runs);
-    let p = crate::history::append(model_file, &e)?;
+    let p = crate::history::append(&a.model, &e)?;
     eprintln!("history: {}", p.display());
     Ok(())
 }

@@ -9,8 +9,9 @@
 //!   of (model, specimen, σ3) — in memory, and on disk when a cache folder is given — so repeated
 //!   evaluations cost nothing and [`Evaluator::runs`] counts only real simulations.
 //! - **Misfit.** Per test, with measured (m) and model values: curve RMSE of the deviatoric stress
-//!   over the measured strains (model curve interpolated; beyond the model's last point its last
-//!   value is held) divided by the measured peak; relative errors of peak, axial strain at peak and
+//!   over the measured points up to the measured peak (model curve interpolated; beyond the model's
+//!   last point its last value is held) divided by the measured peak; relative errors of peak,
+//!   axial strain at peak (× [`STRAIN_AT_PEAK_WEIGHT`]) and
 //!   E; absolute error of ν divided by [`POISSON_SCALE`]. Where a curve is measured, peak, secant
 //!   E30 and ν30 of measurement and model are derived by the same procedure ([`curve_summary`]) from
 //!   the measured curve and from the model curve sampled at the measured strains, so a model equal
@@ -90,6 +91,10 @@ fn interpolate(c: &[CurvePoint], e: f64, f: impl Fn(&CurvePoint) -> f64) -> f64 
     f(a) + t * (f(b) - f(a))
 }
 
+/// Weight of the strain-at-peak term: a flat-topped peak makes its arg-max move by 10–20 % between
+/// runs that differ by 0.1 % in one stiffness, so it counts half.
+pub const STRAIN_AT_PEAK_WEIGHT: f64 = 0.5;
+
 /// A Poisson's-ratio difference of this size counts like a 100 % relative error in the misfit (ν is
 /// a small ratio of small strains, the least certain of the derived properties).
 pub const POISSON_SCALE: f64 = 0.25;
@@ -119,7 +124,7 @@ impl TestErrors {
         [
             self.curve_rmse_rel,
             self.peak_rel,
-            self.strain_at_peak_rel,
+            self.strain_at_peak_rel.map(|x| x * STRAIN_AT_PEAK_WEIGHT),
             self.modulus_rel,
             self.poisson_abs.map(|d| d / POISSON_SCALE),
         ]
@@ -276,13 +281,20 @@ pub fn misfit(measured: &Measurements, model: &[ModelTest]) -> Misfit {
                 .iter()
                 .map(|p| p.deviatoric_stress_mpa)
                 .fold(f64::NEG_INFINITY, f64::max);
-            let n = c.points.len() as f64;
-            let rmse = (c
+            // Up to the measured peak: the post-peak branch of a small bonded specimen is chaotic
+            // (it follows the order in which bonds break), so it is reported by `compare` per
+            // phase but kept out of the misfit that diagnosis and calibration minimise.
+            let kpeak = c
                 .points
+                .iter()
+                .position(|p| p.deviatoric_stress_mpa == peak)
+                .unwrap_or(c.points.len() - 1);
+            let pre = &c.points[..=kpeak];
+            let rmse = (pre
                 .iter()
                 .map(|p| (t.stress_at(p.axial_strain) - p.deviatoric_stress_mpa).powi(2))
                 .sum::<f64>()
-                / n)
+                / pre.len() as f64)
                 .sqrt();
             e.curve_rmse_mpa = Some(rmse);
             e.curve_rmse_rel = (peak > 0.0).then(|| rmse / peak);
@@ -622,8 +634,8 @@ pub fn model_hash(model: &RunConfig) -> String {
 
 /// Synthetic "lab" curves from simulated tests: each curve resampled at `points` evenly spaced
 /// axial strains from the first to the last simulated strain, with independent Gaussian noise of
-/// standard deviation `noise_rel` × the test's peak on the deviatoric stress and on the lateral
-/// strain (× its largest magnitude), seeded. Written as a curves CSV ([`crate::measured`] format)
+/// standard deviation `noise_rel` × the test's peak on the deviatoric stress and `noise_rel` × the
+/// local magnitude on the lateral strain (a gauge of relative accuracy), seeded. Written as a curves CSV ([`crate::measured`] format)
 /// via a temporary file. Used by the hidden-effect tests and `rockdem synthesize`.
 pub fn write_synthetic_curves(
     path: &std::path::Path,
@@ -646,19 +658,11 @@ pub fn write_synthetic_curves(
         let e0 = t.curve[0].axial_strain.max(0.0);
         let e1 = t.curve[t.curve.len() - 1].axial_strain;
         let peak = t.peak_deviatoric_stress_mpa;
-        let lat_max = t
-            .curve
-            .iter()
-            .map(|p| p.lateral_strain.abs())
-            .fold(0.0, f64::max);
         for k in 1..=points {
             let e = e0 + (e1 - e0) * k as f64 / points as f64;
             let q = t.stress_at(e) + noise_rel * peak * normal(&mut rng);
-            let kk = t
-                .curve
-                .partition_point(|p| p.axial_strain < e)
-                .min(t.curve.len() - 1);
-            let lat = t.curve[kk].lateral_strain + noise_rel * lat_max * normal(&mut rng);
+            let lat = t.lateral_at(e);
+            let lat = lat + noise_rel * lat.abs() * normal(&mut rng);
             out.push_str(&format!(
                 "s3_{},{},{:.9e},{:.9e},{:.9e}\n",
                 t.confining_mpa, t.confining_mpa, e, q, lat

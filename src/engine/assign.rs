@@ -33,13 +33,15 @@ pub struct ContactParams {
 #[inline]
 pub fn sphere_contact(mat: &Material, ri: f64, rj: f64) -> ContactParams {
     let r = ri.min(rj);
-    let kn = PI * r * r * mat.contact_modulus / (ri + rj);
+    // One division per pair (shared by kn and R̃).
+    let inv_l = 1.0 / (ri + rj);
+    let kn = PI * r * r * mat.contact_modulus * inv_l;
     ContactParams {
         kn,
         // Written as a product so the loop-invariant 1/κ* is hoisted out of the contact loop.
         ks: kn * (1.0 / mat.contact_stiffness_ratio),
         friction: mat.friction,
-        effective_radius: ri * rj / (ri + rj),
+        effective_radius: ri * rj * inv_l,
     }
 }
 
