@@ -21,12 +21,16 @@
 //! (install command, or its last log lines) and the other engines' results are kept.
 //!
 //! **Default tolerances** (relative to rockdem unless marked absolute):
-//! - YADE JCFpm: E50 ±5 % (the per-contact mapping makes every pre-failure normal stiffness equal to
-//!   rockdem's, so a 5 % band leaves room only for the documented differences: sliding-friction share,
-//!   polygonal sleeve, damping variant), peak ±10 % (strength is mapped exactly only for β̄ = 0 and
+//! - YADE JCFpm: E50 ±5 %, judged on the **secant** E50 (the per-contact mapping makes every
+//!   pre-failure normal stiffness equal to rockdem's, so a 5 % band leaves room only for the
+//!   documented differences: sliding-friction share, polygonal sleeve, damping variant; the secant
+//!   because the tangent at 50 % of a bonded curve of a few hundred spheres follows stick-slip
+//!   events: a last-bit change of the contact stiffness moved rockdem's tangent E50 on the scale-0.5
+//!   specimen from −4.3 % to −7.3 % of YADE's while the secant stayed at −3.9 %/−3.3 %; the tangent
+//!   is reported), peak ±10 % (strength is mapped exactly only for β̄ = 0 and
 //!   depends on the post-failure laws), tensile-crack fraction ±0.10 absolute (a fraction, and a few
 //!   tens of cracks on a reduced specimen);
-//! - LIGGGHTS: peak ±10 %, E50 ±10 % (an unbonded granular curve is strongly non-linear, so its E50
+//! - LIGGGHTS: peak ±10 %, tangent E50 ±10 % (an unbonded granular curve is strongly non-linear, so its E50
 //!   is sensitive to the peak and to the damping type; stiffnesses are per size class).
 //!
 //! **Bond moments.** JCFpm transmits no bond moment, whereas PFC's parallel bond always has k̄nĪ and
@@ -67,12 +71,25 @@ pub enum EngineName {
     Liggghts,
 }
 
+/// Which Young's modulus a comparison judges.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ModulusDefinition {
+    /// Tangent at 50 % of peak.
+    #[default]
+    Tangent50,
+    /// Secant from the start of loading to 50 % of peak.
+    Secant50,
+}
+
 /// Per-metric tolerances of one comparison. `None` = reported, not judged.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Tolerance {
-    /// Young's modulus (tangent at 50 % of peak), relative.
+    /// Young's modulus ([`Tolerance::youngs_modulus`]), relative.
     pub youngs_modulus_rel: Option<f64>,
+    /// Which modulus is judged (the other is reported); `None` in a config = the engine's default.
+    pub youngs_modulus: Option<ModulusDefinition>,
     /// Peak deviatoric stress, relative.
     pub peak_rel: Option<f64>,
     /// Tensile share of cracks, absolute.
@@ -89,6 +106,7 @@ impl Tolerance {
     fn none() -> Self {
         Self {
             youngs_modulus_rel: None,
+            youngs_modulus: None,
             peak_rel: None,
             tensile_fraction_abs: None,
             strain_at_peak_rel: None,
@@ -101,6 +119,7 @@ impl Tolerance {
     pub fn yade_default() -> Self {
         Self {
             youngs_modulus_rel: Some(0.05),
+            youngs_modulus: Some(ModulusDefinition::Secant50),
             peak_rel: Some(0.10),
             tensile_fraction_abs: Some(0.10),
             ..Self::none()
@@ -111,6 +130,7 @@ impl Tolerance {
     pub fn liggghts_default() -> Self {
         Self {
             youngs_modulus_rel: Some(0.10),
+            youngs_modulus: Some(ModulusDefinition::Tangent50),
             peak_rel: Some(0.10),
             ..Self::none()
         }
@@ -168,6 +188,7 @@ impl Tolerance {
                 self.youngs_modulus_rel,
                 base.youngs_modulus_rel,
             )?,
+            youngs_modulus: self.youngs_modulus.or(base.youngs_modulus),
             peak_rel: pick("peak_rel", self.peak_rel, base.peak_rel)?,
             tensile_fraction_abs: pick(
                 "tensile_fraction_abs",
@@ -1042,17 +1063,18 @@ fn compare(
             pass: t.map(|t| d.is_finite() && d.abs() <= t),
         }
     };
+    let secant = tol.youngs_modulus == Some(ModulusDefinition::Secant50);
     c.metrics.push(rel(
         "youngs_modulus_tangent50_gpa",
         r.youngs_modulus_tangent50_gpa,
         a.youngs_modulus_tangent50_gpa,
-        tol.youngs_modulus_rel,
+        tol.youngs_modulus_rel.filter(|_| !secant),
     ));
     c.metrics.push(rel(
         "youngs_modulus_secant50_gpa",
         r.youngs_modulus_secant50_gpa,
         a.youngs_modulus_secant50_gpa,
-        None,
+        tol.youngs_modulus_rel.filter(|_| secant),
     ));
     c.metrics.push(rel(
         "peak_deviatoric_stress_mpa",

@@ -156,7 +156,7 @@ fn pfc_bond_moment_stiffness_is_what_jcfpm_lacks() {
         .find(|c| c.engine == "yade" && c.diagnostic)
         .unwrap_or_else(|| panic!("no diagnostic comparison:\n{}", s.text));
     for name in [
-        "youngs_modulus_tangent50_gpa",
+        "youngs_modulus_secant50_gpa",
         "peak_deviatoric_stress_mpa",
         "tensile_crack_fraction",
     ] {

@@ -1,14 +1,15 @@
 # -*- coding: utf-8 -*-
 # rockdem yade deck `crossval-gpm-s0.5`, written by rockdem 0.1.0 (`rockdem deck --engine yade`). Regenerate, do not edit.
 #
-# Specimen: Gpm, 902 spheres (R 0.5007-1.1764 mm, mean 0.7548 mm), 2711 rockdem bond pairs, D = 12.5218 mm, H = 24.9276 mm,
-#   porosity 0.4091, seed 1, scale 0.5, bond gap 0.0375 mm, locked-in stress 0.1 MPa.
+# Specimen: Gpm, 907 spheres (R 0.5003-1.1764 mm, mean 0.7539 mm), 2704 rockdem bond pairs, D = 12.4928 mm, H = 24.9341 mm,
+#   porosity 0.4049, seed 1, scale 0.5, bond gap 0.0375 mm, locked-in stress 0.1 MPa.
 # Material (rockdem, PFC linearpbond): E* = 1 GPa, kappa* = 0.2, mu = 0.2, wall mu = 0, density 2650 kg/m3;
 #   bonds: Ebar* = 1 GPa, kappabar* = 0.2, lambdabar = 1, sigmabar_c = 10 MPa, cbar = 10 MPa, phibar = 10 deg, betabar = 0, bond moment stiffness off.
 # Protocol (rockdem protocol.rs): servo consolidation to sigma3 = 3 MPa (tolerance 0.01, unbalanced force <= 0.01, checked every 100 steps,
 #   5 consecutive checks, at most 400000 steps; servo alpha 0.2, v_max 0.2 m/s), then both platens at 0.5 x 10/s x H0 with sigma3
 #   held; a point every 0.00005 axial strain; stop at 0.03 axial strain or 20 % below the peak for 0.002 strain.
-# Time step 8.070669244222141e-8 s (fixed: rockdem's step for this specimen x crossval.timestep_factor); rockdem local damping alpha = 0.7; Verlet skin 1.5095614916546036e-4 m.
+# Time step 7.945960096035714e-8 s (fixed: rockdem's step for this specimen x crossval.timestep_factor); rockdem local damping alpha = 0.7; Verlet skin 1.5077088178191002e-4 m.
+# Physical effects: none.
 #
 # Model: YADE JCFpm (JCFpmMat + Ip2_JCFpmMat_JCFpmMat_JCFpmPhys + Law2_ScGeom_JCFpmPhys_JointedCohesiveFrictionalPM,
 #   recordCracks=True). Per-pair constants come from rockdem (assign.rs): kb = kbar_n Abar, ksb = kbar_s Abar,
@@ -32,7 +33,8 @@
 # Run (from this folder; YADE writes its files into the current directory):
 #     yade -n -x -j1 triax.py > yade.log 2>&1
 # Reads  spheres.txt (x y z r [m], line k = rockdem particle k = YADE body k) and
-#        bonds.txt   (i j kn_bond ks_bond kn_linear ks_linear area: rockdem's own per-pair constants).
+#        bonds.txt   (i j kn_bond ks_bond kn_linear ks_linear area tensile_strength cohesion: rockdem's own
+#                     per-bond constants, after its physical effects).
 # Writes curve.csv   (rockdem's curve.csv columns: strains and stresses compression positive, MPa),
 #        cracks_yade.txt (JCFpm crack file: iter time x y z type(1 tensile, 2 shear) size n nrg onJnt),
 #        status.json (state, stop reason, step counts, crack counts, wall clock).
@@ -47,12 +49,12 @@ from yade import utils
 # ---------------------------------------------------------------- parameters (written by rockdem)
 NAME = "crossval-gpm-s0.5"
 ROCKDEM_VERSION = "0.1.0"
-DT = 8.070669244222141e-8
+DT = 7.945960096035714e-8
 DAMPING = 7e-1
 DENSITY = 2.65e3
-RADIUS = 6.260916233634945e-3
-HEIGHT = 2.4927617232554013e-2
-VERLET_DIST = 1.5095614916546036e-4
+RADIUS = 6.246399967913693e-3
+HEIGHT = 2.49341016965374e-2
+VERLET_DIST = 1.5077088178191002e-4
 SIGMA3 = 3e6
 STRAIN_RATE = 1e1
 MAX_AXIAL_STRAIN = 3e-2
@@ -204,7 +206,7 @@ O.dt = DT
 # contact is ever cohesive. JCFpm takes initD = the penetration at its first step: bonds are
 # stress-free (as rockdem's parallel bond).
 BONDS = {}
-for r in read_rows('bonds.txt', 7):
+for r in read_rows('bonds.txt', 9):
 	i, j = int(r[0]), int(r[1])
 	BONDS[(i, j)] = tuple(float(x) for x in r[2:])
 
@@ -215,16 +217,16 @@ def pair_key(inter):
 
 def bond_constants(key, touching):
 	"""JCFpm kn, ks, FnMax, FsMax, tan(phi) of one intact bond (see the header for the mapping)."""
-	kb, ksb, kl, ksl, area = BONDS[key]
+	kb, ksb, kl, ksl, area, tensile, cohesion = BONDS[key]
 	kn = kb + kl if touching else kb
 	if SHEAR_MATCH == 'both' and touching:
 		ks = ksb + ksl
 	else:
 		ks = ksb
-	fnmax = BOND_TENSILE_STRENGTH * area
+	fnmax = tensile * area
 	if TENSION_MATCH == 'extension':
 		fnmax *= kn / kb
-	fsmax = BOND_COHESION * area * ks / ksb
+	fsmax = cohesion * area * ks / ksb
 	tanphi = BOND_TAN_PHI * (ks / ksb) * (kb / kn)
 	return kn, ks, fnmax, fsmax, tanphi
 
