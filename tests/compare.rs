@@ -1,0 +1,144 @@
+//! `compare` and the history file on hand-made curves (no simulation): the misfit is zero for a
+//! model equal to the data, the phase errors and the ranked discrepancies point at the phase and
+//! the property that differ, and the history round-trips and reports a damaged line by number.
+
+use rockdem::compare::compare;
+use rockdem::measure::CurvePoint;
+use rockdem::measured::Measurements;
+use rockdem::model::{ModelTest, misfit};
+use rockdem::run::RunConfig;
+
+/// q(ε) = E·ε up to ε_p, then a linear drop; lateral strain −ν·ε.
+fn curve(e_gpa: f64, eps_peak: f64, nu: f64) -> Vec<(f64, f64, f64)> {
+    (1..=60)
+        .map(|k| {
+            let e = 0.0005 * k as f64;
+            let q = if e <= eps_peak {
+                e_gpa * 1e3 * e
+            } else {
+                e_gpa * 1e3 * eps_peak * (1.0 - 5.0 * (e - eps_peak))
+            };
+            (e, q, -nu * e)
+        })
+        .collect()
+}
+
+fn model_test(s3: f64, pts: &[(f64, f64, f64)]) -> ModelTest {
+    let curve: Vec<CurvePoint> = std::iter::once((0.0, 0.0, 0.0))
+        .chain(pts.iter().copied())
+        .map(|(e, q, l)| CurvePoint {
+            step: 0,
+            time_s: 0.0,
+            axial_strain: e,
+            lateral_strain: l,
+            volumetric_strain: e + 2.0 * l,
+            deviatoric_stress_mpa: q,
+            axial_stress_mpa: q + s3,
+            confining_stress_mpa: s3,
+            cracks_tensile: 0,
+            cracks_shear: 0,
+            unbalanced_force_ratio: 0.0,
+        })
+        .collect();
+    ModelTest {
+        confining_mpa: s3,
+        curve,
+        peak_deviatoric_stress_mpa: f64::NAN,
+        axial_strain_at_peak: f64::NAN,
+        youngs_modulus_gpa: f64::NAN,
+        poisson_ratio: f64::NAN,
+        cracks: (0, 0),
+    }
+}
+
+fn measured(dir: &std::path::Path, rows: &[(f64, Vec<(f64, f64, f64)>)]) -> Measurements {
+    let mut text =
+        String::from("test_id,confining_mpa,axial_strain,deviatoric_stress_mpa,lateral_strain\n");
+    for (s3, pts) in rows {
+        for (e, q, l) in pts {
+            text.push_str(&format!("t{s3},{s3},{e},{q},{l}\n"));
+        }
+    }
+    let f = dir.join("lab.csv");
+    std::fs::write(&f, text).unwrap();
+    Measurements::read(&f).unwrap()
+}
+
+#[test]
+fn identical_model_has_zero_misfit_and_a_stiffer_one_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let lab = curve(2.0, 0.01, 0.2);
+    let m = measured(dir.path(), &[(3.0, lab.clone())]);
+    let same = model_test(3.0, &lab);
+    let f = misfit(&m, std::slice::from_ref(&same));
+    assert!(f.total < 1e-12, "{f:?}");
+
+    // 20 % stiffer, same peak strain: every pre-peak phase is above the data.
+    let stiff = model_test(3.0, &curve(2.4, 0.01, 0.2));
+    let c = compare(&m, "stiff", &[stiff]);
+    let e = c
+        .properties
+        .iter()
+        .find(|p| p.property.starts_with("Young's modulus"))
+        .unwrap();
+    assert!((e.error - 0.2).abs() < 1e-6, "{e:?}");
+    let (_, phases) = &c.phases[0];
+    for ph in phases
+        .iter()
+        .filter(|p| p.points > 0 && p.phase != "post-peak")
+    {
+        assert!(ph.mean_error_mpa > 0.0, "{ph:?}");
+    }
+    assert!(
+        c.discrepancies
+            .iter()
+            .any(|d| d.contains("peak deviatoric stress") && d.contains("20 % too high")),
+        "{:?}",
+        c.discrepancies
+    );
+}
+
+#[test]
+fn a_modulus_trend_missing_from_the_model_is_reported_in_words() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = measured(
+        dir.path(),
+        &[(3.0, curve(2.0, 0.01, 0.2)), (9.0, curve(4.0, 0.01, 0.2))],
+    );
+    let flat = [
+        model_test(3.0, &curve(3.0, 0.01, 0.2)),
+        model_test(9.0, &curve(3.0, 0.01, 0.2)),
+    ];
+    let c = compare(&m, "flat", &flat);
+    assert!(
+        c.discrepancies[0].starts_with("E rises with sigma3 in the data")
+            && c.discrepancies[0].contains("stays flat in the model"),
+        "{:?}",
+        c.discrepancies
+    );
+}
+
+#[test]
+fn history_round_trips_and_names_a_damaged_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let model_file = dir.path().join("model.toml");
+    let cfg = RunConfig::default();
+    let lab = curve(2.0, 0.01, 0.2);
+    let m = measured(dir.path(), &[(3.0, lab.clone())]);
+    let f = misfit(&m, &[model_test(3.0, &curve(2.2, 0.01, 0.2))]);
+    let e = rockdem::history::entry("compare", &model_file, &cfg, "lab", &f, &[("x", 0.1)], 3);
+    let path = rockdem::history::append(&model_file, &e).unwrap();
+    rockdem::history::append(&model_file, &e).unwrap();
+    assert_eq!(path, dir.path().join("model.history.jsonl"));
+    let back = rockdem::history::read(&path).unwrap();
+    assert_eq!(back, vec![e.clone(), e]);
+    assert!(rockdem::history::format_table(&back).contains("compare"));
+    let svg = rockdem::history::plot(&back).render();
+    assert!(svg.starts_with("<svg"));
+    // An interrupted append leaves a partial last line: named, not silently dropped.
+    let mut text = std::fs::read_to_string(&path).unwrap();
+    text.push_str("{\"unix_time_s\": 1, \"comm");
+    std::fs::write(&path, text).unwrap();
+    let err = rockdem::history::read(&path).unwrap_err().to_string();
+    assert!(err.contains(":3:"), "{err}");
+}
