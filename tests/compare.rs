@@ -8,8 +8,11 @@ use rockdem::measured::Measurements;
 use rockdem::model::{ModelTest, misfit};
 use rockdem::run::RunConfig;
 
+/// (axial strain, q [MPa], lateral strain) points.
+type Points = Vec<(f64, f64, f64)>;
+
 /// q(ε) = E·ε up to ε_p, then a linear drop; lateral strain −ν·ε.
-fn curve(e_gpa: f64, eps_peak: f64, nu: f64) -> Vec<(f64, f64, f64)> {
+fn curve(e_gpa: f64, eps_peak: f64, nu: f64) -> Points {
     (1..=60)
         .map(|k| {
             let e = 0.0005 * k as f64;
@@ -51,7 +54,7 @@ fn model_test(s3: f64, pts: &[(f64, f64, f64)]) -> ModelTest {
     }
 }
 
-fn measured(dir: &std::path::Path, rows: &[(f64, Vec<(f64, f64, f64)>)]) -> Measurements {
+fn measured(dir: &std::path::Path, rows: &[(f64, Points)]) -> Measurements {
     let mut text =
         String::from("test_id,confining_mpa,axial_strain,deviatoric_stress_mpa,lateral_strain\n");
     for (s3, pts) in rows {
