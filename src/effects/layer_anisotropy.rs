@@ -6,6 +6,9 @@
 //! Signature: strength (and with `stiffness_factor` < 1 modulus) lower than the isotropic model,
 //! dependent on the loading direction relative to n; more tensile cracks along the layers.
 //!
+//! Source: rockdem's own formulation (no published PFC model is followed); the 0.1 mm default is
+//! a typical binder-jetting layer thickness, not a number from the seed paper.
+//!
 //! Decks: exact in YADE (per-contact kn, ks, FnMax, FsMax from rockdem's installed bonds);
 //! LIGGGHTS has no bonds.
 

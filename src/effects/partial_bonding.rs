@@ -5,6 +5,9 @@
 //! Signature: lower modulus and strength at every σ3, more compaction at the start of loading
 //! (curve concave-up, larger volumetric strain before dilation), more shear cracks.
 //!
+//! Source: rockdem's own formulation — the random removal of a fraction of the bonds that PFC's
+//! gap-tolerance rule would install.
+//!
 //! Decks: exact in YADE (the deck's bond list is rockdem's installed bonds); LIGGGHTS has no bonds.
 
 use super::{BondSite, DeckSupport, FitParameter, PhysicalEffect, pair_uniform, unknown_parameter};
