@@ -18,6 +18,33 @@ use anyhow::{Context, Result};
 use clap::Args;
 use std::path::{Path, PathBuf};
 
+/// Overrides that make a model's runs cheap (shared by every measurement command).
+#[derive(Debug, Clone, Default, Args)]
+pub struct RunOverrides {
+    /// Specimen scale (overrides `specimen.scale`).
+    #[arg(long)]
+    pub scale: Option<f64>,
+    /// Axial strain rate [1/s] (overrides `test.axial_strain_rate_per_s`).
+    #[arg(long)]
+    pub rate: Option<f64>,
+}
+
+impl RunOverrides {
+    /// Read the model file and apply the overrides (validated).
+    pub fn read_model(&self, path: &Path) -> Result<RunConfig> {
+        let mut model =
+            RunConfig::read(path).with_context(|| format!("reading {}", path.display()))?;
+        if let Some(s) = self.scale {
+            model.specimen.scale = s;
+        }
+        if let Some(r) = self.rate {
+            model.test.axial_strain_rate_per_s = r;
+        }
+        model.validate()?;
+        Ok(model)
+    }
+}
+
 /// Arguments shared by compare, diagnose and calibrate.
 #[derive(Debug, Clone, Args)]
 pub struct LabArgs {
@@ -28,12 +55,9 @@ pub struct LabArgs {
     /// Output folder [default: results/<model name>-<command>].
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Specimen scale (overrides `specimen.scale`).
-    #[arg(long)]
-    pub scale: Option<f64>,
-    /// Axial strain rate [1/s] (overrides `test.axial_strain_rate_per_s`).
-    #[arg(long)]
-    pub rate: Option<f64>,
+    /// Cheap-run overrides of the model.
+    #[command(flatten)]
+    pub overrides: RunOverrides,
     /// Runs at once (0 = all cores).
     #[arg(long, default_value_t = 0)]
     pub jobs: usize,
@@ -93,15 +117,7 @@ struct Setup {
 }
 
 fn setup(a: &LabArgs, command: &str) -> Result<Setup> {
-    let mut model =
-        RunConfig::read(&a.model).with_context(|| format!("reading {}", a.model.display()))?;
-    if let Some(s) = a.scale {
-        model.specimen.scale = s;
-    }
-    if let Some(r) = a.rate {
-        model.test.axial_strain_rate_per_s = r;
-    }
-    model.validate()?;
+    let model = a.overrides.read_model(&a.model)?;
     let measured = Measurements::read(&a.measured)
         .with_context(|| format!("reading measurements {}", a.measured.display()))?;
     let out = a
@@ -271,12 +287,9 @@ pub struct SynthesizeArgs {
     /// Points per curve.
     #[arg(long, default_value_t = 60)]
     pub points: usize,
-    /// Specimen scale (overrides `specimen.scale`).
-    #[arg(long)]
-    pub scale: Option<f64>,
-    /// Axial strain rate [1/s] (overrides `test.axial_strain_rate_per_s`).
-    #[arg(long)]
-    pub rate: Option<f64>,
+    /// Cheap-run overrides of the model.
+    #[command(flatten)]
+    pub overrides: RunOverrides,
     /// Curves CSV to write.
     #[arg(long)]
     pub out: PathBuf,
@@ -284,14 +297,7 @@ pub struct SynthesizeArgs {
 
 /// `rockdem synthesize`: synthetic measurements from a model (curves + Gaussian noise).
 pub fn synthesize_command(a: &SynthesizeArgs) -> Result<()> {
-    let mut model =
-        RunConfig::read(&a.model).with_context(|| format!("reading {}", a.model.display()))?;
-    if let Some(s) = a.scale {
-        model.specimen.scale = s;
-    }
-    if let Some(r) = a.rate {
-        model.test.axial_strain_rate_per_s = r;
-    }
+    let model = a.overrides.read_model(&a.model)?;
     let eval = Evaluator::new(&model, 0, None)?;
     let tests = eval.evaluate(&model, &a.sigma3)?;
     crate::model::write_synthetic_curves(&a.out, &tests, a.noise, a.seed, a.points)?;
