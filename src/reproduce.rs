@@ -122,12 +122,31 @@ pub struct ReproduceArgs {
     /// Points per sweep, evenly spaced over each range (default 5, or 3 with --quick).
     #[arg(long)]
     pub points: Option<usize>,
+    /// Axial strain rate [1/s] of every run (overrides the shipped configs' 2 /s; the report
+    /// states the rate it was run at).
+    #[arg(long)]
+    pub rate: Option<f64>,
     /// Replace an existing report folder (only once the new one is complete).
     #[arg(long)]
     pub overwrite: bool,
     /// No progress display.
     #[arg(long)]
     pub quiet: bool,
+}
+
+/// Where the loading rate of a report comes from: the shipped config, or `--rate`.
+fn rate_provenance(rate_per_s: f64) -> String {
+    let shipped = base_config(crate::run::DEFAULT_CONFIG, "configs/gpm-baseline.toml")
+        .test
+        .axial_strain_rate_per_s;
+    if rate_per_s == shipped {
+        " as configured".into()
+    } else {
+        format!(
+            " (set with `--rate`; the shipped configs load at {} /s, and README \"Loading-rate study\" gives the rate effect)",
+            sig(shipped)
+        )
+    }
 }
 
 /// Run `rockdem reproduce`.
@@ -189,6 +208,9 @@ pub fn run(args: &ReproduceArgs) -> anyhow::Result<()> {
     }
     if let Some(n) = args.points {
         plan.set_points(n)?;
+    }
+    if let Some(r) = args.rate {
+        plan.set_rate(r)?;
     }
     if let Some(dir) = &args.jobs {
         let m = export_jobs(&plan, dir, &opts)?;
@@ -563,6 +585,17 @@ impl Plan {
         if let Some(h) = &mut self.hpm {
             h.specimen.scale = s;
         }
+    }
+
+    /// Set the axial strain rate [1/s] of both models (validated like a config value).
+    pub fn set_rate(&mut self, rate_per_s: f64) -> Result<()> {
+        self.gpm.test.axial_strain_rate_per_s = rate_per_s;
+        self.gpm.validate()?;
+        if let Some(h) = &mut self.hpm {
+            h.test.axial_strain_rate_per_s = rate_per_s;
+            h.validate()?;
+        }
+        Ok(())
     }
 
     /// Set the number of points of every sweep (≥ 2).
@@ -3315,7 +3348,7 @@ pub fn write_report(data: &Data, dir: &Path, wall_clock_s: f64) -> Result<Vec<Ro
     let m = &plan.gpm.material;
     let _ = writeln!(
         md,
-        "\nBaseline micro-parameters (`configs/gpm-baseline.toml`, `configs/hpm-baseline.toml`; Table 1 is absent, so these are the values the paper's §4 implies — every sweep's low end reproduces its 3 MPa baseline — plus documented assumptions): E* = Ē* = {} GPa, κ* = κ̄* = {}, μ = {}, c̄ = {} MPa, σ̄c = {} MPa, φ̄ = {}°, λ̄ = {}, β̄ = {}, ρ = {} kg/m³. Loading: ε̇ = {} /s as configured (not changed in quick mode; quasi-static evidence below), stop 20 % after the peak or at ε = {} (UCS: {}).\n",
+        "\nBaseline micro-parameters (`configs/gpm-baseline.toml`, `configs/hpm-baseline.toml`; Table 1 is absent, so these are the values the paper's §4 implies — every sweep's low end reproduces its 3 MPa baseline — plus documented assumptions): E* = Ē* = {} GPa, κ* = κ̄* = {}, μ = {}, c̄ = {} MPa, σ̄c = {} MPa, φ̄ = {}°, λ̄ = {}, β̄ = {}, ρ = {} kg/m³. Loading: ε̇ = {} /s{} (quasi-static evidence below), stop 20 % after the peak or at ε = {} (UCS: {}).\n",
         sig(m.contact_modulus_gpa),
         sig(m.contact_stiffness_ratio),
         sig(m.friction),
@@ -3326,6 +3359,7 @@ pub fn write_report(data: &Data, dir: &Path, wall_clock_s: f64) -> Result<Vec<Ro
         sig(m.moment_contribution_factor),
         sig(m.density_kg_m3),
         sig(plan.gpm.test.axial_strain_rate_per_s),
+        rate_provenance(plan.gpm.test.axial_strain_rate_per_s),
         sig(plan.max_axial_strain),
         sig(plan.ucs_max_axial_strain)
     );
