@@ -432,3 +432,47 @@ fn same_state_bit_for_bit_with_one_and_two_threads() {
         assert_eq!((x.step, x.bond_id, x.mode), (y.step, y.bond_id, y.mode));
     }
 }
+
+/// Regression for the contact stage that no longer rewrites the force of pairs that stay apart:
+/// a pair that touched and then separated must contribute exactly zero to the particle forces
+/// from the step it separates on (its stored force is zeroed once), and nothing stale afterwards.
+#[test]
+fn separated_contact_leaves_no_stale_force() {
+    let mat = common::material(|m| {
+        m.bonded = false;
+        m.friction = 0.5;
+    });
+    let eng = common::engine(|e| e.local_damping = 0.0);
+    let r = 1e-3;
+    let mut sim = SimulationBuilder::new(
+        mat,
+        eng,
+        vec![V3::zeros(), V3::new(2.0 * r - 2e-6, 0.0, 0.0)],
+        vec![r, r],
+    )
+    .build()
+    .unwrap();
+    // Sliding approach: the pair is pushed apart by its own overlap, with a tangential velocity
+    // so that the shear force (history) is non-zero when it separates.
+    sim.particles.velocity[1] = V3::new(0.0, 0.01, 0.0);
+    sim.step().unwrap();
+    assert!(sim.contacts.slots[0].state.touching);
+    assert!(sim.particles.force[1].norm() > 0.0);
+    let mut separated_at = None;
+    for k in 0..20_000 {
+        sim.step().unwrap();
+        if !sim.contacts.slots[0].state.touching {
+            separated_at = Some(k);
+            break;
+        }
+    }
+    assert!(separated_at.is_some(), "the overlap should push the pair apart");
+    for _ in 0..3 {
+        assert_eq!(sim.contacts.forces[0].force_on_j, V3::zeros());
+        assert_eq!(sim.particles.force[0], V3::zeros());
+        assert_eq!(sim.particles.force[1], V3::zeros());
+        assert_eq!(sim.particles.torque[0], V3::zeros());
+        assert_eq!(sim.particles.torque[1], V3::zeros());
+        sim.step().unwrap();
+    }
+}

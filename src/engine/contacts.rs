@@ -24,8 +24,15 @@ pub struct ContactSlot {
 pub struct ContactStore {
     /// Candidate pairs sorted by (i, j).
     pub slots: Vec<ContactSlot>,
-    /// Force output of the last step, one per slot.
+    /// Force output of the last step, one per slot (zero for pairs apart: the contact stage
+    /// zeroes it once when a pair separates and then leaves it alone).
     pub forces: Vec<PairForce>,
+    /// Whether the pair overlapped in the last step; equals the slot's `state.touching` between
+    /// steps.
+    pub overlapping: Vec<bool>,
+    /// `(i, j)` of every slot, a compact copy the contact stage streams through so that the
+    /// history of pairs that do not touch is never loaded.
+    pub pairs: Vec<[u32; 2]>,
     /// Incidence lists for the gather.
     pub adjacency: Adjacency,
 }
@@ -51,6 +58,11 @@ impl ContactStore {
         self.slots = slots;
         self.forces.clear();
         self.forces.resize(self.slots.len(), PairForce::default());
+        self.overlapping.clear();
+        self.overlapping
+            .extend(self.slots.iter().map(|s| s.state.touching));
+        self.pairs.clear();
+        self.pairs.extend(self.slots.iter().map(|s| [s.i, s.j]));
         self.adjacency = Adjacency::build(n_particles, self.slots.iter().map(|s| (s.i, s.j)));
     }
 
@@ -59,6 +71,8 @@ impl ContactStore {
         let adjacency = Adjacency::build(n_particles, slots.iter().map(|s| (s.i, s.j)));
         Self {
             forces: vec![PairForce::default(); slots.len()],
+            overlapping: slots.iter().map(|s| s.state.touching).collect(),
+            pairs: slots.iter().map(|s| [s.i, s.j]).collect(),
             slots,
             adjacency,
         }

@@ -695,18 +695,24 @@ impl Simulation {
             .slots
             .par_iter_mut()
             .zip(self.contacts.forces.par_iter_mut())
+            .zip(self.contacts.overlapping.par_iter_mut())
+            .zip(self.contacts.pairs.par_iter())
             .with_min_len(MIN_CHUNK)
-            .for_each(|(slot, out)| {
-                let (i, j) = (slot.i as usize, slot.j as usize);
+            .for_each(|(((slot, out), overlapping), &[i, j])| {
+                let (i, j) = (i as usize, j as usize);
                 let (ri, rj) = (p.radius[i], p.radius[j]);
                 let delta = p.position[j] - p.position[i];
                 let d2 = delta.norm_squared();
                 let rsum = ri + rj;
-                if d2 >= rsum * rsum {
-                    if slot.state.touching {
+                let was_touching = *overlapping;
+                *overlapping = d2 < rsum * rsum;
+                if !*overlapping {
+                    // The force of a pair that stopped touching is zeroed once; it stays zero
+                    // (untouched) while the pair is apart.
+                    if was_touching {
                         slot.state = Default::default();
+                        *out = PairForce::default();
                     }
-                    *out = PairForce::default();
                     return;
                 }
                 let g = pair_geom(
@@ -850,15 +856,15 @@ impl Simulation {
                     continue;
                 }
                 let overlap = -gap;
-                let branch_i = n * (r - 0.5 * overlap);
+                let arm_i = r - 0.5 * overlap;
                 let wi = p.angular_velocity[i];
                 let g = PairGeom {
                     normal: n,
                     distance: r + gap,
                     overlap,
-                    branch_i,
-                    branch_j: V3::zeros(),
-                    relative_velocity: v_wall - (p.velocity[i] + wi.cross(&branch_i)),
+                    arm_i,
+                    arm_j: 0.0,
+                    relative_velocity: v_wall - (p.velocity[i] + wi.cross(&(n * arm_i))),
                     relative_angular_velocity: -wi,
                     mean_spin_about_normal: 0.5 * wi.dot(&n),
                 };

@@ -101,10 +101,5 @@ pub(crate) fn normal_and_shear_update(
     s.shear_force = fs;
     s.normal_prev = n;
     s.normal_force = fn_;
-    let f_j = n * fn_ + fs;
-    PairForce {
-        force_on_j: f_j,
-        torque_on_i: g.branch_i.cross(&(-f_j)),
-        torque_on_j: g.branch_j.cross(&f_j),
-    }
+    g.pair_force(n * fn_ + fs, V3::zeros())
 }

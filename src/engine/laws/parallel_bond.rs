@@ -123,14 +123,5 @@ pub fn update(
     if mode.is_some() {
         return (PairForce::default(), mode);
     }
-    let f_j = fs - n * fn_;
-    let m_j = n * mt + mb;
-    (
-        PairForce {
-            force_on_j: f_j,
-            torque_on_i: g.branch_i.cross(&(-f_j)) - m_j,
-            torque_on_j: g.branch_j.cross(&f_j) + m_j,
-        },
-        mode,
-    )
+    (g.pair_force(fs - n * fn_, n * mt + mb), mode)
 }
