@@ -466,7 +466,10 @@ fn separated_contact_leaves_no_stale_force() {
             break;
         }
     }
-    assert!(separated_at.is_some(), "the overlap should push the pair apart");
+    assert!(
+        separated_at.is_some(),
+        "the overlap should push the pair apart"
+    );
     for _ in 0..3 {
         assert_eq!(sim.contacts.forces[0].force_on_j, V3::zeros());
         assert_eq!(sim.particles.force[0], V3::zeros());
