@@ -6,14 +6,19 @@
 //! 2. after adding the diagnosed effect and calibrating, the misfit must fall to the noise level,
 //!    within a factor [`NOISE_FACTOR`].
 //!
-//! The noise level is measured, not assumed. The true model itself has misfit ≈ 0.01 against its
-//! data (the 1 % noise), but a bonded specimen of 300 spheres is chaotic in its parameters: the
-//! true Hertz model with G = 10.0048 instead of 10 GPa breaks its bonds in another order and has
-//! misfit 0.06 (strain at peak and post-peak curve move most). A fitted model can never be closer
-//! than this run-to-run scatter, so the noise level is the mean misfit of the true model with its
-//! modulus E* perturbed by −0.1, +0.1 and +0.2 % (three runs per confinement), the analogue of
-//! specimen-to-specimen scatter in a laboratory. The table row printed per case is: effect, base,
-//! diagnosed and calibrated misfit, true-model misfit, noise level, calibrated ÷ noise, runs.
+//! The noise level is measured, not assumed. The true model itself has misfit 0.02–0.1 against its
+//! own data (the 1 % noise, and the features a noisy plateau gives), and a bonded specimen of 300
+//! spheres is chaotic in its parameters: the true Hertz model with G = 10.0048 instead of 10 GPa
+//! breaks its bonds in another order and has misfit 0.06 (strain at peak and post-peak curve move
+//! most). A fitted model can never be closer than this run-to-run scatter, so the noise level is the
+//! mean misfit of the true model with its modulus E* perturbed by −0.1, +0.1 and +0.2 % (three runs
+//! per confinement), the analogue of specimen-to-specimen scatter in a laboratory. The hidden effect
+//! must be visible: the base model's misfit must exceed twice the noise level. The single true-model
+//! misfit is one draw from the same scatter and is not the yardstick: a round-off-level change of the
+//! contact torque formula moved the rolling case's true model from 0.043 to 0.107 while its
+//! perturbed twins went from [0.098, 0.099, 0.106] to [0.037, 0.102, 0.100] (two modes, one draw
+//! each). The table row printed per case is: effect, base, diagnosed and calibrated misfit,
+//! true-model misfit, noise level, calibrated ÷ noise, runs.
 //!
 //! The cases run one at a time and share one specimen and one run cache (the candidate grids are
 //! the same models in every case, so they are simulated once). Scale 0.35, 10/s, 2 cores: minutes.
@@ -109,11 +114,13 @@ fn run_loop(name: &str, hidden: Effect, seed: u64) {
     let base = base_model();
     let d = diagnose(&base, &case.measured, eval, &DiagnoseOptions::default()).unwrap();
     eprintln!("{}", rockdem::diagnose::format_diagnosis(&d));
+    // Visible: the base model misses the data by more than twice the scatter of the true model
+    // itself. The yardstick is the noise level (three perturbed true models), not the single
+    // true-model misfit, which is one draw from the same bimodal scatter (see the module docs).
     assert!(
-        d.base_misfit > 2.0 * case.truth_misfit,
-        "the hidden {name} should be visible above the measurement noise: base {:.4} vs true model {:.4}",
-        d.base_misfit,
-        case.truth_misfit
+        d.base_misfit > 2.0 * noise_level,
+        "the hidden {name} should be visible above the run-to-run scatter: base {:.4} vs noise level {noise_level:.4}",
+        d.base_misfit
     );
     assert!(d.found, "{name}: diagnosis found nothing: {}", d.verdict);
     let top = &d.candidates[0];
