@@ -149,6 +149,32 @@ fn rate_provenance(rate_per_s: f64) -> String {
     }
 }
 
+/// The `rockdem reproduce` flags that give `plan` (`--quick` and any override of its scale,
+/// points per sweep or loading rate), so the report names the command that made it.
+fn command_flags(plan: &Plan) -> String {
+    let mode = if plan.quick {
+        Plan::quick()
+    } else {
+        Plan::full()
+    };
+    let mut f = String::new();
+    if plan.quick {
+        f.push_str(" --quick");
+    }
+    if plan.gpm.specimen.scale != mode.gpm.specimen.scale {
+        f.push_str(&format!(" --scale {}", sig(plan.gpm.specimen.scale)));
+    }
+    let points = |p: &Plan| p.sweeps.first().map(|s| s.values.len());
+    if points(plan) != points(&mode) {
+        f.push_str(&format!(" --points {}", points(plan).unwrap_or(0)));
+    }
+    let rate = plan.gpm.test.axial_strain_rate_per_s;
+    if rate != mode.gpm.test.axial_strain_rate_per_s {
+        f.push_str(&format!(" --rate {}", sig(rate)));
+    }
+    f
+}
+
 /// Run `rockdem reproduce`.
 pub fn run(args: &ReproduceArgs) -> anyhow::Result<()> {
     let default_out = || {
@@ -4297,7 +4323,7 @@ pub fn write_report(data: &Data, dir: &Path, wall_clock_s: f64) -> Result<Vec<Ro
     let _ = writeln!(
         md,
         "```sh\nrockdem reproduce{q}                      # run here, report into results/reproduce{qd}\nrockdem reproduce{q} --jobs DIR           # or: job files + manifest.json + slurm.sh for a cluster\n(cd DIR && sbatch slurm.sh)                # each job: rockdem run DIR/job_NNN.toml --out DIR/results/job_NNN\nrockdem reproduce --gather DIR             # then build this report from their results\n```\n",
-        q = if plan.quick { " --quick" } else { "" },
+        q = command_flags(plan),
         qd = if plan.quick { "-quick" } else { "" }
     );
     let _ = writeln!(
@@ -4705,4 +4731,32 @@ pub fn rerender(dir: &Path, out: &Path, opts: &RunOptions) -> Result<ReproduceRe
         wall_clock_s: wall,
         rows,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The report names the command that made it, overrides included.
+    #[test]
+    fn report_command_names_the_overrides() {
+        assert_eq!(command_flags(&Plan::full()), "");
+        assert_eq!(command_flags(&Plan::quick()), " --quick");
+        let mut p = Plan::full();
+        p.set_rate(10.0).unwrap();
+        assert_eq!(command_flags(&p), " --rate 10");
+        assert!(rate_provenance(10.0).contains("--rate"));
+        assert_eq!(rate_provenance(2.0), " as configured");
+        let mut q = Plan::quick();
+        q.set_points(4).unwrap();
+        q.set_scale(0.5);
+        assert_eq!(command_flags(&q), " --quick --scale 0.5 --points 4");
+    }
+
+    /// `--rate` is validated like the config field it overrides.
+    #[test]
+    fn bad_rate_is_rejected_by_name() {
+        let e = Plan::full().set_rate(-1.0).unwrap_err().to_string();
+        assert!(e.contains("axial_strain_rate_per_s"), "{e}");
+    }
 }
