@@ -200,15 +200,7 @@ pub fn diagnose(
     let base_tests = eval.evaluate(model, &s3)?;
     let base = misfit(measured, &base_tests);
     // The base model's own run-to-run scatter: E* perturbed by ±0.1 % (no physical change).
-    let e0 = crate::model::get_parameter(model, "material.modulus_gpa")?;
-    let twins: Vec<RunConfig> = [0.999, 1.001]
-        .iter()
-        .map(|f| {
-            let mut m = model.clone();
-            set_parameter(&mut m, "material.modulus_gpa", e0 * f)?;
-            Ok(m)
-        })
-        .collect::<Result<_>>()?;
+    let twins = crate::model::modulus_twins(model, &[0.999, 1.001])?;
     let twin_misfits: Vec<f64> = eval
         .evaluate_many(&twins, &s3)?
         .iter()

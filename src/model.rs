@@ -577,6 +577,21 @@ pub fn get_parameter(model: &RunConfig, name: &str) -> Result<f64> {
     )
 }
 
+/// `model` with E* and Ē* together (`material.modulus_gpa`) scaled by each of `factors`: twins
+/// with no physical difference, whose misfits measure a bonded specimen's run-to-run scatter
+/// (used by [`crate::diagnose::diagnose`] and the hidden-effect tests).
+pub fn modulus_twins(model: &RunConfig, factors: &[f64]) -> Result<Vec<RunConfig>> {
+    let e0 = get_parameter(model, "material.modulus_gpa")?;
+    factors
+        .iter()
+        .map(|f| {
+            let mut m = model.clone();
+            set_parameter(&mut m, "material.modulus_gpa", e0 * f)?;
+            Ok(m)
+        })
+        .collect()
+}
+
 /// Set a model parameter (see [`get_parameter`]); the result is validated.
 pub fn set_parameter(model: &mut RunConfig, name: &str, value: f64) -> Result<()> {
     match name {

@@ -29,7 +29,7 @@ use rockdem::effects::hertz_stiffness::HertzStiffness;
 use rockdem::effects::partial_bonding::PartialBonding;
 use rockdem::effects::rolling_resistance::RollingResistance;
 use rockdem::measured::Measurements;
-use rockdem::model::{Evaluator, misfit, set_parameter, write_synthetic_curves};
+use rockdem::model::{Evaluator, misfit, modulus_twins, write_synthetic_curves};
 use rockdem::run::RunConfig;
 use std::sync::OnceLock;
 
@@ -91,15 +91,7 @@ fn run_loop(name: &str, hidden: Effect, seed: u64) {
     let truth = with_effect(hidden.clone());
     let case = lab_data(&truth, seed);
     // Noise level: the true model with E* (contact and bond) perturbed by -0.1, +0.1, +0.2 %.
-    let e0 = truth.material.bond_modulus_gpa;
-    let perturbed: Vec<RunConfig> = [0.999, 1.001, 1.002]
-        .iter()
-        .map(|f| {
-            let mut m = truth.clone();
-            set_parameter(&mut m, "material.modulus_gpa", e0 * f).unwrap();
-            m
-        })
-        .collect();
+    let perturbed = modulus_twins(&truth, &[0.999, 1.001, 1.002]).unwrap();
     let scatter: Vec<f64> = eval
         .evaluate_many(&perturbed, &SIGMA3)
         .unwrap()
