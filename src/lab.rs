@@ -30,17 +30,22 @@ pub struct RunOverrides {
 }
 
 impl RunOverrides {
-    /// Read the model file and apply the overrides (validated).
-    pub fn read_model(&self, path: &Path) -> Result<RunConfig> {
-        let mut model =
-            RunConfig::read(path).with_context(|| format!("reading {}", path.display()))?;
+    /// Apply the overrides to `model` and validate it (a bad value names the config field).
+    pub fn apply(&self, model: &mut RunConfig) -> crate::error::Result<()> {
         if let Some(s) = self.scale {
             model.specimen.scale = s;
         }
         if let Some(r) = self.rate {
             model.test.axial_strain_rate_per_s = r;
         }
-        model.validate()?;
+        model.validate().map(|_| ())
+    }
+
+    /// Read the model file and apply the overrides (validated).
+    pub fn read_model(&self, path: &Path) -> Result<RunConfig> {
+        let mut model =
+            RunConfig::read(path).with_context(|| format!("reading {}", path.display()))?;
+        self.apply(&mut model)?;
         Ok(model)
     }
 }

@@ -116,16 +116,13 @@ pub struct ReproduceArgs {
     /// Runs at a time (0 = all cores); each run uses one engine thread.
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
-    /// Specimen scale (overrides the mode's: 1.0, or 0.35 with --quick).
-    #[arg(long)]
-    pub scale: Option<f64>,
     /// Points per sweep, evenly spaced over each range (default 5, or 3 with --quick).
     #[arg(long)]
     pub points: Option<usize>,
-    /// Axial strain rate [1/s] of every run (overrides the shipped configs' 2 /s; the report
-    /// states the rate it was run at).
-    #[arg(long)]
-    pub rate: Option<f64>,
+    /// Scale and loading rate of every run (instead of the mode's scale, 1.0 or 0.35 with
+    /// --quick, and the shipped configs' 2 /s); the report states both and the command.
+    #[command(flatten)]
+    pub overrides: crate::lab::RunOverrides,
     /// Replace an existing report folder (only once the new one is complete).
     #[arg(long)]
     pub overwrite: bool,
@@ -229,14 +226,9 @@ pub fn run(args: &ReproduceArgs) -> anyhow::Result<()> {
     } else {
         Plan::full()
     };
-    if let Some(s) = args.scale {
-        plan.set_scale(s);
-    }
+    plan.apply_overrides(&args.overrides)?;
     if let Some(n) = args.points {
         plan.set_points(n)?;
-    }
-    if let Some(r) = args.rate {
-        plan.set_rate(r)?;
     }
     if let Some(dir) = &args.jobs {
         let m = export_jobs(&plan, dir, &opts)?;
@@ -613,13 +605,11 @@ impl Plan {
         }
     }
 
-    /// Set the axial strain rate [1/s] of both models (validated like a config value).
-    pub fn set_rate(&mut self, rate_per_s: f64) -> Result<()> {
-        self.gpm.test.axial_strain_rate_per_s = rate_per_s;
-        self.gpm.validate()?;
+    /// Apply `--scale` / `--rate` to both models (validated like config values).
+    pub fn apply_overrides(&mut self, o: &crate::lab::RunOverrides) -> Result<()> {
+        o.apply(&mut self.gpm)?;
         if let Some(h) = &mut self.hpm {
-            h.test.axial_strain_rate_per_s = rate_per_s;
-            h.validate()?;
+            o.apply(h)?;
         }
         Ok(())
     }
@@ -4743,7 +4733,11 @@ mod tests {
         assert_eq!(command_flags(&Plan::full()), "");
         assert_eq!(command_flags(&Plan::quick()), " --quick");
         let mut p = Plan::full();
-        p.set_rate(10.0).unwrap();
+        let rate_10 = crate::lab::RunOverrides {
+            scale: None,
+            rate: Some(10.0),
+        };
+        p.apply_overrides(&rate_10).unwrap();
         assert_eq!(command_flags(&p), " --rate 10");
         assert!(rate_provenance(10.0).contains("--rate"));
         assert_eq!(rate_provenance(2.0), " as configured");
@@ -4756,7 +4750,11 @@ mod tests {
     /// `--rate` is validated like the config field it overrides.
     #[test]
     fn bad_rate_is_rejected_by_name() {
-        let e = Plan::full().set_rate(-1.0).unwrap_err().to_string();
+        let bad = crate::lab::RunOverrides {
+            scale: None,
+            rate: Some(-1.0),
+        };
+        let e = Plan::full().apply_overrides(&bad).unwrap_err().to_string();
         assert!(e.contains("axial_strain_rate_per_s"), "{e}");
     }
 }
