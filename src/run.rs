@@ -235,7 +235,8 @@ pub struct StudySummary {
 pub struct Parallelism {
     /// Tests run concurrently.
     pub concurrent_tests: usize,
-    /// Threads per test.
+    /// Threads each test starts with; when the queue is empty, running tests take over the
+    /// cores of finished ones (results do not depend on the thread count).
     pub threads_per_test: usize,
 }
 
@@ -358,7 +359,27 @@ fn test_dir_name(kind: TestKind, sigma3: f64) -> String {
     }
 }
 
-/// Run one test to the end, writing its files into `dir`.
+/// Cores of the study that no running test holds.
+struct SpareCores(Mutex<usize>);
+
+impl SpareCores {
+    fn new(cores: usize) -> Self {
+        Self(Mutex::new(cores))
+    }
+
+    /// Return `cores` to the pool.
+    fn give(&self, cores: usize) {
+        *self.0.lock().unwrap() += cores;
+    }
+
+    /// Take every spare core (0 if none).
+    fn take_all(&self) -> usize {
+        std::mem::take(&mut *self.0.lock().unwrap())
+    }
+}
+
+/// Run one test to the end, writing its files into `dir`; `cores_held` grows when it takes over
+/// spare cores.
 #[allow(clippy::too_many_arguments)]
 fn run_one(
     specimen: &Specimen,
@@ -370,6 +391,7 @@ fn run_one(
     progress: &Mutex<Vec<Progress>>,
     slot: usize,
     ckpt: &Checkpoints,
+    (spare, cores_held): (&SpareCores, &mut usize),
 ) -> Result<TestSummary> {
     let t0 = Instant::now();
     std::fs::create_dir_all(dir.join("vtk")).map_err(|e| Error::Io {
@@ -380,10 +402,11 @@ fn run_one(
         .file_name()
         .map(|n| n.to_string_lossy().to_string())
         .unwrap_or_default();
-    let mut run = match ckpt.load(&name, engine.threads)? {
+    let mut run = match ckpt.load(&name, *cores_held)? {
         Some(r) => r,
         None => TestRun::with_effects(specimen, material, engine, &cfg.test, sigma3, &cfg.effects)?,
     };
+    run.sim.set_threads(*cores_held)?;
     let mut last_ckpt = Instant::now();
     let mut vtk_targets: Vec<f64> = cfg.output.vtk_at_strains.clone();
     vtk_targets.sort_by(f64::total_cmp);
@@ -391,6 +414,11 @@ fn run_one(
     progress.lock().unwrap()[slot].started = Some(t0);
     while !run.is_done() {
         run.advance(500)?;
+        let extra = spare.take_all();
+        if extra > 0 {
+            *cores_held += extra;
+            run.sim.set_threads(*cores_held)?;
+        }
         let ea = run.axial_strain();
         while next_vtk < vtk_targets.len()
             && ea >= vtk_targets[next_vtk]
@@ -573,6 +601,10 @@ pub fn run_study(
     let per_test = (cores / concurrent).max(1);
     let mut eng_test = engine;
     eng_test.threads = per_test;
+    // Cores no test is using: the remainder of the split, then the cores of every worker that
+    // finds the queue empty. Running tests take them over between chunks (results do not depend
+    // on the thread count), so the last test of 3 on 2 cores does not run alone on one core.
+    let spare = SpareCores::new(cores - concurrent * per_test);
     let show = !quiet && std::io::stderr().is_terminal();
     if !quiet {
         eprintln!(
@@ -621,6 +653,7 @@ pub fn run_study(
         let workers: Vec<_> = (0..concurrent)
             .map(|_| {
                 scope.spawn(|| {
+                    let mut cores_held = per_test;
                     loop {
                         let k = {
                             let mut n = next.lock().unwrap();
@@ -633,8 +666,16 @@ pub fn run_study(
                         }
                         let dir = staged.path().join(test_dir_name(cfg.test.kind, sigmas[k]));
                         let r = run_one(
-                            &specimen, &material, &eng_test, cfg, sigmas[k], &dir, &progress, k,
+                            &specimen,
+                            &material,
+                            &eng_test,
+                            cfg,
+                            sigmas[k],
+                            &dir,
+                            &progress,
+                            k,
                             &ckpt,
+                            (&spare, &mut cores_held),
                         );
                         let failed = r.is_err();
                         results.lock().unwrap()[k] = Some(r);
@@ -642,6 +683,7 @@ pub fn run_study(
                             break;
                         }
                     }
+                    spare.give(cores_held);
                 })
             })
             .collect();
@@ -786,7 +828,7 @@ pub fn format_report(s: &StudySummary) -> String {
     }
     let _ = writeln!(
         o,
-        "\nwall clock {:.0} s ({} test(s) at a time, {} thread(s) each)",
+        "\nwall clock {:.0} s ({} test(s) at a time, {} thread(s) each, more once the queue empties)",
         s.wall_clock_s, s.parallelism.concurrent_tests, s.parallelism.threads_per_test
     );
     o

@@ -433,6 +433,24 @@ fn same_state_bit_for_bit_with_one_and_two_threads() {
     }
 }
 
+/// A study hands the cores of a finished test to a running one (`Simulation::set_threads`
+/// between chunks): switching 1 → 2 → 1 threads mid-run must give the serial run's state.
+#[test]
+fn switching_threads_mid_run_keeps_the_serial_state() {
+    let mut serial = crushed_block(1);
+    let mut switched = crushed_block(1);
+    serial.run(1500).unwrap();
+    switched.run(500).unwrap();
+    switched.set_threads(2).unwrap();
+    assert_eq!(switched.threads(), 2);
+    switched.run(500).unwrap();
+    switched.set_threads(1).unwrap();
+    switched.run(500).unwrap();
+    assert!(!serial.breaks.is_empty());
+    assert_eq!(state_bits(&serial), state_bits(&switched));
+    assert_eq!(serial.breaks.len(), switched.breaks.len());
+}
+
 /// Regression for the contact stage that no longer rewrites the force of pairs that stay apart:
 /// a pair that touched and then separated must contribute exactly zero to the particle forces
 /// from the step it separates on (its stored force is zeroed once), and nothing stale afterwards.

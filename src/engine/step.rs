@@ -24,7 +24,7 @@ use super::grid::NeighborGrid;
 use super::laws::{BondState, BreakMode, ContactLaw, parallel_bond};
 use super::particles::{FIX_SPIN, FIX_VELOCITY, Particles};
 use super::timestep;
-use super::walls::{Wall, WallArea, WallMotion, WallShape, WallSlot};
+use super::walls::{Wall, WallArea, WallMotion, WallShape, WallSlot, WallSlotOutput};
 use super::{PairForce, V3};
 use crate::config::{EngineParams, Material};
 use crate::effects::{BondSite, Effect};
@@ -466,6 +466,18 @@ impl Simulation {
         self.pool.current_num_threads()
     }
 
+    /// Continue with `threads` worker threads (a new pool). Results do not depend on the thread
+    /// count, so a running test can take over cores that another test has finished with. Call it
+    /// between steps, not from inside the pool.
+    pub fn set_threads(&mut self, threads: usize) -> Result<()> {
+        let threads = threads.max(1);
+        if threads != self.threads() {
+            self.pool = new_pool(threads)?;
+            self.params.threads = threads;
+        }
+        Ok(())
+    }
+
     /// Advance `n` steps (entering the worker pool once).
     pub fn run(&mut self, n: u64) -> Result<()> {
         let pool = Arc::clone(&self.pool);
@@ -833,48 +845,70 @@ impl Simulation {
             });
     }
 
+    /// Particle–wall contacts: the law runs in parallel over each wall's slots (one output per
+    /// slot); the forces are then applied to the particles and summed for the wall in slot order
+    /// (serial, cheap), so the sums do not depend on the thread count.
     fn wall_stage(&mut self) {
         let mat = &self.material;
         let law = self.contact_law;
         let dt = self.dt;
-        let p = &mut self.particles;
         for w in &mut self.walls {
             let geometry = w.clone_geometry();
+            let p = &self.particles;
+            w.slot_out.resize(w.slots.len(), WallSlotOutput::default());
+            w.slots
+                .par_iter_mut()
+                .zip(w.slot_out.par_iter_mut())
+                .with_min_len(MIN_CHUNK)
+                .for_each(|(slot, out)| {
+                    let i = slot.particle as usize;
+                    let r = p.radius[i];
+                    let (gap, n, v_wall) = geometry.gap(&p.position[i], r);
+                    if gap >= 0.0 {
+                        if slot.state.touching {
+                            slot.state = Default::default();
+                        }
+                        out.touching = false;
+                        return;
+                    }
+                    let overlap = -gap;
+                    let arm_i = r - 0.5 * overlap;
+                    let wi = p.angular_velocity[i];
+                    let g = PairGeom {
+                        normal: n,
+                        distance: r + gap,
+                        overlap,
+                        arm_i,
+                        arm_j: 0.0,
+                        relative_velocity: v_wall - (p.velocity[i] + wi.cross(&(n * arm_i))),
+                        relative_angular_velocity: -wi,
+                        mean_spin_about_normal: 0.5 * wi.dot(&n),
+                    };
+                    let cp = assign::wall_contact(mat, r);
+                    let f = law.wall_force(&g, &cp, dt, &mut slot.state);
+                    *out = WallSlotOutput {
+                        force_on_wall: f.force_on_j,
+                        torque_on_particle: f.torque_on_i,
+                        normal_force: slot.state.normal_force,
+                        kn: cp.kn,
+                        touching: true,
+                    };
+                });
+            let p = &mut self.particles;
             let mut total = V3::zeros();
             let mut fn_sum = 0.0;
             let mut k_sum = 0.0;
             let mut contacts = 0;
-            for slot in &mut w.slots {
-                let i = slot.particle as usize;
-                let x = p.position[i];
-                let r = p.radius[i];
-                let (gap, n, v_wall) = geometry.gap(&x, r);
-                if gap >= 0.0 {
-                    if slot.state.touching {
-                        slot.state = Default::default();
-                    }
+            for (slot, out) in w.slots.iter().zip(&w.slot_out) {
+                if !out.touching {
                     continue;
                 }
-                let overlap = -gap;
-                let arm_i = r - 0.5 * overlap;
-                let wi = p.angular_velocity[i];
-                let g = PairGeom {
-                    normal: n,
-                    distance: r + gap,
-                    overlap,
-                    arm_i,
-                    arm_j: 0.0,
-                    relative_velocity: v_wall - (p.velocity[i] + wi.cross(&(n * arm_i))),
-                    relative_angular_velocity: -wi,
-                    mean_spin_about_normal: 0.5 * wi.dot(&n),
-                };
-                let cp = assign::wall_contact(mat, r);
-                let f = law.wall_force(&g, &cp, dt, &mut slot.state);
-                p.force[i] -= f.force_on_j;
-                p.torque[i] += f.torque_on_i;
-                total += f.force_on_j;
-                fn_sum += slot.state.normal_force;
-                k_sum += cp.kn;
+                let i = slot.particle as usize;
+                p.force[i] -= out.force_on_wall;
+                p.torque[i] += out.torque_on_particle;
+                total += out.force_on_wall;
+                fn_sum += out.normal_force;
+                k_sum += out.kn;
                 contacts += 1;
             }
             w.force_on_wall = total;
@@ -1111,14 +1145,10 @@ fn damped(f: &V3, v: &V3, alpha: f64) -> V3 {
     if alpha == 0.0 {
         return *f;
     }
+    // sign(v) from two comparisons, without branches: the sign of a velocity component is
+    // unpredictable (it flips as particles oscillate), so a branch here was mispredicted often.
     V3::from_fn(|k, _| {
-        let s = if v[k] > 0.0 {
-            1.0
-        } else if v[k] < 0.0 {
-            -1.0
-        } else {
-            0.0
-        };
+        let s = f64::from(u8::from(v[k] > 0.0)) - f64::from(u8::from(v[k] < 0.0));
         f[k] - alpha * f[k].abs() * s
     })
 }

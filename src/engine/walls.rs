@@ -115,6 +115,24 @@ pub struct Wall {
     pub current_area: f64,
     /// Accumulated movement since the last neighbour rebuild [m].
     pub(crate) moved_since_build: f64,
+    /// Per-slot output of the last wall stage (scratch, rebuilt every step).
+    #[serde(skip)]
+    pub(crate) slot_out: Vec<WallSlotOutput>,
+}
+
+/// What the wall stage computed for one slot (scratch between its parallel and serial parts).
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct WallSlotOutput {
+    /// Force on the wall [N] (the particle receives its negative).
+    pub force_on_wall: V3,
+    /// Torque on the particle [N·m].
+    pub torque_on_particle: V3,
+    /// Normal force [N].
+    pub normal_force: f64,
+    /// Normal stiffness [N/m].
+    pub kn: f64,
+    /// Whether the particle touches the wall.
+    pub touching: bool,
 }
 
 impl Wall {
@@ -140,6 +158,7 @@ impl Wall {
             speed: 0.0,
             current_area: 1.0,
             moved_since_build: 0.0,
+            slot_out: Vec::new(),
         }
     }
 
