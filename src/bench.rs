@@ -59,6 +59,17 @@ pub struct BenchArgs {
     /// `--unbonded`: mean coordination (2 × touching contacts / particles) to pre-compress to.
     #[arg(long, default_value_t = 4.0, value_name = "Z")]
     pub target_coordination: f64,
+    /// Verlet skin as a fraction of the mean radius (`engine.verlet_skin_fraction`; default: the
+    /// engine default). A thinner skin means fewer contact candidates and more list rebuilds.
+    #[arg(long, value_name = "F")]
+    pub skin_fraction: Option<f64>,
+}
+
+impl BenchArgs {
+    fn skin_fraction(&self) -> f64 {
+        self.skin_fraction
+            .unwrap_or(EngineConfig::default().verlet_skin_fraction)
+    }
 }
 
 /// Benchmark mode.
@@ -194,6 +205,8 @@ pub struct BenchReport {
     pub repeats: usize,
     /// Time step [s].
     pub dt_s: f64,
+    /// Verlet skin ÷ mean radius [-].
+    pub skin_fraction: f64,
     /// Loading platen speed [m/s].
     pub platen_speed_m_s: f64,
     /// Platen displacement per step ÷ smallest radius [-] (must stay below 0.5).
@@ -221,12 +234,14 @@ struct Setup {
     material: Material,
     walls: Vec<Wall>,
     bond_rule: BondRule,
+    skin_fraction: f64,
 }
 
 impl Setup {
     fn build(&self, threads: usize) -> Result<Simulation> {
         let params = EngineConfig {
             threads,
+            verlet_skin_fraction: self.skin_fraction,
             ..EngineConfig::default()
         }
         .validate()
@@ -297,6 +312,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 material,
                 walls: geo.walls(platen_speed, None),
                 bond_rule: BondRule::DistanceFactor(1.2),
+                skin_fraction: args.skin_fraction(),
             };
             (setup, None)
         }
@@ -377,6 +393,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         warmup: args.warmup,
         repeats: args.repeats,
         dt_s: dt,
+        skin_fraction: args.skin_fraction(),
         platen_speed_m_s: platen_speed,
         platen_step_over_min_radius: platen_speed * dt / r_min,
         us_per_particle_step: first.us_per_particle_step,
@@ -561,6 +578,9 @@ fn precompress(
         material,
         walls: geo.walls(speed, Some(servo(stress))),
         bond_rule: BondRule::None,
+        // The packing must not depend on --skin-fraction (in automatic Δt mode the step is
+        // re-estimated at each list rebuild), so pre-compression uses the default skin.
+        skin_fraction: EngineConfig::default().verlet_skin_fraction,
     };
     let mut sim = pre.build(threads).context("pre-compression set-up")?;
     let rss = vm_rss_bytes()
@@ -634,6 +654,7 @@ fn precompress(
         material,
         walls: timed_geo.walls(speed, None),
         bond_rule: BondRule::None,
+        skin_fraction: args.skin_fraction(),
     };
     Ok((setup, report, rss))
 }

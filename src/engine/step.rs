@@ -845,16 +845,16 @@ impl Simulation {
             });
     }
 
-    /// Particle–wall contacts: the law runs in parallel over each wall's slots (one output per
-    /// slot); the forces are then applied to the particles and summed for the wall in slot order
-    /// (serial, cheap), so the sums do not depend on the thread count.
+    /// Particle–wall contacts: the law runs in parallel over all walls' slots (one parallel region,
+    /// one output per slot); the forces are then applied to the particles and summed for each
+    /// wall in slot order (serial, cheap), so the sums do not depend on the thread count.
     fn wall_stage(&mut self) {
         let mat = &self.material;
         let law = self.contact_law;
         let dt = self.dt;
-        for w in &mut self.walls {
+        let p = &self.particles;
+        self.walls.par_iter_mut().for_each(|w| {
             let geometry = w.clone_geometry();
-            let p = &self.particles;
             w.slot_out.resize(w.slots.len(), WallSlotOutput::default());
             w.slots
                 .par_iter_mut()
@@ -894,7 +894,9 @@ impl Simulation {
                         touching: true,
                     };
                 });
-            let p = &mut self.particles;
+        });
+        let p = &mut self.particles;
+        for w in &mut self.walls {
             let mut total = V3::zeros();
             let mut fn_sum = 0.0;
             let mut k_sum = 0.0;

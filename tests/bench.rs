@@ -1,0 +1,120 @@
+//! `rockdem bench` on a small specimen file: the JSON report carries the fields the speed issue
+//! names, the thread counts agree bit for bit, and bad options are rejected by name.
+
+mod common;
+
+use std::path::Path;
+use std::process::Command;
+
+/// Writes a 7×7×7 jittered block and returns the number of pairs the bench's bonding rule
+/// d < 1.2·(R1 + R2) must bond, counted by brute force over all pairs.
+fn write_specimen(path: &Path) -> usize {
+    let (pos, rad) = common::jittered_block(7, 1e-3, 5);
+    let mut csv = String::from("x,y,z,radius\n");
+    for (p, r) in pos.iter().zip(&rad) {
+        csv.push_str(&format!("{:e},{:e},{:e},{:e}\n", p.x, p.y, p.z, r));
+    }
+    std::fs::write(path, csv).unwrap();
+    let mut pairs = 0;
+    for i in 0..pos.len() {
+        for j in i + 1..pos.len() {
+            if (pos[j] - pos[i]).norm() < 1.2 * (rad[i] + rad[j]) {
+                pairs += 1;
+            }
+        }
+    }
+    pairs
+}
+
+fn bench(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_rockdem"))
+        .arg("bench")
+        .args(args)
+        .output()
+        .expect("run rockdem bench")
+}
+
+#[test]
+fn bench_json_reports_the_named_fields_and_identical_thread_counts() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("block.csv");
+    let expected_bonds = write_specimen(&file);
+    let file = file.to_str().unwrap();
+    let common_args = [
+        "--specimen",
+        file,
+        "--steps",
+        "60",
+        "--warmup",
+        "10",
+        "--repeats",
+        "1",
+        "--threads",
+        "1",
+        "2",
+        "--json",
+    ];
+    for (mode, skin) in [("--bonded", None), ("--unbonded", Some("0.1"))] {
+        let mut args: Vec<&str> = common_args.to_vec();
+        args.push(mode);
+        if mode == "--unbonded" {
+            args.extend(["--target-coordination", "1.0"]);
+        }
+        if let Some(s) = skin {
+            args.extend(["--skin-fraction", s]);
+        }
+        let out = bench(&args);
+        assert!(
+            out.status.success(),
+            "{mode}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+        for key in [
+            "us_per_particle_step",
+            "particles",
+            "bonds_per_particle",
+            "contacts_per_particle",
+            "threads",
+            "steps",
+            "stages",
+            "skin_fraction",
+        ] {
+            assert!(v.get(key).is_some(), "{mode}: no `{key}` in {v}");
+        }
+        assert_eq!(v["particles"], 343);
+        assert_eq!(v["steps"], 60);
+        assert!(v["us_per_particle_step"].as_f64().unwrap() > 0.0);
+        assert_eq!(v["deterministic"], true, "{mode}: threads disagree");
+        let bonds = v["bonds_per_particle"].as_f64().unwrap();
+        if mode == "--bonded" {
+            assert_eq!(v["bonds"], expected_bonds);
+            assert_eq!(bonds, expected_bonds as f64 / 343.0);
+            assert_eq!(v["skin_fraction"], 0.2);
+        } else {
+            assert_eq!(bonds, 0.0);
+            assert_eq!(v["skin_fraction"], 0.1);
+        }
+    }
+}
+
+#[test]
+fn bench_rejects_a_skin_outside_its_range_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("block.csv");
+    write_specimen(&file);
+    let out = bench(&[
+        "--specimen",
+        file.to_str().unwrap(),
+        "--steps",
+        "5",
+        "--skin-fraction",
+        "3",
+    ]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("verlet_skin_fraction") && err.contains('3'),
+        "{err}"
+    );
+}
