@@ -207,6 +207,9 @@ pub struct TestSummary {
     pub inertial_number: f64,
     /// Wall-clock time of this test [s].
     pub wall_clock_s: f64,
+    /// Worker threads the test had when it ended (more than it started with when it took over the
+    /// cores of finished tests; results do not depend on it).
+    pub threads_at_end: usize,
 }
 
 /// Whole-study summary (`summary.json` at the top of the output folder).
@@ -337,6 +340,7 @@ pub fn summarize_test(run: &TestRun, specimen: &Specimen, wall_clock_s: f64) -> 
         unbalanced_force_ratio_max_prepeak: ufr_max,
         inertial_number: run.inertial_number(),
         wall_clock_s,
+        threads_at_end: run.sim.threads(),
     }
 }
 

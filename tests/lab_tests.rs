@@ -203,6 +203,51 @@ fn unknown_config_key_is_rejected_by_name() {
     );
 }
 
+/// Three tests on two cores: the test that starts last takes over the core of the worker that
+/// found the queue empty. The study's curves must equal those of the same study on one thread.
+#[test]
+fn study_handing_cores_to_the_last_test_matches_the_serial_study() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut cfg = RunConfig {
+        specimen: SpecimenConfig {
+            scale: 0.3,
+            ..Default::default()
+        },
+        ..RunConfig::default()
+    };
+    cfg.test.confining_mpa = vec![1.0, 2.0, 3.0];
+    cfg.test.axial_strain_rate_per_s = 10.0;
+    cfg.test.max_axial_strain = 0.003;
+    cfg.output.vtk_at_peak_and_end = false;
+    let mut studies = Vec::new();
+    for threads in [1, 2] {
+        cfg.engine.threads = threads;
+        let out = tmp.path().join(format!("t{threads}"));
+        let r = run_study(&cfg, &out, false, false, true).unwrap();
+        studies.push((out, r.summary));
+    }
+    let (serial, parallel) = (&studies[0], &studies[1]);
+    assert!(serial.1.tests.iter().all(|t| t.threads_at_end == 1));
+    assert!(
+        parallel.1.tests.iter().any(|t| t.threads_at_end == 2),
+        "no test took over the spare core: {:?}",
+        parallel
+            .1
+            .tests
+            .iter()
+            .map(|t| t.threads_at_end)
+            .collect::<Vec<_>>()
+    );
+    for dir in ["sigma3_1mpa", "sigma3_2mpa", "sigma3_3mpa"] {
+        let curve =
+            |root: &std::path::Path| std::fs::read(root.join(dir).join("curve.csv")).unwrap();
+        assert!(
+            curve(&serial.0) == curve(&parallel.0),
+            "{dir}: curve.csv differs between the serial and the hand-off study"
+        );
+    }
+}
+
 #[test]
 fn unreachable_confinement_fails_clearly_and_leaves_no_partial_results() {
     let tmp = tempfile::tempdir().unwrap();
