@@ -23,7 +23,7 @@ use crate::genesis::Specimen;
 use crate::measure::{CurvePoint, curve_properties};
 use crate::measured::{MeasuredSummary, Measurements};
 use crate::protocol::{TestKind, TestRun};
-use crate::run::{RunConfig, prepare_specimen};
+use crate::run::{RunConfig, SpareCores, prepare_specimen};
 use anyhow::{Context, Result, anyhow, bail};
 use serde::Serialize;
 use std::collections::HashMap;
@@ -427,19 +427,29 @@ impl Evaluator {
         let results: Mutex<HashMap<(usize, usize), Result<ModelTest, String>>> =
             Mutex::new(HashMap::new());
         let workers = self.jobs.min(jobs.len()).max(1);
+        // One core per worker; idle cores (and those of workers that run out of jobs) go to the
+        // runs still going, so a model at 3 confinements on 2 cores does not end on one core.
+        let spare = SpareCores::new(self.jobs.saturating_sub(workers));
         std::thread::scope(|s| {
             for _ in 0..workers {
                 s.spawn(|| {
+                    let mut cores_held = 1;
                     loop {
                         let k = next.fetch_add(1, Ordering::Relaxed);
                         let Some(&(mi, si, key)) = jobs.get(k) else {
                             break;
                         };
                         let r = self
-                            .cached_or_run(&models[mi], sigma3_mpa[si], key)
+                            .cached_or_run(
+                                &models[mi],
+                                sigma3_mpa[si],
+                                key,
+                                (&spare, &mut cores_held),
+                            )
                             .map_err(|e| format!("{e:#}"));
                         results.lock().unwrap().insert((mi, si), r);
                     }
+                    spare.give(cores_held);
                 });
             }
         });
@@ -465,7 +475,13 @@ impl Evaluator {
             .remove(0))
     }
 
-    fn cached_or_run(&self, model: &RunConfig, sigma3: f64, key: u64) -> Result<ModelTest> {
+    fn cached_or_run(
+        &self,
+        model: &RunConfig,
+        sigma3: f64,
+        key: u64,
+        cores: (&SpareCores, &mut usize),
+    ) -> Result<ModelTest> {
         if let Some(t) = self.memory.lock().unwrap().get(&key) {
             self.cache_hits.fetch_add(1, Ordering::Relaxed);
             return Ok(t.clone());
@@ -482,7 +498,7 @@ impl Evaluator {
             self.memory.lock().unwrap().insert(key, t.clone());
             return Ok(t);
         }
-        let t = self.simulate(model, sigma3)?;
+        let t = self.simulate(model, sigma3, cores)?;
         self.runs.fetch_add(1, Ordering::Relaxed);
         if let Some(f) = &file {
             if let Some(d) = f.parent() {
@@ -495,10 +511,15 @@ impl Evaluator {
         Ok(t)
     }
 
-    fn simulate(&self, model: &RunConfig, sigma3: f64) -> Result<ModelTest> {
+    fn simulate(
+        &self,
+        model: &RunConfig,
+        sigma3: f64,
+        (spare, cores_held): (&SpareCores, &mut usize),
+    ) -> Result<ModelTest> {
         let (material, engine) = model.validate()?;
         let engine = crate::config::EngineParams {
-            threads: 1,
+            threads: *cores_held,
             ..engine
         };
         let mut test = model.test.clone();
@@ -517,6 +538,7 @@ impl Evaluator {
         )?;
         while !run.is_done() {
             run.advance(5_000)?;
+            spare.top_up(&mut run.sim, cores_held)?;
         }
         let props = curve_properties(&run.curve);
         let nan = f64::NAN;

@@ -363,22 +363,35 @@ fn test_dir_name(kind: TestKind, sigma3: f64) -> String {
     }
 }
 
-/// Cores of the study that no running test holds.
-struct SpareCores(Mutex<usize>);
+/// Cores of a batch of simulations that no running simulation holds: the remainder of the initial
+/// split, then the cores of every worker that finds the queue empty. A running simulation takes
+/// them over between chunks of steps ([`SpareCores::top_up`]); results do not depend on the thread
+/// count, so only the wall clock changes (3 tests on 2 cores: the last one finishes on 2 threads
+/// instead of alone on one core).
+pub(crate) struct SpareCores(Mutex<usize>);
 
 impl SpareCores {
-    fn new(cores: usize) -> Self {
+    pub(crate) fn new(cores: usize) -> Self {
         Self(Mutex::new(cores))
     }
 
     /// Return `cores` to the pool.
-    fn give(&self, cores: usize) {
+    pub(crate) fn give(&self, cores: usize) {
         *self.0.lock().unwrap() += cores;
     }
 
-    /// Take every spare core (0 if none).
-    fn take_all(&self) -> usize {
-        std::mem::take(&mut *self.0.lock().unwrap())
+    /// Give `sim` every spare core; `held` counts the cores it holds.
+    pub(crate) fn top_up(
+        &self,
+        sim: &mut crate::engine::Simulation,
+        held: &mut usize,
+    ) -> Result<()> {
+        let extra = std::mem::take(&mut *self.0.lock().unwrap());
+        if extra > 0 {
+            *held += extra;
+            sim.set_threads(*held)?;
+        }
+        Ok(())
     }
 }
 
@@ -418,11 +431,7 @@ fn run_one(
     progress.lock().unwrap()[slot].started = Some(t0);
     while !run.is_done() {
         run.advance(500)?;
-        let extra = spare.take_all();
-        if extra > 0 {
-            *cores_held += extra;
-            run.sim.set_threads(*cores_held)?;
-        }
+        spare.top_up(&mut run.sim, cores_held)?;
         let ea = run.axial_strain();
         while next_vtk < vtk_targets.len()
             && ea >= vtk_targets[next_vtk]
@@ -605,9 +614,6 @@ pub fn run_study(
     let per_test = (cores / concurrent).max(1);
     let mut eng_test = engine;
     eng_test.threads = per_test;
-    // Cores no test is using: the remainder of the split, then the cores of every worker that
-    // finds the queue empty. Running tests take them over between chunks (results do not depend
-    // on the thread count), so the last test of 3 on 2 cores does not run alone on one core.
     let spare = SpareCores::new(cores - concurrent * per_test);
     let show = !quiet && std::io::stderr().is_terminal();
     if !quiet {

@@ -4,6 +4,7 @@
 
 use rockdem::config::{EngineConfig, EngineParams, Material, MaterialConfig};
 use rockdem::genesis::{Specimen, SpecimenConfig, generate};
+use rockdem::model::Evaluator;
 use rockdem::protocol::{TestConfig, TestKind, TestRun};
 use rockdem::run::{RunConfig, run_study};
 use std::sync::OnceLock;
@@ -246,6 +247,31 @@ fn study_handing_cores_to_the_last_test_matches_the_serial_study() {
             "{dir}: curve.csv differs between the serial and the hand-off study"
         );
     }
+}
+
+/// The evaluator behind `measure`/`diagnose`/`calibrate` hands idle cores to running simulations
+/// the same way; its results must not depend on the number of jobs.
+#[test]
+fn evaluator_results_do_not_depend_on_the_number_of_jobs() {
+    let mut model = RunConfig {
+        specimen: SpecimenConfig {
+            scale: 0.3,
+            ..Default::default()
+        },
+        ..RunConfig::default()
+    };
+    model.test.axial_strain_rate_per_s = 10.0;
+    model.test.max_axial_strain = 0.003;
+    let sigma3 = [1.0, 2.0, 3.0];
+    let run = |jobs| {
+        let tests = Evaluator::new(&model, jobs, None)
+            .unwrap()
+            .evaluate(&model, &sigma3)
+            .unwrap();
+        assert!(tests.iter().all(|t| t.peak_deviatoric_stress_mpa > 0.0));
+        serde_json::to_string(&tests).unwrap()
+    };
+    assert!(run(1) == run(2), "1 and 2 jobs gave different curves");
 }
 
 #[test]
