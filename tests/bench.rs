@@ -3,6 +3,7 @@
 
 mod common;
 
+use rockdem::specimen::Spheres;
 use std::path::Path;
 use std::process::Command;
 
@@ -10,11 +11,12 @@ use std::process::Command;
 /// d < 1.2·(R1 + R2) must bond, counted by brute force over all pairs.
 fn write_specimen(path: &Path) -> usize {
     let (pos, rad) = common::jittered_block(7, 1e-3, 5);
-    let mut csv = String::from("x,y,z,radius\n");
-    for (p, r) in pos.iter().zip(&rad) {
-        csv.push_str(&format!("{:e},{:e},{:e},{:e}\n", p.x, p.y, p.z, r));
+    Spheres {
+        positions: pos.clone(),
+        radii: rad.clone(),
     }
-    std::fs::write(path, csv).unwrap();
+    .write_csv(path)
+    .unwrap();
     let mut pairs = 0;
     for i in 0..pos.len() {
         for j in i + 1..pos.len() {
