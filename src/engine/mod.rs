@@ -14,9 +14,11 @@
 pub mod adjacency;
 pub mod assign;
 pub mod bonds;
+pub mod contact_batch;
 pub mod contacts;
 pub mod geom;
 pub mod grid;
+pub mod lanes;
 pub mod laws;
 pub mod particles;
 pub mod step;

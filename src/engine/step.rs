@@ -18,7 +18,8 @@
 use super::adjacency::Adjacency;
 use super::assign;
 use super::bonds::{Bond, BondStore};
-use super::contacts::ContactStore;
+use super::contact_batch::{self, BatchLanes, ContactKernel, LinearConstants};
+use super::contacts::{ContactSlot, ContactStore};
 use super::geom::{PairGeom, pair_geom};
 use super::grid::NeighborGrid;
 use super::laws::{BondState, BreakMode, ContactLaw, parallel_bond};
@@ -307,6 +308,8 @@ impl SimulationBuilder {
             max_disp_since_build: 0.0,
             skin,
             pool,
+            contact_kernel: ContactKernel::Auto,
+            batch_lanes: ContactKernel::Auto.resolve().unwrap_or(None),
         };
         sim.update_wall_areas();
         sim.rebuild();
@@ -361,6 +364,8 @@ pub struct Simulation {
     max_disp_since_build: f64,
     skin: f64,
     pool: Arc<rayon::ThreadPool>,
+    contact_kernel: ContactKernel,
+    batch_lanes: Option<BatchLanes>,
 }
 
 /// Everything needed to continue a simulation bit-identically (a checkpoint). Scratch buffers and
@@ -453,6 +458,8 @@ impl Simulation {
             max_disp_since_build: s.max_disp_since_build,
             skin: s.skin,
             pool,
+            contact_kernel: ContactKernel::Auto,
+            batch_lanes: ContactKernel::Auto.resolve().unwrap_or(None),
         })
     }
 
@@ -476,6 +483,33 @@ impl Simulation {
             self.params.threads = threads;
         }
         Ok(())
+    }
+
+    /// Choose the implementation of the contact stage ([`ContactKernel`]; the default is `Auto`).
+    /// Results do not depend on it; an implementation this CPU cannot run is an error.
+    pub fn set_contact_kernel(&mut self, kernel: ContactKernel) -> Result<()> {
+        self.batch_lanes = kernel.resolve().map_err(Error::Setup)?;
+        self.contact_kernel = kernel;
+        Ok(())
+    }
+
+    /// The contact-stage implementation that runs for this simulation's contact law: "avx512",
+    /// "portable" (eight-lane batches) or "per_pair".
+    pub fn contact_kernel_in_use(&self) -> &'static str {
+        match self.batched_lanes() {
+            Some(BatchLanes::Avx512) => "avx512",
+            Some(BatchLanes::Portable) => "portable",
+            None => "per_pair",
+        }
+    }
+
+    /// The batched lanes to use this step, if the contact law has a batched kernel.
+    fn batched_lanes(&self) -> Option<BatchLanes> {
+        if self.contact_law == ContactLaw::LINEAR {
+            self.batch_lanes
+        } else {
+            None
+        }
     }
 
     /// Advance `n` steps (entering the worker pool once).
@@ -699,47 +733,74 @@ impl Simulation {
     }
 
     fn contact_stage(&mut self) {
+        let batched = self.batched_lanes();
         let p = &self.particles;
         let mat = &self.material;
         let law = self.contact_law;
         let dt = self.dt;
-        self.contacts
-            .slots
-            .par_iter_mut()
-            .zip(self.contacts.forces.par_iter_mut())
-            .zip(self.contacts.overlapping.par_iter_mut())
-            .zip(self.contacts.pairs.par_iter())
-            .with_min_len(MIN_CHUNK)
-            .for_each(|(((slot, out), overlapping), &[i, j])| {
-                let (i, j) = (i as usize, j as usize);
-                let (ri, rj) = (p.radius[i], p.radius[j]);
-                let delta = p.position[j] - p.position[i];
-                let d2 = delta.norm_squared();
-                let rsum = ri + rj;
-                let was_touching = *overlapping;
-                *overlapping = d2 < rsum * rsum;
-                if !*overlapping {
-                    // The force of a pair that stopped touching is zeroed once; it stays zero
-                    // (untouched) while the pair is apart.
-                    if was_touching {
-                        slot.state = Default::default();
-                        *out = PairForce::default();
-                    }
-                    return;
+        let per_pair = |slot: &mut ContactSlot,
+                        out: &mut PairForce,
+                        overlapping: &mut bool,
+                        [i, j]: [u32; 2]| {
+            let (i, j) = (i as usize, j as usize);
+            let (ri, rj) = (p.radius[i], p.radius[j]);
+            let delta = p.position[j] - p.position[i];
+            let d2 = delta.norm_squared();
+            let rsum = ri + rj;
+            let was_touching = *overlapping;
+            *overlapping = d2 < rsum * rsum;
+            if !*overlapping {
+                // The force of a pair that stopped touching is zeroed once; it stays zero
+                // (untouched) while the pair is apart.
+                if was_touching {
+                    slot.state = Default::default();
+                    *out = PairForce::default();
                 }
-                let g = pair_geom(
-                    delta,
-                    d2.sqrt(),
-                    ri,
-                    rj,
-                    &p.velocity[i],
-                    &p.velocity[j],
-                    &p.angular_velocity[i],
-                    &p.angular_velocity[j],
-                );
-                let cp = assign::sphere_contact(mat, ri, rj);
-                *out = law.force(&g, &cp, dt, &mut slot.state);
-            });
+                return;
+            }
+            let g = pair_geom(
+                delta,
+                d2.sqrt(),
+                ri,
+                rj,
+                &p.velocity[i],
+                &p.velocity[j],
+                &p.angular_velocity[i],
+                &p.angular_velocity[j],
+            );
+            let cp = assign::sphere_contact(mat, ri, rj);
+            *out = law.force(&g, &cp, dt, &mut slot.state);
+        };
+        let c = &mut self.contacts;
+        if let Some(lanes) = batched {
+            let constants = LinearConstants::new(mat, dt);
+            let chunk = contact_batch::CHUNK;
+            c.slots
+                .par_chunks_mut(chunk)
+                .zip(c.forces.par_chunks_mut(chunk))
+                .zip(c.overlapping.par_chunks_mut(chunk))
+                .zip(c.pairs.par_chunks(chunk))
+                .for_each(|(((slots, forces), overlapping), pairs)| {
+                    contact_batch::run_chunk(
+                        lanes,
+                        p,
+                        &constants,
+                        slots,
+                        forces,
+                        overlapping,
+                        pairs,
+                        &per_pair,
+                    )
+                });
+            return;
+        }
+        c.slots
+            .par_iter_mut()
+            .zip(c.forces.par_iter_mut())
+            .zip(c.overlapping.par_iter_mut())
+            .zip(c.pairs.par_iter())
+            .with_min_len(MIN_CHUNK)
+            .for_each(|(((slot, out), overlapping), &pair)| per_pair(slot, out, overlapping, pair));
     }
 
     fn bond_stage(&mut self) {
