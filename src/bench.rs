@@ -16,6 +16,7 @@
 //! makes the command fail after printing its report.
 
 use crate::config::{EngineConfig, Material, MaterialConfig};
+use crate::engine::contact_batch::ContactKernel;
 use crate::engine::step::BondRule;
 use crate::engine::walls::{Wall, WallArea, WallMotion, WallShape};
 use crate::engine::{Simulation, SimulationBuilder, StageTimers, V3};
@@ -63,6 +64,12 @@ pub struct BenchArgs {
     /// engine default). A thinner skin means fewer contact candidates and more list rebuilds.
     #[arg(long, value_name = "F")]
     pub skin_fraction: Option<f64>,
+    /// Implementation of the contact stage: `auto` (eight-pair batches for the linear law, in
+    /// AVX-512 registers when the CPU has them), `per_pair`, `portable` (eight-pair batches
+    /// without explicit SIMD instructions) or `avx512`. All give bit-identical results (the report's state hashes
+    /// show it); this option exists to time them.
+    #[arg(long, value_enum, default_value_t = ContactKernel::Auto, value_name = "KERNEL")]
+    pub contact_kernel: ContactKernel,
 }
 
 impl BenchArgs {
@@ -207,6 +214,8 @@ pub struct BenchReport {
     pub dt_s: f64,
     /// Verlet skin ÷ mean radius [-].
     pub skin_fraction: f64,
+    /// Contact-stage implementation that ran: `avx512`, `portable` or `per_pair`.
+    pub contact_kernel: &'static str,
     /// Loading platen speed [m/s].
     pub platen_speed_m_s: f64,
     /// Platen displacement per step ÷ smallest radius [-] (must stay below 0.5).
@@ -235,6 +244,7 @@ struct Setup {
     walls: Vec<Wall>,
     bond_rule: BondRule,
     skin_fraction: f64,
+    contact_kernel: ContactKernel,
 }
 
 impl Setup {
@@ -256,6 +266,11 @@ impl Setup {
         .bonds(self.bond_rule.clone())
         .build()
         .with_context(|| format!("building the simulation with {threads} thread(s)"))
+        .and_then(|mut sim| {
+            sim.set_contact_kernel(self.contact_kernel)
+                .context("--contact-kernel")?;
+            Ok(sim)
+        })
     }
 }
 
@@ -313,6 +328,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 walls: geo.walls(platen_speed, None),
                 bond_rule: BondRule::DistanceFactor(1.2),
                 skin_fraction: args.skin_fraction(),
+                contact_kernel: args.contact_kernel,
             };
             (setup, None)
         }
@@ -334,6 +350,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let mut times: Vec<Vec<(f64, Measurement)>> = vec![Vec::new(); threads.len()];
     let mut hashes: Vec<u64> = vec![0; threads.len()];
     let mut dt = 0.0;
+    let mut kernel_in_use = "";
     for rep in 0..args.repeats {
         // Interleave thread counts so slow drifts of the shared machine hit all of them alike.
         for (ti, &t) in threads.iter().enumerate() {
@@ -344,6 +361,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                     .map(|(a, b)| (a as f64 - b as f64) / n as f64);
             }
             dt = sim.dt;
+            kernel_in_use = sim.contact_kernel_in_use();
             let step_frac = platen_speed * sim.dt / r_min;
             if step_frac >= 0.5 {
                 bail!(
@@ -394,6 +412,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         repeats: args.repeats,
         dt_s: dt,
         skin_fraction: args.skin_fraction(),
+        contact_kernel: kernel_in_use,
         platen_speed_m_s: platen_speed,
         platen_step_over_min_radius: platen_speed * dt / r_min,
         us_per_particle_step: first.us_per_particle_step,
@@ -581,6 +600,7 @@ fn precompress(
         // The packing must not depend on --skin-fraction (in automatic Δt mode the step is
         // re-estimated at each list rebuild), so pre-compression uses the default skin.
         skin_fraction: EngineConfig::default().verlet_skin_fraction,
+        contact_kernel: ContactKernel::Auto,
     };
     let mut sim = pre.build(threads).context("pre-compression set-up")?;
     let rss = vm_rss_bytes()
@@ -655,6 +675,7 @@ fn precompress(
         walls: timed_geo.walls(speed, None),
         bond_rule: BondRule::None,
         skin_fraction: args.skin_fraction(),
+        contact_kernel: args.contact_kernel,
     };
     Ok((setup, report, rss))
 }
@@ -826,8 +847,14 @@ fn print_report(r: &BenchReport) {
         r.runs[0].candidates_per_particle
     );
     println!(
-        "  dt {:.4e} s, platen {:.3e} m/s ({:.2e} of r_min per step), {} warm-up + {} timed steps, median of {} repeat(s)",
-        r.dt_s, r.platen_speed_m_s, r.platen_step_over_min_radius, r.warmup, r.steps, r.repeats
+        "  dt {:.4e} s, platen {:.3e} m/s ({:.2e} of r_min per step), {} warm-up + {} timed steps, median of {} repeat(s), contact kernel {}",
+        r.dt_s,
+        r.platen_speed_m_s,
+        r.platen_step_over_min_radius,
+        r.warmup,
+        r.steps,
+        r.repeats,
+        r.contact_kernel
     );
     if let Some(p) = &r.precompression {
         println!(

@@ -120,3 +120,52 @@ fn bench_rejects_a_skin_outside_its_range_by_name() {
         "{err}"
     );
 }
+
+/// `--contact-kernel`: every implementation of the contact stage gives the same final state on
+/// the pre-compressed granular specimen (same state hash), and the report names the one that ran.
+#[test]
+fn bench_contact_kernels_give_the_same_state_hash() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("block.csv");
+    write_specimen(&file);
+    let file = file.to_str().unwrap();
+    let mut kernels = vec![("per_pair", "per_pair"), ("portable", "portable")];
+    if rockdem::engine::lanes::avx512_available() {
+        kernels.push(("avx512", "avx512"));
+        kernels.push(("auto", "avx512"));
+    } else {
+        eprintln!("this CPU has no AVX-512F: the avx512 kernel is not compared");
+        kernels.push(("auto", "portable"));
+    }
+    let mut hashes = Vec::new();
+    for (kernel, ran) in kernels {
+        let out = bench(&[
+            "--specimen",
+            file,
+            "--unbonded",
+            "--steps",
+            "300",
+            "--warmup",
+            "10",
+            "--repeats",
+            "1",
+            "--threads",
+            "1",
+            "--json",
+            "--contact-kernel",
+            kernel,
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["contact_kernel"], ran);
+        assert!(v["contacts_per_particle"].as_f64().unwrap() > 1.0);
+        hashes.push((kernel, v["runs"][0]["state_hash"].clone()));
+    }
+    for h in &hashes[1..] {
+        assert_eq!(h.1, hashes[0].1, "{} differs from {}", h.0, hashes[0].0);
+    }
+}

@@ -395,6 +395,10 @@ fn state_bits(sim: &Simulation) -> Vec<u64> {
 }
 
 fn crushed_block(threads: usize) -> Simulation {
+    crushed_block_bonded(threads, true)
+}
+
+fn crushed_block_bonded(threads: usize, bonded: bool) -> Simulation {
     let r = 1e-3;
     let (pos, rad) = common::jittered_block(8, r, 21);
     let mat = common::material(|m| {
@@ -406,10 +410,11 @@ fn crushed_block(threads: usize) -> Simulation {
         e.threads = threads;
         e.local_damping = 0.1;
     });
-    let mut sim = SimulationBuilder::new(mat, eng, pos, rad)
-        .bonds(BondRule::GapTolerance(0.2 * r))
-        .build()
-        .unwrap();
+    let mut builder = SimulationBuilder::new(mat, eng, pos, rad);
+    if bonded {
+        builder = builder.bonds(BondRule::GapTolerance(0.2 * r));
+    }
+    let mut sim = builder.build().unwrap();
     let (v, w) = common::random_velocities(sim.particles.len(), 5.0, 3000.0, 9);
     sim.particles.velocity = v;
     sim.particles.angular_velocity = w;
@@ -495,5 +500,54 @@ fn separated_contact_leaves_no_stale_force() {
         assert_eq!(sim.particles.torque[0], V3::zeros());
         assert_eq!(sim.particles.torque[1], V3::zeros());
         sim.step().unwrap();
+    }
+}
+
+/// The contact stage's implementations (per pair, portable eight-lane batches, AVX-512 batches
+/// where the CPU has them) give the same simulation bit for bit: a bonded block crushed by random
+/// velocities (bonds break, contacts form, slide and separate) and the same block unbonded.
+#[test]
+fn every_contact_kernel_gives_the_same_state() {
+    use rockdem::engine::contact_batch::ContactKernel;
+    let mut kernels = vec![ContactKernel::PerPair, ContactKernel::Portable];
+    if rockdem::engine::lanes::avx512_available() {
+        kernels.push(ContactKernel::Avx512);
+    } else {
+        eprintln!("this CPU has no AVX-512F: the AVX-512 kernel is not compared");
+    }
+    for bonded in [true, false] {
+        let mut results = Vec::new();
+        for &k in &kernels {
+            let mut sim = crushed_block_bonded(1, bonded);
+            sim.set_contact_kernel(k).unwrap();
+            let (mut touching, mut sliding) = (0, 0);
+            for _ in 0..30 {
+                sim.run(50).unwrap();
+                touching += sim.contacts.touching();
+                sliding += sim
+                    .contacts
+                    .slots
+                    .iter()
+                    .filter(|s| s.state.sliding)
+                    .count();
+            }
+            assert!(
+                touching > 200 && sliding > 100,
+                "{touching} touching, {sliding} sliding"
+            );
+            results.push((
+                k,
+                state_bits(&sim),
+                bincode::serialize(&sim.contacts.slots).unwrap(),
+            ));
+        }
+        for r in &results[1..] {
+            assert!(
+                r.1 == results[0].1 && r.2 == results[0].2,
+                "{:?} differs from {:?} (bonded: {bonded})",
+                r.0,
+                results[0].0
+            );
+        }
     }
 }

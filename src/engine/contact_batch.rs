@@ -14,8 +14,8 @@
 //! operation, so its results equal the per-pair code bit for bit; the three branches of the scalar
 //! code become lane selects:
 //! - a new contact starts from zero shear force and takes the current normal as its previous one;
-//! - a zero stored shear force is not rotated (the result is +0 either way, but the scalar code
-//!   skips the rotation, which also maps a stored −0 to +0);
+//! - a zero stored shear force is not rotated (for finite inputs the rotation of a zero vector is
+//!   +0 too, even from a stored −0; the select also keeps the scalar result for non-finite ones);
 //! - Coulomb slip scales the shear force by μFn/|Fs| only in the lanes that slide.
 //!
 //! Two rare cases leave the lanes for the scalar code, so nothing is approximated: a frame rotation
@@ -37,11 +37,12 @@ use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
 /// Which implementation runs the contact stage.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
+#[value(rename_all = "snake_case")]
 pub enum ContactKernel {
-    /// The fastest available: AVX-512 lanes when the CPU has them and the law is the plain linear
-    /// law, else the per-pair code.
+    /// The fastest available for the plain linear law: AVX-512 lanes when the CPU has them, else
+    /// portable lanes (both faster than the per-pair code); other laws run per pair.
     #[default]
     Auto,
     /// Always the per-pair code (every contact law).
@@ -57,7 +58,11 @@ impl ContactKernel {
     /// for the per-pair code. Errors name the choice that this CPU cannot run.
     pub fn resolve(self) -> Result<Option<BatchLanes>, String> {
         match self {
-            ContactKernel::Auto => Ok(avx512_available().then_some(BatchLanes::Avx512)),
+            ContactKernel::Auto => Ok(Some(if avx512_available() {
+                BatchLanes::Avx512
+            } else {
+                BatchLanes::Portable
+            })),
             ContactKernel::PerPair => Ok(None),
             ContactKernel::Portable => Ok(Some(BatchLanes::Portable)),
             ContactKernel::Avx512 if avx512_available() => Ok(Some(BatchLanes::Avx512)),
@@ -158,7 +163,7 @@ pub fn linear_kernel<L: Lanes>(b: &LinearLanes<L>, c: &LinearConstants) -> Linea
     let zero = V3Lanes::<L>::zeros();
 
     // pair_geom
-    let delta = b.xj.sub(b.xi);
+    let delta = b.xj - b.xi;
     let distance = delta.norm_squared().sqrt();
     let n = delta.scale(L::splat(1.0) / distance);
     let rsum = ri + rj;
@@ -166,11 +171,8 @@ pub fn linear_kernel<L: Lanes>(b: &LinearLanes<L>, c: &LinearConstants) -> Linea
     let arm_i = half * (distance + ri - rj);
     let arm_j = arm_i - distance;
     let (wi, wj) = (b.wi, b.wj);
-    let vrel = b
-        .vj
-        .sub(b.vi)
-        .add(wj.scale(arm_j).sub(wi.scale(arm_i)).cross(n));
-    let spin = half * wi.add(wj).dot(n);
+    let vrel = (b.vj - b.vi) + (wj.scale(arm_j) - wi.scale(arm_i)).cross(n);
+    let spin = half * (wi + wj).dot(n);
 
     // sphere_contact
     let r = ri.min(rj);
@@ -183,10 +185,10 @@ pub fn linear_kernel<L: Lanes>(b: &LinearLanes<L>, c: &LinearConstants) -> Linea
     let shear = V3Lanes::select(touching, b.shear, zero);
     let n_prev = V3Lanes::select(touching, b.normal_prev, n);
     let dt = L::splat(c.dt);
-    let du_s = vrel.sub(n.scale(vrel.dot(n))).scale(dt);
+    let du_s = (vrel - n.scale(vrel.dot(n))).scale(dt);
 
     // FrameRotation::new + rotate_with_pair
-    let theta = n_prev.cross(n).add(n.scale(spin * dt));
+    let theta = n_prev.cross(n) + n.scale(spin * dt);
     let t2 = theta.norm_squared();
     let t4 = t2 * t2;
     let mut f1 = L::splat(1.0) - t2 * L::splat(1.0 / 6.0) + t4 * L::splat(1.0 / 120.0);
@@ -207,24 +209,24 @@ pub fn linear_kernel<L: Lanes>(b: &LinearLanes<L>, c: &LinearConstants) -> Linea
         f2 = L::load(&f2a);
     }
     let tv = theta.cross(shear);
-    let w = shear.add(tv.scale(f1)).add(theta.cross(tv).scale(f2));
-    let rotated = w.sub(n.scale(n.dot(w)));
+    let w = shear + tv.scale(f1) + theta.cross(tv).scale(f2);
+    let rotated = w - n.scale(n.dot(w));
     let mut fs = V3Lanes::select(shear.eq(zero), zero, rotated);
 
     let fn_ = kn * overlap;
-    fs = fs.sub(du_s.scale(ks));
+    fs = fs - du_s.scale(ks);
     let limit = L::splat(c.friction) * fn_;
     let fs2 = fs.norm_squared();
     let sliding = L::lt(limit * limit, fs2);
     fs = V3Lanes::select(sliding, fs.scale(limit / fs2.sqrt()), fs);
 
     // PairForce::pair_force with a zero couple
-    let force = n.scale(fn_).add(fs);
+    let force = n.scale(fn_) + fs;
     let n_cross_f = n.cross(force);
     LinearLanesOut {
         force_on_j: force,
-        torque_on_i: n_cross_f.scale(arm_i).neg().sub(zero),
-        torque_on_j: n_cross_f.scale(arm_j).add(zero),
+        torque_on_i: -n_cross_f.scale(arm_i) - zero,
+        torque_on_j: n_cross_f.scale(arm_j) + zero,
         shear: fs,
         normal: n,
         normal_force: fn_,
@@ -232,6 +234,10 @@ pub fn linear_kernel<L: Lanes>(b: &LinearLanes<L>, c: &LinearConstants) -> Linea
         not_overlapping: L::le(overlap, L::splat(0.0)),
     }
 }
+
+/// The per-pair contact code for one slot (slot, its force, its overlap flag, its pair), which the
+/// batched stage calls for the pairs the lanes hand back.
+pub type PerPair<'a> = dyn Fn(&mut ContactSlot, &mut PairForce, &mut bool, [u32; 2]) + Sync + 'a;
 
 /// Number of candidate slots handled per chunk (the unit of parallel work).
 pub const CHUNK: usize = 1024;
@@ -247,7 +253,7 @@ pub fn run_chunk(
     forces: &mut [PairForce],
     overlapping: &mut [bool],
     pairs: &[[u32; 2]],
-    per_pair: &(dyn Fn(&mut ContactSlot, &mut PairForce, &mut bool, [u32; 2]) + Sync),
+    per_pair: &PerPair<'_>,
 ) {
     match lanes {
         BatchLanes::Portable => {
@@ -274,7 +280,7 @@ unsafe fn run_chunk_avx512(
     forces: &mut [PairForce],
     overlapping: &mut [bool],
     pairs: &[[u32; 2]],
-    per_pair: &(dyn Fn(&mut ContactSlot, &mut PairForce, &mut bool, [u32; 2]) + Sync),
+    per_pair: &PerPair<'_>,
 ) {
     run_chunk_in::<super::lanes::Avx512>(p, c, slots, forces, overlapping, pairs, per_pair)
 }
@@ -283,7 +289,7 @@ unsafe fn run_chunk_avx512(
 macro_rules! f64_offset {
     ($t:ty, $($f:tt).+) => {{
         let bytes = std::mem::offset_of!($t, $($f).+);
-        assert!(bytes % 8 == 0);
+        assert!(bytes.is_multiple_of(8));
         (bytes / 8) as i32
     }};
 }
@@ -296,7 +302,7 @@ fn run_chunk_in<L: Lanes>(
     forces: &mut [PairForce],
     overlapping: &mut [bool],
     pairs: &[[u32; 2]],
-    per_pair: &(dyn Fn(&mut ContactSlot, &mut PairForce, &mut bool, [u32; 2]) + Sync),
+    per_pair: &PerPair<'_>,
 ) {
     let len = slots.len();
     assert!(len <= CHUNK && forces.len() == len && overlapping.len() == len && pairs.len() == len);
@@ -329,7 +335,10 @@ fn run_chunk_in<L: Lanes>(
     // 2. Eight touching pairs at a time: gather, kernel, masked scatter.
     let slot_stride = (std::mem::size_of::<ContactSlot>() / 8) as i32;
     let force_stride = (std::mem::size_of::<PairForce>() / 8) as i32;
-    assert!(std::mem::size_of::<ContactSlot>() % 8 == 0 && std::mem::size_of::<PairForce>() % 8 == 0);
+    assert!(
+        std::mem::size_of::<ContactSlot>().is_multiple_of(8)
+            && std::mem::size_of::<PairForce>().is_multiple_of(8)
+    );
     let shear_at = f64_offset!(ContactSlot, state.shear_force);
     let normal_prev_at = f64_offset!(ContactSlot, state.normal_prev);
     let normal_force_at = f64_offset!(ContactSlot, state.normal_force);
@@ -344,13 +353,17 @@ fn run_chunk_in<L: Lanes>(
     );
     let radius = p.radius.as_ptr();
     for group in touching[..n_touching].chunks(LANES) {
-        let (mut i3, mut j3, mut i1, mut j1) = ([0i32; LANES], [0i32; LANES], [0i32; LANES], [0i32; LANES]);
+        let (mut i3, mut j3, mut i1, mut j1) =
+            ([0i32; LANES], [0i32; LANES], [0i32; LANES], [0i32; LANES]);
         let (mut slot_idx, mut force_idx) = ([0i32; LANES], [0i32; LANES]);
         let mut was_touching = 0u8;
         for l in 0..LANES {
             let k = group[l.min(group.len() - 1)] as usize;
             let [i, j] = pairs[k];
-            assert!((i as usize) < n && (j as usize) < n, "pair ({i}, {j}) outside the particle arrays");
+            assert!(
+                (i as usize) < n && (j as usize) < n,
+                "pair ({i}, {j}) outside the particle arrays"
+            );
             (i1[l], j1[l]) = (i as i32, j as i32);
             (i3[l], j3[l]) = (3 * i as i32, 3 * j as i32);
             slot_idx[l] = k as i32 * slot_stride;
@@ -381,12 +394,18 @@ fn run_chunk_in<L: Lanes>(
         // SAFETY: as for the gather; the slices are borrowed mutably by this function and the
         // masked lanes are distinct slots (a short group's repeats are masked out).
         unsafe {
-            out.shear.scatter(slot_base.add(shear_at as usize), &slot_idx, valid);
-            out.normal.scatter(slot_base.add(normal_prev_at as usize), &slot_idx, valid);
-            out.normal_force.scatter(slot_base.add(normal_force_at as usize), &slot_idx, valid);
-            out.force_on_j.scatter(force_base.add(f_at as usize), &force_idx, valid);
-            out.torque_on_i.scatter(force_base.add(ti_at as usize), &force_idx, valid);
-            out.torque_on_j.scatter(force_base.add(tj_at as usize), &force_idx, valid);
+            out.shear
+                .scatter(slot_base.add(shear_at as usize), &slot_idx, valid);
+            out.normal
+                .scatter(slot_base.add(normal_prev_at as usize), &slot_idx, valid);
+            out.normal_force
+                .scatter(slot_base.add(normal_force_at as usize), &slot_idx, valid);
+            out.force_on_j
+                .scatter(force_base.add(f_at as usize), &force_idx, valid);
+            out.torque_on_i
+                .scatter(force_base.add(ti_at as usize), &force_idx, valid);
+            out.torque_on_j
+                .scatter(force_base.add(tj_at as usize), &force_idx, valid);
         }
         for (l, &k) in group.iter().enumerate() {
             let k = k as usize;
@@ -398,5 +417,283 @@ fn run_chunk_in<L: Lanes>(
                 per_pair(&mut slots[k], &mut forces[k], &mut overlapping[k], pairs[k]);
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::MaterialConfig;
+    use crate::engine::contacts::update_contact_pair;
+    use crate::engine::laws::{ContactLaw, ContactState};
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// Independent pairs (2m, 2m+1) covering every branch of the scalar law.
+    struct Case {
+        particles: Particles,
+        slots: Vec<ContactSlot>,
+        forces: Vec<PairForce>,
+        overlapping: Vec<bool>,
+        pairs: Vec<[u32; 2]>,
+    }
+
+    #[derive(Default, Debug)]
+    struct Coverage {
+        new_contacts: usize,
+        continuing: usize,
+        at_rest_with_negative_zero_shear: usize,
+        separating: usize,
+        apart: usize,
+        large_rotation: usize,
+        rounded_overlap_not_positive: usize,
+    }
+
+    fn unit(rng: &mut ChaCha8Rng) -> V3 {
+        loop {
+            let v = V3::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+            );
+            if v.norm() > 0.1 && v.norm() < 1.0 {
+                return v.normalize();
+            }
+        }
+    }
+
+    fn case(n_pairs: usize, seed: u64, mat: &Material, dt: f64) -> (Case, Coverage) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let (mut pos, mut rad) = (Vec::new(), Vec::new());
+        let (mut vel, mut spin) = (Vec::new(), Vec::new());
+        let mut slots = Vec::new();
+        let mut cov = Coverage::default();
+        for m in 0..n_pairs {
+            let (mut ri, mut rj) = (rng.random_range(4e-4..7e-4), rng.random_range(4e-4..7e-4));
+            let kind = rng.random_range(0..7u32);
+            let (xi, xj) = if kind == 6 {
+                // d² < (Ri + Rj)² but Ri + Rj − √d² rounds to ≤ 0 (searched for; about one draw
+                // in ten qualifies).
+                loop {
+                    (ri, rj) = (rng.random_range(4e-4..7e-4), rng.random_range(4e-4..7e-4));
+                    let rsum = ri + rj;
+                    let x = rsum * (1.0 - rng.random_range(0.0..3e-16));
+                    let y = rsum * rng.random_range(0.0..3e-8);
+                    let d2 = V3::new(x, y, 0.0).norm_squared();
+                    if d2 < rsum * rsum && ri + rj - d2.sqrt() <= 0.0 {
+                        cov.rounded_overlap_not_positive += 1;
+                        break (V3::zeros(), V3::new(x, y, 0.0));
+                    }
+                }
+            } else {
+                let base = V3::new(m as f64 * 0.01, 0.0, 0.0);
+                let gap = if kind == 4 || kind == 5 {
+                    1.0 + 1e-3
+                } else {
+                    1.0 - 0.01
+                };
+                (base, base + unit(&mut rng) * ((ri + rj) * gap))
+            };
+            let n = (xj - xi).normalize();
+            let fast = kind == 3;
+            let w_max = if fast { 2e3 / dt.sqrt() } else { 1e2 };
+            for _ in 0..2 {
+                // Pairs at rest for the stored −0 shear: with no increment the sign of a zero
+                // survives into the history.
+                let still = if kind == 2 { 0.0 } else { 1.0 };
+                vel.push(unit(&mut rng) * rng.random_range(0.0..0.1) * still);
+                spin.push(unit(&mut rng) * rng.random_range(0.0..w_max) * still);
+            }
+            pos.extend([xi, xj]);
+            rad.extend([ri, rj]);
+            let mut state = ContactState::default();
+            if kind != 0 && kind != 5 {
+                // A contact carried from earlier steps: tilted previous normal, shear up to twice
+                // the Coulomb limit, so some lanes slide.
+                let n_prev = (n + unit(&mut rng) * 1e-3).normalize();
+                let t = unit(&mut rng).cross(&n_prev).normalize();
+                let fn_est = mat.contact_modulus * ri.min(rj) * 0.01 * 3.0;
+                state.touching = true;
+                state.normal_prev = n_prev;
+                state.normal_force = fn_est;
+                state.shear_force = t * (rng.random_range(0.0..2.0) * mat.friction * fn_est);
+                if kind == 2 {
+                    state.shear_force = V3::new(-0.0, 0.0, -0.0);
+                    cov.at_rest_with_negative_zero_shear += 1;
+                }
+            }
+            match kind {
+                0 => cov.new_contacts += 1,
+                4 => cov.separating += 1,
+                5 => cov.apart += 1,
+                3 => cov.large_rotation += 1,
+                _ => cov.continuing += 1,
+            }
+            slots.push(ContactSlot {
+                i: 2 * m as u32,
+                j: 2 * m as u32 + 1,
+                state,
+            });
+        }
+        let mut particles = Particles::new(&pos, &rad, 2600.0);
+        particles.velocity = vel;
+        particles.angular_velocity = spin;
+        let overlapping = slots.iter().map(|s| s.state.touching).collect();
+        let pairs = slots.iter().map(|s| [s.i, s.j]).collect();
+        let forces = (0..slots.len())
+            .map(|_| PairForce {
+                force_on_j: unit(&mut rng),
+                torque_on_i: unit(&mut rng),
+                torque_on_j: unit(&mut rng),
+            })
+            .collect();
+        (
+            Case {
+                particles,
+                slots,
+                forces,
+                overlapping,
+                pairs,
+            },
+            cov,
+        )
+    }
+
+    fn bits(c: &Case) -> (Vec<u8>, Vec<u64>, Vec<bool>) {
+        let forces = c
+            .forces
+            .iter()
+            .flat_map(|f| {
+                [f.force_on_j, f.torque_on_i, f.torque_on_j]
+                    .into_iter()
+                    .flat_map(|v| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
+            })
+            .collect();
+        (
+            bincode::serialize(&c.slots).unwrap(),
+            forces,
+            c.overlapping.clone(),
+        )
+    }
+
+    fn per_pair_stage(c: &mut Case, mat: &Material, dt: f64) {
+        let law = ContactLaw::LINEAR;
+        for k in 0..c.slots.len() {
+            update_contact_pair(
+                &c.particles,
+                mat,
+                &law,
+                dt,
+                &mut c.slots[k],
+                &mut c.forces[k],
+                &mut c.overlapping[k],
+                c.pairs[k],
+            );
+        }
+    }
+
+    fn batched_stage(c: &mut Case, mat: &Material, dt: f64, lanes: BatchLanes) {
+        let law = ContactLaw::LINEAR;
+        let p = &c.particles;
+        let per_pair = |s: &mut ContactSlot, f: &mut PairForce, o: &mut bool, pair: [u32; 2]| {
+            update_contact_pair(p, mat, &law, dt, s, f, o, pair)
+        };
+        let constants = LinearConstants::new(mat, dt);
+        for (((s, f), o), pr) in c
+            .slots
+            .chunks_mut(CHUNK)
+            .zip(c.forces.chunks_mut(CHUNK))
+            .zip(c.overlapping.chunks_mut(CHUNK))
+            .zip(c.pairs.chunks(CHUNK))
+        {
+            run_chunk(lanes, p, &constants, s, f, o, pr, &per_pair);
+        }
+    }
+
+    /// The eight-lane kernels give the per-pair law's slots, forces and flags bit for bit, over
+    /// new, continuing, sliding, separating and apart pairs, a stored −0 shear force, frame
+    /// rotations beyond the Taylor range and rounded overlaps that are not positive; several
+    /// chunks and a short last batch.
+    #[test]
+    fn batched_linear_contacts_equal_the_per_pair_law_bit_for_bit() {
+        let mat = MaterialConfig {
+            bonded: false,
+            ..Default::default()
+        }
+        .validate()
+        .unwrap();
+        let dt = 2e-8;
+        let (reference, cov) = case(2 * CHUNK + 333, 11, &mat, dt);
+        assert!(
+            cov.new_contacts > 50
+                && cov.continuing > 50
+                && cov.at_rest_with_negative_zero_shear > 50
+                && cov.separating > 50
+                && cov.apart > 50
+                && cov.large_rotation > 50
+                && cov.rounded_overlap_not_positive > 50,
+            "{cov:?}"
+        );
+        let mut expected = Case {
+            particles: reference.particles.clone(),
+            slots: reference.slots.clone(),
+            forces: reference.forces.clone(),
+            overlapping: reference.overlapping.clone(),
+            pairs: reference.pairs.clone(),
+        };
+        per_pair_stage(&mut expected, &mat, dt);
+        let sliding = expected.slots.iter().filter(|s| s.state.sliding).count();
+        let touching = expected.slots.iter().filter(|s| s.state.touching).count();
+        assert!(
+            sliding > 100 && touching - sliding > 100,
+            "{sliding} of {touching}"
+        );
+        let mut lanes = vec![BatchLanes::Portable];
+        if avx512_available() {
+            lanes.push(BatchLanes::Avx512);
+        } else {
+            eprintln!("this CPU has no AVX-512F: only the portable lanes are compared");
+        }
+        let mut twice = Case {
+            particles: expected.particles.clone(),
+            slots: expected.slots.clone(),
+            forces: expected.forces.clone(),
+            overlapping: expected.overlapping.clone(),
+            pairs: expected.pairs.clone(),
+        };
+        per_pair_stage(&mut twice, &mat, dt);
+        for l in lanes {
+            let mut got = Case {
+                particles: reference.particles.clone(),
+                slots: reference.slots.clone(),
+                forces: reference.forces.clone(),
+                overlapping: reference.overlapping.clone(),
+                pairs: reference.pairs.clone(),
+            };
+            batched_stage(&mut got, &mat, dt, l);
+            assert!(
+                bits(&got) == bits(&expected),
+                "{l:?} lanes differ from the per-pair law"
+            );
+            // A second step sees the first one's history (and the pairs it ended).
+            batched_stage(&mut got, &mat, dt, l);
+            assert!(
+                bits(&got) == bits(&twice),
+                "{l:?} lanes differ in the second step"
+            );
+        }
+    }
+
+    #[test]
+    fn avx512_kernel_is_refused_by_name_on_a_cpu_without_it() {
+        match ContactKernel::Avx512.resolve() {
+            Ok(l) => assert!(avx512_available() && l == Some(BatchLanes::Avx512)),
+            Err(e) => assert!(!avx512_available() && e.contains("avx512"), "{e}"),
+        }
+        assert_eq!(ContactKernel::PerPair.resolve(), Ok(None));
+        assert_eq!(
+            ContactKernel::Portable.resolve(),
+            Ok(Some(BatchLanes::Portable))
+        );
     }
 }

@@ -5,7 +5,11 @@
 
 use super::PairForce;
 use super::adjacency::Adjacency;
-use super::laws::ContactState;
+use super::assign;
+use super::geom::pair_geom;
+use super::laws::{ContactLaw, ContactState};
+use super::particles::Particles;
+use crate::config::Material;
 use serde::{Deserialize, Serialize};
 
 /// One candidate pair and its contact history.
@@ -82,4 +86,50 @@ impl ContactStore {
     pub fn touching(&self) -> usize {
         self.slots.iter().filter(|s| s.state.touching).count()
     }
+}
+
+/// The contact stage for one candidate slot (the per-pair path, any contact law): overlap test
+/// d² < (Ri + Rj)², history reset and force zeroed once when the pair separates, else
+/// [`pair_geom`] → [`assign::sphere_contact`] → [`ContactLaw::force`]. `overlapping` is the slot's
+/// flag in [`ContactStore::overlapping`] and `out` its force.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn update_contact_pair(
+    p: &Particles,
+    mat: &Material,
+    law: &ContactLaw,
+    dt: f64,
+    slot: &mut ContactSlot,
+    out: &mut PairForce,
+    overlapping: &mut bool,
+    [i, j]: [u32; 2],
+) {
+    let (i, j) = (i as usize, j as usize);
+    let (ri, rj) = (p.radius[i], p.radius[j]);
+    let delta = p.position[j] - p.position[i];
+    let d2 = delta.norm_squared();
+    let rsum = ri + rj;
+    let was_touching = *overlapping;
+    *overlapping = d2 < rsum * rsum;
+    if !*overlapping {
+        // The force of a pair that stopped touching is zeroed once; it stays zero (untouched)
+        // while the pair is apart.
+        if was_touching {
+            slot.state = Default::default();
+            *out = PairForce::default();
+        }
+        return;
+    }
+    let g = pair_geom(
+        delta,
+        d2.sqrt(),
+        ri,
+        rj,
+        &p.velocity[i],
+        &p.velocity[j],
+        &p.angular_velocity[i],
+        &p.angular_velocity[j],
+    );
+    let cp = assign::sphere_contact(mat, ri, rj);
+    *out = law.force(&g, &cp, dt, &mut slot.state);
 }

@@ -117,11 +117,13 @@ impl Lanes for Portable {
     }
     #[inline(always)]
     fn min(self, o: Self) -> Self {
-        let mut r = [0.0; LANES];
-        for l in 0..LANES {
-            r[l] = if self.0[l] < o.0[l] { self.0[l] } else { o.0[l] };
-        }
-        Portable(r)
+        Portable(std::array::from_fn(|l| {
+            if self.0[l] < o.0[l] {
+                self.0[l]
+            } else {
+                o.0[l]
+            }
+        }))
     }
     #[inline(always)]
     fn lt(self, o: Self) -> u8 {
@@ -137,11 +139,9 @@ impl Lanes for Portable {
     }
     #[inline(always)]
     fn select(mask: u8, a: Self, b: Self) -> Self {
-        let mut r = [0.0; LANES];
-        for l in 0..LANES {
-            r[l] = if mask >> l & 1 == 1 { a.0[l] } else { b.0[l] };
-        }
-        Portable(r)
+        Portable(std::array::from_fn(|l| {
+            if mask >> l & 1 == 1 { a.0[l] } else { b.0[l] }
+        }))
     }
     #[inline(always)]
     unsafe fn gather(base: *const f64, idx: &[i32; LANES]) -> Self {
@@ -349,24 +349,6 @@ impl<L: Lanes> V3Lanes<L> {
         let z = L::splat(0.0);
         Self { x: z, y: z, z }
     }
-    /// Component-wise sum (nalgebra's `a + b`).
-    #[inline(always)]
-    pub fn add(self, o: Self) -> Self {
-        Self {
-            x: self.x + o.x,
-            y: self.y + o.y,
-            z: self.z + o.z,
-        }
-    }
-    /// Component-wise difference (nalgebra's `a - b`).
-    #[inline(always)]
-    pub fn sub(self, o: Self) -> Self {
-        Self {
-            x: self.x - o.x,
-            y: self.y - o.y,
-            z: self.z - o.z,
-        }
-    }
     /// Times a scalar per lane (nalgebra's `v * s`).
     #[inline(always)]
     pub fn scale(self, s: L) -> Self {
@@ -374,15 +356,6 @@ impl<L: Lanes> V3Lanes<L> {
             x: self.x * s,
             y: self.y * s,
             z: self.z * s,
-        }
-    }
-    /// Negation (nalgebra's `-v`).
-    #[inline(always)]
-    pub fn neg(self) -> Self {
-        Self {
-            x: -self.x,
-            y: -self.y,
-            z: -self.z,
         }
     }
     /// Dot product in nalgebra's order: (x·x' + y·y') + z·z'.
@@ -416,6 +389,45 @@ impl<L: Lanes> V3Lanes<L> {
             x: L::select(mask, a.x, b.x),
             y: L::select(mask, a.y, b.y),
             z: L::select(mask, a.z, b.z),
+        }
+    }
+}
+
+/// Component-wise sum (nalgebra's `a + b`).
+impl<L: Lanes> Add for V3Lanes<L> {
+    type Output = Self;
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
+        Self {
+            x: self.x + o.x,
+            y: self.y + o.y,
+            z: self.z + o.z,
+        }
+    }
+}
+
+/// Component-wise difference (nalgebra's `a - b`).
+impl<L: Lanes> Sub for V3Lanes<L> {
+    type Output = Self;
+    #[inline(always)]
+    fn sub(self, o: Self) -> Self {
+        Self {
+            x: self.x - o.x,
+            y: self.y - o.y,
+            z: self.z - o.z,
+        }
+    }
+}
+
+/// Negation (nalgebra's `-v`).
+impl<L: Lanes> Neg for V3Lanes<L> {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        Self {
+            x: -self.x,
+            y: -self.y,
+            z: -self.z,
         }
     }
 }

@@ -19,7 +19,7 @@ use super::adjacency::Adjacency;
 use super::assign;
 use super::bonds::{Bond, BondStore};
 use super::contact_batch::{self, BatchLanes, ContactKernel, LinearConstants};
-use super::contacts::{ContactSlot, ContactStore};
+use super::contacts::{ContactSlot, ContactStore, update_contact_pair};
 use super::geom::{PairGeom, pair_geom};
 use super::grid::NeighborGrid;
 use super::laws::{BondState, BreakMode, ContactLaw, parallel_bond};
@@ -741,35 +741,8 @@ impl Simulation {
         let per_pair = |slot: &mut ContactSlot,
                         out: &mut PairForce,
                         overlapping: &mut bool,
-                        [i, j]: [u32; 2]| {
-            let (i, j) = (i as usize, j as usize);
-            let (ri, rj) = (p.radius[i], p.radius[j]);
-            let delta = p.position[j] - p.position[i];
-            let d2 = delta.norm_squared();
-            let rsum = ri + rj;
-            let was_touching = *overlapping;
-            *overlapping = d2 < rsum * rsum;
-            if !*overlapping {
-                // The force of a pair that stopped touching is zeroed once; it stays zero
-                // (untouched) while the pair is apart.
-                if was_touching {
-                    slot.state = Default::default();
-                    *out = PairForce::default();
-                }
-                return;
-            }
-            let g = pair_geom(
-                delta,
-                d2.sqrt(),
-                ri,
-                rj,
-                &p.velocity[i],
-                &p.velocity[j],
-                &p.angular_velocity[i],
-                &p.angular_velocity[j],
-            );
-            let cp = assign::sphere_contact(mat, ri, rj);
-            *out = law.force(&g, &cp, dt, &mut slot.state);
+                        pair: [u32; 2]| {
+            update_contact_pair(p, mat, &law, dt, slot, out, overlapping, pair)
         };
         let c = &mut self.contacts;
         if let Some(lanes) = batched {
