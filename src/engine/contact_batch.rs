@@ -285,6 +285,167 @@ unsafe fn run_chunk_avx512(
     run_chunk_in::<super::lanes::Avx512>(p, c, slots, forces, overlapping, pairs, per_pair)
 }
 
+/// Step 1 of a chunk: for every candidate k, `overlapping[k] = d² < (Ri + Rj)²`; the slots that
+/// touch and the slots that stopped touching are listed in increasing order (counts returned).
+pub trait OverlapPass {
+    /// Run the pass over one chunk (`overlapping` and `pairs` of the same length ≤ [`CHUNK`]).
+    fn overlap_pass(
+        p: &Particles,
+        overlapping: &mut [bool],
+        pairs: &[[u32; 2]],
+        touching: &mut [u32; CHUNK],
+        separated: &mut [u32; CHUNK],
+    ) -> (usize, usize);
+}
+
+/// The overlap test of candidates `from..overlapping.len()`, one at a time; both lists are
+/// appended without a branch (whether a candidate touches is unpredictable).
+#[inline(always)]
+fn overlap_pass_scalar(
+    p: &Particles,
+    overlapping: &mut [bool],
+    pairs: &[[u32; 2]],
+    touching: &mut [u32; CHUNK],
+    separated: &mut [u32; CHUNK],
+    from: usize,
+    (mut n_touching, mut n_separated): (usize, usize),
+) -> (usize, usize) {
+    for k in from..overlapping.len() {
+        let [i, j] = pairs[k];
+        let (i, j) = (i as usize, j as usize);
+        let rsum = p.radius[i] + p.radius[j];
+        let d2 = (p.position[j] - p.position[i]).norm_squared();
+        let now = d2 < rsum * rsum;
+        separated[n_separated] = k as u32;
+        n_separated += (!now & overlapping[k]) as usize;
+        overlapping[k] = now;
+        touching[n_touching] = k as u32;
+        n_touching += now as usize;
+    }
+    (n_touching, n_separated)
+}
+
+impl OverlapPass for Portable {
+    #[inline(always)]
+    fn overlap_pass(
+        p: &Particles,
+        overlapping: &mut [bool],
+        pairs: &[[u32; 2]],
+        touching: &mut [u32; CHUNK],
+        separated: &mut [u32; CHUNK],
+    ) -> (usize, usize) {
+        overlap_pass_scalar(p, overlapping, pairs, touching, separated, 0, (0, 0))
+    }
+}
+
+/// Eight candidates per iteration: positions and radii gathered by index, the comparison
+/// d² < (Ri + Rj)² in one register (d² as the scalar code sums it; the scalar code's extra `0 +`
+/// cannot change the comparison), the two index lists written with compress-stores. The tail of
+/// fewer than eight candidates uses the scalar loop.
+#[cfg(target_arch = "x86_64")]
+impl OverlapPass for super::lanes::Avx512 {
+    #[inline(always)]
+    fn overlap_pass(
+        p: &Particles,
+        overlapping: &mut [bool],
+        pairs: &[[u32; 2]],
+        touching: &mut [u32; CHUNK],
+        separated: &mut [u32; CHUNK],
+    ) -> (usize, usize) {
+        use std::arch::x86_64::*;
+        let len = overlapping.len();
+        assert!(pairs.len() == len && len <= CHUNK);
+        let n = p.len();
+        let flat = |v: &[V3]| v.as_ptr().cast::<f64>();
+        let pos = flat(&p.position);
+        let radius = p.radius.as_ptr();
+        let (mut n_touching, mut n_separated) = (0usize, 0usize);
+        let mut k0 = 0;
+        // SAFETY (whole block): only reached through `Avx512`, which exists after the CPU check
+        // and is used inside `#[target_feature(enable = "avx512f")]` code; every pair index is
+        // checked against the particle count before the gathers; the compress-stores write at most
+        // 8 entries at offsets below k0 + 8 ≤ len ≤ CHUNK.
+        unsafe {
+            let even = _mm512_set_epi32(0, 0, 0, 0, 0, 0, 0, 0, 14, 12, 10, 8, 6, 4, 2, 0);
+            let odd = _mm512_set_epi32(0, 0, 0, 0, 0, 0, 0, 0, 15, 13, 11, 9, 7, 5, 3, 1);
+            let lane = _mm512_set_epi32(0, 0, 0, 0, 0, 0, 0, 0, 7, 6, 5, 4, 3, 2, 1, 0);
+            let limit = _mm512_set1_epi32(n as i32);
+            while k0 + 8 <= len {
+                let pr = _mm512_loadu_si512(pairs.as_ptr().add(k0).cast());
+                let out_of_range = _mm512_mask_cmpge_epu32_mask(0xffff, pr, limit);
+                assert!(
+                    out_of_range == 0,
+                    "contact pair outside the particle arrays"
+                );
+                let i = _mm512_castsi512_si256(_mm512_permutexvar_epi32(even, pr));
+                let j = _mm512_castsi512_si256(_mm512_permutexvar_epi32(odd, pr));
+                let i3 = _mm256_add_epi32(_mm256_slli_epi32::<1>(i), i);
+                let j3 = _mm256_add_epi32(_mm256_slli_epi32::<1>(j), j);
+                let g =
+                    |idx: __m256i, off: usize| _mm512_i32gather_pd::<8>(idx, pos.add(off).cast());
+                let dx = _mm512_sub_pd(g(j3, 0), g(i3, 0));
+                let dy = _mm512_sub_pd(g(j3, 1), g(i3, 1));
+                let dz = _mm512_sub_pd(g(j3, 2), g(i3, 2));
+                let d2 = _mm512_add_pd(
+                    _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
+                    _mm512_mul_pd(dz, dz),
+                );
+                let rsum = _mm512_add_pd(
+                    _mm512_i32gather_pd::<8>(i, radius.cast()),
+                    _mm512_i32gather_pd::<8>(j, radius.cast()),
+                );
+                let now = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(d2, _mm512_mul_pd(rsum, rsum));
+                let was_bytes = u64::from_le_bytes(*overlapping.as_ptr().add(k0).cast::<[u8; 8]>());
+                let was = (was_bytes.wrapping_mul(0x0102_0408_1020_4080) >> 56) as u8;
+                let sep = !now & was;
+                let ks = _mm512_add_epi32(_mm512_set1_epi32(k0 as i32), lane);
+                _mm512_mask_compressstoreu_epi32(
+                    touching.as_mut_ptr().add(n_touching).cast(),
+                    now as u16,
+                    ks,
+                );
+                _mm512_mask_compressstoreu_epi32(
+                    separated.as_mut_ptr().add(n_separated).cast(),
+                    sep as u16,
+                    ks,
+                );
+                n_touching += now.count_ones() as usize;
+                n_separated += sep.count_ones() as usize;
+                *overlapping.as_mut_ptr().add(k0).cast::<[u8; 8]>() =
+                    BITS_TO_BOOL_BYTES[now as usize].to_le_bytes();
+                k0 += 8;
+            }
+        }
+        overlap_pass_scalar(
+            p,
+            overlapping,
+            pairs,
+            touching,
+            separated,
+            k0,
+            (n_touching, n_separated),
+        )
+    }
+}
+
+/// Byte l of entry m is 1 when bit l of m is set (eight `bool`s from a lane mask).
+#[cfg(target_arch = "x86_64")]
+const BITS_TO_BOOL_BYTES: [u64; 256] = {
+    let mut t = [0u64; 256];
+    let mut m = 0;
+    while m < 256 {
+        let mut l = 0;
+        while l < 8 {
+            if m >> l & 1 == 1 {
+                t[m] |= 1 << (8 * l);
+            }
+            l += 1;
+        }
+        m += 1;
+    }
+    t
+};
+
 /// Offset of a field in f64 units.
 macro_rules! f64_offset {
     ($t:ty, $($f:tt).+) => {{
@@ -295,7 +456,7 @@ macro_rules! f64_offset {
 }
 
 #[inline(always)]
-fn run_chunk_in<L: Lanes>(
+fn run_chunk_in<L: Lanes + OverlapPass>(
     p: &Particles,
     c: &LinearConstants,
     slots: &mut [ContactSlot],
@@ -311,23 +472,11 @@ fn run_chunk_in<L: Lanes>(
         n * 3 <= i32::MAX as usize,
         "particle arrays too long for 32-bit lane indices"
     );
-    // 1. Overlap test; lists of touching and of separated slots, both appended without a branch
-    //    (whether a candidate touches is unpredictable).
+    // 1. Overlap test; lists of touching and of separated slots.
     let mut touching = [0u32; CHUNK];
     let mut separated = [0u32; CHUNK];
-    let (mut n_touching, mut n_separated) = (0usize, 0usize);
-    for k in 0..len {
-        let [i, j] = pairs[k];
-        let (i, j) = (i as usize, j as usize);
-        let rsum = p.radius[i] + p.radius[j];
-        let d2 = (p.position[j] - p.position[i]).norm_squared();
-        let now = d2 < rsum * rsum;
-        separated[n_separated] = k as u32;
-        n_separated += (!now & overlapping[k]) as usize;
-        overlapping[k] = now;
-        touching[n_touching] = k as u32;
-        n_touching += now as usize;
-    }
+    let (n_touching, n_separated) =
+        L::overlap_pass(p, overlapping, pairs, &mut touching, &mut separated);
     for &k in &separated[..n_separated] {
         slots[k as usize].state = Default::default();
         forces[k as usize] = PairForce::default();
