@@ -4,7 +4,9 @@
 //! 1. **neighbour search**, only when some particle moved more than skin/2 (or a wall plus a
 //!    particle more than the skin) since the last build; also compacts broken bonds and, in automatic
 //!    time-step mode, re-estimates Δt;
-//! 2. **contacts**: linear law on every Verlet candidate (parallel, one output slot per pair);
+//! 2. **contacts**: contact law on every Verlet candidate (parallel, one output slot per pair;
+//!    the plain linear law eight touching pairs at a time, [`super::contact_batch`], bit-identical
+//!    to the per-pair code);
 //! 3. **bonds**: parallel-bond law and failure (parallel, one output slot per bond); breaks recorded;
 //! 4. **gather**: each particle sums its slots in fixed order (parallel over particles, no atomics,
 //!    bit-identical for any thread count);
