@@ -10,7 +10,7 @@
 //!
 //! The kernel is the lane-wise transcription of [`crate::engine::geom::pair_geom`],
 //! [`crate::engine::assign::sphere_contact`] and
-//! [`crate::engine::laws::linear::normal_and_shear_update`] (equations there), operation for
+//! `crate::engine::laws::linear::normal_and_shear_update` (equations there), operation for
 //! operation, so its results equal the per-pair code bit for bit; the three branches of the scalar
 //! code become lane selects:
 //! - a new contact starts from zero shear force and takes the current normal as its previous one;
@@ -260,11 +260,16 @@ pub fn run_chunk(
             run_chunk_in::<Portable>(p, c, slots, forces, overlapping, pairs, per_pair)
         }
         #[cfg(target_arch = "x86_64")]
-        // SAFETY: `BatchLanes::Avx512` is only built by `ContactKernel::resolve` after the CPU
-        // check.
-        BatchLanes::Avx512 => unsafe {
-            run_chunk_avx512(p, c, slots, forces, overlapping, pairs, per_pair)
-        },
+        BatchLanes::Avx512 => {
+            // `ContactKernel::resolve` only gives `Avx512` after the CPU check; checked again here
+            // (a cached flag) because `BatchLanes` can be named by any caller.
+            assert!(
+                avx512_available(),
+                "AVX-512 lanes on a CPU without AVX-512F"
+            );
+            // SAFETY: the CPU has AVX-512F.
+            unsafe { run_chunk_avx512(p, c, slots, forces, overlapping, pairs, per_pair) }
+        }
         #[cfg(not(target_arch = "x86_64"))]
         BatchLanes::Avx512 => unreachable!("AVX-512 lanes are never resolved off x86-64"),
     }
@@ -287,7 +292,7 @@ unsafe fn run_chunk_avx512(
 
 /// Step 1 of a chunk: for every candidate k, `overlapping[k] = d² < (Ri + Rj)²`; the slots that
 /// touch and the slots that stopped touching are listed in increasing order (counts returned).
-pub trait OverlapPass {
+pub(crate) trait OverlapPass {
     /// Run the pass over one chunk (`overlapping` and `pairs` of the same length ≤ [`CHUNK`]).
     fn overlap_pass(
         p: &Particles,
@@ -471,6 +476,10 @@ fn run_chunk_in<L: Lanes + OverlapPass>(
     assert!(
         n * 3 <= i32::MAX as usize,
         "particle arrays too long for 32-bit lane indices"
+    );
+    assert!(
+        p.velocity.len() == n && p.angular_velocity.len() == n && p.radius.len() == n,
+        "particle arrays of different lengths"
     );
     // 1. Overlap test; lists of touching and of separated slots.
     let mut touching = [0u32; CHUNK];

@@ -1,7 +1,7 @@
 //! Eight f64 lanes for kernels that run one interaction per lane (structure-of-arrays batches).
 //!
 //! A kernel written against [`Lanes`] runs unchanged on two implementations:
-//! - [`Avx512`]: one `__m512d` register per value, used when the CPU has AVX-512F
+//! - `Avx512` (crate-private): one `__m512d` register per value, used when the CPU has AVX-512F
 //!   (checked at run time, [`avx512_available`]);
 //! - [`Portable`]: a plain `[f64; 8]` with element loops, for every other CPU and as the
 //!   executable specification the AVX-512 path is tested against.
@@ -171,8 +171,10 @@ pub fn avx512_available() -> bool {
     }
 }
 
+/// Crate-private: its safe methods execute AVX-512 instructions, so only the engine, which checks
+/// the CPU first, may name it.
 #[cfg(target_arch = "x86_64")]
-pub use avx512::Avx512;
+pub(crate) use avx512::Avx512;
 
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
@@ -186,7 +188,7 @@ mod avx512 {
 
     /// AVX-512 implementation: one 512-bit register of eight doubles.
     #[derive(Debug, Clone, Copy)]
-    pub struct Avx512(__m512d);
+    pub(crate) struct Avx512(__m512d);
 
     macro_rules! avx_binop {
         ($tr:ident, $f:ident, $intr:ident) => {
