@@ -64,7 +64,8 @@ pub struct BenchArgs {
     /// engine default). A thinner skin means fewer contact candidates and more list rebuilds.
     #[arg(long, value_name = "F")]
     pub skin_fraction: Option<f64>,
-    /// Implementation of the contact stage: `auto` (eight-pair batches for the linear law, in
+    /// Implementation of the contact and bond stages: `auto` (eight-pair batches for the linear
+    /// contact law and the parallel bond, in
     /// AVX-512 registers when the CPU has them), `per_pair`, `portable` (eight-pair batches
     /// without explicit SIMD instructions) or `avx512`. All give bit-identical results (the report's state hashes
     /// show it); this option exists to time them.

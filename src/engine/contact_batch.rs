@@ -36,7 +36,8 @@ use crate::config::Material;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
-/// Which implementation runs the contact stage.
+/// Which implementation runs the contact stage and the bond stage (the bond stage has a batched
+/// kernel for its one law, [`crate::engine::bond_batch`], used with the same lanes).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
 #[value(rename_all = "snake_case")]
@@ -155,24 +156,107 @@ pub struct LinearLanesOut<L> {
     pub not_overlapping: u8,
 }
 
+/// [`crate::engine::geom::PairGeom`] for eight pairs (the fields the batched laws use).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct PairGeomLanes<L> {
+    pub normal: V3Lanes<L>,
+    pub distance: L,
+    pub arm_i: L,
+    pub arm_j: L,
+    pub vrel: V3Lanes<L>,
+    pub spin: L,
+}
+
+/// [`crate::engine::geom::pair_geom`], lane by lane, with d = √(0 + |xj − xi|²).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn pair_kinematics<L: Lanes>(
+    xi: V3Lanes<L>,
+    xj: V3Lanes<L>,
+    ri: L,
+    rj: L,
+    vi: V3Lanes<L>,
+    vj: V3Lanes<L>,
+    wi: V3Lanes<L>,
+    wj: V3Lanes<L>,
+) -> PairGeomLanes<L> {
+    let half = L::splat(0.5);
+    let delta = xj - xi;
+    let distance = delta.norm();
+    let normal = delta.scale(L::splat(1.0) / distance);
+    let arm_i = half * (distance + ri - rj);
+    let arm_j = arm_i - distance;
+    PairGeomLanes {
+        normal,
+        distance,
+        arm_i,
+        arm_j,
+        vrel: (vj - vi) + (wj.scale(arm_j) - wi.scale(arm_i)).cross(normal),
+        spin: half * (wi + wj).dot(normal),
+    }
+}
+
+/// [`crate::engine::geom::FrameRotation`] for eight pairs: the Taylor factors in the lanes, and
+/// `sin_cos` per lane for the rare lanes beyond the Taylor range (|θ|² ≥ 1e-8).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct FrameRotationLanes<L> {
+    theta: V3Lanes<L>,
+    f1: L,
+    f2: L,
+    n_new: V3Lanes<L>,
+}
+
+impl<L: Lanes> FrameRotationLanes<L> {
+    #[inline(always)]
+    pub(crate) fn new(n_old: V3Lanes<L>, n_new: V3Lanes<L>, twist_angle: L) -> Self {
+        let theta = n_old.cross(n_new) + n_new.scale(twist_angle);
+        let t2 = theta.norm_squared();
+        let t4 = t2 * t2;
+        let mut f1 = L::splat(1.0) - t2 * L::splat(1.0 / 6.0) + t4 * L::splat(1.0 / 120.0);
+        let mut f2 = L::splat(0.5) - t2 * L::splat(1.0 / 24.0) + t4 * L::splat(1.0 / 720.0);
+        let small = L::lt(t2, L::splat(1e-8));
+        if small != u8::MAX {
+            let (mut t2a, mut f1a, mut f2a) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
+            t2.store(&mut t2a);
+            f1.store(&mut f1a);
+            f2.store(&mut f2a);
+            for l in (0..LANES).filter(|l| small >> l & 1 == 0) {
+                let t = t2a[l].sqrt();
+                let (s, co) = t.sin_cos();
+                f1a[l] = s / t;
+                f2a[l] = (1.0 - co) / t2a[l];
+            }
+            f1 = L::load(&f1a);
+            f2 = L::load(&f2a);
+        }
+        Self {
+            theta,
+            f1,
+            f2,
+            n_new,
+        }
+    }
+
+    /// [`crate::engine::geom::rotate_with_pair`], lane by lane.
+    #[inline(always)]
+    pub(crate) fn rotate(&self, v: V3Lanes<L>) -> V3Lanes<L> {
+        let tv = self.theta.cross(v);
+        let w = v + tv.scale(self.f1) + self.theta.cross(tv).scale(self.f2);
+        w - self.n_new.scale(self.n_new.dot(w))
+    }
+}
+
 /// The linear law for eight pairs (module documentation).
 #[inline(always)]
 pub fn linear_kernel<L: Lanes>(b: &LinearLanes<L>, c: &LinearConstants) -> LinearLanesOut<L> {
     let (ri, rj) = (b.ri, b.rj);
-    let half = L::splat(0.5);
     let zero = V3Lanes::<L>::zeros();
 
     // pair_geom
-    let delta = b.xj - b.xi;
-    let distance = delta.norm_squared().sqrt();
-    let n = delta.scale(L::splat(1.0) / distance);
+    let g = pair_kinematics(b.xi, b.xj, ri, rj, b.vi, b.vj, b.wi, b.wj);
+    let (n, distance, arm_i, arm_j, vrel) = (g.normal, g.distance, g.arm_i, g.arm_j, g.vrel);
     let rsum = ri + rj;
     let overlap = rsum - distance;
-    let arm_i = half * (distance + ri - rj);
-    let arm_j = arm_i - distance;
-    let (wi, wj) = (b.wi, b.wj);
-    let vrel = (b.vj - b.vi) + (wj.scale(arm_j) - wi.scale(arm_i)).cross(n);
-    let spin = half * (wi + wj).dot(n);
 
     // sphere_contact
     let r = ri.min(rj);
@@ -187,30 +271,8 @@ pub fn linear_kernel<L: Lanes>(b: &LinearLanes<L>, c: &LinearConstants) -> Linea
     let dt = L::splat(c.dt);
     let du_s = (vrel - n.scale(vrel.dot(n))).scale(dt);
 
-    // FrameRotation::new + rotate_with_pair
-    let theta = n_prev.cross(n) + n.scale(spin * dt);
-    let t2 = theta.norm_squared();
-    let t4 = t2 * t2;
-    let mut f1 = L::splat(1.0) - t2 * L::splat(1.0 / 6.0) + t4 * L::splat(1.0 / 120.0);
-    let mut f2 = L::splat(0.5) - t2 * L::splat(1.0 / 24.0) + t4 * L::splat(1.0 / 720.0);
-    let small = L::lt(t2, L::splat(1e-8));
-    if small != u8::MAX {
-        let (mut t2a, mut f1a, mut f2a) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
-        t2.store(&mut t2a);
-        f1.store(&mut f1a);
-        f2.store(&mut f2a);
-        for l in (0..LANES).filter(|l| small >> l & 1 == 0) {
-            let t = t2a[l].sqrt();
-            let (s, co) = t.sin_cos();
-            f1a[l] = s / t;
-            f2a[l] = (1.0 - co) / t2a[l];
-        }
-        f1 = L::load(&f1a);
-        f2 = L::load(&f2a);
-    }
-    let tv = theta.cross(shear);
-    let w = shear + tv.scale(f1) + theta.cross(tv).scale(f2);
-    let rotated = w - n.scale(n.dot(w));
+    let rot = FrameRotationLanes::new(n_prev, n, g.spin * dt);
+    let rotated = rot.rotate(shear);
     let mut fs = V3Lanes::select(shear.eq(zero), zero, rotated);
 
     let fn_ = kn * overlap;

@@ -35,6 +35,8 @@ pub trait Lanes:
     fn sqrt(self) -> Self;
     /// Lane-wise minimum (`self < other ? self : other`; equals `f64::min` for non-NaN inputs).
     fn min(self, other: Self) -> Self;
+    /// Absolute value (sign bit cleared, as `f64::abs`).
+    fn abs(self) -> Self;
     /// Bit l set where `self < other` in lane l.
     fn lt(self, other: Self) -> u8;
     /// Bit l set where `self <= other`.
@@ -124,6 +126,10 @@ impl Lanes for Portable {
                 o.0[l]
             }
         }))
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        Portable(self.0.map(f64::abs))
     }
     #[inline(always)]
     fn lt(self, o: Self) -> u8 {
@@ -250,6 +256,16 @@ mod avx512 {
             Avx512(unsafe { _mm512_min_pd(self.0, o.0) })
         }
         #[inline(always)]
+        fn abs(self) -> Self {
+            // SAFETY: see the module documentation.
+            Avx512(unsafe {
+                _mm512_castsi512_pd(_mm512_and_si512(
+                    _mm512_castpd_si512(self.0),
+                    _mm512_set1_epi64(i64::MAX),
+                ))
+            })
+        }
+        #[inline(always)]
         fn lt(self, o: Self) -> u8 {
             // SAFETY: see the module documentation.
             unsafe { _mm512_cmp_pd_mask::<_CMP_LT_OQ>(self.0, o.0) }
@@ -364,6 +380,11 @@ impl<L: Lanes> V3Lanes<L> {
     #[inline(always)]
     pub fn dot(self, o: Self) -> L {
         self.x * o.x + self.y * o.y + self.z * o.z
+    }
+    /// Norm as nalgebra computes it: √(0 + dot(v, v)).
+    #[inline(always)]
+    pub fn norm(self) -> L {
+        self.norm_squared().sqrt()
     }
     /// Squared norm as nalgebra computes it: 0 + dot(v, v).
     #[inline(always)]

@@ -7,14 +7,16 @@
 //! - [`assign`]: material pair → contact and bond parameters;
 //! - [`laws`]: force/moment updates and failure criteria (one file per law);
 //! - [`contacts`], [`bonds`]: the two interaction stores, each with its own history;
-//! - [`lanes`], [`contact_batch`]: eight-lane (AVX-512 or portable) batches for the contact stage
-//!   of the plain linear law, bit-identical to the per-pair code;
+//! - [`lanes`], [`contact_batch`], [`bond_batch`]: eight-lane (AVX-512 or portable) batches for the
+//!   contact stage of the plain linear law and for the bond stage, bit-identical to the per-pair
+//!   code;
 //! - [`walls`]: platens and the servo-controlled cylindrical sleeve;
 //! - [`timestep`]: critical time step estimate and density scaling;
 //! - [`step`]: the one fixed pipeline ([`Simulation::step`]).
 
 pub mod adjacency;
 pub mod assign;
+pub mod bond_batch;
 pub mod bonds;
 pub mod contact_batch;
 pub mod contacts;

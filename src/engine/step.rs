@@ -7,7 +7,8 @@
 //! 2. **contacts**: contact law on every Verlet candidate (parallel, one output slot per pair;
 //!    the plain linear law eight touching pairs at a time, [`super::contact_batch`], bit-identical
 //!    to the per-pair code);
-//! 3. **bonds**: parallel-bond law and failure (parallel, one output slot per bond); breaks recorded;
+//! 3. **bonds**: parallel-bond law and failure (parallel, one output slot per bond; eight bonds at
+//!    a time, [`super::bond_batch`], bit-identical to the per-bond code); breaks recorded;
 //! 4. **gather**: each particle sums its slots in fixed order (parallel over particles, no atomics,
 //!    bit-identical for any thread count);
 //! 5. **walls**: particle–wall contacts and wall load sums (serial, fixed order);
@@ -19,6 +20,7 @@
 
 use super::adjacency::Adjacency;
 use super::assign;
+use super::bond_batch;
 use super::bonds::{Bond, BondStore};
 use super::contact_batch::{self, BatchLanes, ContactKernel, LinearConstants};
 use super::contacts::{ContactSlot, ContactStore, update_contact_pair};
@@ -781,41 +783,53 @@ impl Simulation {
     fn bond_stage(&mut self) {
         let p = &self.particles;
         let dt = self.dt;
-        let newly_broken: u32 = self
-            .bonds
-            .bonds
-            .par_iter_mut()
-            .zip(self.bonds.forces.par_iter_mut())
-            .with_min_len(MIN_CHUNK)
-            .map(|(b, out)| {
-                if b.broken {
-                    *out = PairForce::default();
-                    return 0;
-                }
-                let (i, j) = (b.i as usize, b.j as usize);
-                let delta = p.position[j] - p.position[i];
-                let g = pair_geom(
-                    delta,
-                    delta.norm(),
-                    p.radius[i],
-                    p.radius[j],
-                    &p.velocity[i],
-                    &p.velocity[j],
-                    &p.angular_velocity[i],
-                    &p.angular_velocity[j],
-                );
-                let (f, mode) = parallel_bond::update(&g, &b.params, dt, &mut b.state);
-                *out = f;
-                if mode.is_some() {
-                    b.broken = true;
-                    b.break_mode = mode;
-                    b.pending_record = true;
-                    1
-                } else {
-                    0
-                }
-            })
-            .sum();
+        let per_bond = |b: &mut Bond, out: &mut PairForce| -> u32 {
+            if b.broken {
+                *out = PairForce::default();
+                return 0;
+            }
+            let (i, j) = (b.i as usize, b.j as usize);
+            let delta = p.position[j] - p.position[i];
+            let g = pair_geom(
+                delta,
+                delta.norm(),
+                p.radius[i],
+                p.radius[j],
+                &p.velocity[i],
+                &p.velocity[j],
+                &p.angular_velocity[i],
+                &p.angular_velocity[j],
+            );
+            let (f, mode) = parallel_bond::update(&g, &b.params, dt, &mut b.state);
+            *out = f;
+            if mode.is_some() {
+                b.broken = true;
+                b.break_mode = mode;
+                b.pending_record = true;
+                1
+            } else {
+                0
+            }
+        };
+        let store = &mut self.bonds;
+        let newly_broken: u32 = match self.batch_lanes {
+            Some(lanes) => {
+                let chunk = contact_batch::CHUNK;
+                store
+                    .bonds
+                    .par_chunks_mut(chunk)
+                    .zip(store.forces.par_chunks_mut(chunk))
+                    .map(|(b, f)| bond_batch::run_chunk(lanes, p, dt, b, f, &per_bond))
+                    .sum()
+            }
+            None => store
+                .bonds
+                .par_iter_mut()
+                .zip(store.forces.par_iter_mut())
+                .with_min_len(MIN_CHUNK)
+                .map(|(b, out)| per_bond(b, out))
+                .sum(),
+        };
         if newly_broken > 0 {
             self.record_breaks();
         }
