@@ -330,7 +330,7 @@ mod tests {
     use super::*;
     use crate::config::MaterialConfig;
     use crate::engine::assign;
-    use crate::engine::geom::pair_geom;
+    use crate::engine::bonds::update_bond;
     use crate::engine::laws::{BondState, parallel_bond};
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
@@ -407,40 +407,6 @@ mod tests {
         (p, bonds, forces)
     }
 
-    fn per_bond_closure(
-        p: &Particles,
-        dt: f64,
-    ) -> impl Fn(&mut Bond, &mut PairForce) -> u32 + Sync + '_ {
-        move |b: &mut Bond, out: &mut PairForce| {
-            if b.broken {
-                *out = PairForce::default();
-                return 0;
-            }
-            let (i, j) = (b.i as usize, b.j as usize);
-            let delta = p.position[j] - p.position[i];
-            let g = pair_geom(
-                delta,
-                delta.norm(),
-                p.radius[i],
-                p.radius[j],
-                &p.velocity[i],
-                &p.velocity[j],
-                &p.angular_velocity[i],
-                &p.angular_velocity[j],
-            );
-            let (f, mode) = parallel_bond::update(&g, &b.params, dt, &mut b.state);
-            *out = f;
-            if mode.is_some() {
-                b.broken = true;
-                b.break_mode = mode;
-                b.pending_record = true;
-                1
-            } else {
-                0
-            }
-        }
-    }
-
     fn bits(bonds: &[Bond], forces: &[PairForce]) -> (Vec<u8>, Vec<u64>) {
         let f = forces
             .iter()
@@ -460,7 +426,7 @@ mod tests {
     fn batched_parallel_bonds_equal_the_per_bond_law_bit_for_bit() {
         let dt = 2e-8;
         let (p, bonds0, forces0) = case(2 * CHUNK + 333, 7);
-        let per_bond = per_bond_closure(&p, dt);
+        let per_bond = |b: &mut Bond, f: &mut PairForce| update_bond(&p, dt, b, f);
         let mut expected = (bonds0.clone(), forces0.clone());
         let mut expected_broke = Vec::new();
         for _ in 0..2 {

@@ -5,7 +5,9 @@
 use super::PairForce;
 use super::adjacency::Adjacency;
 use super::assign::BondParams;
-use super::laws::{BondState, BreakMode};
+use super::geom::pair_geom;
+use super::laws::{BondState, BreakMode, parallel_bond};
+use super::particles::Particles;
 use serde::{Deserialize, Serialize};
 
 /// One intact bond.
@@ -91,5 +93,38 @@ impl BondStore {
     /// Number of intact bonds.
     pub fn intact(&self) -> usize {
         self.bonds.iter().filter(|b| !b.broken).count()
+    }
+}
+
+/// The bond stage for one bond (the per-bond path): a broken bond gets a zero force; an intact
+/// one goes through [`pair_geom`] → [`parallel_bond::update`], and a break is flagged for the crack
+/// log. Returns 1 if the bond broke in this step.
+#[inline(always)]
+pub fn update_bond(p: &Particles, dt: f64, b: &mut Bond, out: &mut PairForce) -> u32 {
+    if b.broken {
+        *out = PairForce::default();
+        return 0;
+    }
+    let (i, j) = (b.i as usize, b.j as usize);
+    let delta = p.position[j] - p.position[i];
+    let g = pair_geom(
+        delta,
+        delta.norm(),
+        p.radius[i],
+        p.radius[j],
+        &p.velocity[i],
+        &p.velocity[j],
+        &p.angular_velocity[i],
+        &p.angular_velocity[j],
+    );
+    let (f, mode) = parallel_bond::update(&g, &b.params, dt, &mut b.state);
+    *out = f;
+    if mode.is_some() {
+        b.broken = true;
+        b.break_mode = mode;
+        b.pending_record = true;
+        1
+    } else {
+        0
     }
 }

@@ -21,12 +21,12 @@
 use super::adjacency::Adjacency;
 use super::assign;
 use super::bond_batch;
-use super::bonds::{Bond, BondStore};
+use super::bonds::{Bond, BondStore, update_bond};
 use super::contact_batch::{self, BatchLanes, ContactKernel, LinearConstants};
 use super::contacts::{ContactSlot, ContactStore, update_contact_pair};
-use super::geom::{PairGeom, pair_geom};
+use super::geom::PairGeom;
 use super::grid::NeighborGrid;
-use super::laws::{BondState, BreakMode, ContactLaw, parallel_bond};
+use super::laws::{BondState, BreakMode, ContactLaw};
 use super::particles::{FIX_SPIN, FIX_VELOCITY, Particles};
 use super::timestep;
 use super::walls::{Wall, WallArea, WallMotion, WallShape, WallSlot, WallSlotOutput};
@@ -783,34 +783,7 @@ impl Simulation {
     fn bond_stage(&mut self) {
         let p = &self.particles;
         let dt = self.dt;
-        let per_bond = |b: &mut Bond, out: &mut PairForce| -> u32 {
-            if b.broken {
-                *out = PairForce::default();
-                return 0;
-            }
-            let (i, j) = (b.i as usize, b.j as usize);
-            let delta = p.position[j] - p.position[i];
-            let g = pair_geom(
-                delta,
-                delta.norm(),
-                p.radius[i],
-                p.radius[j],
-                &p.velocity[i],
-                &p.velocity[j],
-                &p.angular_velocity[i],
-                &p.angular_velocity[j],
-            );
-            let (f, mode) = parallel_bond::update(&g, &b.params, dt, &mut b.state);
-            *out = f;
-            if mode.is_some() {
-                b.broken = true;
-                b.break_mode = mode;
-                b.pending_record = true;
-                1
-            } else {
-                0
-            }
-        };
+        let per_bond = |b: &mut Bond, out: &mut PairForce| update_bond(p, dt, b, out);
         let store = &mut self.bonds;
         let newly_broken: u32 = match self.batch_lanes {
             Some(lanes) => {
