@@ -520,6 +520,7 @@ fn every_contact_kernel_gives_the_same_state() {
         for &k in &kernels {
             let mut sim = crushed_block_bonded(1, bonded);
             sim.set_contact_kernel(k).unwrap();
+            assert_eq!(sim.contact_kernel(), k);
             let (mut touching, mut sliding) = (0, 0);
             for _ in 0..30 {
                 sim.run(50).unwrap();

@@ -497,6 +497,11 @@ impl Simulation {
         Ok(())
     }
 
+    /// The implementation chosen with [`Simulation::set_contact_kernel`] (`Auto` unless changed).
+    pub fn contact_kernel(&self) -> ContactKernel {
+        self.contact_kernel
+    }
+
     /// The contact-stage implementation that runs for this simulation's contact law: "avx512",
     /// "portable" (eight-lane batches) or "per_pair".
     pub fn contact_kernel_in_use(&self) -> &'static str {
