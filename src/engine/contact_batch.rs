@@ -2,8 +2,10 @@
 //! unbonded yardstick), run eight touching pairs at a time in [`Lanes`].
 //!
 //! Per chunk of candidate slots:
-//! 1. a scalar pass tests every candidate for overlap (d² < (Ri + Rj)²), resets the history of pairs
-//!    that separated and lists the touching ones (a branch-free append);
+//! 1. an overlap pass (`OverlapPass`: eight candidates per iteration with AVX-512, one at a time
+//!    otherwise, both without a branch) tests every candidate (d² < (Ri + Rj)²) and lists the
+//!    touching ones and those that separated; the separated ones get their history reset and a
+//!    zero force;
 //! 2. the touching pairs go through the kernel eight at a time: their kinematics and history are
 //!    gathered into a structure-of-arrays batch, [`linear_kernel`] computes all eight, the results
 //!    are scattered back (a short last batch repeats its last pair; repeats are not written back).

@@ -163,7 +163,7 @@ impl Lanes for Portable {
     }
 }
 
-/// Whether this CPU can run the [`Avx512`] lanes (cached by the standard library after the first
+/// Whether this CPU can run the `Avx512` lanes (cached by the standard library after the first
 /// call).
 #[inline]
 pub fn avx512_available() -> bool {
