@@ -28,6 +28,15 @@ fn write_specimen(path: &Path) -> usize {
     pairs
 }
 
+/// The block specimen in a fresh temporary folder: (folder guard, file path, expected bonds).
+fn block_specimen() -> (tempfile::TempDir, String, usize) {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("block.csv");
+    let expected_bonds = write_specimen(&file);
+    let file = file.to_str().unwrap().to_string();
+    (dir, file, expected_bonds)
+}
+
 fn bench(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_rockdem"))
         .arg("bench")
@@ -38,10 +47,8 @@ fn bench(args: &[&str]) -> std::process::Output {
 
 #[test]
 fn bench_json_reports_the_named_fields_and_identical_thread_counts() {
-    let dir = tempfile::tempdir().unwrap();
-    let file = dir.path().join("block.csv");
-    let expected_bonds = write_specimen(&file);
-    let file = file.to_str().unwrap();
+    let (_dir, file, expected_bonds) = block_specimen();
+    let file = file.as_str();
     let common_args = [
         "--specimen",
         file,
@@ -102,17 +109,8 @@ fn bench_json_reports_the_named_fields_and_identical_thread_counts() {
 
 #[test]
 fn bench_rejects_a_skin_outside_its_range_by_name() {
-    let dir = tempfile::tempdir().unwrap();
-    let file = dir.path().join("block.csv");
-    write_specimen(&file);
-    let out = bench(&[
-        "--specimen",
-        file.to_str().unwrap(),
-        "--steps",
-        "5",
-        "--skin-fraction",
-        "3",
-    ]);
+    let (_dir, file, _) = block_specimen();
+    let out = bench(&["--specimen", &file, "--steps", "5", "--skin-fraction", "3"]);
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
@@ -125,10 +123,8 @@ fn bench_rejects_a_skin_outside_its_range_by_name() {
 /// the pre-compressed granular specimen (same state hash), and the report names the one that ran.
 #[test]
 fn bench_contact_kernels_give_the_same_state_hash() {
-    let dir = tempfile::tempdir().unwrap();
-    let file = dir.path().join("block.csv");
-    write_specimen(&file);
-    let file = file.to_str().unwrap();
+    let (_dir, file, _) = block_specimen();
+    let file = file.as_str();
     let mut kernels = vec![("per_pair", "per_pair"), ("portable", "portable")];
     if rockdem::engine::lanes::avx512_available() {
         kernels.push(("avx512", "avx512"));

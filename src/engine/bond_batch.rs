@@ -9,31 +9,20 @@
 //! A bond that breaks in this step is not written back from the lanes: it goes through the per-bond
 //! code, which records the break (mode, flags) exactly as the scalar stage does.
 
+use super::PairForce;
 use super::bonds::Bond;
-use super::contact_batch::{BatchLanes, CHUNK, FrameRotationLanes, pair_kinematics};
+use super::contact_batch::{
+    BatchLanes, CHUNK, FrameRotationLanes, PairIndex, PairLanes, ParticleSource, f64_offset,
+    pair_kinematics,
+};
 use super::lanes::{LANES, Lanes, Portable, V3Lanes, avx512_available};
 use super::particles::Particles;
-use super::{PairForce, V3};
 
 /// Inputs of eight bonds (one per lane), SI units.
 #[derive(Debug, Clone, Copy)]
 pub struct BondLanes<L> {
-    /// Centre of i, of j [m].
-    pub xi: V3Lanes<L>,
-    /// Centre of j [m].
-    pub xj: V3Lanes<L>,
-    /// Velocity of i [m/s].
-    pub vi: V3Lanes<L>,
-    /// Velocity of j [m/s].
-    pub vj: V3Lanes<L>,
-    /// Angular velocity of i [rad/s].
-    pub wi: V3Lanes<L>,
-    /// Angular velocity of j [rad/s].
-    pub wj: V3Lanes<L>,
-    /// Radius of i [m].
-    pub ri: L,
-    /// Radius of j [m].
-    pub rj: L,
+    /// Kinematics of the bonded pairs.
+    pub pair: PairLanes<L>,
     /// k̄nĀ [N/m].
     pub kn_area: L,
     /// k̄sĀ [N/m].
@@ -96,13 +85,13 @@ pub struct BondLanesOut<L> {
 /// The parallel-bond law for eight bonds (module documentation).
 #[inline(always)]
 pub fn parallel_bond_kernel<L: Lanes>(b: &BondLanes<L>, dt: f64) -> BondLanesOut<L> {
-    let g = pair_kinematics(b.xi, b.xj, b.ri, b.rj, b.vi, b.vj, b.wi, b.wj);
+    let g = pair_kinematics(&b.pair);
     let n = g.normal;
     let dt = L::splat(dt);
     let rot = FrameRotationLanes::new(b.normal_prev, n, g.spin * dt);
     let vrel = g.vrel;
     let du_s = (vrel - n.scale(vrel.dot(n))).scale(dt);
-    let dtheta = (b.wj - b.wi).scale(dt);
+    let dtheta = (b.pair.wj - b.pair.wi).scale(dt);
     let dtheta_t = dtheta.dot(n);
     let dtheta_b = dtheta - n.scale(dtheta_t);
 
@@ -177,15 +166,6 @@ unsafe fn run_chunk_avx512(
     run_chunk_in::<super::lanes::Avx512>(p, dt, bonds, forces, per_bond)
 }
 
-/// Offset of a field in f64 units.
-macro_rules! f64_at {
-    ($t:ty, $($f:tt).+) => {{
-        let bytes = std::mem::offset_of!($t, $($f).+);
-        assert!(bytes.is_multiple_of(8));
-        bytes / 8
-    }};
-}
-
 #[inline(always)]
 fn run_chunk_in<L: Lanes>(
     p: &Particles,
@@ -196,15 +176,7 @@ fn run_chunk_in<L: Lanes>(
 ) -> u32 {
     let len = bonds.len();
     assert!(len <= CHUNK && forces.len() == len);
-    let n = p.len();
-    assert!(
-        n * 3 <= i32::MAX as usize,
-        "particle arrays too long for 32-bit lane indices"
-    );
-    assert!(
-        p.velocity.len() == n && p.angular_velocity.len() == n && p.radius.len() == n,
-        "particle arrays of different lengths"
-    );
+    let source = ParticleSource::new(p);
     let mut intact = [0u32; CHUNK];
     let mut n_intact = 0usize;
     for (k, (b, out)) in bonds.iter().zip(forces.iter_mut()).enumerate() {
@@ -220,62 +192,40 @@ fn run_chunk_in<L: Lanes>(
         std::mem::size_of::<Bond>().is_multiple_of(8)
             && std::mem::size_of::<PairForce>().is_multiple_of(8)
     );
-    let flat = |v: &[V3]| v.as_ptr().cast::<f64>();
-    let (pos, vel, spin) = (
-        flat(&p.position),
-        flat(&p.velocity),
-        flat(&p.angular_velocity),
-    );
-    let radius = p.radius.as_ptr();
     let mut broke = 0;
     for group in intact[..n_intact].chunks(LANES) {
-        let (mut i3, mut j3, mut i1, mut j1) =
-            ([0i32; LANES], [0i32; LANES], [0i32; LANES], [0i32; LANES]);
+        let mut idx = PairIndex::default();
         let (mut bond_idx, mut force_idx) = ([0i32; LANES], [0i32; LANES]);
         for l in 0..LANES {
             let k = group[l.min(group.len() - 1)] as usize;
-            let (i, j) = (bonds[k].i, bonds[k].j);
-            assert!(
-                (i as usize) < n && (j as usize) < n,
-                "bond ({i}, {j}) outside the particle arrays"
-            );
-            (i1[l], j1[l]) = (i as i32, j as i32);
-            (i3[l], j3[l]) = (3 * i as i32, 3 * j as i32);
+            source.set(&mut idx, l, bonds[k].i, bonds[k].j);
             bond_idx[l] = (k * bond_stride) as i32;
             force_idx[l] = (k * force_stride) as i32;
         }
         let bond_base = bonds.as_mut_ptr().cast::<f64>();
         let force_base = forces.as_mut_ptr().cast::<f64>();
-        // SAFETY: i, j < n (checked above) index the particle arrays (3 f64 per V3, 1 per radius);
-        // k < len indexes this chunk's bonds, and every offset is that of an f64 field.
+        // SAFETY: k < len indexes this chunk's bonds, and every offset is that of an f64 field.
         let input = unsafe {
             let at = |off: usize| bond_base.add(off) as *const f64;
             let s = |off: usize| L::gather(at(off), &bond_idx);
             let v = |off: usize| V3Lanes::gather(at(off), &bond_idx);
             BondLanes {
-                xi: V3Lanes::gather(pos, &i3),
-                xj: V3Lanes::gather(pos, &j3),
-                vi: V3Lanes::gather(vel, &i3),
-                vj: V3Lanes::gather(vel, &j3),
-                wi: V3Lanes::gather(spin, &i3),
-                wj: V3Lanes::gather(spin, &j3),
-                ri: L::gather(radius, &i1),
-                rj: L::gather(radius, &j1),
-                kn_area: s(f64_at!(Bond, params.kn_area)),
-                ks_area: s(f64_at!(Bond, params.ks_area)),
-                kn_inertia: s(f64_at!(Bond, params.kn_inertia)),
-                ks_polar: s(f64_at!(Bond, params.ks_polar)),
-                inv_area: s(f64_at!(Bond, params.inv_area)),
-                beta_r_over_i: s(f64_at!(Bond, params.beta_r_over_i)),
-                beta_r_over_j: s(f64_at!(Bond, params.beta_r_over_j)),
-                tensile_strength: s(f64_at!(Bond, params.tensile_strength)),
-                cohesion: s(f64_at!(Bond, params.cohesion)),
-                tan_friction_angle: s(f64_at!(Bond, params.tan_friction_angle)),
-                rest_distance: s(f64_at!(Bond, state.rest_distance)),
-                shear: v(f64_at!(Bond, state.shear_force)),
-                twist: s(f64_at!(Bond, state.twisting_moment)),
-                bending: v(f64_at!(Bond, state.bending_moment)),
-                normal_prev: v(f64_at!(Bond, state.normal_prev)),
+                pair: source.gather(&idx),
+                kn_area: s(f64_offset!(Bond, params.kn_area)),
+                ks_area: s(f64_offset!(Bond, params.ks_area)),
+                kn_inertia: s(f64_offset!(Bond, params.kn_inertia)),
+                ks_polar: s(f64_offset!(Bond, params.ks_polar)),
+                inv_area: s(f64_offset!(Bond, params.inv_area)),
+                beta_r_over_i: s(f64_offset!(Bond, params.beta_r_over_i)),
+                beta_r_over_j: s(f64_offset!(Bond, params.beta_r_over_j)),
+                tensile_strength: s(f64_offset!(Bond, params.tensile_strength)),
+                cohesion: s(f64_offset!(Bond, params.cohesion)),
+                tan_friction_angle: s(f64_offset!(Bond, params.tan_friction_angle)),
+                rest_distance: s(f64_offset!(Bond, state.rest_distance)),
+                shear: v(f64_offset!(Bond, state.shear_force)),
+                twist: s(f64_offset!(Bond, state.twisting_moment)),
+                bending: v(f64_offset!(Bond, state.bending_moment)),
+                normal_prev: v(f64_offset!(Bond, state.normal_prev)),
             }
         };
         let out = parallel_bond_kernel::<L>(&input, dt);
@@ -287,31 +237,34 @@ fn run_chunk_in<L: Lanes>(
             let at = |off: usize| bond_base.add(off);
             let fat = |off: usize| force_base.add(off);
             out.normal_force
-                .scatter(at(f64_at!(Bond, state.normal_force)), &bond_idx, keep);
+                .scatter(at(f64_offset!(Bond, state.normal_force)), &bond_idx, keep);
             out.shear
-                .scatter(at(f64_at!(Bond, state.shear_force)), &bond_idx, keep);
-            out.twist
-                .scatter(at(f64_at!(Bond, state.twisting_moment)), &bond_idx, keep);
+                .scatter(at(f64_offset!(Bond, state.shear_force)), &bond_idx, keep);
+            out.twist.scatter(
+                at(f64_offset!(Bond, state.twisting_moment)),
+                &bond_idx,
+                keep,
+            );
             out.bending
-                .scatter(at(f64_at!(Bond, state.bending_moment)), &bond_idx, keep);
+                .scatter(at(f64_offset!(Bond, state.bending_moment)), &bond_idx, keep);
             out.normal
-                .scatter(at(f64_at!(Bond, state.normal_prev)), &bond_idx, keep);
+                .scatter(at(f64_offset!(Bond, state.normal_prev)), &bond_idx, keep);
             out.max_normal_stress.scatter(
-                at(f64_at!(Bond, state.max_normal_stress)),
+                at(f64_offset!(Bond, state.max_normal_stress)),
                 &bond_idx,
                 keep,
             );
             out.max_shear_stress.scatter(
-                at(f64_at!(Bond, state.max_shear_stress)),
+                at(f64_offset!(Bond, state.max_shear_stress)),
                 &bond_idx,
                 keep,
             );
             out.force_on_j
-                .scatter(fat(f64_at!(PairForce, force_on_j)), &force_idx, keep);
+                .scatter(fat(f64_offset!(PairForce, force_on_j)), &force_idx, keep);
             out.torque_on_i
-                .scatter(fat(f64_at!(PairForce, torque_on_i)), &force_idx, keep);
+                .scatter(fat(f64_offset!(PairForce, torque_on_i)), &force_idx, keep);
             out.torque_on_j
-                .scatter(fat(f64_at!(PairForce, torque_on_j)), &force_idx, keep);
+                .scatter(fat(f64_offset!(PairForce, torque_on_j)), &force_idx, keep);
         }
         if out.breaking != 0 {
             for (l, &k) in group.iter().enumerate() {
@@ -329,24 +282,13 @@ fn run_chunk_in<L: Lanes>(
 mod tests {
     use super::*;
     use crate::config::MaterialConfig;
+    use crate::engine::V3;
     use crate::engine::assign;
     use crate::engine::bonds::update_bond;
+    use crate::engine::contact_batch::tests::unit;
     use crate::engine::laws::{BondState, parallel_bond};
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
-
-    fn unit(rng: &mut ChaCha8Rng) -> V3 {
-        loop {
-            let v = V3::new(
-                rng.random_range(-1.0..1.0),
-                rng.random_range(-1.0..1.0),
-                rng.random_range(-1.0..1.0),
-            );
-            if v.norm() > 0.1 && v.norm() < 1.0 {
-                return v.normalize();
-            }
-        }
-    }
 
     /// Independent bonds (2m, 2m+1): stretched, compressed, sheared, bent and twisted, some far
     /// enough to break in tension or shear, some spinning beyond the rotation's Taylor range, some

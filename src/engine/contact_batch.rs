@@ -110,9 +110,10 @@ impl LinearConstants {
     }
 }
 
-/// Inputs of eight pairs (one per lane), SI units.
+/// Kinematics of eight pairs (i, j), one per lane, gathered from the particle arrays (SI units);
+/// the input both batched laws share.
 #[derive(Debug, Clone, Copy)]
-pub struct LinearLanes<L> {
+pub struct PairLanes<L> {
     /// Centre of i [m].
     pub xi: V3Lanes<L>,
     /// Centre of j [m].
@@ -129,6 +130,90 @@ pub struct LinearLanes<L> {
     pub ri: L,
     /// Radius of j [m].
     pub rj: L,
+}
+
+/// Lane indices of eight pairs into the particle arrays (`3·i` for the 3-vectors, `i` for the
+/// radii), each checked against the particle count when set.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct PairIndex {
+    i3: [i32; LANES],
+    j3: [i32; LANES],
+    i1: [i32; LANES],
+    j1: [i32; LANES],
+}
+
+/// The particle arrays as flat f64 pointers for lane gathers; built once per chunk, after checking
+/// that all arrays have the same length and that 32-bit lane indices reach every entry.
+pub(crate) struct ParticleSource<'a> {
+    pos: *const f64,
+    vel: *const f64,
+    spin: *const f64,
+    radius: *const f64,
+    n: usize,
+    _particles: std::marker::PhantomData<&'a Particles>,
+}
+
+impl<'a> ParticleSource<'a> {
+    #[inline(always)]
+    pub(crate) fn new(p: &'a Particles) -> Self {
+        let n = p.len();
+        assert!(
+            n * 3 <= i32::MAX as usize,
+            "particle arrays too long for 32-bit lane indices"
+        );
+        assert!(
+            p.velocity.len() == n && p.angular_velocity.len() == n && p.radius.len() == n,
+            "particle arrays of different lengths"
+        );
+        let flat = |v: &[V3]| v.as_ptr().cast::<f64>();
+        Self {
+            pos: flat(&p.position),
+            vel: flat(&p.velocity),
+            spin: flat(&p.angular_velocity),
+            radius: p.radius.as_ptr(),
+            n,
+            _particles: std::marker::PhantomData,
+        }
+    }
+
+    /// Put pair (i, j) in lane l of `idx`; panics if i or j is not a particle.
+    #[inline(always)]
+    pub(crate) fn set(&self, idx: &mut PairIndex, l: usize, i: u32, j: u32) {
+        assert!(
+            (i as usize) < self.n && (j as usize) < self.n,
+            "pair ({i}, {j}) outside the particle arrays"
+        );
+        (idx.i1[l], idx.j1[l]) = (i as i32, j as i32);
+        (idx.i3[l], idx.j3[l]) = (3 * i as i32, 3 * j as i32);
+    }
+
+    /// Gather the kinematics of the eight pairs of `idx`.
+    #[inline(always)]
+    pub(crate) fn gather<L: Lanes>(&self, idx: &PairIndex) -> PairLanes<L> {
+        // An index only holds values checked by `set`, or the default 0, which is a particle
+        // whenever there is one.
+        assert!(self.n > 0, "no particles to gather from");
+        // SAFETY: every index is below `n` (above), and the arrays hold n V3s and n radii.
+        unsafe {
+            PairLanes {
+                xi: V3Lanes::gather(self.pos, &idx.i3),
+                xj: V3Lanes::gather(self.pos, &idx.j3),
+                vi: V3Lanes::gather(self.vel, &idx.i3),
+                vj: V3Lanes::gather(self.vel, &idx.j3),
+                wi: V3Lanes::gather(self.spin, &idx.i3),
+                wj: V3Lanes::gather(self.spin, &idx.j3),
+                ri: L::gather(self.radius, &idx.i1),
+                rj: L::gather(self.radius, &idx.j1),
+            }
+        }
+    }
+}
+
+/// Inputs of eight contacts (one per lane), SI units.
+#[derive(Debug, Clone, Copy)]
+pub struct LinearLanes<L> {
+    /// Kinematics of the pairs.
+    pub pair: PairLanes<L>,
     /// Stored shear force on j [N].
     pub shear: V3Lanes<L>,
     /// Stored previous normal.
@@ -171,17 +256,17 @@ pub(crate) struct PairGeomLanes<L> {
 
 /// [`crate::engine::geom::pair_geom`], lane by lane, with d = √(0 + |xj − xi|²).
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn pair_kinematics<L: Lanes>(
-    xi: V3Lanes<L>,
-    xj: V3Lanes<L>,
-    ri: L,
-    rj: L,
-    vi: V3Lanes<L>,
-    vj: V3Lanes<L>,
-    wi: V3Lanes<L>,
-    wj: V3Lanes<L>,
-) -> PairGeomLanes<L> {
+pub(crate) fn pair_kinematics<L: Lanes>(b: &PairLanes<L>) -> PairGeomLanes<L> {
+    let PairLanes {
+        xi,
+        xj,
+        vi,
+        vj,
+        wi,
+        wj,
+        ri,
+        rj,
+    } = *b;
     let half = L::splat(0.5);
     let delta = xj - xi;
     let distance = delta.norm();
@@ -251,11 +336,11 @@ impl<L: Lanes> FrameRotationLanes<L> {
 /// The linear law for eight pairs (module documentation).
 #[inline(always)]
 pub fn linear_kernel<L: Lanes>(b: &LinearLanes<L>, c: &LinearConstants) -> LinearLanesOut<L> {
-    let (ri, rj) = (b.ri, b.rj);
+    let (ri, rj) = (b.pair.ri, b.pair.rj);
     let zero = V3Lanes::<L>::zeros();
 
     // pair_geom
-    let g = pair_kinematics(b.xi, b.xj, ri, rj, b.vi, b.vj, b.wi, b.wj);
+    let g = pair_kinematics(&b.pair);
     let (n, distance, arm_i, arm_j, vrel) = (g.normal, g.distance, g.arm_i, g.arm_j, g.vrel);
     let rsum = ri + rj;
     let overlap = rsum - distance;
@@ -515,14 +600,16 @@ const BITS_TO_BOOL_BYTES: [u64; 256] = {
     t
 };
 
-/// Offset of a field in f64 units.
+/// Offset of a field in f64 units (the batched stages gather and scatter f64 fields of their
+/// stores by it).
 macro_rules! f64_offset {
     ($t:ty, $($f:tt).+) => {{
         let bytes = std::mem::offset_of!($t, $($f).+);
         assert!(bytes.is_multiple_of(8));
-        (bytes / 8) as i32
+        bytes / 8
     }};
 }
+pub(crate) use f64_offset;
 
 #[inline(always)]
 fn run_chunk_in<L: Lanes + OverlapPass>(
@@ -536,15 +623,7 @@ fn run_chunk_in<L: Lanes + OverlapPass>(
 ) {
     let len = slots.len();
     assert!(len <= CHUNK && forces.len() == len && overlapping.len() == len && pairs.len() == len);
-    let n = p.len();
-    assert!(
-        n * 3 <= i32::MAX as usize,
-        "particle arrays too long for 32-bit lane indices"
-    );
-    assert!(
-        p.velocity.len() == n && p.angular_velocity.len() == n && p.radius.len() == n,
-        "particle arrays of different lengths"
-    );
+    let source = ParticleSource::new(p);
     // 1. Overlap test; lists of touching and of separated slots.
     let mut touching = [0u32; CHUNK];
     let mut separated = [0u32; CHUNK];
@@ -567,47 +646,26 @@ fn run_chunk_in<L: Lanes + OverlapPass>(
     let f_at = f64_offset!(PairForce, force_on_j);
     let ti_at = f64_offset!(PairForce, torque_on_i);
     let tj_at = f64_offset!(PairForce, torque_on_j);
-    let flat = |v: &[V3]| v.as_ptr().cast::<f64>();
-    let (pos, vel, spin) = (
-        flat(&p.position),
-        flat(&p.velocity),
-        flat(&p.angular_velocity),
-    );
-    let radius = p.radius.as_ptr();
     for group in touching[..n_touching].chunks(LANES) {
-        let (mut i3, mut j3, mut i1, mut j1) =
-            ([0i32; LANES], [0i32; LANES], [0i32; LANES], [0i32; LANES]);
+        let mut idx = PairIndex::default();
         let (mut slot_idx, mut force_idx) = ([0i32; LANES], [0i32; LANES]);
         let mut was_touching = 0u8;
         for l in 0..LANES {
             let k = group[l.min(group.len() - 1)] as usize;
             let [i, j] = pairs[k];
-            assert!(
-                (i as usize) < n && (j as usize) < n,
-                "pair ({i}, {j}) outside the particle arrays"
-            );
-            (i1[l], j1[l]) = (i as i32, j as i32);
-            (i3[l], j3[l]) = (3 * i as i32, 3 * j as i32);
+            source.set(&mut idx, l, i, j);
             slot_idx[l] = k as i32 * slot_stride;
             force_idx[l] = k as i32 * force_stride;
             was_touching |= (slots[k].state.touching as u8) << l;
         }
         let slot_base = slots.as_mut_ptr().cast::<f64>();
         let force_base = forces.as_mut_ptr().cast::<f64>();
-        // SAFETY: i, j < n (checked above) index the particle arrays (3 f64 per V3, 1 per radius);
-        // k < len indexes this chunk's slots, and the offsets are those of f64 fields.
+        // SAFETY: k < len indexes this chunk's slots, and the offsets are those of f64 fields.
         let input = unsafe {
             LinearLanes {
-                xi: V3Lanes::gather(pos, &i3),
-                xj: V3Lanes::gather(pos, &j3),
-                vi: V3Lanes::gather(vel, &i3),
-                vj: V3Lanes::gather(vel, &j3),
-                wi: V3Lanes::gather(spin, &i3),
-                wj: V3Lanes::gather(spin, &j3),
-                ri: L::gather(radius, &i1),
-                rj: L::gather(radius, &j1),
-                shear: V3Lanes::gather(slot_base.add(shear_at as usize), &slot_idx),
-                normal_prev: V3Lanes::gather(slot_base.add(normal_prev_at as usize), &slot_idx),
+                pair: source.gather(&idx),
+                shear: V3Lanes::gather(slot_base.add(shear_at), &slot_idx),
+                normal_prev: V3Lanes::gather(slot_base.add(normal_prev_at), &slot_idx),
                 touching: was_touching,
             }
         };
@@ -616,18 +674,17 @@ fn run_chunk_in<L: Lanes + OverlapPass>(
         // SAFETY: as for the gather; the slices are borrowed mutably by this function and the
         // masked lanes are distinct slots (a short group's repeats are masked out).
         unsafe {
-            out.shear
-                .scatter(slot_base.add(shear_at as usize), &slot_idx, valid);
+            out.shear.scatter(slot_base.add(shear_at), &slot_idx, valid);
             out.normal
-                .scatter(slot_base.add(normal_prev_at as usize), &slot_idx, valid);
+                .scatter(slot_base.add(normal_prev_at), &slot_idx, valid);
             out.normal_force
-                .scatter(slot_base.add(normal_force_at as usize), &slot_idx, valid);
+                .scatter(slot_base.add(normal_force_at), &slot_idx, valid);
             out.force_on_j
-                .scatter(force_base.add(f_at as usize), &force_idx, valid);
+                .scatter(force_base.add(f_at), &force_idx, valid);
             out.torque_on_i
-                .scatter(force_base.add(ti_at as usize), &force_idx, valid);
+                .scatter(force_base.add(ti_at), &force_idx, valid);
             out.torque_on_j
-                .scatter(force_base.add(tj_at as usize), &force_idx, valid);
+                .scatter(force_base.add(tj_at), &force_idx, valid);
         }
         for (l, &k) in group.iter().enumerate() {
             let k = k as usize;
@@ -643,7 +700,7 @@ fn run_chunk_in<L: Lanes + OverlapPass>(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::config::MaterialConfig;
     use crate::engine::contacts::update_contact_pair;
@@ -671,7 +728,8 @@ mod tests {
         rounded_overlap_not_positive: usize,
     }
 
-    fn unit(rng: &mut ChaCha8Rng) -> V3 {
+    /// A random unit vector (rejection sampling in the unit ball).
+    pub(crate) fn unit(rng: &mut ChaCha8Rng) -> V3 {
         loop {
             let v = V3::new(
                 rng.random_range(-1.0..1.0),
