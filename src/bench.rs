@@ -106,15 +106,13 @@ pub struct StageTime {
 pub struct Stages {
     /// Neighbour search and store rebuilds.
     pub neighbor_search: StageTime,
-    /// Contact law.
+    /// Contact law, with each block's in-block force sums.
     pub contacts: StageTime,
-    /// Bond law.
+    /// Bond law, with each block's in-block force sums.
     pub bonds: StageTime,
-    /// Gather of pair forces per particle.
-    pub gather: StageTime,
     /// Particle–wall contacts.
     pub walls: StageTime,
-    /// Damping, integration and wall motion.
+    /// Cross-block force records added per particle, damping, integration and wall motion.
     pub integrate: StageTime,
     /// Wall time not covered by the stage timers (step loop, thread-pool entry).
     pub other: StageTime,
@@ -141,6 +139,11 @@ pub struct RunReport {
     pub coordination: f64,
     /// Contact candidates (Verlet pairs) ÷ particles.
     pub candidates_per_particle: f64,
+    /// Fraction of contact candidates whose particles lie in different accumulation blocks
+    /// (their forces go through per-slot records, `crate::engine::blocks`) [-].
+    pub cross_block_candidates: f64,
+    /// Fraction of bonds whose particles lie in different accumulation blocks [-].
+    pub cross_block_bonds: f64,
     /// Time step [s].
     pub dt_s: f64,
     /// Wall time of the timed steps of the median repeat [s].
@@ -690,6 +693,9 @@ struct Measurement {
     bonds: usize,
     touching: usize,
     candidates: usize,
+    cross_candidates: usize,
+    cross_bonds: usize,
+    all_bonds: usize,
 }
 
 fn measure(sim: &mut Simulation, warmup: u64, steps: u64) -> Result<Measurement> {
@@ -708,7 +714,6 @@ fn measure(sim: &mut Simulation, warmup: u64, steps: u64) -> Result<Measurement>
         neighbor_search_s: after.neighbor_search_s - before.neighbor_search_s,
         contacts_s: after.contacts_s - before.contacts_s,
         bonds_s: after.bonds_s - before.bonds_s,
-        gather_s: after.gather_s - before.gather_s,
         walls_s: after.walls_s - before.walls_s,
         integrate_s: after.integrate_s - before.integrate_s,
         steps: after.steps - before.steps,
@@ -727,6 +732,9 @@ fn measure(sim: &mut Simulation, warmup: u64, steps: u64) -> Result<Measurement>
         bonds: sim.bonds.intact(),
         touching: sim.contacts.touching(),
         candidates: sim.contacts.slots.len(),
+        cross_candidates: sim.contacts.incidence.cross_slots(),
+        cross_bonds: sim.bonds.incidence.cross_slots(),
+        all_bonds: sim.bonds.bonds.len(),
     })
 }
 
@@ -749,8 +757,7 @@ fn summarize(
         share: if m.wall_s > 0.0 { s / m.wall_s } else { 0.0 },
     };
     let t = &m.timers;
-    let covered =
-        t.neighbor_search_s + t.contacts_s + t.bonds_s + t.gather_s + t.walls_s + t.integrate_s;
+    let covered = t.neighbor_search_s + t.contacts_s + t.bonds_s + t.walls_s + t.integrate_s;
     RunReport {
         threads,
         steps,
@@ -760,6 +767,8 @@ fn summarize(
         contacts_per_particle: m.touching as f64 / n as f64,
         coordination: 2.0 * m.touching as f64 / n as f64,
         candidates_per_particle: m.candidates as f64 / n as f64,
+        cross_block_candidates: m.cross_candidates as f64 / m.candidates.max(1) as f64,
+        cross_block_bonds: m.cross_bonds as f64 / m.all_bonds.max(1) as f64,
         dt_s: dt,
         wall_s: m.wall_s,
         us_per_particle_step: us(m.wall_s),
@@ -769,7 +778,6 @@ fn summarize(
             neighbor_search: st(t.neighbor_search_s),
             contacts: st(t.contacts_s),
             bonds: st(t.bonds_s),
-            gather: st(t.gather_s),
             walls: st(t.walls_s),
             integrate: st(t.integrate_s),
             other: st((m.wall_s - covered).max(0.0)),
@@ -836,6 +844,10 @@ fn vm_rss_bytes() -> Option<u64> {
     Some(kb * 1024)
 }
 
+fn rockdem_block_len(n: usize) -> usize {
+    crate::engine::blocks::block_len(n)
+}
+
 fn print_report(r: &BenchReport) {
     println!("rockdem bench: {:?}, specimen {}", r.mode, r.specimen);
     println!(
@@ -846,6 +858,12 @@ fn print_report(r: &BenchReport) {
         r.contacts_per_particle,
         r.coordination,
         r.runs[0].candidates_per_particle
+    );
+    println!(
+        "  accumulation blocks of {} particles: {:.1} % of candidates and {:.1} % of bonds cross into a later block",
+        rockdem_block_len(r.particles),
+        100.0 * r.runs[0].cross_block_candidates,
+        100.0 * r.runs[0].cross_block_bonds
     );
     println!(
         "  dt {:.4e} s, platen {:.3e} m/s ({:.2e} of r_min per step), {} warm-up + {} timed steps, median of {} repeat(s), contact kernel {}",
@@ -929,11 +947,10 @@ fn print_report(r: &BenchReport) {
     }
     println!();
     type Getter = fn(&Stages) -> StageTime;
-    let rows: [(&str, Getter); 7] = [
+    let rows: [(&str, Getter); 6] = [
         ("neighbor_search", |s| s.neighbor_search),
         ("contacts", |s| s.contacts),
         ("bonds", |s| s.bonds),
-        ("gather", |s| s.gather),
         ("walls", |s| s.walls),
         ("integrate", |s| s.integrate),
         ("other", |s| s.other),

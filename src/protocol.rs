@@ -279,7 +279,7 @@ struct TestRunState {
     below_since_strain: Option<f64>,
 }
 
-const CHECKPOINT_MAGIC: &[u8; 16] = b"rockdem-ckpt-v1\n";
+const CHECKPOINT_MAGIC: &[u8; 16] = b"rockdem-ckpt-v2\n";
 
 impl TestRun {
     /// Set up the test: walls at the specimen boundary, bonds installed, servos on.

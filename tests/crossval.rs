@@ -172,18 +172,102 @@ fn pfc_bond_moment_stiffness_is_what_jcfpm_lacks() {
     }
 }
 
+/// One ~900-sphere granular specimen is too small for a ±10 % judgement of a modulus. Over ten
+/// specimens (seeds 1–5, each built by the engine before and after the block-wise force sums of
+/// session 6, which changed the rounding and so the packings) the rockdem − LIGGGHTS difference
+/// had a mean of +5 % and a standard deviation of 6 % for the tangent E50 and 4.5 % for the
+/// secant E50: a single specimen misses ±10 % about one time in five with neither engine in
+/// error. So the judged metrics are compared on the mean over three specimens (seeds 1, 2, 3;
+/// standard error ≈ 3.6 %), with the crossval config's own tolerances.
 #[test]
 fn liggghts_agrees_with_rockdem_unbonded() {
-    let (_, xv) = reduced_config();
+    let (cfg, xv) = reduced_config();
     if !engine_available(&xv.liggghts.command) {
         return;
     }
-    assert_comparison(
-        "liggghts",
-        "LIGGGHTS cannot check bonds, cracks or Cundall local damping (viscous contact damping \
-         instead); E50 of a ~900-sphere granular curve is sensitive to rearrangement plateaus in \
-         the 40-60 % window (compare the secant modulus in the table).",
+    let first = shared();
+    let mut comparisons = vec![liggghts_comparison(&first.report, &first.text)];
+    // Seeds 2 and 3 at once (LIGGGHTS and the rockdem unbonded reference only).
+    let dir = tempfile::tempdir().unwrap();
+    let runs: Vec<(CrossvalReport, String)> = std::thread::scope(|scope| {
+        let handles: Vec<_> = [2, 3]
+            .map(|seed| {
+                let mut c = cfg.clone();
+                c.specimen.seed = seed;
+                let (xv, out) = (&xv, dir.path().join(format!("seed{seed}")));
+                scope.spawn(move || {
+                    let report =
+                        crossval::run_crossval(&c, xv, &[EngineName::Liggghts], &out, true)
+                            .unwrap();
+                    let text = crossval::format_report(&report);
+                    (report, text)
+                })
+            })
+            .into_iter()
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    for (report, text) in &runs {
+        eprintln!("{text}");
+        comparisons.push(liggghts_comparison(report, text));
+    }
+    let mut table = String::new();
+    let mut failed = Vec::new();
+    for m in comparisons[0]
+        .metrics
+        .iter()
+        .filter(|m| m.tolerance.is_some())
+    {
+        let values: Vec<(f64, f64)> = comparisons
+            .iter()
+            .map(|c| {
+                let x = c.metric(&m.metric).expect("same metrics for every seed");
+                (x.reference, x.value)
+            })
+            .collect();
+        let mean = |f: fn(&(f64, f64)) -> f64| values.iter().map(f).sum::<f64>() / 3.0;
+        let (rockdem, liggghts) = (mean(|v| v.0), mean(|v| v.1));
+        let diff = if m.relative {
+            (liggghts - rockdem) / rockdem.abs()
+        } else {
+            liggghts - rockdem
+        };
+        let tol = m.tolerance.unwrap();
+        let ok = diff.abs() <= tol;
+        table.push_str(&format!(
+            "  {:<30} rockdem {rockdem:.5} liggghts {liggghts:.5} difference {diff:+.3} (tolerance ±{tol}) {}\n  per seed: {values:?}\n",
+            m.metric,
+            if ok { "pass" } else { "FAIL" }
+        ));
+        if !ok {
+            failed.push(m.metric.clone());
+        }
+    }
+    eprintln!("LIGGGHTS vs rockdem (unbonded), mean of seeds 1, 2, 3:\n{table}");
+    assert!(
+        failed.is_empty(),
+        "LIGGGHTS vs rockdem (unbonded), mean of three specimens: outside tolerance: {}.\n\
+         LIGGGHTS cannot check bonds, cracks or Cundall local damping (viscous contact damping \
+         instead).\n{table}",
+        failed.join(", ")
     );
+}
+
+fn liggghts_comparison(report: &CrossvalReport, text: &str) -> crossval::Comparison {
+    let o = report
+        .outcome("liggghts")
+        .unwrap_or_else(|| panic!("liggghts did not run:\n{text}"));
+    assert_eq!(
+        o.status,
+        RunStatus::Ok,
+        "liggghts did not produce results:\n{text}"
+    );
+    report
+        .comparisons
+        .iter()
+        .find(|c| c.engine == "liggghts" && !c.diagnostic)
+        .unwrap_or_else(|| panic!("no comparison for liggghts:\n{text}"))
+        .clone()
 }
 
 #[test]

@@ -60,7 +60,8 @@ fn hertz_normal_force_is_h_n_times_overlap_to_the_three_halves() {
             sim.particles.fixed[p] = FIX_VELOCITY | FIX_SPIN;
         }
         sim.step().unwrap();
-        let f = sim.contacts.forces[0].force_on_j;
+        // Two particles, no walls: particle 1's resultant is the pair's force on it.
+        let f = sim.particles.force[1];
         assert_relative_eq!(f.x, hn * overlap.powf(1.5), max_relative = 1e-12);
         assert!(f.y.abs() < 1e-12 && f.z.abs() < 1e-12);
     }
@@ -80,7 +81,7 @@ fn hertz_shear_stiffness_follows_mindlin() {
     sim.step().unwrap();
     let fn_ = h_n(g, nu, r_eff) * overlap.powf(1.5);
     let ks = 2.0 * (3.0 * g * g * (1.0 - nu) * r_eff).cbrt() / (2.0 - nu) * fn_.cbrt();
-    let fs = sim.contacts.forces[0].force_on_j.y;
+    let fs = sim.particles.force[1].y;
     // The particles moved by v·dt within the step; the shear force is −ks·v·dt.
     assert_relative_eq!(fs, -ks * v * sim.dt, max_relative = 1e-3);
 }
@@ -170,10 +171,12 @@ fn rolling_moment_is_kr_times_rotation_until_mu_r_r_fn() {
     }
     let m = sim.contacts.slots[0].state.rolling_moment;
     assert_relative_eq!(m.norm(), limit, max_relative = 1e-9);
-    // Newton's third law for the moment: the torques of the pair sum to the moment of the force.
-    let f = sim.contacts.forces[0];
-    let arm = sim.particles.position[1] - sim.particles.position[0];
-    let total = f.torque_on_i + f.torque_on_j + arm.cross(&f.force_on_j);
+    // Newton's third law for the moment: the torques of the pair sum to the moment of the force
+    // (two particles, no walls: the resultants are the pair's force and torques).
+    let p = &sim.particles;
+    assert_eq!(p.force[0], -p.force[1]);
+    let arm = p.position[1] - p.position[0];
+    let total = p.torque[0] + p.torque[1] + arm.cross(&p.force[1]);
     assert!(total.norm() < 1e-9 * limit.max(1e-30), "{total:?}");
 }
 

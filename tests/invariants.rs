@@ -192,9 +192,9 @@ fn rigid_translation_and_spin_of_a_free_cluster_create_no_bond_force() {
     sim.run(2000).unwrap();
     let fmax = sim
         .bonds
-        .forces
+        .bonds
         .iter()
-        .map(|f| f.force_on_j.norm())
+        .map(|b| (b.state.normal_force.powi(2) + b.state.shear_force.norm_squared()).sqrt())
         .fold(0.0, f64::max);
     let scale = sim.bonds.bonds[0].params.kn_area * 1e-3; // force of a 1 µm stretch
     assert!(
@@ -399,8 +399,14 @@ fn crushed_block(threads: usize) -> Simulation {
 }
 
 fn crushed_block_bonded(threads: usize, bonded: bool) -> Simulation {
+    crushed_block_of(8, threads, bonded.then_some(0.2))
+}
+
+/// A jittered cubic block of side³ spheres (radius r = 1 mm), with bonds across surface gaps up
+/// to `bond_gap`·r (or none), thrown together with random velocities and spins.
+fn crushed_block_of(side: usize, threads: usize, bond_gap: Option<f64>) -> Simulation {
     let r = 1e-3;
-    let (pos, rad) = common::jittered_block(8, r, 21);
+    let (pos, rad) = common::jittered_block(side, r, 21);
     let mat = common::material(|m| {
         m.bond_tensile_strength_mpa = 2.0;
         m.bond_cohesion_mpa = 2.0;
@@ -411,8 +417,8 @@ fn crushed_block_bonded(threads: usize, bonded: bool) -> Simulation {
         e.local_damping = 0.1;
     });
     let mut builder = SimulationBuilder::new(mat, eng, pos, rad);
-    if bonded {
-        builder = builder.bonds(BondRule::GapTolerance(0.2 * r));
+    if let Some(gap) = bond_gap {
+        builder = builder.bonds(BondRule::GapTolerance(gap * r));
     }
     let mut sim = builder.build().unwrap();
     let (v, w) = common::random_velocities(sim.particles.len(), 5.0, 3000.0, 9);
@@ -435,6 +441,69 @@ fn same_state_bit_for_bit_with_one_and_two_threads() {
     assert_eq!(a.breaks.len(), b.breaks.len());
     for (x, y) in a.breaks.iter().zip(&b.breaks) {
         assert_eq!((x.step, x.bond_id, x.mode), (y.step, y.bond_id, y.mode));
+    }
+}
+
+/// The engine sums each particle's forces block by block (`engine::blocks`); pairs whose
+/// particles lie in different blocks go through per-slot records. On a specimen of several
+/// blocks the state must still be the same for any thread count and any contact kernel, and
+/// Newton's third law must hold for the pairs that cross blocks (a lost or doubled record would
+/// leave a net force).
+#[test]
+fn pairs_across_blocks_give_the_same_state_for_any_thread_count_and_kernel() {
+    use rockdem::engine::contact_batch::ContactKernel;
+    let side = 11; // 1,331 spheres: two blocks
+    let runs = [
+        (1, ContactKernel::Auto),
+        (2, ContactKernel::Auto),
+        (1, ContactKernel::PerPair),
+        (2, ContactKernel::Portable),
+    ];
+    let mut states = Vec::new();
+    for (threads, kernel) in runs {
+        let mut sim = crushed_block_of(side, threads, Some(0.6));
+        sim.set_contact_kernel(kernel).unwrap();
+        let n = sim.particles.len();
+        assert!(
+            n > rockdem::engine::blocks::block_len(n),
+            "{n} spheres make one block"
+        );
+        let (bonds, crossing) = (sim.bonds.bonds.len(), sim.bonds.incidence.cross_slots());
+        assert!(
+            crossing > 100,
+            "bonds must cross blocks: {crossing} of {bonds}"
+        );
+        let mut crossing_touching = 0;
+        for _ in 0..80 {
+            sim.run(10).unwrap();
+            crossing_touching += sim
+                .contacts
+                .cross_records
+                .iter()
+                .filter(|f| f.force_on_j != V3::zeros())
+                .count();
+            let p = &sim.particles;
+            let net: V3 = p.force.iter().sum();
+            let scale: f64 = p.force.iter().map(|f| f.norm()).sum();
+            assert!(
+                net.norm() <= 1e-12 * scale,
+                "net force {net:?} vs Σ|F| {scale}"
+            );
+        }
+        assert!(
+            crossing_touching > 50,
+            "touching contacts must cross blocks: {crossing_touching} (touching now {}, breaks {})",
+            sim.contacts.touching(),
+            sim.breaks.len()
+        );
+        assert!(!sim.breaks.is_empty(), "test must exercise bond breaks");
+        states.push((threads, kernel, state_bits(&sim), sim.breaks.len()));
+    }
+    for (threads, kernel, bits, breaks) in &states[1..] {
+        assert!(
+            *bits == states[0].2 && *breaks == states[0].3,
+            "{threads} thread(s), kernel {kernel:?} differ from 1 thread, auto"
+        );
     }
 }
 
@@ -494,7 +563,7 @@ fn separated_contact_leaves_no_stale_force() {
         "the overlap should push the pair apart"
     );
     for _ in 0..3 {
-        assert_eq!(sim.contacts.forces[0].force_on_j, V3::zeros());
+        assert_eq!(sim.contacts.cross_records[0].force_on_j, V3::zeros());
         assert_eq!(sim.particles.force[0], V3::zeros());
         assert_eq!(sim.particles.force[1], V3::zeros());
         assert_eq!(sim.particles.torque[0], V3::zeros());

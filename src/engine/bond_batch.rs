@@ -12,8 +12,8 @@
 use super::PairForce;
 use super::bonds::Bond;
 use super::contact_batch::{
-    BatchLanes, CHUNK, FrameRotationLanes, PairIndex, PairLanes, ParticleSource, f64_offset,
-    pair_kinematics,
+    BatchLanes, CHUNK, ChunkForces, ChunkLists, ChunkSetup, FrameRotationLanes, PairLanes,
+    ParticleSource, f64_offset, pair_kinematics,
 };
 use super::lanes::{LANES, Lanes, Portable, V3Lanes, avx512_available};
 use super::particles::Particles;
@@ -130,16 +130,19 @@ pub fn parallel_bond_kernel<L: Lanes>(b: &BondLanes<L>, dt: f64) -> BondLanesOut
 pub type PerBond<'a> = dyn Fn(&mut Bond, &mut PairForce) -> u32 + Sync + 'a;
 
 /// One chunk of the bond stage (at most [`CHUNK`] bonds): returns the number of bonds that broke.
+/// The bonds intact at the start of the step are listed in `lists.touching()` and their forces
+/// are in `forces` in list order; the bonds already broken (zero force) in `lists.separated()`.
 pub fn run_chunk(
     lanes: BatchLanes,
     p: &Particles,
     dt: f64,
     bonds: &mut [Bond],
-    forces: &mut [PairForce],
+    forces: &mut ChunkForces,
+    lists: &mut ChunkLists,
     per_bond: &PerBond<'_>,
 ) -> u32 {
     match lanes {
-        BatchLanes::Portable => run_chunk_in::<Portable>(p, dt, bonds, forces, per_bond),
+        BatchLanes::Portable => run_chunk_in::<Portable>(p, dt, bonds, forces, lists, per_bond),
         #[cfg(target_arch = "x86_64")]
         BatchLanes::Avx512 => {
             assert!(
@@ -147,7 +150,7 @@ pub fn run_chunk(
                 "AVX-512 lanes on a CPU without AVX-512F"
             );
             // SAFETY: the CPU has AVX-512F.
-            unsafe { run_chunk_avx512(p, dt, bonds, forces, per_bond) }
+            unsafe { run_chunk_avx512(p, dt, bonds, forces, lists, per_bond) }
         }
         #[cfg(not(target_arch = "x86_64"))]
         BatchLanes::Avx512 => unreachable!("AVX-512 lanes are never resolved off x86-64"),
@@ -160,50 +163,43 @@ unsafe fn run_chunk_avx512(
     p: &Particles,
     dt: f64,
     bonds: &mut [Bond],
-    forces: &mut [PairForce],
+    forces: &mut ChunkForces,
+    lists: &mut ChunkLists,
     per_bond: &PerBond<'_>,
 ) -> u32 {
-    run_chunk_in::<super::lanes::Avx512>(p, dt, bonds, forces, per_bond)
+    run_chunk_in::<super::lanes::Avx512>(p, dt, bonds, forces, lists, per_bond)
 }
 
 #[inline(always)]
-fn run_chunk_in<L: Lanes>(
+fn run_chunk_in<L: Lanes + ChunkSetup>(
     p: &Particles,
     dt: f64,
     bonds: &mut [Bond],
-    forces: &mut [PairForce],
+    forces: &mut ChunkForces,
+    lists: &mut ChunkLists,
     per_bond: &PerBond<'_>,
 ) -> u32 {
     let len = bonds.len();
-    assert!(len <= CHUNK && forces.len() == len);
+    assert!(len <= CHUNK);
     let source = ParticleSource::new(p);
-    let mut intact = [0u32; CHUNK];
-    let mut n_intact = 0usize;
-    for (k, (b, out)) in bonds.iter().zip(forces.iter_mut()).enumerate() {
-        if b.broken {
-            *out = PairForce::default();
-        }
-        intact[n_intact] = k as u32;
-        n_intact += !b.broken as usize;
+    let ChunkLists {
+        touching: intact,
+        separated: broken,
+        n_touching: n_intact,
+        n_separated: n_broken,
+    } = lists;
+    (*n_intact, *n_broken) = (0, 0);
+    for (k, b) in bonds.iter().enumerate() {
+        intact[*n_intact] = k as u32;
+        broken[*n_broken] = k as u32;
+        *n_intact += !b.broken as usize;
+        *n_broken += b.broken as usize;
     }
-    let bond_stride = std::mem::size_of::<Bond>() / 8;
-    let force_stride = std::mem::size_of::<PairForce>() / 8;
-    assert!(
-        std::mem::size_of::<Bond>().is_multiple_of(8)
-            && std::mem::size_of::<PairForce>().is_multiple_of(8)
-    );
+    assert!(std::mem::size_of::<Bond>().is_multiple_of(8));
     let mut broke = 0;
-    for group in intact[..n_intact].chunks(LANES) {
-        let mut idx = PairIndex::default();
-        let (mut bond_idx, mut force_idx) = ([0i32; LANES], [0i32; LANES]);
-        for l in 0..LANES {
-            let k = group[l.min(group.len() - 1)] as usize;
-            source.set(&mut idx, l, bonds[k].i, bonds[k].j);
-            bond_idx[l] = (k * bond_stride) as i32;
-            force_idx[l] = (k * force_stride) as i32;
-        }
+    for (g, group) in intact[..*n_intact].chunks(LANES).enumerate() {
+        let (idx, bond_idx) = L::bond_group_setup(&source, intact, g, group.len(), bonds);
         let bond_base = bonds.as_mut_ptr().cast::<f64>();
-        let force_base = forces.as_mut_ptr().cast::<f64>();
         // SAFETY: k < len indexes this chunk's bonds, and every offset is that of an f64 field.
         let input = unsafe {
             let at = |off: usize| bond_base.add(off) as *const f64;
@@ -235,7 +231,6 @@ fn run_chunk_in<L: Lanes>(
         // out).
         unsafe {
             let at = |off: usize| bond_base.add(off);
-            let fat = |off: usize| force_base.add(off);
             out.normal_force
                 .scatter(at(f64_offset!(Bond, state.normal_force)), &bond_idx, keep);
             out.shear
@@ -259,18 +254,14 @@ fn run_chunk_in<L: Lanes>(
                 &bond_idx,
                 keep,
             );
-            out.force_on_j
-                .scatter(fat(f64_offset!(PairForce, force_on_j)), &force_idx, keep);
-            out.torque_on_i
-                .scatter(fat(f64_offset!(PairForce, torque_on_i)), &force_idx, keep);
-            out.torque_on_j
-                .scatter(fat(f64_offset!(PairForce, torque_on_j)), &force_idx, keep);
         }
+        forces.store_group(g, out.force_on_j, out.torque_on_i, out.torque_on_j);
         if out.breaking != 0 {
             for (l, &k) in group.iter().enumerate() {
                 if out.breaking >> l & 1 == 1 {
-                    let k = k as usize;
-                    broke += per_bond(&mut bonds[k], &mut forces[k]);
+                    let mut pf = PairForce::default();
+                    broke += per_bond(&mut bonds[k as usize], &mut pf);
+                    forces.set(g * LANES + l, &pf);
                 }
             }
         }
@@ -286,6 +277,7 @@ mod tests {
     use crate::engine::assign;
     use crate::engine::bonds::update_bond;
     use crate::engine::contact_batch::tests::unit;
+    use crate::engine::contact_batch::{ChunkScratch, with_chunk_scratch};
     use crate::engine::laws::{BondState, parallel_bond};
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
@@ -404,9 +396,20 @@ mod tests {
             let mut got_broke = Vec::new();
             for _ in 0..2 {
                 let mut broke = 0;
-                for (b, f) in bonds.chunks_mut(CHUNK).zip(forces.chunks_mut(CHUNK)) {
-                    broke += run_chunk(l, &p, dt, b, f, &per_bond);
-                }
+                with_chunk_scratch(|scratch| {
+                    let ChunkScratch { forces: out, lists } = scratch;
+                    for (b, f) in bonds.chunks_mut(CHUNK).zip(forces.chunks_mut(CHUNK)) {
+                        broke += run_chunk(l, &p, dt, b, out, lists, &per_bond);
+                        // The per-bond code's outputs: this step's force for the bonds intact
+                        // at its start, zero for those broken before.
+                        for (t, &k) in lists.touching().iter().enumerate() {
+                            f[k as usize] = out.get(t);
+                        }
+                        for &k in lists.separated() {
+                            f[k as usize] = PairForce::default();
+                        }
+                    }
+                });
                 got_broke.push(broke);
             }
             assert_eq!(got_broke, expected_broke, "{l:?}");

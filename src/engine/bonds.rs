@@ -3,8 +3,10 @@
 //! neighbour-list rebuild compacts the store.
 
 use super::PairForce;
-use super::adjacency::Adjacency;
 use super::assign::BondParams;
+use super::blocks::{Block, BlockIncidence};
+use super::bond_batch::{PerBond, run_chunk};
+use super::contact_batch::{BatchLanes, CHUNK, ChunkScratch, with_chunk_scratch};
 use super::geom::pair_geom;
 use super::laws::{BondState, BreakMode, parallel_bond};
 use super::particles::Particles;
@@ -31,15 +33,16 @@ pub struct Bond {
     pub pending_record: bool,
 }
 
-/// Bonds, per-bond force output and per-particle incidence.
+/// Bonds, their cross-block force records and the block structure.
 #[derive(Debug, Clone, Default)]
 pub struct BondStore {
     /// Bonds (intact, plus those broken since the last compaction).
     pub bonds: Vec<Bond>,
-    /// Force output of the last step, one per bond.
-    pub forces: Vec<PairForce>,
-    /// Incidence lists for the gather.
-    pub adjacency: Adjacency,
+    /// Cross records, one per bond: the last force of a bond whose j lies in a later block than i
+    /// ([`crate::engine::blocks`]); bonds inside one block leave theirs at zero.
+    pub cross_records: Vec<PairForce>,
+    /// Blocks of the owner-block force accumulation and the cross lists of the gather.
+    pub incidence: BlockIncidence,
     /// Bonds installed at creation.
     pub installed: usize,
     /// True when broken bonds await compaction.
@@ -85,9 +88,10 @@ impl BondStore {
     }
 
     fn reindex(&mut self, n_particles: usize) {
-        self.forces.clear();
-        self.forces.resize(self.bonds.len(), PairForce::default());
-        self.adjacency = Adjacency::build(n_particles, self.bonds.iter().map(|b| (b.i, b.j)));
+        self.cross_records.clear();
+        self.cross_records
+            .resize(self.bonds.len(), PairForce::default());
+        self.incidence = BlockIncidence::build(n_particles, self.bonds.iter().map(|b| (b.i, b.j)));
     }
 
     /// Number of intact bonds.
@@ -127,4 +131,71 @@ pub fn update_bond(p: &Particles, dt: f64, b: &mut Bond, out: &mut PairForce) ->
     } else {
         0
     }
+}
+
+/// The bond stage for one block ([`crate::engine::blocks`]), after its contacts: chunk by chunk
+/// its bonds go through the law (the eight-lane kernel when `lanes` is given, else `per_bond`,
+/// which is [`update_bond`]) and the force of every bond intact at the start of the step is added
+/// in bond order; a cross bond broken earlier gets its record zeroed. Returns the number of bonds
+/// that broke.
+pub fn bond_block(
+    lanes: Option<BatchLanes>,
+    p: &Particles,
+    dt: f64,
+    per_bond: &PerBond<'_>,
+    block: Block<'_, (&mut [Bond], &mut [PairForce])>,
+) -> u32 {
+    let Block {
+        slots: (bonds, records),
+        mut resultants,
+    } = block;
+    with_chunk_scratch(|scratch| {
+        let ChunkScratch { forces, lists } = scratch;
+        let mut broke = 0;
+        for start in (0..bonds.len()).step_by(CHUNK) {
+            let r = start..(start + CHUNK).min(bonds.len());
+            let (b, rec) = (&mut bonds[r.clone()], &mut records[r.clone()]);
+            broke += match lanes {
+                Some(lanes) => run_chunk(lanes, p, dt, b, forces, lists, per_bond),
+                None => {
+                    // The per-bond code fills the same lists and forces.
+                    let (mut ni, mut nb, mut broke) = (0, 0, 0);
+                    for (k, b) in b.iter_mut().enumerate() {
+                        let was_broken = b.broken;
+                        let mut pf = PairForce::default();
+                        broke += per_bond(b, &mut pf);
+                        if was_broken {
+                            lists.separated[nb] = k as u32;
+                            nb += 1;
+                        } else {
+                            forces.set(ni, &pf);
+                            lists.touching[ni] = k as u32;
+                            ni += 1;
+                        }
+                    }
+                    (lists.n_touching, lists.n_separated) = (ni, nb);
+                    broke
+                }
+            };
+            let intact = lists.touching();
+            resultants.add_in_order(
+                intact.len(),
+                |t| {
+                    let k = intact[t] as usize;
+                    (k, [b[k].i, b[k].j], forces.get(t))
+                },
+                rec,
+            );
+            let broken = lists.separated();
+            resultants.clear(
+                broken.len(),
+                |t| {
+                    let k = broken[t] as usize;
+                    (k, [b[k].i, b[k].j])
+                },
+                rec,
+            );
+        }
+        broke
+    })
 }

@@ -2,7 +2,7 @@
 //! unbonded yardstick), run eight touching pairs at a time in [`Lanes`].
 //!
 //! Per chunk of candidate slots:
-//! 1. an overlap pass (`OverlapPass`: eight candidates per iteration with AVX-512, one at a time
+//! 1. an overlap pass (`ChunkSetup`: eight candidates per iteration with AVX-512, one at a time
 //!    otherwise, both without a branch) tests every candidate (d² < (Ri + Rj)²) and lists the
 //!    touching ones and those that separated; the separated ones get their history reset and a
 //!    zero force;
@@ -30,6 +30,7 @@
 //! requirement for adding one. `ContactKernel` picks the path; the engine's tests run the same
 //! simulation through every path and require identical states.
 
+use super::bonds::Bond;
 use super::contacts::ContactSlot;
 use super::lanes::{LANES, Lanes, Portable, V3Lanes, avx512_available};
 use super::particles::Particles;
@@ -391,22 +392,144 @@ pub type PerPair<'a> = dyn Fn(&mut ContactSlot, &mut PairForce, &mut bool, [u32;
 /// Number of candidate slots handled per chunk (the unit of parallel work).
 pub const CHUNK: usize = 1024;
 
+/// The slots of one chunk that touch after the contact stage and those that stopped touching in it,
+/// as increasing indices into the chunk: the slots whose force output was written.
+pub struct ChunkLists {
+    pub(crate) touching: [u32; CHUNK],
+    pub(crate) separated: [u32; CHUNK],
+    pub(crate) n_touching: usize,
+    pub(crate) n_separated: usize,
+}
+
+impl Default for ChunkLists {
+    fn default() -> Self {
+        Self {
+            touching: [0; CHUNK],
+            separated: [0; CHUNK],
+            n_touching: 0,
+            n_separated: 0,
+        }
+    }
+}
+
+impl ChunkLists {
+    /// Slots that touch (their force output holds this step's pair force).
+    pub fn touching(&self) -> &[u32] {
+        &self.touching[..self.n_touching]
+    }
+
+    /// Slots that stopped touching in this step (their force output is zero).
+    pub fn separated(&self) -> &[u32] {
+        &self.separated[..self.n_separated]
+    }
+}
+
+/// Eight pair forces in structure-of-arrays form (one lane each, SI units).
+#[derive(Clone, Copy, Default)]
+#[repr(C, align(64))]
+pub struct ForceGroup {
+    force_on_j: [[f64; LANES]; 3],
+    torque_on_i: [[f64; LANES]; 3],
+    torque_on_j: [[f64; LANES]; 3],
+}
+
+/// The pair forces of one chunk's active pairs (touching contacts, intact bonds) in the order of
+/// their list ([`ChunkLists::touching`]): entry t holds the force of slot `touching()[t]`. Eight
+/// lanes are written with plain vector stores, not scatters.
+pub struct ChunkForces {
+    groups: [ForceGroup; CHUNK / LANES],
+}
+
+impl ChunkForces {
+    /// Force of list entry `t`.
+    #[inline(always)]
+    pub fn get(&self, t: usize) -> PairForce {
+        let g = &self.groups[t / LANES];
+        let l = t % LANES;
+        let v = |a: &[[f64; LANES]; 3]| V3::new(a[0][l], a[1][l], a[2][l]);
+        PairForce {
+            force_on_j: v(&g.force_on_j),
+            torque_on_i: v(&g.torque_on_i),
+            torque_on_j: v(&g.torque_on_j),
+        }
+    }
+
+    /// Set list entry `t`.
+    #[inline(always)]
+    pub fn set(&mut self, t: usize, f: &PairForce) {
+        let g = &mut self.groups[t / LANES];
+        let l = t % LANES;
+        for c in 0..3 {
+            g.force_on_j[c][l] = f.force_on_j[c];
+            g.torque_on_i[c][l] = f.torque_on_i[c];
+            g.torque_on_j[c][l] = f.torque_on_j[c];
+        }
+    }
+
+    /// Store eight lanes as group `g` (entries 8g … 8g + 7).
+    #[inline(always)]
+    pub(crate) fn store_group<L: Lanes>(
+        &mut self,
+        g: usize,
+        force_on_j: V3Lanes<L>,
+        torque_on_i: V3Lanes<L>,
+        torque_on_j: V3Lanes<L>,
+    ) {
+        let dst = &mut self.groups[g];
+        force_on_j.store(&mut dst.force_on_j);
+        torque_on_i.store(&mut dst.torque_on_i);
+        torque_on_j.store(&mut dst.torque_on_j);
+    }
+}
+
+/// Per-thread scratch of the contact and bond stages: one chunk's forces and lists (kept between
+/// steps; entries are always written before they are read).
+pub struct ChunkScratch {
+    /// Forces of the active pairs.
+    pub forces: ChunkForces,
+    /// Lists of active and inactive slots.
+    pub lists: ChunkLists,
+}
+
+thread_local! {
+    static SCRATCH: std::cell::RefCell<Option<Box<ChunkScratch>>> = const { std::cell::RefCell::new(None) };
+}
+
+/// Run `f` with this thread's chunk scratch (allocated on first use).
+pub fn with_chunk_scratch<R>(f: impl FnOnce(&mut ChunkScratch) -> R) -> R {
+    SCRATCH.with(|cell| {
+        let mut slot = cell.borrow_mut();
+        let scratch = slot.get_or_insert_with(|| {
+            Box::new(ChunkScratch {
+                forces: ChunkForces {
+                    groups: [ForceGroup::default(); CHUNK / LANES],
+                },
+                lists: ChunkLists::default(),
+            })
+        });
+        f(scratch)
+    })
+}
+
 /// One chunk of the contact stage (at most [`CHUNK`] slots; all slices the same length).
-/// `per_pair` is the per-pair code, called for the pairs the lanes hand back.
+/// `per_pair` is the per-pair code, called for the pairs the lanes hand back. The touching slots
+/// and those that separated are listed in `lists`, and the touching ones' forces are in `forces`
+/// in list order.
 #[allow(clippy::too_many_arguments)]
 pub fn run_chunk(
     lanes: BatchLanes,
     p: &Particles,
     c: &LinearConstants,
     slots: &mut [ContactSlot],
-    forces: &mut [PairForce],
+    forces: &mut ChunkForces,
     overlapping: &mut [bool],
     pairs: &[[u32; 2]],
     per_pair: &PerPair<'_>,
+    lists: &mut ChunkLists,
 ) {
     match lanes {
         BatchLanes::Portable => {
-            run_chunk_in::<Portable>(p, c, slots, forces, overlapping, pairs, per_pair)
+            run_chunk_in::<Portable>(p, c, slots, forces, overlapping, pairs, per_pair, lists)
         }
         #[cfg(target_arch = "x86_64")]
         BatchLanes::Avx512 => {
@@ -417,7 +540,7 @@ pub fn run_chunk(
                 "AVX-512 lanes on a CPU without AVX-512F"
             );
             // SAFETY: the CPU has AVX-512F.
-            unsafe { run_chunk_avx512(p, c, slots, forces, overlapping, pairs, per_pair) }
+            unsafe { run_chunk_avx512(p, c, slots, forces, overlapping, pairs, per_pair, lists) }
         }
         #[cfg(not(target_arch = "x86_64"))]
         BatchLanes::Avx512 => unreachable!("AVX-512 lanes are never resolved off x86-64"),
@@ -431,18 +554,21 @@ unsafe fn run_chunk_avx512(
     p: &Particles,
     c: &LinearConstants,
     slots: &mut [ContactSlot],
-    forces: &mut [PairForce],
+    forces: &mut ChunkForces,
     overlapping: &mut [bool],
     pairs: &[[u32; 2]],
     per_pair: &PerPair<'_>,
+    lists: &mut ChunkLists,
 ) {
-    run_chunk_in::<super::lanes::Avx512>(p, c, slots, forces, overlapping, pairs, per_pair)
+    run_chunk_in::<super::lanes::Avx512>(p, c, slots, forces, overlapping, pairs, per_pair, lists)
 }
 
-/// Step 1 of a chunk: for every candidate k, `overlapping[k] = d² < (Ri + Rj)²`; the slots that
-/// touch and the slots that stopped touching are listed in increasing order (counts returned).
-pub(crate) trait OverlapPass {
-    /// Run the pass over one chunk (`overlapping` and `pairs` of the same length ≤ [`CHUNK`]).
+/// The index work of a chunk around the kernels: the overlap pass and the set-up of each batch of
+/// eight lanes (scalar by default, vectorised for [`super::lanes::Avx512`]).
+pub(crate) trait ChunkSetup {
+    /// Step 1 of a contact chunk: for every candidate k, `overlapping[k] = d² < (Ri + Rj)²`; the
+    /// slots that touch and the slots that stopped touching are listed in increasing order
+    /// (counts returned). `overlapping` and `pairs` have the same length ≤ [`CHUNK`].
     fn overlap_pass(
         p: &Particles,
         overlapping: &mut [bool],
@@ -450,6 +576,53 @@ pub(crate) trait OverlapPass {
         touching: &mut [u32; CHUNK],
         separated: &mut [u32; CHUNK],
     ) -> (usize, usize);
+
+    /// Step 2 set-up of the lanes for entries `8g .. 8g + len` of the touching list (`len` ≤ 8;
+    /// a short group repeats its last entry): the pairs' particle indices, each slot's offset in
+    /// f64 units (k · size of a slot / 8) and the mask of lanes whose slot touched before this
+    /// step (`state.touching`).
+    fn group_setup(
+        source: &ParticleSource<'_>,
+        touching: &[u32; CHUNK],
+        g: usize,
+        len: usize,
+        pairs: &[[u32; 2]],
+        slots: &[ContactSlot],
+    ) -> (PairIndex, [i32; LANES], u8) {
+        let mut idx = PairIndex::default();
+        let mut slot_idx = [0i32; LANES];
+        let mut was_touching = 0u8;
+        let slot_stride = (std::mem::size_of::<ContactSlot>() / 8) as i32;
+        for l in 0..LANES {
+            let k = touching[g * LANES + l.min(len - 1)] as usize;
+            let [i, j] = pairs[k];
+            source.set(&mut idx, l, i, j);
+            slot_idx[l] = k as i32 * slot_stride;
+            was_touching |= (slots[k].state.touching as u8) << l;
+        }
+        (idx, slot_idx, was_touching)
+    }
+
+    /// Lane set-up of the bond stage for entries `8g .. 8g + len` of the list of intact bonds
+    /// (`len` ≤ 8; a short group repeats its last entry): the pairs' particle indices and each
+    /// bond's offset in f64 units (k · size of a bond / 8).
+    fn bond_group_setup(
+        source: &ParticleSource<'_>,
+        intact: &[u32; CHUNK],
+        g: usize,
+        len: usize,
+        bonds: &[Bond],
+    ) -> (PairIndex, [i32; LANES]) {
+        let mut idx = PairIndex::default();
+        let mut bond_idx = [0i32; LANES];
+        let bond_stride = std::mem::size_of::<Bond>() / 8;
+        for l in 0..LANES {
+            let k = intact[g * LANES + l.min(len - 1)] as usize;
+            source.set(&mut idx, l, bonds[k].i, bonds[k].j);
+            bond_idx[l] = (k * bond_stride) as i32;
+        }
+        (idx, bond_idx)
+    }
 }
 
 /// The overlap test of candidates `from..overlapping.len()`, one at a time; both lists are
@@ -479,7 +652,7 @@ fn overlap_pass_scalar(
     (n_touching, n_separated)
 }
 
-impl OverlapPass for Portable {
+impl ChunkSetup for Portable {
     #[inline(always)]
     fn overlap_pass(
         p: &Particles,
@@ -497,7 +670,135 @@ impl OverlapPass for Portable {
 /// cannot change the comparison), the two index lists written with compress-stores. The tail of
 /// fewer than eight candidates uses the scalar loop.
 #[cfg(target_arch = "x86_64")]
-impl OverlapPass for super::lanes::Avx512 {
+impl ChunkSetup for super::lanes::Avx512 {
+    /// The set-up in vector registers (no per-lane scalar stores that the gathers would then
+    /// have to wait for): slot numbers loaded eight at a time, the pairs gathered as 64-bit
+    /// (i, j) words and split, `state.touching` gathered as the low byte of a 32-bit word.
+    #[inline(always)]
+    fn group_setup(
+        source: &ParticleSource<'_>,
+        touching: &[u32; CHUNK],
+        g: usize,
+        len: usize,
+        pairs: &[[u32; 2]],
+        slots: &[ContactSlot],
+    ) -> (PairIndex, [i32; LANES], u8) {
+        use std::arch::x86_64::*;
+        const SLOT_BYTES: usize = std::mem::size_of::<ContactSlot>();
+        const TOUCHING_AT: usize = std::mem::offset_of!(ContactSlot, state.touching);
+        const { assert!(TOUCHING_AT + 4 <= SLOT_BYTES && SLOT_BYTES.is_multiple_of(8)) };
+        assert!((1..=LANES).contains(&len) && (g + 1) * LANES <= CHUNK);
+        assert!(slots.len() == pairs.len() && slots.len() * SLOT_BYTES < i32::MAX as usize);
+        let mut idx = PairIndex::default();
+        let mut slot_idx = [0i32; LANES];
+        // SAFETY: only reached through `Avx512` (CPU checked, avx512f code). The masked load
+        // reads entries 8g .. 8g + len of `touching`; every slot number is checked below the slot
+        // count before the gathers of `pairs` and of the slots' bytes (4 bytes from
+        // `state.touching`, inside the slot by the assertion above), and every particle index
+        // below the particle count before it is stored.
+        let was = unsafe {
+            let valid = ((1u32 << len) - 1) as u16;
+            let last = touching[g * LANES + len - 1] as i32;
+            let ks = _mm512_mask_loadu_epi32(
+                _mm512_set1_epi32(last),
+                valid,
+                touching.as_ptr().add(g * LANES).cast(),
+            );
+            let bad = _mm512_mask_cmpge_epu32_mask(0xff, ks, _mm512_set1_epi32(slots.len() as i32));
+            assert!(bad == 0, "touching list entry outside the chunk");
+            let ks = _mm512_castsi512_si256(ks);
+            let pr = _mm512_i32gather_epi64::<8>(ks, pairs.as_ptr().cast());
+            let i = _mm512_cvtepi64_epi32(pr);
+            let j = _mm512_cvtepi64_epi32(_mm512_srli_epi64::<32>(pr));
+            let n = _mm512_set1_epi32(source.n as i32);
+            let out_of_range = _mm512_mask_cmpge_epu32_mask(0xff, _mm512_castsi256_si512(i), n)
+                | _mm512_mask_cmpge_epu32_mask(0xff, _mm512_castsi256_si512(j), n);
+            assert!(
+                out_of_range == 0,
+                "contact pair outside the particle arrays"
+            );
+            let store = |dst: &mut [i32; LANES], v: __m256i| {
+                _mm256_storeu_si256(dst.as_mut_ptr().cast(), v)
+            };
+            store(&mut idx.i1, i);
+            store(&mut idx.j1, j);
+            store(&mut idx.i3, _mm256_add_epi32(_mm256_slli_epi32::<1>(i), i));
+            store(&mut idx.j3, _mm256_add_epi32(_mm256_slli_epi32::<1>(j), j));
+            store(
+                &mut slot_idx,
+                _mm256_mullo_epi32(ks, _mm256_set1_epi32((SLOT_BYTES / 8) as i32)),
+            );
+            let bytes = _mm256_mullo_epi32(ks, _mm256_set1_epi32(SLOT_BYTES as i32));
+            let flag = _mm256_i32gather_epi32::<1>(
+                slots.as_ptr().cast::<u8>().add(TOUCHING_AT).cast(),
+                bytes,
+            );
+            let flag = _mm256_and_si256(flag, _mm256_set1_epi32(0xff));
+            _mm512_mask_cmpneq_epi32_mask(
+                0xff,
+                _mm512_castsi256_si512(flag),
+                _mm512_setzero_si512(),
+            ) as u8
+        };
+        (idx, slot_idx, was)
+    }
+
+    /// The bond set-up in vector registers: bond numbers loaded eight at a time, `i` and `j`
+    /// gathered as 32-bit words from the bonds.
+    #[inline(always)]
+    fn bond_group_setup(
+        source: &ParticleSource<'_>,
+        intact: &[u32; CHUNK],
+        g: usize,
+        len: usize,
+        bonds: &[Bond],
+    ) -> (PairIndex, [i32; LANES]) {
+        use std::arch::x86_64::*;
+        const BOND_BYTES: usize = std::mem::size_of::<Bond>();
+        const I_AT: usize = std::mem::offset_of!(Bond, i);
+        const J_AT: usize = std::mem::offset_of!(Bond, j);
+        const { assert!(BOND_BYTES.is_multiple_of(8)) };
+        assert!((1..=LANES).contains(&len) && (g + 1) * LANES <= CHUNK);
+        assert!(bonds.len() * BOND_BYTES < i32::MAX as usize);
+        let mut idx = PairIndex::default();
+        let mut bond_idx = [0i32; LANES];
+        // SAFETY: as in `group_setup`: CPU checked; entries 8g .. 8g + len of `intact` loaded;
+        // bond numbers checked below the bond count before the gathers of the u32 fields `i` and
+        // `j`; particle indices checked below the particle count before they are stored.
+        unsafe {
+            let valid = ((1u32 << len) - 1) as u16;
+            let last = intact[g * LANES + len - 1] as i32;
+            let ks = _mm512_mask_loadu_epi32(
+                _mm512_set1_epi32(last),
+                valid,
+                intact.as_ptr().add(g * LANES).cast(),
+            );
+            let bad = _mm512_mask_cmpge_epu32_mask(0xff, ks, _mm512_set1_epi32(bonds.len() as i32));
+            assert!(bad == 0, "intact list entry outside the chunk");
+            let ks = _mm512_castsi512_si256(ks);
+            let bytes = _mm256_mullo_epi32(ks, _mm256_set1_epi32(BOND_BYTES as i32));
+            let base = bonds.as_ptr().cast::<u8>();
+            let i = _mm256_i32gather_epi32::<1>(base.add(I_AT).cast(), bytes);
+            let j = _mm256_i32gather_epi32::<1>(base.add(J_AT).cast(), bytes);
+            let n = _mm512_set1_epi32(source.n as i32);
+            let out_of_range = _mm512_mask_cmpge_epu32_mask(0xff, _mm512_castsi256_si512(i), n)
+                | _mm512_mask_cmpge_epu32_mask(0xff, _mm512_castsi256_si512(j), n);
+            assert!(out_of_range == 0, "bond pair outside the particle arrays");
+            let store = |dst: &mut [i32; LANES], v: __m256i| {
+                _mm256_storeu_si256(dst.as_mut_ptr().cast(), v)
+            };
+            store(&mut idx.i1, i);
+            store(&mut idx.j1, j);
+            store(&mut idx.i3, _mm256_add_epi32(_mm256_slli_epi32::<1>(i), i));
+            store(&mut idx.j3, _mm256_add_epi32(_mm256_slli_epi32::<1>(j), j));
+            store(
+                &mut bond_idx,
+                _mm256_mullo_epi32(ks, _mm256_set1_epi32((BOND_BYTES / 8) as i32)),
+            );
+        }
+        (idx, bond_idx)
+    }
+
     #[inline(always)]
     fn overlap_pass(
         p: &Particles,
@@ -612,54 +913,41 @@ macro_rules! f64_offset {
 pub(crate) use f64_offset;
 
 #[inline(always)]
-fn run_chunk_in<L: Lanes + OverlapPass>(
+#[allow(clippy::too_many_arguments)]
+fn run_chunk_in<L: Lanes + ChunkSetup>(
     p: &Particles,
     c: &LinearConstants,
     slots: &mut [ContactSlot],
-    forces: &mut [PairForce],
+    forces: &mut ChunkForces,
     overlapping: &mut [bool],
     pairs: &[[u32; 2]],
     per_pair: &PerPair<'_>,
+    lists: &mut ChunkLists,
 ) {
     let len = slots.len();
-    assert!(len <= CHUNK && forces.len() == len && overlapping.len() == len && pairs.len() == len);
+    assert!(len <= CHUNK && overlapping.len() == len && pairs.len() == len);
     let source = ParticleSource::new(p);
     // 1. Overlap test; lists of touching and of separated slots.
-    let mut touching = [0u32; CHUNK];
-    let mut separated = [0u32; CHUNK];
-    let (n_touching, n_separated) =
-        L::overlap_pass(p, overlapping, pairs, &mut touching, &mut separated);
+    let ChunkLists {
+        touching,
+        separated,
+        n_touching,
+        n_separated,
+    } = lists;
+    (*n_touching, *n_separated) = L::overlap_pass(p, overlapping, pairs, touching, separated);
+    let (n_touching, n_separated) = (*n_touching, *n_separated);
     for &k in &separated[..n_separated] {
         slots[k as usize].state = Default::default();
-        forces[k as usize] = PairForce::default();
     }
     // 2. Eight touching pairs at a time: gather, kernel, masked scatter.
-    let slot_stride = (std::mem::size_of::<ContactSlot>() / 8) as i32;
-    let force_stride = (std::mem::size_of::<PairForce>() / 8) as i32;
-    assert!(
-        std::mem::size_of::<ContactSlot>().is_multiple_of(8)
-            && std::mem::size_of::<PairForce>().is_multiple_of(8)
-    );
+    assert!(std::mem::size_of::<ContactSlot>().is_multiple_of(8));
     let shear_at = f64_offset!(ContactSlot, state.shear_force);
     let normal_prev_at = f64_offset!(ContactSlot, state.normal_prev);
     let normal_force_at = f64_offset!(ContactSlot, state.normal_force);
-    let f_at = f64_offset!(PairForce, force_on_j);
-    let ti_at = f64_offset!(PairForce, torque_on_i);
-    let tj_at = f64_offset!(PairForce, torque_on_j);
-    for group in touching[..n_touching].chunks(LANES) {
-        let mut idx = PairIndex::default();
-        let (mut slot_idx, mut force_idx) = ([0i32; LANES], [0i32; LANES]);
-        let mut was_touching = 0u8;
-        for l in 0..LANES {
-            let k = group[l.min(group.len() - 1)] as usize;
-            let [i, j] = pairs[k];
-            source.set(&mut idx, l, i, j);
-            slot_idx[l] = k as i32 * slot_stride;
-            force_idx[l] = k as i32 * force_stride;
-            was_touching |= (slots[k].state.touching as u8) << l;
-        }
+    for (g, group) in touching[..n_touching].chunks(LANES).enumerate() {
+        let (idx, slot_idx, was_touching) =
+            L::group_setup(&source, touching, g, group.len(), pairs, slots);
         let slot_base = slots.as_mut_ptr().cast::<f64>();
-        let force_base = forces.as_mut_ptr().cast::<f64>();
         // SAFETY: k < len indexes this chunk's slots, and the offsets are those of f64 fields.
         let input = unsafe {
             LinearLanes {
@@ -679,13 +967,8 @@ fn run_chunk_in<L: Lanes + OverlapPass>(
                 .scatter(slot_base.add(normal_prev_at), &slot_idx, valid);
             out.normal_force
                 .scatter(slot_base.add(normal_force_at), &slot_idx, valid);
-            out.force_on_j
-                .scatter(force_base.add(f_at), &force_idx, valid);
-            out.torque_on_i
-                .scatter(force_base.add(ti_at), &force_idx, valid);
-            out.torque_on_j
-                .scatter(force_base.add(tj_at), &force_idx, valid);
         }
+        forces.store_group(g, out.force_on_j, out.torque_on_i, out.torque_on_j);
         for (l, &k) in group.iter().enumerate() {
             let k = k as usize;
             if valid >> l & 1 == 1 {
@@ -693,7 +976,9 @@ fn run_chunk_in<L: Lanes + OverlapPass>(
                 s.touching = true;
                 s.sliding = out.sliding >> l & 1 == 1;
             } else {
-                per_pair(&mut slots[k], &mut forces[k], &mut overlapping[k], pairs[k]);
+                let mut pf = PairForce::default();
+                per_pair(&mut slots[k], &mut pf, &mut overlapping[k], pairs[k]);
+                forces.set(g * LANES + l, &pf);
             }
         }
     }
@@ -879,15 +1164,33 @@ pub(crate) mod tests {
             update_contact_pair(p, mat, &law, dt, s, f, o, pair)
         };
         let constants = LinearConstants::new(mat, dt);
-        for (((s, f), o), pr) in c
-            .slots
-            .chunks_mut(CHUNK)
-            .zip(c.forces.chunks_mut(CHUNK))
-            .zip(c.overlapping.chunks_mut(CHUNK))
-            .zip(c.pairs.chunks(CHUNK))
-        {
-            run_chunk(lanes, p, &constants, s, f, o, pr, &per_pair);
-        }
+        with_chunk_scratch(|scratch| {
+            let ChunkScratch { forces, lists } = scratch;
+            for (((s, f), o), pr) in c
+                .slots
+                .chunks_mut(CHUNK)
+                .zip(c.forces.chunks_mut(CHUNK))
+                .zip(c.overlapping.chunks_mut(CHUNK))
+                .zip(c.pairs.chunks(CHUNK))
+            {
+                let was: Vec<bool> = o.to_vec();
+                run_chunk(lanes, p, &constants, s, forces, o, pr, &per_pair, lists);
+                // The per-pair code's outputs: this step's force for touching pairs, zero for
+                // pairs that separated, untouched for the rest.
+                for (t, &k) in lists.touching().iter().enumerate() {
+                    f[k as usize] = forces.get(t);
+                }
+                for &k in lists.separated() {
+                    f[k as usize] = PairForce::default();
+                }
+                let touching: Vec<u32> = (0..o.len() as u32).filter(|&k| o[k as usize]).collect();
+                let separated: Vec<u32> = (0..o.len() as u32)
+                    .filter(|&k| was[k as usize] && !o[k as usize])
+                    .collect();
+                assert_eq!(lists.touching(), touching.as_slice());
+                assert_eq!(lists.separated(), separated.as_slice());
+            }
+        });
     }
 
     /// The eight-lane kernels give the per-pair law's slots, forces and flags bit for bit, over

@@ -4,8 +4,11 @@
 //! candidates is carried over by a merge of the two sorted lists.
 
 use super::PairForce;
-use super::adjacency::Adjacency;
 use super::assign;
+use super::blocks::{Block, BlockIncidence};
+use super::contact_batch::{
+    BatchLanes, CHUNK, ChunkScratch, LinearConstants, PerPair, run_chunk, with_chunk_scratch,
+};
 use super::geom::pair_geom;
 use super::laws::{ContactLaw, ContactState};
 use super::particles::Particles;
@@ -23,22 +26,24 @@ pub struct ContactSlot {
     pub state: ContactState,
 }
 
-/// Contact candidates, per-slot force output and per-particle incidence.
+/// Contact candidates, their cross-block force records and the block structure.
 #[derive(Debug, Clone, Default)]
 pub struct ContactStore {
     /// Candidate pairs sorted by (i, j).
     pub slots: Vec<ContactSlot>,
-    /// Force output of the last step, one per slot (zero for pairs apart: the contact stage
-    /// zeroes it once when a pair separates and then leaves it alone).
-    pub forces: Vec<PairForce>,
+    /// Cross records, one per slot: the last force of a touching pair whose j lies in a later
+    /// block than i ([`crate::engine::blocks`]); zero for pairs apart (zeroed once when a pair
+    /// separates). Pairs inside one block add their force to the particles directly and leave
+    /// their record at zero.
+    pub cross_records: Vec<PairForce>,
     /// Whether the pair overlapped in the last step; equals the slot's `state.touching` between
     /// steps.
     pub overlapping: Vec<bool>,
     /// `(i, j)` of every slot, a compact copy the contact stage streams through so that the
     /// history of pairs that do not touch is never loaded.
     pub pairs: Vec<[u32; 2]>,
-    /// Incidence lists for the gather.
-    pub adjacency: Adjacency,
+    /// Blocks of the owner-block force accumulation and the cross lists of the gather.
+    pub incidence: BlockIncidence,
 }
 
 impl ContactStore {
@@ -60,25 +65,27 @@ impl ContactStore {
             slots.push(ContactSlot { i, j, state });
         }
         self.slots = slots;
-        self.forces.clear();
-        self.forces.resize(self.slots.len(), PairForce::default());
+        self.cross_records.clear();
+        self.cross_records
+            .resize(self.slots.len(), PairForce::default());
         self.overlapping.clear();
         self.overlapping
             .extend(self.slots.iter().map(|s| s.state.touching));
         self.pairs.clear();
         self.pairs.extend(self.slots.iter().map(|s| [s.i, s.j]));
-        self.adjacency = Adjacency::build(n_particles, self.slots.iter().map(|s| (s.i, s.j)));
+        self.incidence =
+            BlockIncidence::build(n_particles, self.pairs.iter().map(|&[i, j]| (i, j)));
     }
 
     /// Store with exactly these slots (a restored checkpoint), incidence rebuilt.
     pub fn from_slots(slots: Vec<ContactSlot>, n_particles: usize) -> Self {
-        let adjacency = Adjacency::build(n_particles, slots.iter().map(|s| (s.i, s.j)));
+        let incidence = BlockIncidence::build(n_particles, slots.iter().map(|s| (s.i, s.j)));
         Self {
-            forces: vec![PairForce::default(); slots.len()],
+            cross_records: vec![PairForce::default(); slots.len()],
             overlapping: slots.iter().map(|s| s.state.touching).collect(),
             pairs: slots.iter().map(|s| [s.i, s.j]).collect(),
             slots,
-            adjacency,
+            incidence,
         }
     }
 
@@ -91,7 +98,8 @@ impl ContactStore {
 /// The contact stage for one candidate slot (the per-pair path, any contact law): overlap test
 /// d² < (Ri + Rj)², history reset and force zeroed once when the pair separates, else
 /// [`pair_geom`] → [`assign::sphere_contact`] → [`ContactLaw::force`]. `overlapping` is the slot's
-/// flag in [`ContactStore::overlapping`] and `out` its force.
+/// flag in [`ContactStore::overlapping`] and `out` receives its force (written when the pair
+/// touches or has just separated).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub fn update_contact_pair(
@@ -132,4 +140,77 @@ pub fn update_contact_pair(
     );
     let cp = assign::sphere_contact(mat, ri, rj);
     *out = law.force(&g, &cp, dt, &mut slot.state);
+}
+
+/// Slot data of one block of the contact store: slots, overlap flags, pairs, cross records.
+pub type ContactBlockSlots<'a> = (
+    &'a mut [ContactSlot],
+    &'a mut [bool],
+    &'a [[u32; 2]],
+    &'a mut [PairForce],
+);
+
+/// The contact stage for one block ([`crate::engine::blocks`]): its particles' resultants are
+/// set to zero, then chunk by chunk its slots go through the law (the eight-lane kernel when
+/// `lanes` is given, else [`update_contact_pair`]) and every touching pair's force is added in
+/// slot order; a cross pair that separated gets its record zeroed.
+pub fn contact_block(
+    lanes: Option<BatchLanes>,
+    p: &Particles,
+    constants: &LinearConstants,
+    per_pair: &PerPair<'_>,
+    block: Block<'_, ContactBlockSlots<'_>>,
+) {
+    let Block {
+        slots: (slots, overlapping, pairs, records),
+        mut resultants,
+    } = block;
+    resultants.zero();
+    with_chunk_scratch(|scratch| {
+        let ChunkScratch { forces, lists } = scratch;
+        for start in (0..slots.len()).step_by(CHUNK) {
+            let r = start..(start + CHUNK).min(slots.len());
+            let (s, o) = (&mut slots[r.clone()], &mut overlapping[r.clone()]);
+            let (pr, rec) = (&pairs[r.clone()], &mut records[r.clone()]);
+            match lanes {
+                Some(lanes) => run_chunk(lanes, p, constants, s, forces, o, pr, per_pair, lists),
+                None => {
+                    // The per-pair code fills the same lists and forces.
+                    let (mut nt, mut ns) = (0, 0);
+                    for k in 0..r.len() {
+                        let was_touching = o[k];
+                        let mut pf = PairForce::default();
+                        per_pair(&mut s[k], &mut pf, &mut o[k], pr[k]);
+                        if o[k] {
+                            forces.set(nt, &pf);
+                            lists.touching[nt] = k as u32;
+                            nt += 1;
+                        } else if was_touching {
+                            lists.separated[ns] = k as u32;
+                            ns += 1;
+                        }
+                    }
+                    (lists.n_touching, lists.n_separated) = (nt, ns);
+                }
+            }
+            let touching = lists.touching();
+            resultants.add_in_order(
+                touching.len(),
+                |t| {
+                    let k = touching[t] as usize;
+                    (k, pr[k], forces.get(t))
+                },
+                rec,
+            );
+            let separated = lists.separated();
+            resultants.clear(
+                separated.len(),
+                |t| {
+                    let k = separated[t] as usize;
+                    (k, pr[k])
+                },
+                rec,
+            );
+        }
+    });
 }

@@ -7,6 +7,8 @@
 //! - [`assign`]: material pair → contact and bond parameters;
 //! - [`laws`]: force/moment updates and failure criteria (one file per law);
 //! - [`contacts`], [`bonds`]: the two interaction stores, each with its own history;
+//! - [`blocks`]: block-wise summation of the pair forces into particle resultants, in a fixed
+//!   order for any thread count;
 //! - [`lanes`], [`contact_batch`], [`bond_batch`]: eight-lane (AVX-512 or portable) batches for the
 //!   contact stage of the plain linear law and for the bond stage, bit-identical to the per-pair
 //!   code;
@@ -14,8 +16,8 @@
 //! - [`timestep`]: critical time step estimate and density scaling;
 //! - [`step`]: the one fixed pipeline ([`Simulation::step`]).
 
-pub mod adjacency;
 pub mod assign;
+pub mod blocks;
 pub mod bond_batch;
 pub mod bonds;
 pub mod contact_batch;
@@ -34,8 +36,8 @@ pub type V3 = nalgebra::Vector3<f64>;
 
 pub use step::{Simulation, SimulationBuilder, StageTimers};
 
-/// Force and torques produced by one pair interaction in one step, stored per interaction slot and
-/// gathered per particle afterwards (deterministic, no atomics). The force on `i` is `-force_on_j`.
+/// Force and torques produced by one pair interaction in one step, added to the particles' resultants
+/// by [`blocks`] (deterministic, no atomics). The force on `i` is `-force_on_j`.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct PairForce {
     /// Force exerted on particle j [N].

@@ -4,26 +4,26 @@
 //! 1. **neighbour search**, only when some particle moved more than skin/2 (or a wall plus a
 //!    particle more than the skin) since the last build; also compacts broken bonds and, in automatic
 //!    time-step mode, re-estimates Δt;
-//! 2. **contacts**: contact law on every Verlet candidate (parallel, one output slot per pair;
-//!    the plain linear law eight touching pairs at a time, [`super::contact_batch`], bit-identical
-//!    to the per-pair code);
-//! 3. **bonds**: parallel-bond law and failure (parallel, one output slot per bond; eight bonds at
-//!    a time, [`super::bond_batch`], bit-identical to the per-bond code); breaks recorded;
-//! 4. **gather**: each particle sums its slots in fixed order (parallel over particles, no atomics,
-//!    bit-identical for any thread count);
-//! 5. **walls**: particle–wall contacts and wall load sums (serial, fixed order);
-//! 6. **integrate**: Cundall local damping F_d = −α·|F|·sign(v) per component (translation and
-//!    rotation; Cundall 1987, PFC `damp`), then central differences
+//! 2. **contacts**: contact law on every Verlet candidate, one task per particle block
+//!    ([`super::blocks`]): the block's resultants start at zero and take each touching pair's
+//!    force in slot order (the plain linear law runs eight touching pairs at a time,
+//!    [`super::contact_batch`], bit-identical to the per-pair code);
+//! 3. **bonds**: parallel-bond law and failure, block by block in the same way (eight bonds at a
+//!    time, [`super::bond_batch`], bit-identical to the per-bond code); breaks recorded;
+//! 4. **walls**: particle–wall contacts and wall load sums (serial, fixed order);
+//! 5. **integrate**: first the forces of pairs that cross into a later block, kept as per-slot
+//!    records, are added to their particle j in slot order (contacts, then bonds). Steps 2–5 sum
+//!    every resultant in an order fixed by the particle count and the pair lists: no atomics, and
+//!    bit-identical for any thread count. Then Cundall local damping F_d = −α·|F|·sign(v) per
+//!    component (translation and rotation; Cundall 1987, PFC `damp`), and central differences
 //!    v(t+Δt/2) = v(t−Δt/2) + (F + F_d)/m·Δt, x(t+Δt) = x(t) + v(t+Δt/2)·Δt (same for ω with I);
-//! 7. **wall motion** (prescribed velocity or servo);
-//! 8. stability checks: non-finite state, or a particle moving more than half its radius in a step.
-
-use super::adjacency::Adjacency;
+//! 6. **wall motion** (prescribed velocity or servo);
+//! 7. stability checks: non-finite state, or a particle moving more than half its radius in a step.
 use super::assign;
-use super::bond_batch;
-use super::bonds::{Bond, BondStore, update_bond};
-use super::contact_batch::{self, BatchLanes, ContactKernel, LinearConstants};
-use super::contacts::{ContactSlot, ContactStore, update_contact_pair};
+use super::blocks;
+use super::bonds::{Bond, BondStore, bond_block, update_bond};
+use super::contact_batch::{BatchLanes, ContactKernel, LinearConstants};
+use super::contacts::{ContactSlot, ContactStore, contact_block, update_contact_pair};
 use super::geom::PairGeom;
 use super::grid::NeighborGrid;
 use super::laws::{BondState, BreakMode, ContactLaw};
@@ -46,15 +46,13 @@ const MIN_CHUNK: usize = 256;
 pub struct StageTimers {
     /// Neighbour search and store rebuilds.
     pub neighbor_search_s: f64,
-    /// Contact law.
+    /// Contact law and the blocks' in-block force sums.
     pub contacts_s: f64,
-    /// Bond law and break recording.
+    /// Bond law, the blocks' in-block force sums and break recording.
     pub bonds_s: f64,
-    /// Per-particle gather of pair forces.
-    pub gather_s: f64,
     /// Wall contacts.
     pub walls_s: f64,
-    /// Damping and integration (with wall motion).
+    /// Cross-block force records, damping and integration (with wall motion).
     pub integrate_s: f64,
     /// Steps timed.
     pub steps: u64,
@@ -562,23 +560,20 @@ impl Simulation {
         let t2 = Instant::now();
         self.bond_stage();
         let t3 = Instant::now();
-        self.gather_stage();
-        let t4 = Instant::now();
         self.wall_stage();
-        let t5 = Instant::now();
+        let t4 = Instant::now();
         let stats = self.integrate_stage();
         self.max_disp_since_build = stats.max_disp2.sqrt();
         self.move_walls();
-        let t6 = Instant::now();
+        let t5 = Instant::now();
         self.time += self.dt;
         self.step_count += 1;
         let tm = &mut self.timers;
         tm.neighbor_search_s += (t1 - t0).as_secs_f64();
         tm.contacts_s += (t2 - t1).as_secs_f64();
         tm.bonds_s += (t3 - t2).as_secs_f64();
-        tm.gather_s += (t4 - t3).as_secs_f64();
-        tm.walls_s += (t5 - t4).as_secs_f64();
-        tm.integrate_s += (t6 - t5).as_secs_f64();
+        tm.walls_s += (t4 - t3).as_secs_f64();
+        tm.integrate_s += (t5 - t4).as_secs_f64();
         tm.steps += 1;
         if !stats.finite {
             return Err(self.unstable("a particle position or velocity became NaN or infinite"));
@@ -741,8 +736,12 @@ impl Simulation {
         Ok(())
     }
 
+    /// Contacts, block by block ([`crate::engine::blocks`]): each block's resultants start at zero
+    /// and take its touching pairs' forces in slot order.
     fn contact_stage(&mut self) {
         let batched = self.batched_lanes();
+        let mut force = std::mem::take(&mut self.particles.force);
+        let mut torque = std::mem::take(&mut self.particles.torque);
         let p = &self.particles;
         let mat = &self.material;
         let law = self.contact_law;
@@ -753,61 +752,44 @@ impl Simulation {
                         pair: [u32; 2]| {
             update_contact_pair(p, mat, &law, dt, slot, out, overlapping, pair)
         };
+        let constants = LinearConstants::new(mat, dt);
         let c = &mut self.contacts;
-        if let Some(lanes) = batched {
-            let constants = LinearConstants::new(mat, dt);
-            let chunk = contact_batch::CHUNK;
-            c.slots
-                .par_chunks_mut(chunk)
-                .zip(c.forces.par_chunks_mut(chunk))
-                .zip(c.overlapping.par_chunks_mut(chunk))
-                .zip(c.pairs.par_chunks(chunk))
-                .for_each(|(((slots, forces), overlapping), pairs)| {
-                    contact_batch::run_chunk(
-                        lanes,
-                        p,
-                        &constants,
-                        slots,
-                        forces,
-                        overlapping,
-                        pairs,
-                        &per_pair,
-                    )
-                });
-            return;
-        }
-        c.slots
-            .par_iter_mut()
-            .zip(c.forces.par_iter_mut())
-            .zip(c.overlapping.par_iter_mut())
-            .zip(c.pairs.par_iter())
-            .with_min_len(MIN_CHUNK)
-            .for_each(|(((slot, out), overlapping), &pair)| per_pair(slot, out, overlapping, pair));
+        let slots = (
+            c.slots.as_mut_slice(),
+            c.overlapping.as_mut_slice(),
+            c.pairs.as_slice(),
+            c.cross_records.as_mut_slice(),
+        );
+        blocks::for_each_block(&c.incidence, slots, &mut force, &mut torque, &|block| {
+            contact_block(batched, p, &constants, &per_pair, block);
+            0
+        });
+        self.particles.force = force;
+        self.particles.torque = torque;
     }
 
+    /// Bonds, block by block, added after the block's contacts.
     fn bond_stage(&mut self) {
+        if self.bonds.bonds.is_empty() {
+            return;
+        }
+        let mut force = std::mem::take(&mut self.particles.force);
+        let mut torque = std::mem::take(&mut self.particles.torque);
         let p = &self.particles;
         let dt = self.dt;
         let per_bond = |b: &mut Bond, out: &mut PairForce| update_bond(p, dt, b, out);
+        let lanes = self.batch_lanes;
         let store = &mut self.bonds;
-        let newly_broken: u32 = match self.batch_lanes {
-            Some(lanes) => {
-                let chunk = contact_batch::CHUNK;
-                store
-                    .bonds
-                    .par_chunks_mut(chunk)
-                    .zip(store.forces.par_chunks_mut(chunk))
-                    .map(|(b, f)| bond_batch::run_chunk(lanes, p, dt, b, f, &per_bond))
-                    .sum()
-            }
-            None => store
-                .bonds
-                .par_iter_mut()
-                .zip(store.forces.par_iter_mut())
-                .with_min_len(MIN_CHUNK)
-                .map(|(b, out)| per_bond(b, out))
-                .sum(),
-        };
+        let slots = (
+            store.bonds.as_mut_slice(),
+            store.cross_records.as_mut_slice(),
+        );
+        let newly_broken =
+            blocks::for_each_block(&store.incidence, slots, &mut force, &mut torque, &|block| {
+                bond_block(lanes, p, dt, &per_bond, block)
+            });
+        self.particles.force = force;
+        self.particles.torque = torque;
         if newly_broken > 0 {
             self.record_breaks();
         }
@@ -848,29 +830,6 @@ impl Simulation {
             });
         }
         self.bonds.needs_compaction = true;
-    }
-
-    fn gather_stage(&mut self) {
-        let contacts = &self.contacts;
-        let bonds = &self.bonds;
-        self.particles
-            .force
-            .par_iter_mut()
-            .zip(self.particles.torque.par_iter_mut())
-            .enumerate()
-            .with_min_len(MIN_CHUNK)
-            .for_each(|(p, (f, t))| {
-                let mut force = V3::zeros();
-                let mut torque = V3::zeros();
-                contacts
-                    .adjacency
-                    .accumulate(p, &contacts.forces, &mut force, &mut torque);
-                bonds
-                    .adjacency
-                    .accumulate(p, &bonds.forces, &mut force, &mut torque);
-                *f = force;
-                *t = torque;
-            });
     }
 
     /// Particle–wall contacts: the law runs in parallel over all walls' slots (one parallel region,
@@ -954,27 +913,26 @@ impl Simulation {
         let alpha = self.params.local_damping;
         let p = &mut self.particles;
         let pos_at_build = &self.pos_at_build;
-        let (force, torque, radius, inv_m, inv_i, fixed) = (
-            &p.force,
-            &p.torque,
-            &p.radius,
-            &p.inv_mass,
-            &p.inv_inertia,
-            &p.fixed,
-        );
+        let (radius, inv_m, inv_i, fixed) = (&p.radius, &p.inv_mass, &p.inv_inertia, &p.fixed);
+        let (contacts, bonds) = (&self.contacts, &self.bonds);
         p.position
             .par_iter_mut()
             .zip(p.velocity.par_iter_mut())
             .zip(p.angular_velocity.par_iter_mut())
+            .zip(p.force.par_iter_mut().zip(p.torque.par_iter_mut()))
             .enumerate()
             .with_min_len(MIN_CHUNK)
-            .map(|(k, ((x, v), w))| {
+            .map(|(k, (((x, v), w), (f, t)))| {
+                contacts
+                    .incidence
+                    .gather_cross(k, &contacts.cross_records, f, t);
+                bonds.incidence.gather_cross(k, &bonds.cross_records, f, t);
                 let flags = fixed[k];
                 if flags & FIX_VELOCITY == 0 {
-                    *v += damped(&force[k], v, alpha) * (inv_m[k] * dt);
+                    *v += damped(f, v, alpha) * (inv_m[k] * dt);
                 }
                 if flags & FIX_SPIN == 0 {
-                    *w += damped(&torque[k], w, alpha) * (inv_i[k] * dt);
+                    *w += damped(t, w, alpha) * (inv_i[k] * dt);
                 }
                 *x += *v * dt;
                 // One sum carries any NaN/inf of the nine components.
@@ -1115,8 +1073,9 @@ impl Simulation {
         self.particles.kinetic_energy()
     }
 
-    /// Mean resultant force on free particles divided by the mean interaction force magnitude:
-    /// the PFC "mean unbalanced force ratio" (0 at static equilibrium) [-].
+    /// Mean resultant force on free particles divided by the mean interaction force magnitude
+    /// √(Fn² + |Fs|²) over touching contacts and intact bonds: the PFC "mean unbalanced force
+    /// ratio" (0 at static equilibrium) [-].
     pub fn unbalanced_force_ratio(&self) -> f64 {
         let p = &self.particles;
         let (mut free, mut unbalanced) = (0usize, 0.0);
@@ -1130,17 +1089,15 @@ impl Simulation {
         let unbalanced = unbalanced / free as f64;
         let mut sum = 0.0;
         let mut count = 0usize;
-        for (s, f) in self.contacts.slots.iter().zip(&self.contacts.forces) {
-            if s.state.touching {
-                sum += f.force_on_j.norm();
-                count += 1;
-            }
+        for s in self.contacts.slots.iter().filter(|s| s.state.touching) {
+            let s = &s.state;
+            sum += (s.normal_force * s.normal_force + s.shear_force.norm_squared()).sqrt();
+            count += 1;
         }
-        for (b, f) in self.bonds.bonds.iter().zip(&self.bonds.forces) {
-            if !b.broken {
-                sum += f.force_on_j.norm();
-                count += 1;
-            }
+        for b in self.bonds.bonds.iter().filter(|b| !b.broken) {
+            let s = &b.state;
+            sum += (s.normal_force * s.normal_force + s.shear_force.norm_squared()).sqrt();
+            count += 1;
         }
         if count == 0 || sum == 0.0 {
             return if unbalanced == 0.0 {
@@ -1150,11 +1107,6 @@ impl Simulation {
             };
         }
         unbalanced / (sum / count as f64)
-    }
-
-    /// Per-particle incidence of the bond store (for diagnostics and tests).
-    pub fn bond_adjacency(&self) -> &Adjacency {
-        &self.bonds.adjacency
     }
 }
 

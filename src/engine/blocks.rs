@@ -1,0 +1,409 @@
+//! Owner-block force accumulation: the resultant force and torque of every particle summed in one
+//! fixed order, in parallel, without atomics and without streaming a per-pair force array through
+//! memory.
+//!
+//! Particles are cut into blocks of consecutive indices, block b = [b·L, (b+1)·L), with the block
+//! length L = [`block_len`]\(n) a function of the particle count n alone (never of the thread
+//! count). A pair (i < j) of a store sorted by (i, j) belongs to the block of i, so each block owns
+//! one contiguous range of slots. One task per block runs its slots through the interaction law and
+//! adds each pair's force F_ij on j [N] and torques T_i, T_j [N·m] at once, in slot order:
+//!
+//! - F_i −= F_ij and T_i += T_i (i is always in the block),
+//! - F_j += F_ij and T_j += T_j when j is in the same block,
+//! - otherwise (j in a later block) the pair's force is written to the slot's *cross record*, and
+//!   the integrate stage adds the records of particle j in increasing slot order.
+//!
+//! The resultant of particle p is therefore, in exactly this order: the contacts of p's block, the
+//! bonds of p's block (each in slot order), the walls, then the contact records and the bond
+//! records from earlier blocks (each in slot order). The order depends only on n and the pair
+//! lists, so the sums are bit-identical whatever the number of threads. With particles sorted
+//! spatially (genesis and the bench sort them) most pairs stay inside their block and few records
+//! are written and read. This is the owner-computes force decomposition of domain-decomposed MD
+//! codes (LAMMPS with `newton on` sends ghost forces back to their owner), with the ghost exchange
+//! replaced by records summed in a fixed order.
+
+use super::{PairForce, V3};
+use std::ops::Range;
+
+/// Smallest block [particles]. On the spatially sorted 9,551-sphere bench specimen 1,024 gives
+/// 10 blocks (enough for two threads to share) with 14 % of the contact candidates crossing into
+/// a later block (28 % with 512).
+pub const MIN_BLOCK_PARTICLES: usize = 1024;
+/// Largest number of blocks: bounds the task count on large specimens.
+pub const MAX_BLOCKS: usize = 64;
+
+/// Block length L [particles] for n particles: max(1024, ⌈n / 64⌉).
+pub fn block_len(n: usize) -> usize {
+    MIN_BLOCK_PARTICLES.max(n.div_ceil(MAX_BLOCKS))
+}
+
+/// The block structure of one interaction store over n particles.
+#[derive(Debug, Clone, Default)]
+pub struct BlockIncidence {
+    block_len: usize,
+    particles: usize,
+    /// First slot of each block; `blocks() + 1` entries.
+    block_start: Vec<u32>,
+    /// `cross_slots[cross_start[p]..cross_start[p + 1]]`: the slots with j = p and i in an earlier
+    /// block, ascending.
+    cross_start: Vec<u32>,
+    cross_slots: Vec<u32>,
+}
+
+impl BlockIncidence {
+    /// Build from the pair list `(i, j)`, i < j, of a store over `n` particles. Panics if the pairs
+    /// are not sorted by `i` (every store keeps them sorted by (i, j)).
+    pub fn build(n: usize, pairs: impl Iterator<Item = (u32, u32)> + Clone) -> Self {
+        let block_len = block_len(n);
+        let blocks = n.div_ceil(block_len);
+        let mut block_start = vec![0u32; blocks + 1];
+        let mut cross_start = vec![0u32; n + 1];
+        let mut last_i = 0u32;
+        let mut slots = 0u32;
+        for (i, j) in pairs.clone() {
+            assert!(i >= last_i, "interaction store not sorted by i");
+            assert!(
+                i < j && (j as usize) < n,
+                "pair ({i}, {j}) outside 0 ≤ i < j < {n}"
+            );
+            last_i = i;
+            block_start[i as usize / block_len + 1] += 1;
+            if j as usize / block_len != i as usize / block_len {
+                cross_start[j as usize + 1] += 1;
+            }
+            slots += 1;
+        }
+        for b in 0..blocks {
+            block_start[b + 1] += block_start[b];
+        }
+        for p in 0..n {
+            cross_start[p + 1] += cross_start[p];
+        }
+        debug_assert_eq!(block_start[blocks], slots);
+        let mut fill = cross_start.clone();
+        let mut cross_slots = vec![0u32; cross_start[n] as usize];
+        for (k, (i, j)) in pairs.enumerate() {
+            if j as usize / block_len != i as usize / block_len {
+                cross_slots[fill[j as usize] as usize] = k as u32;
+                fill[j as usize] += 1;
+            }
+        }
+        Self {
+            block_len,
+            particles: n,
+            block_start,
+            cross_start,
+            cross_slots,
+        }
+    }
+
+    /// Number of blocks.
+    pub fn blocks(&self) -> usize {
+        self.block_start.len().saturating_sub(1)
+    }
+
+    /// Particle range of block `b`.
+    pub fn particle_range(&self, b: usize) -> Range<usize> {
+        b * self.block_len..((b + 1) * self.block_len).min(self.particles)
+    }
+
+    /// Slot range of block `b`.
+    pub fn slot_range(&self, b: usize) -> Range<usize> {
+        self.block_start[b] as usize..self.block_start[b + 1] as usize
+    }
+
+    /// Number of slots whose j lies in a later block than i (their forces go through records).
+    pub fn cross_slots(&self) -> usize {
+        self.cross_slots.len()
+    }
+
+    /// Add the cross records of particle `p` (slots with j = p from earlier blocks) to its
+    /// resultant, in increasing slot order.
+    #[inline(always)]
+    pub fn gather_cross(&self, p: usize, records: &[PairForce], force: &mut V3, torque: &mut V3) {
+        let (a, b) = (
+            self.cross_start[p] as usize,
+            self.cross_start[p + 1] as usize,
+        );
+        for &k in &self.cross_slots[a..b] {
+            let pf = &records[k as usize];
+            *force += pf.force_on_j;
+            *torque += pf.torque_on_j;
+        }
+    }
+}
+
+/// Per-slot data of a store that a block range can be split into (slices of the slot arrays).
+pub trait SlotSplit: Sized + Send {
+    /// Split at slot `k` (relative to the start of `self`).
+    fn split_slots(self, k: usize) -> (Self, Self);
+}
+
+impl<T: Send> SlotSplit for &mut [T] {
+    fn split_slots(self, k: usize) -> (Self, Self) {
+        self.split_at_mut(k)
+    }
+}
+
+impl<T: Sync> SlotSplit for &[T] {
+    fn split_slots(self, k: usize) -> (Self, Self) {
+        self.split_at(k)
+    }
+}
+
+impl<A: SlotSplit, B: SlotSplit> SlotSplit for (A, B) {
+    fn split_slots(self, k: usize) -> (Self, Self) {
+        let (a0, a1) = self.0.split_slots(k);
+        let (b0, b1) = self.1.split_slots(k);
+        ((a0, b0), (a1, b1))
+    }
+}
+
+impl<A: SlotSplit, B: SlotSplit, C: SlotSplit> SlotSplit for (A, B, C) {
+    fn split_slots(self, k: usize) -> (Self, Self) {
+        let (a0, a1) = self.0.split_slots(k);
+        let (b0, b1) = self.1.split_slots(k);
+        let (c0, c1) = self.2.split_slots(k);
+        ((a0, b0, c0), (a1, b1, c1))
+    }
+}
+
+impl<A: SlotSplit, B: SlotSplit, C: SlotSplit, D: SlotSplit> SlotSplit for (A, B, C, D) {
+    fn split_slots(self, k: usize) -> (Self, Self) {
+        let (a0, a1) = self.0.split_slots(k);
+        let (b0, b1) = self.1.split_slots(k);
+        let (c0, c1) = self.2.split_slots(k);
+        let (d0, d1) = self.3.split_slots(k);
+        ((a0, b0, c0, d0), (a1, b1, c1, d1))
+    }
+}
+
+/// A range of blocks: its slot data and its particles' resultants.
+pub struct Block<'a, S> {
+    /// Per-slot data of the range's slots.
+    pub slots: S,
+    /// Resultants accumulated for the range's particles.
+    pub resultants: BlockResultants<'a>,
+}
+
+/// Force and torque of one block's particles while its pairs are summed.
+pub struct BlockResultants<'a> {
+    first: usize,
+    force: &'a mut [V3],
+    torque: &'a mut [V3],
+}
+
+impl<'a> BlockResultants<'a> {
+    fn split_at(self, at: usize) -> (Self, Self) {
+        let (f0, f1) = self.force.split_at_mut(at);
+        let (t0, t1) = self.torque.split_at_mut(at);
+        (
+            Self {
+                first: self.first,
+                force: f0,
+                torque: t0,
+            },
+            Self {
+                first: self.first + at,
+                force: f1,
+                torque: t1,
+            },
+        )
+    }
+
+    /// Set all resultants to zero (the first stage of a step does this).
+    pub fn zero(&mut self) {
+        self.force.fill(V3::zeros());
+        self.torque.fill(V3::zeros());
+    }
+
+    /// Add `n` pair forces, in slot order: entry t is `entry(t) = (slot k, pair (i, j), force)`.
+    /// The force goes to i, and to j if j is in this block; otherwise into `records[k]`.
+    ///
+    /// All pairs (i, ·) of one particle i are consecutive, so their i-side terms are summed in
+    /// registers and stored once when the run of i ends. The sequence of operations on every
+    /// resultant is the same as adding each term in memory: the j-side terms of particle i all
+    /// come from earlier slots (they have a smaller i), and within a run j > i.
+    #[inline(always)]
+    pub fn add_in_order(
+        &mut self,
+        n: usize,
+        entry: impl Fn(usize) -> (usize, [u32; 2], PairForce),
+        records: &mut [PairForce],
+    ) {
+        let (first, block) = (self.first, self.force.len());
+        let mut run = usize::MAX;
+        let (mut run_force, mut run_torque) = (V3::zeros(), V3::zeros());
+        for t in 0..n {
+            let (k, [i, j], pf) = entry(t);
+            let i = i as usize - first;
+            if i != run {
+                if run != usize::MAX {
+                    self.force[run] = run_force;
+                    self.torque[run] = run_torque;
+                }
+                run = i;
+                run_force = self.force[i];
+                run_torque = self.torque[i];
+            }
+            run_force -= pf.force_on_j;
+            run_torque += pf.torque_on_i;
+            let j = (j as usize).wrapping_sub(first);
+            if j < block {
+                self.force[j] += pf.force_on_j;
+                self.torque[j] += pf.torque_on_j;
+            } else {
+                records[k] = pf;
+            }
+        }
+        if run != usize::MAX {
+            self.force[run] = run_force;
+            self.torque[run] = run_torque;
+        }
+    }
+
+    /// Pairs that stopped interacting: zero the cross records of those that have one (pairs
+    /// inside the block have nothing stored). `entry(t) = (slot k, pair (i, j))`.
+    #[inline(always)]
+    pub fn clear(
+        &mut self,
+        n: usize,
+        entry: impl Fn(usize) -> (usize, [u32; 2]),
+        records: &mut [PairForce],
+    ) {
+        for t in 0..n {
+            let (k, [_, j]) = entry(t);
+            if (j as usize).wrapping_sub(self.first) >= self.force.len() {
+                records[k] = PairForce::default();
+            }
+        }
+    }
+}
+
+/// Run `task` once per block of `incidence`, in parallel (fork–join over halves of the block
+/// range), each call with its block's slots and resultants; returns the sum of the tasks' results.
+/// `slots` covers all slots of the store, `force` and `torque` all particles.
+pub fn for_each_block<'a, S: SlotSplit + 'a>(
+    incidence: &BlockIncidence,
+    slots: S,
+    force: &'a mut [V3],
+    torque: &'a mut [V3],
+    task: &(impl Fn(Block<'a, S>) -> u32 + Sync),
+) -> u32 {
+    assert!(
+        force.len() == incidence.particles && torque.len() == incidence.particles,
+        "resultant arrays do not match the store's particle count"
+    );
+    let whole = Block {
+        slots,
+        resultants: BlockResultants {
+            first: 0,
+            force,
+            torque,
+        },
+    };
+    split_run(incidence, whole, 0..incidence.blocks(), task)
+}
+
+fn split_run<'a, S: SlotSplit + 'a>(
+    incidence: &BlockIncidence,
+    block: Block<'a, S>,
+    blocks: Range<usize>,
+    task: &(impl Fn(Block<'a, S>) -> u32 + Sync),
+) -> u32 {
+    match blocks.len() {
+        0 => 0,
+        1 => task(block),
+        len => {
+            let mid = blocks.start + len / 2;
+            let slot_at =
+                incidence.slot_range(mid).start - incidence.slot_range(blocks.start).start;
+            let particle_at = incidence.particle_range(mid).start - block.resultants.first;
+            let (s0, s1) = block.slots.split_slots(slot_at);
+            let (r0, r1) = block.resultants.split_at(particle_at);
+            let lower = Block {
+                slots: s0,
+                resultants: r0,
+            };
+            let upper = Block {
+                slots: s1,
+                resultants: r1,
+            };
+            let (a, b) = rayon::join(
+                || split_run(incidence, lower, blocks.start..mid, task),
+                || split_run(incidence, upper, mid..blocks.end, task),
+            );
+            a + b
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pf(x: f64) -> PairForce {
+        PairForce {
+            force_on_j: V3::new(x, 2.0 * x, -x),
+            torque_on_i: V3::new(0.5 * x, 0.0, x),
+            torque_on_j: V3::new(-x, x, 0.25 * x),
+        }
+    }
+
+    /// Summing through blocks and records gives every particle exactly the forces of its pairs
+    /// (integer-valued forces, so every order of summation is exact), with Newton's third law:
+    /// Σ F = 0 over all particles.
+    #[test]
+    fn block_sums_and_records_give_each_particle_its_pair_forces() {
+        let n = 2600; // three blocks: 1024, 1024, 552 particles
+        let mut pairs = Vec::new();
+        for i in 0..n as u32 {
+            for d in [1u32, 7, 1100] {
+                if i + d < n as u32 {
+                    pairs.push([i, i + d]);
+                }
+            }
+        }
+        let inc = BlockIncidence::build(n, pairs.iter().map(|&[i, j]| (i, j)));
+        assert_eq!(inc.blocks(), 3);
+        assert!(inc.cross_slots() > 0);
+        let forces: Vec<PairForce> = (0..pairs.len()).map(|k| pf(1.0 + k as f64)).collect();
+        let mut records = vec![PairForce::default(); pairs.len()];
+        let mut force = vec![V3::repeat(f64::NAN); n];
+        let mut torque = vec![V3::repeat(f64::NAN); n];
+        let slots = (pairs.as_slice(), forces.as_slice(), records.as_mut_slice());
+        let ran = for_each_block(&inc, slots, &mut force, &mut torque, &|b| {
+            let Block {
+                slots: (pairs, forces, records),
+                mut resultants,
+            } = b;
+            resultants.zero();
+            resultants.add_in_order(pairs.len(), |k| (k, pairs[k], forces[k]), records);
+            1
+        });
+        assert_eq!(ran, 3);
+        for p in 0..n {
+            inc.gather_cross(p, &records, &mut force[p], &mut torque[p]);
+        }
+        let mut f_ref = vec![V3::zeros(); n];
+        let mut t_ref = vec![V3::zeros(); n];
+        for (k, &[i, j]) in pairs.iter().enumerate() {
+            f_ref[i as usize] -= forces[k].force_on_j;
+            t_ref[i as usize] += forces[k].torque_on_i;
+            f_ref[j as usize] += forces[k].force_on_j;
+            t_ref[j as usize] += forces[k].torque_on_j;
+        }
+        assert_eq!(force, f_ref);
+        assert_eq!(torque, t_ref);
+        assert_eq!(force.iter().sum::<V3>(), V3::zeros());
+    }
+
+    #[test]
+    fn block_length_depends_on_the_particle_count_only() {
+        assert_eq!(block_len(100), 1024);
+        assert_eq!(block_len(9551), 1024);
+        assert_eq!(block_len(1_000_000), 15_625);
+        let inc = BlockIncidence::build(0, std::iter::empty());
+        assert_eq!(inc.blocks(), 0);
+    }
+}
