@@ -41,7 +41,7 @@ pub struct BondStore {
     /// Cross records, one per bond: the last force of a bond whose j lies in a later block than i
     /// ([`crate::engine::blocks`]); bonds inside one block leave theirs at zero.
     pub cross_records: Vec<PairForce>,
-    /// Blocks of the owner-block force accumulation and the cross lists of the gather.
+    /// Blocks of the owner-block force sums and the per-particle lists of cross records.
     pub incidence: BlockIncidence,
     /// Bonds installed at creation.
     pub installed: usize,

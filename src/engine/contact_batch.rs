@@ -4,11 +4,15 @@
 //! Per chunk of candidate slots:
 //! 1. an overlap pass (`ChunkSetup`: eight candidates per iteration with AVX-512, one at a time
 //!    otherwise, both without a branch) tests every candidate (d² < (Ri + Rj)²) and lists the
-//!    touching ones and those that separated; the separated ones get their history reset and a
-//!    zero force;
-//! 2. the touching pairs go through the kernel eight at a time: their kinematics and history are
-//!    gathered into a structure-of-arrays batch, [`linear_kernel`] computes all eight, the results
-//!    are scattered back (a short last batch repeats its last pair; repeats are not written back).
+//!    touching ones and those that separated ([`ChunkLists`]); the separated ones get their
+//!    history reset;
+//! 2. the touching pairs go through the kernel eight at a time: their indices are set up (in
+//!    vector registers with AVX-512), their kinematics and history gathered into a
+//!    structure-of-arrays batch, [`linear_kernel`] computes all eight, the history is scattered
+//!    back (a short last batch repeats its last pair; repeats are not written back) and the
+//!    forces are stored as eight lanes in [`ChunkForces`], in the order of the touching list.
+//!
+//! The caller ([`crate::engine::contacts::contact_block`]) then adds the forces to the particles.
 //!
 //! The kernel is the lane-wise transcription of [`crate::engine::geom::pair_geom`],
 //! [`crate::engine::assign::sphere_contact`] and
@@ -393,7 +397,8 @@ pub type PerPair<'a> = dyn Fn(&mut ContactSlot, &mut PairForce, &mut bool, [u32;
 pub const CHUNK: usize = 1024;
 
 /// The slots of one chunk that touch after the contact stage and those that stopped touching in it,
-/// as increasing indices into the chunk: the slots whose force output was written.
+/// as increasing indices into the chunk (for the bond stage: the bonds intact at the start of the
+/// step and those broken before).
 pub struct ChunkLists {
     pub(crate) touching: [u32; CHUNK],
     pub(crate) separated: [u32; CHUNK],
@@ -413,12 +418,12 @@ impl Default for ChunkLists {
 }
 
 impl ChunkLists {
-    /// Slots that touch (their force output holds this step's pair force).
+    /// Slots that touch; entry t's force is entry t of the chunk's [`ChunkForces`].
     pub fn touching(&self) -> &[u32] {
         &self.touching[..self.n_touching]
     }
 
-    /// Slots that stopped touching in this step (their force output is zero).
+    /// Slots that stopped touching in this step (their force is zero).
     pub fn separated(&self) -> &[u32] {
         &self.separated[..self.n_separated]
     }

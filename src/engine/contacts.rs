@@ -42,7 +42,7 @@ pub struct ContactStore {
     /// `(i, j)` of every slot, a compact copy the contact stage streams through so that the
     /// history of pairs that do not touch is never loaded.
     pub pairs: Vec<[u32; 2]>,
-    /// Blocks of the owner-block force accumulation and the cross lists of the gather.
+    /// Blocks of the owner-block force sums and the per-particle lists of cross records.
     pub incidence: BlockIncidence,
 }
 
