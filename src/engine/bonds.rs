@@ -150,51 +150,31 @@ pub fn bond_block(
         mut resultants,
     } = block;
     with_chunk_scratch(|scratch| {
-        let ChunkScratch { forces, lists } = scratch;
         let mut broke = 0;
         for start in (0..bonds.len()).step_by(CHUNK) {
             let r = start..(start + CHUNK).min(bonds.len());
             let (b, rec) = (&mut bonds[r.clone()], &mut records[r.clone()]);
-            broke += match lanes {
-                Some(lanes) => run_chunk(lanes, p, dt, b, forces, lists, per_bond),
+            match lanes {
+                Some(lanes) => {
+                    let ChunkScratch { forces, lists } = &mut *scratch;
+                    broke += run_chunk(lanes, p, dt, b, forces, lists, per_bond);
+                }
                 None => {
                     // The per-bond code fills the same lists and forces.
-                    let (mut ni, mut nb, mut broke) = (0, 0, 0);
-                    for (k, b) in b.iter_mut().enumerate() {
-                        let was_broken = b.broken;
+                    scratch.clear_lists();
+                    for (k, bond) in b.iter_mut().enumerate() {
+                        let was_broken = bond.broken;
                         let mut pf = PairForce::default();
-                        broke += per_bond(b, &mut pf);
+                        broke += per_bond(bond, &mut pf);
                         if was_broken {
-                            lists.separated[nb] = k as u32;
-                            nb += 1;
+                            scratch.push_inactive(k);
                         } else {
-                            forces.set(ni, &pf);
-                            lists.touching[ni] = k as u32;
-                            ni += 1;
+                            scratch.push_active(k, &pf);
                         }
                     }
-                    (lists.n_touching, lists.n_separated) = (ni, nb);
-                    broke
                 }
-            };
-            let intact = lists.touching();
-            resultants.add_in_order(
-                intact.len(),
-                |t| {
-                    let k = intact[t] as usize;
-                    (k, [b[k].i, b[k].j], forces.get(t))
-                },
-                rec,
-            );
-            let broken = lists.separated();
-            resultants.clear(
-                broken.len(),
-                |t| {
-                    let k = broken[t] as usize;
-                    (k, [b[k].i, b[k].j])
-                },
-                rec,
-            );
+            }
+            scratch.sum_into(&mut resultants, |k| [b[k].i, b[k].j], rec);
         }
         broke
     })

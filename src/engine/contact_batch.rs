@@ -34,6 +34,7 @@
 //! requirement for adding one. `ContactKernel` picks the path; the engine's tests run the same
 //! simulation through every path and require identical states.
 
+use super::blocks::BlockResultants;
 use super::bonds::Bond;
 use super::contacts::ContactSlot;
 use super::lanes::{LANES, Lanes, Portable, V3Lanes, avx512_available};
@@ -496,6 +497,58 @@ pub struct ChunkScratch {
     pub lists: ChunkLists,
 }
 
+impl ChunkScratch {
+    /// Start the lists of a chunk that a per-pair path fills entry by entry.
+    pub fn clear_lists(&mut self) {
+        (self.lists.n_touching, self.lists.n_separated) = (0, 0);
+    }
+
+    /// Append slot `k` (chunk-relative) with force `f` to the active list.
+    #[inline(always)]
+    pub fn push_active(&mut self, k: usize, f: &PairForce) {
+        let t = self.lists.n_touching;
+        self.forces.set(t, f);
+        self.lists.touching[t] = k as u32;
+        self.lists.n_touching += 1;
+    }
+
+    /// Append slot `k` (chunk-relative) to the inactive list (zero force).
+    #[inline(always)]
+    pub fn push_inactive(&mut self, k: usize) {
+        self.lists.separated[self.lists.n_separated] = k as u32;
+        self.lists.n_separated += 1;
+    }
+
+    /// Add the chunk's active pairs' forces to `resultants` in list order and zero the cross
+    /// records of its inactive ones; `pair(k)` is the (i, j) of chunk slot k and `records` the
+    /// chunk's records.
+    #[inline(always)]
+    pub fn sum_into(
+        &self,
+        resultants: &mut BlockResultants<'_>,
+        pair: impl Fn(usize) -> [u32; 2],
+        records: &mut [PairForce],
+    ) {
+        let (active, inactive) = (self.lists.touching(), self.lists.separated());
+        resultants.add_in_order(
+            active.len(),
+            |t| {
+                let k = active[t] as usize;
+                (k, pair(k), self.forces.get(t))
+            },
+            records,
+        );
+        resultants.clear(
+            inactive.len(),
+            |t| {
+                let k = inactive[t] as usize;
+                (k, pair(k))
+            },
+            records,
+        );
+    }
+}
+
 thread_local! {
     static SCRATCH: std::cell::RefCell<Option<Box<ChunkScratch>>> = const { std::cell::RefCell::new(None) };
 }
@@ -670,6 +723,93 @@ impl ChunkSetup for Portable {
     }
 }
 
+/// The pieces both AVX-512 lane set-ups share. Only called from `Avx512` methods, which run
+/// inside `#[target_feature(enable = "avx512f")]` code after the CPU check.
+#[cfg(target_arch = "x86_64")]
+mod avx512_setup {
+    use super::{CHUNK, LANES, PairIndex, ParticleSource};
+    use std::arch::x86_64::*;
+
+    /// Entries 8g .. 8g + len of `list` (`len` in 1..=8; the last one repeated in the remaining
+    /// lanes), each checked below `count`.
+    ///
+    /// # Safety
+    /// AVX-512F must be available.
+    #[inline(always)]
+    pub(super) unsafe fn list_group(
+        list: &[u32; CHUNK],
+        g: usize,
+        len: usize,
+        count: usize,
+        what: &str,
+    ) -> __m256i {
+        assert!((1..=LANES).contains(&len) && (g + 1) * LANES <= CHUNK);
+        // SAFETY: the masked load reads entries 8g .. 8g + len, inside `list` (above).
+        unsafe {
+            let valid = ((1u32 << len) - 1) as u16;
+            let last = list[g * LANES + len - 1] as i32;
+            let ks = _mm512_mask_loadu_epi32(
+                _mm512_set1_epi32(last),
+                valid,
+                list.as_ptr().add(g * LANES).cast(),
+            );
+            let bad = _mm512_mask_cmpge_epu32_mask(0xff, ks, _mm512_set1_epi32(count as i32));
+            assert!(bad == 0, "{what} list entry outside the chunk");
+            _mm512_castsi512_si256(ks)
+        }
+    }
+
+    /// The lane indices of pairs (i, j), each checked below the particle count.
+    ///
+    /// # Safety
+    /// AVX-512F must be available.
+    #[inline(always)]
+    pub(super) unsafe fn pair_index(
+        source: &ParticleSource<'_>,
+        i: __m256i,
+        j: __m256i,
+        what: &str,
+    ) -> PairIndex {
+        // SAFETY: register operations and stores into local arrays of eight i32.
+        unsafe {
+            let n = _mm512_set1_epi32(source.n as i32);
+            let out_of_range = _mm512_mask_cmpge_epu32_mask(0xff, _mm512_castsi256_si512(i), n)
+                | _mm512_mask_cmpge_epu32_mask(0xff, _mm512_castsi256_si512(j), n);
+            assert!(out_of_range == 0, "{what} pair outside the particle arrays");
+            let mut idx = PairIndex::default();
+            let times3 = |v: __m256i| _mm256_add_epi32(_mm256_slli_epi32::<1>(v), v);
+            store(&mut idx.i1, i);
+            store(&mut idx.j1, j);
+            store(&mut idx.i3, times3(i));
+            store(&mut idx.j3, times3(j));
+            idx
+        }
+    }
+
+    /// `ks · factor` per lane (offsets in f64 units).
+    ///
+    /// # Safety
+    /// AVX-512F must be available.
+    #[inline(always)]
+    pub(super) unsafe fn scaled(ks: __m256i, factor: usize) -> [i32; LANES] {
+        let mut out = [0i32; LANES];
+        // SAFETY: register operations and a store into a local array of eight i32.
+        unsafe {
+            store(
+                &mut out,
+                _mm256_mullo_epi32(ks, _mm256_set1_epi32(factor as i32)),
+            )
+        };
+        out
+    }
+
+    #[inline(always)]
+    unsafe fn store(dst: &mut [i32; LANES], v: __m256i) {
+        // SAFETY: `dst` holds exactly eight i32.
+        unsafe { _mm256_storeu_si256(dst.as_mut_ptr().cast(), v) }
+    }
+}
+
 /// Eight candidates per iteration: positions and radii gathered by index, the comparison
 /// d² < (Ri + Rj)² in one register (d² as the scalar code sums it; the scalar code's extra `0 +`
 /// cannot change the comparison), the two index lists written with compress-stores. The tail of
@@ -692,60 +832,30 @@ impl ChunkSetup for super::lanes::Avx512 {
         const SLOT_BYTES: usize = std::mem::size_of::<ContactSlot>();
         const TOUCHING_AT: usize = std::mem::offset_of!(ContactSlot, state.touching);
         const { assert!(TOUCHING_AT + 4 <= SLOT_BYTES && SLOT_BYTES.is_multiple_of(8)) };
-        assert!((1..=LANES).contains(&len) && (g + 1) * LANES <= CHUNK);
         assert!(slots.len() == pairs.len() && slots.len() * SLOT_BYTES < i32::MAX as usize);
-        let mut idx = PairIndex::default();
-        let mut slot_idx = [0i32; LANES];
-        // SAFETY: only reached through `Avx512` (CPU checked, avx512f code). The masked load
-        // reads entries 8g .. 8g + len of `touching`; every slot number is checked below the slot
-        // count before the gathers of `pairs` and of the slots' bytes (4 bytes from
-        // `state.touching`, inside the slot by the assertion above), and every particle index
-        // below the particle count before it is stored.
-        let was = unsafe {
-            let valid = ((1u32 << len) - 1) as u16;
-            let last = touching[g * LANES + len - 1] as i32;
-            let ks = _mm512_mask_loadu_epi32(
-                _mm512_set1_epi32(last),
-                valid,
-                touching.as_ptr().add(g * LANES).cast(),
-            );
-            let bad = _mm512_mask_cmpge_epu32_mask(0xff, ks, _mm512_set1_epi32(slots.len() as i32));
-            assert!(bad == 0, "touching list entry outside the chunk");
-            let ks = _mm512_castsi512_si256(ks);
+        // SAFETY: only reached through `Avx512` (CPU checked, avx512f code). `list_group` checks
+        // every slot number below the slot count before the gathers of `pairs` and of the slots'
+        // bytes (4 bytes from `state.touching`, inside the slot by the assertion above);
+        // `pair_index` checks every particle index.
+        unsafe {
+            let ks = avx512_setup::list_group(touching, g, len, slots.len(), "touching");
             let pr = _mm512_i32gather_epi64::<8>(ks, pairs.as_ptr().cast());
             let i = _mm512_cvtepi64_epi32(pr);
             let j = _mm512_cvtepi64_epi32(_mm512_srli_epi64::<32>(pr));
-            let n = _mm512_set1_epi32(source.n as i32);
-            let out_of_range = _mm512_mask_cmpge_epu32_mask(0xff, _mm512_castsi256_si512(i), n)
-                | _mm512_mask_cmpge_epu32_mask(0xff, _mm512_castsi256_si512(j), n);
-            assert!(
-                out_of_range == 0,
-                "contact pair outside the particle arrays"
-            );
-            let store = |dst: &mut [i32; LANES], v: __m256i| {
-                _mm256_storeu_si256(dst.as_mut_ptr().cast(), v)
-            };
-            store(&mut idx.i1, i);
-            store(&mut idx.j1, j);
-            store(&mut idx.i3, _mm256_add_epi32(_mm256_slli_epi32::<1>(i), i));
-            store(&mut idx.j3, _mm256_add_epi32(_mm256_slli_epi32::<1>(j), j));
-            store(
-                &mut slot_idx,
-                _mm256_mullo_epi32(ks, _mm256_set1_epi32((SLOT_BYTES / 8) as i32)),
-            );
+            let idx = avx512_setup::pair_index(source, i, j, "contact");
             let bytes = _mm256_mullo_epi32(ks, _mm256_set1_epi32(SLOT_BYTES as i32));
             let flag = _mm256_i32gather_epi32::<1>(
                 slots.as_ptr().cast::<u8>().add(TOUCHING_AT).cast(),
                 bytes,
             );
             let flag = _mm256_and_si256(flag, _mm256_set1_epi32(0xff));
-            _mm512_mask_cmpneq_epi32_mask(
+            let was = _mm512_mask_cmpneq_epi32_mask(
                 0xff,
                 _mm512_castsi256_si512(flag),
                 _mm512_setzero_si512(),
-            ) as u8
-        };
-        (idx, slot_idx, was)
+            ) as u8;
+            (idx, avx512_setup::scaled(ks, SLOT_BYTES / 8), was)
+        }
     }
 
     /// The bond set-up in vector registers: bond numbers loaded eight at a time, `i` and `j`
@@ -763,45 +873,18 @@ impl ChunkSetup for super::lanes::Avx512 {
         const I_AT: usize = std::mem::offset_of!(Bond, i);
         const J_AT: usize = std::mem::offset_of!(Bond, j);
         const { assert!(BOND_BYTES.is_multiple_of(8)) };
-        assert!((1..=LANES).contains(&len) && (g + 1) * LANES <= CHUNK);
         assert!(bonds.len() * BOND_BYTES < i32::MAX as usize);
-        let mut idx = PairIndex::default();
-        let mut bond_idx = [0i32; LANES];
-        // SAFETY: as in `group_setup`: CPU checked; entries 8g .. 8g + len of `intact` loaded;
-        // bond numbers checked below the bond count before the gathers of the u32 fields `i` and
-        // `j`; particle indices checked below the particle count before they are stored.
+        // SAFETY: as in `group_setup`: bond numbers checked below the bond count before the
+        // gathers of the u32 fields `i` and `j`; particle indices checked by `pair_index`.
         unsafe {
-            let valid = ((1u32 << len) - 1) as u16;
-            let last = intact[g * LANES + len - 1] as i32;
-            let ks = _mm512_mask_loadu_epi32(
-                _mm512_set1_epi32(last),
-                valid,
-                intact.as_ptr().add(g * LANES).cast(),
-            );
-            let bad = _mm512_mask_cmpge_epu32_mask(0xff, ks, _mm512_set1_epi32(bonds.len() as i32));
-            assert!(bad == 0, "intact list entry outside the chunk");
-            let ks = _mm512_castsi512_si256(ks);
+            let ks = avx512_setup::list_group(intact, g, len, bonds.len(), "intact");
             let bytes = _mm256_mullo_epi32(ks, _mm256_set1_epi32(BOND_BYTES as i32));
             let base = bonds.as_ptr().cast::<u8>();
             let i = _mm256_i32gather_epi32::<1>(base.add(I_AT).cast(), bytes);
             let j = _mm256_i32gather_epi32::<1>(base.add(J_AT).cast(), bytes);
-            let n = _mm512_set1_epi32(source.n as i32);
-            let out_of_range = _mm512_mask_cmpge_epu32_mask(0xff, _mm512_castsi256_si512(i), n)
-                | _mm512_mask_cmpge_epu32_mask(0xff, _mm512_castsi256_si512(j), n);
-            assert!(out_of_range == 0, "bond pair outside the particle arrays");
-            let store = |dst: &mut [i32; LANES], v: __m256i| {
-                _mm256_storeu_si256(dst.as_mut_ptr().cast(), v)
-            };
-            store(&mut idx.i1, i);
-            store(&mut idx.j1, j);
-            store(&mut idx.i3, _mm256_add_epi32(_mm256_slli_epi32::<1>(i), i));
-            store(&mut idx.j3, _mm256_add_epi32(_mm256_slli_epi32::<1>(j), j));
-            store(
-                &mut bond_idx,
-                _mm256_mullo_epi32(ks, _mm256_set1_epi32((BOND_BYTES / 8) as i32)),
-            );
+            let idx = avx512_setup::pair_index(source, i, j, "bond");
+            (idx, avx512_setup::scaled(ks, BOND_BYTES / 8))
         }
-        (idx, bond_idx)
     }
 
     #[inline(always)]

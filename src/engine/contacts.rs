@@ -167,50 +167,31 @@ pub fn contact_block(
     } = block;
     resultants.zero();
     with_chunk_scratch(|scratch| {
-        let ChunkScratch { forces, lists } = scratch;
         for start in (0..slots.len()).step_by(CHUNK) {
             let r = start..(start + CHUNK).min(slots.len());
             let (s, o) = (&mut slots[r.clone()], &mut overlapping[r.clone()]);
             let (pr, rec) = (&pairs[r.clone()], &mut records[r.clone()]);
             match lanes {
-                Some(lanes) => run_chunk(lanes, p, constants, s, forces, o, pr, per_pair, lists),
+                Some(lanes) => {
+                    let ChunkScratch { forces, lists } = &mut *scratch;
+                    run_chunk(lanes, p, constants, s, forces, o, pr, per_pair, lists)
+                }
                 None => {
                     // The per-pair code fills the same lists and forces.
-                    let (mut nt, mut ns) = (0, 0);
+                    scratch.clear_lists();
                     for k in 0..r.len() {
                         let was_touching = o[k];
                         let mut pf = PairForce::default();
                         per_pair(&mut s[k], &mut pf, &mut o[k], pr[k]);
                         if o[k] {
-                            forces.set(nt, &pf);
-                            lists.touching[nt] = k as u32;
-                            nt += 1;
+                            scratch.push_active(k, &pf);
                         } else if was_touching {
-                            lists.separated[ns] = k as u32;
-                            ns += 1;
+                            scratch.push_inactive(k);
                         }
                     }
-                    (lists.n_touching, lists.n_separated) = (nt, ns);
                 }
             }
-            let touching = lists.touching();
-            resultants.add_in_order(
-                touching.len(),
-                |t| {
-                    let k = touching[t] as usize;
-                    (k, pr[k], forces.get(t))
-                },
-                rec,
-            );
-            let separated = lists.separated();
-            resultants.clear(
-                separated.len(),
-                |t| {
-                    let k = separated[t] as usize;
-                    (k, pr[k])
-                },
-                rec,
-            );
+            scratch.sum_into(&mut resultants, |k| pr[k], rec);
         }
     });
 }
