@@ -336,16 +336,54 @@ pub struct Evaluator {
     cache_hits: AtomicUsize,
 }
 
-/// Hash of everything that decides a run's result.
+/// Hash of everything that decides a run's result, including the engine's
+/// [`crate::engine::RESULTS_VERSION`]: a cache written by an engine that sums in another order
+/// is not reused.
 fn run_key(model: &RunConfig, specimen_key: u64, sigma3: f64) -> u64 {
+    run_key_for_engine(model, specimen_key, sigma3, crate::engine::RESULTS_VERSION)
+}
+
+fn run_key_for_engine(
+    model: &RunConfig,
+    specimen_key: u64,
+    sigma3: f64,
+    engine_results_version: u32,
+) -> u64 {
     let mut m = model.clone();
     m.name = String::new();
     m.output = Default::default();
     m.engine.threads = 1;
-    let text =
-        serde_json::to_string(&(m, specimen_key, sigma3.to_bits(), env!("CARGO_PKG_VERSION")))
-            .expect("configs serialise");
+    let text = serde_json::to_string(&(
+        m,
+        specimen_key,
+        sigma3.to_bits(),
+        env!("CARGO_PKG_VERSION"),
+        engine_results_version,
+    ))
+    .expect("configs serialise");
     crate::run::fnv1a(text.as_bytes())
+}
+
+#[cfg(test)]
+mod key_tests {
+    use super::*;
+
+    /// Regression: the run cache was keyed by the package version only, so results cached by an
+    /// engine with another summation order (same package version) were reused.
+    #[test]
+    fn model_cache_key_changes_with_the_engine_results_version() {
+        let m = RunConfig::default();
+        let v = crate::engine::RESULTS_VERSION;
+        assert_eq!(run_key(&m, 1, 3e6), run_key_for_engine(&m, 1, 3e6, v));
+        assert_ne!(
+            run_key_for_engine(&m, 1, 3e6, v),
+            run_key_for_engine(&m, 1, 3e6, v + 1)
+        );
+        // Threads never change a result, so they never change the key.
+        let mut two = m.clone();
+        two.engine.threads = 2;
+        assert_eq!(run_key(&m, 1, 3e6), run_key(&two, 1, 3e6));
+    }
 }
 
 impl Evaluator {

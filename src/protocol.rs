@@ -17,6 +17,7 @@
 
 use crate::config::{EngineParams, Material};
 use crate::engine::walls::{Wall, WallArea, WallMotion, WallShape};
+use crate::engine::warm::WarmWorkers;
 use crate::engine::{Simulation, SimulationBuilder, V3};
 use crate::error::{Error, Result, check_range, invalid};
 use crate::genesis::Specimen;
@@ -279,7 +280,7 @@ struct TestRunState {
     below_since_strain: Option<f64>,
 }
 
-const CHECKPOINT_MAGIC: &[u8; 16] = b"rockdem-ckpt-v2\n";
+const CHECKPOINT_MAGIC: &[u8; 16] = b"rockdem-ckpt-v3\n";
 
 impl TestRun {
     /// Set up the test: walls at the specimen boundary, bonds installed, servos on.
@@ -512,12 +513,15 @@ impl TestRun {
     /// Advance up to `max_steps` steps (fewer if the test finishes). Returns the steps taken.
     pub fn advance(&mut self, max_steps: u64) -> Result<u64> {
         let pool = self.sim.pool();
-        pool.install(|| self.advance_in_pool(max_steps))
+        pool.install(|| {
+            crate::engine::warm::keep_workers_warm(|warm| self.advance_in_pool(max_steps, warm))
+        })
     }
 
-    fn advance_in_pool(&mut self, max_steps: u64) -> Result<u64> {
+    fn advance_in_pool(&mut self, max_steps: u64, warm: &WarmWorkers) -> Result<u64> {
         let mut taken = 0;
         while taken < max_steps && !self.is_done() {
+            warm.rearm();
             self.sim.step()?;
             taken += 1;
             match self.phase {
@@ -711,5 +715,21 @@ impl TestRun {
             return f64::NAN;
         }
         self.config.axial_strain_rate_per_s * d * (self.sim.material.density / (p_mpa * 1e6)).sqrt()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A checkpoint must not be resumed by an engine that sums in another order: its magic
+    /// carries the engine's results version.
+    #[test]
+    fn checkpoint_magic_names_the_engine_results_version() {
+        let magic = std::str::from_utf8(CHECKPOINT_MAGIC).unwrap();
+        assert_eq!(
+            magic,
+            format!("rockdem-ckpt-v{}\n", crate::engine::RESULTS_VERSION)
+        );
     }
 }

@@ -21,20 +21,34 @@
 //! are written and read. This is the owner-computes force decomposition of domain-decomposed MD
 //! codes (LAMMPS with `newton on` sends ghost forces back to their owner), with the ghost exchange
 //! replaced by records summed in a fixed order.
+//!
+//! Scheduling: the blocks are of equal length and their number is even (so that two threads can
+//! take equal halves), and the fork–join over a block range splits it at the boundary nearest to
+//! half of its slots. On two threads this took the contact stage from 1.77× to 1.94× its
+//! one-thread speed on the bench specimen (10 blocks of 1,024 particles, the last one of 335,
+//! left one thread 5 blocks against 4.3). Which thread runs a block never changes a sum.
 
 use super::{PairForce, V3};
 use std::ops::Range;
 
-/// Smallest block [particles]. On the spatially sorted 9,551-sphere bench specimen 1,024 gives
-/// 10 blocks (enough for two threads to share) with 14 % of the contact candidates crossing into
-/// a later block (28 % with 512).
-pub const MIN_BLOCK_PARTICLES: usize = 1024;
+/// Target block length [particles]. On the spatially sorted 9,551-sphere bench specimen about
+/// 1,000 gives 10 blocks (enough for two threads to share) with 14 % of the contact candidates
+/// crossing into a later block (28 % with 512).
+pub const TARGET_BLOCK_PARTICLES: usize = 1024;
 /// Largest number of blocks: bounds the task count on large specimens.
 pub const MAX_BLOCKS: usize = 64;
 
-/// Block length L [particles] for n particles: max(1024, ⌈n / 64⌉).
+/// Number of blocks for n particles: B = ⌈n / max(1024, ⌈n / 64⌉)⌉, rounded up to an even number
+/// when B > 1, so that two threads can take equal halves.
+pub fn block_count(n: usize) -> usize {
+    let b = n.div_ceil(TARGET_BLOCK_PARTICLES.max(n.div_ceil(MAX_BLOCKS)));
+    if b > 1 { b + b % 2 } else { b }
+}
+
+/// Block length L [particles] for n particles: ⌈n / B⌉ with B = [`block_count`]\(n), so the
+/// blocks are of equal length (the last one up to B − 1 shorter).
 pub fn block_len(n: usize) -> usize {
-    MIN_BLOCK_PARTICLES.max(n.div_ceil(MAX_BLOCKS))
+    n.div_ceil(block_count(n).max(1)).max(1)
 }
 
 /// The block structure of one interaction store over n particles.
@@ -51,6 +65,22 @@ pub struct BlockIncidence {
 }
 
 impl BlockIncidence {
+    /// The block at which to split `blocks` (at least two) into two tasks of about equal work:
+    /// the inner block boundary nearest to half of the range's slots. The split decides only
+    /// which thread runs which block, never the sums.
+    fn balanced_split(&self, blocks: Range<usize>) -> usize {
+        let first = self.block_start[blocks.start];
+        let half = first + (self.block_start[blocks.end] - first) / 2;
+        let inner = blocks.start + 1..blocks.end;
+        let past = inner.start + self.block_start[inner.clone()].partition_point(|&s| s < half);
+        let distance = |b: usize| self.block_start[b].abs_diff(half);
+        if past == inner.end || (past > inner.start && distance(past - 1) <= distance(past)) {
+            past - 1
+        } else {
+            past
+        }
+    }
+
     /// Build from the pair list `(i, j)`, i < j, of a store over `n` particles. Panics if the pairs
     /// are not sorted by `i` (every store keeps them sorted by (i, j)).
     pub fn build(n: usize, pairs: impl Iterator<Item = (u32, u32)> + Clone) -> Self {
@@ -314,8 +344,8 @@ fn split_run<'a, S: SlotSplit + 'a>(
     match blocks.len() {
         0 => 0,
         1 => task(block),
-        len => {
-            let mid = blocks.start + len / 2;
+        _ => {
+            let mid = incidence.balanced_split(blocks.clone());
             let slot_at =
                 incidence.slot_range(mid).start - incidence.slot_range(blocks.start).start;
             let particle_at = incidence.particle_range(mid).start - block.resultants.first;
@@ -355,17 +385,17 @@ mod tests {
     /// Σ F = 0 over all particles.
     #[test]
     fn block_sums_and_records_give_each_particle_its_pair_forces() {
-        let n = 2600; // three blocks: 1024, 1024, 552 particles
+        let n = 2600; // four blocks of 650 particles (three would be rounded up to an even count)
         let mut pairs = Vec::new();
         for i in 0..n as u32 {
-            for d in [1u32, 7, 1100] {
+            for d in [1u32, 7, 700, 1400] {
                 if i + d < n as u32 {
                     pairs.push([i, i + d]);
                 }
             }
         }
         let inc = BlockIncidence::build(n, pairs.iter().map(|&[i, j]| (i, j)));
-        assert_eq!(inc.blocks(), 3);
+        assert_eq!(inc.blocks(), 4);
         assert!(inc.cross_slots() > 0);
         let forces: Vec<PairForce> = (0..pairs.len()).map(|k| pf(1.0 + k as f64)).collect();
         let mut records = vec![PairForce::default(); pairs.len()];
@@ -381,7 +411,7 @@ mod tests {
             resultants.add_in_order(pairs.len(), |k| (k, pairs[k], forces[k]), records);
             1
         });
-        assert_eq!(ran, 3);
+        assert_eq!(ran, 4);
         for p in 0..n {
             inc.gather_cross(p, &records, &mut force[p], &mut torque[p]);
         }
@@ -398,11 +428,50 @@ mod tests {
         assert_eq!(force.iter().sum::<V3>(), V3::zeros());
     }
 
+    /// The fork point of a block range follows the work (slots), not the block count, and always
+    /// leaves at least one block on each side.
+    #[test]
+    fn forks_split_block_ranges_at_half_of_their_slots() {
+        let n = 8000; // 8 blocks of 1,000 particles
+        // Block b holds (b + 1)² · 10 slots: work grows along the specimen.
+        let mut pairs = Vec::new();
+        for b in 0..8u32 {
+            for k in 0..(b + 1) * (b + 1) * 10 {
+                pairs.push((b * 1000 + k % 1000, b * 1000 + 999 + (k >= 999) as u32));
+            }
+        }
+        pairs.sort_unstable();
+        let inc = BlockIncidence::build(n, pairs.iter().copied());
+        assert_eq!(inc.blocks(), 8);
+        // Slots 10, 40, 90, 160, 250, 360, 490, 640: blocks 0–5 hold 910 of 2,040, 0–6 hold 1,400.
+        assert_eq!(inc.balanced_split(0..8), 6);
+        assert_eq!(inc.balanced_split(0..2), 1);
+        assert_eq!(inc.balanced_split(6..8), 7);
+        // Work all in the last block: the split still leaves a block on each side.
+        let last: Vec<(u32, u32)> = (0..50).map(|k| (7000 + k, 7999)).collect();
+        let inc = BlockIncidence::build(n, last.iter().copied());
+        assert_eq!(inc.balanced_split(0..8), 7);
+        assert!(
+            (1..7).contains(&inc.balanced_split(0..7)),
+            "no work: any inner boundary"
+        );
+    }
+
     #[test]
     fn block_length_depends_on_the_particle_count_only() {
-        assert_eq!(block_len(100), 1024);
-        assert_eq!(block_len(9551), 1024);
+        assert_eq!(block_len(100), 100);
+        assert_eq!(block_count(100), 1);
+        assert_eq!(block_len(9551), 956);
+        assert_eq!(block_count(9551), 10);
+        // 3 blocks of 1,024 would leave one thread of two with twice the other's work.
+        assert_eq!(block_count(2100), 4);
+        assert_eq!(block_len(2100), 525);
         assert_eq!(block_len(1_000_000), 15_625);
+        assert_eq!(block_count(1_000_000), 64);
+        for n in [1, 2, 1023, 1025, 9551, 65_537, 1_000_001] {
+            let (b, l) = (block_count(n), block_len(n));
+            assert_eq!(n.div_ceil(l), b, "n = {n}: every block holds particles");
+        }
         let inc = BlockIncidence::build(0, std::iter::empty());
         assert_eq!(inc.blocks(), 0);
     }

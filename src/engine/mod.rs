@@ -14,7 +14,8 @@
 //!   code;
 //! - [`walls`]: platens and the servo-controlled cylindrical sleeve;
 //! - [`timestep`]: critical time step estimate and density scaling;
-//! - [`step`]: the one fixed pipeline ([`Simulation::step`]).
+//! - [`step`]: the one fixed pipeline ([`Simulation::step`]);
+//! - [`warm`]: keeps the worker threads awake across the short parallel stages of a step loop.
 
 pub mod assign;
 pub mod blocks;
@@ -30,6 +31,13 @@ pub mod particles;
 pub mod step;
 pub mod timestep;
 pub mod walls;
+pub mod warm;
+
+/// Version of the engine's arithmetic: raised whenever a change alters results bit for bit
+/// (summation order, block layout, law arithmetic). It keys the run caches and matches the
+/// checkpoint magic `rockdem-ckpt-v3`, so neither is reused across such a change.
+/// 3: equal blocks in even number (session 7); 2: block-wise sums; 1: per-pair force array.
+pub const RESULTS_VERSION: u32 = 3;
 
 /// 3-vector of f64 used everywhere in the engine (SI units).
 pub type V3 = nalgebra::Vector3<f64>;

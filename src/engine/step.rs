@@ -30,6 +30,7 @@ use super::laws::{BondState, BreakMode, ContactLaw};
 use super::particles::{FIX_SPIN, FIX_VELOCITY, Particles};
 use super::timestep;
 use super::walls::{Wall, WallArea, WallMotion, WallShape, WallSlot, WallSlotOutput};
+use super::warm;
 use super::{PairForce, V3};
 use crate::config::{EngineParams, Material};
 use crate::effects::{BondSite, Effect};
@@ -523,10 +524,13 @@ impl Simulation {
     pub fn run(&mut self, n: u64) -> Result<()> {
         let pool = Arc::clone(&self.pool);
         pool.install(|| {
-            for _ in 0..n {
-                self.step_inner()?;
-            }
-            Ok(())
+            warm::keep_workers_warm(|warm| {
+                for _ in 0..n {
+                    warm.rearm();
+                    self.step_inner()?;
+                }
+                Ok(())
+            })
         })
     }
 
