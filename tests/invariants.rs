@@ -621,3 +621,39 @@ fn every_contact_kernel_gives_the_same_state() {
         }
     }
 }
+
+/// The wall stage keeps each task's wall slices in fixed arrays: a ninth wall is refused at build
+/// time with the count, not by a panic in the first step.
+#[test]
+fn more_than_eight_walls_are_refused_with_the_limit() {
+    let walls: Vec<Wall> = (0..9)
+        .map(|k| {
+            Wall::new(
+                "plane",
+                WallShape::Plane {
+                    point: V3::new(0.0, 0.0, -1.0 - k as f64),
+                    normal: V3::z(),
+                },
+            )
+        })
+        .collect();
+    let build = |walls: Vec<Wall>| {
+        SimulationBuilder::new(
+            common::material(|_| {}),
+            common::engine(|_| {}),
+            vec![V3::zeros()],
+            vec![1e-3],
+        )
+        .walls(walls)
+        .build()
+    };
+    let err = match build(walls.clone()) {
+        Ok(_) => panic!("nine walls must be refused"),
+        Err(e) => e.to_string(),
+    };
+    assert!(
+        err.contains("9 walls") && err.contains("at most 8"),
+        "{err}"
+    );
+    assert!(build(walls[..8].to_vec()).is_ok());
+}

@@ -12,7 +12,8 @@
 //! - [`lanes`], [`contact_batch`], [`bond_batch`]: eight-lane (AVX-512 or portable) batches for the
 //!   contact stage of the plain linear law and for the bond stage, bit-identical to the per-pair
 //!   code;
-//! - [`walls`]: platens and the servo-controlled cylindrical sleeve;
+//! - [`walls`]: platens and the servo-controlled cylindrical sleeve; [`wall_stage`]: their contacts,
+//!   in parallel over particle ranges;
 //! - [`timestep`]: critical time step estimate and density scaling;
 //! - [`step`]: the one fixed pipeline ([`Simulation::step`]);
 //! - [`warm`]: keeps the worker threads awake across the short parallel stages of a step loop.
@@ -30,6 +31,7 @@ pub mod laws;
 pub mod particles;
 pub mod step;
 pub mod timestep;
+pub mod wall_stage;
 pub mod walls;
 pub mod warm;
 

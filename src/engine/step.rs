@@ -10,7 +10,8 @@
 //!    [`super::contact_batch`], bit-identical to the per-pair code);
 //! 3. **bonds**: parallel-bond law and failure, block by block in the same way (eight bonds at a
 //!    time, [`super::bond_batch`], bit-identical to the per-bond code); breaks recorded;
-//! 4. **walls**: particle–wall contacts and wall load sums (serial, fixed order);
+//! 4. **walls**: particle–wall contacts in parallel over particle ranges, each particle taking its
+//!    walls' forces in wall order ([`super::wall_stage`]); then the wall load sums in slot order;
 //! 5. **integrate**: first the forces of pairs that cross into a later block, kept as per-slot
 //!    records, are added to their particle j in slot order (contacts, then bonds). Steps 2–5 sum
 //!    every resultant in an order fixed by the particle count and the pair lists: no atomics, and
@@ -24,12 +25,12 @@ use super::blocks;
 use super::bonds::{Bond, BondStore, bond_block, update_bond};
 use super::contact_batch::{BatchLanes, ContactKernel, LinearConstants};
 use super::contacts::{ContactSlot, ContactStore, contact_block, update_contact_pair};
-use super::geom::PairGeom;
 use super::grid::NeighborGrid;
 use super::laws::{BondState, BreakMode, ContactLaw};
 use super::particles::{FIX_SPIN, FIX_VELOCITY, Particles};
 use super::timestep;
-use super::walls::{Wall, WallArea, WallMotion, WallShape, WallSlot, WallSlotOutput};
+use super::wall_stage;
+use super::walls::{Wall, WallArea, WallMotion, WallShape, WallSlot};
 use super::warm;
 use super::{PairForce, V3};
 use crate::config::{EngineParams, Material};
@@ -186,6 +187,13 @@ impl SimulationBuilder {
                     "particle {p}: radius {r} m and position {x:?} must be finite, radius > 0"
                 )));
             }
+        }
+        if self.walls.len() > wall_stage::MAX_WALLS {
+            return Err(Error::Setup(format!(
+                "{} walls: at most {} are supported",
+                self.walls.len(),
+                wall_stage::MAX_WALLS
+            )));
         }
         if n > u32::MAX as usize / 2 {
             return Err(Error::Setup(format!(
@@ -836,79 +844,16 @@ impl Simulation {
         self.bonds.needs_compaction = true;
     }
 
-    /// Particle–wall contacts: the law runs in parallel over all walls' slots (one parallel region,
-    /// one output per slot); the forces are then applied to the particles and summed for each
-    /// wall in slot order (serial, cheap), so the sums do not depend on the thread count.
+    /// Particle–wall contacts in parallel over particle ranges, applied in wall and slot order
+    /// ([`super::wall_stage`]).
     fn wall_stage(&mut self) {
-        let mat = &self.material;
-        let law = self.contact_law;
-        let dt = self.dt;
-        let p = &self.particles;
-        self.walls.par_iter_mut().for_each(|w| {
-            let geometry = w.clone_geometry();
-            w.slot_out.resize(w.slots.len(), WallSlotOutput::default());
-            w.slots
-                .par_iter_mut()
-                .zip(w.slot_out.par_iter_mut())
-                .with_min_len(MIN_CHUNK)
-                .for_each(|(slot, out)| {
-                    let i = slot.particle as usize;
-                    let r = p.radius[i];
-                    let (gap, n, v_wall) = geometry.gap(&p.position[i], r);
-                    if gap >= 0.0 {
-                        if slot.state.touching {
-                            slot.state = Default::default();
-                        }
-                        out.touching = false;
-                        return;
-                    }
-                    let overlap = -gap;
-                    let arm_i = r - 0.5 * overlap;
-                    let wi = p.angular_velocity[i];
-                    let g = PairGeom {
-                        normal: n,
-                        distance: r + gap,
-                        overlap,
-                        arm_i,
-                        arm_j: 0.0,
-                        relative_velocity: v_wall - (p.velocity[i] + wi.cross(&(n * arm_i))),
-                        relative_angular_velocity: -wi,
-                        mean_spin_about_normal: 0.5 * wi.dot(&n),
-                    };
-                    let cp = assign::wall_contact(mat, r);
-                    let f = law.wall_force(&g, &cp, dt, &mut slot.state);
-                    *out = WallSlotOutput {
-                        force_on_wall: f.force_on_j,
-                        torque_on_particle: f.torque_on_i,
-                        normal_force: slot.state.normal_force,
-                        kn: cp.kn,
-                        touching: true,
-                    };
-                });
-        });
-        let p = &mut self.particles;
-        for w in &mut self.walls {
-            let mut total = V3::zeros();
-            let mut fn_sum = 0.0;
-            let mut k_sum = 0.0;
-            let mut contacts = 0;
-            for (slot, out) in w.slots.iter().zip(&w.slot_out) {
-                if !out.touching {
-                    continue;
-                }
-                let i = slot.particle as usize;
-                p.force[i] -= out.force_on_wall;
-                p.torque[i] += out.torque_on_particle;
-                total += out.force_on_wall;
-                fn_sum += out.normal_force;
-                k_sum += out.kn;
-                contacts += 1;
-            }
-            w.force_on_wall = total;
-            w.normal_force = fn_sum;
-            w.stiffness = k_sum;
-            w.contacts = contacts;
-        }
+        wall_stage::wall_stage(
+            &mut self.walls,
+            &mut self.particles,
+            &self.material,
+            self.contact_law,
+            self.dt,
+        );
     }
 
     fn integrate_stage(&mut self) -> IntegrateStats {
