@@ -25,8 +25,8 @@
 //! Scheduling: the blocks are of equal length and their number is even (so that two threads can
 //! take equal halves), and the fork–join over a block range splits it at the boundary nearest to
 //! half of its slots. On two threads this took the contact stage from 1.77× to 1.94× its
-//! one-thread speed on the bench specimen (10 blocks of 1,024 particles, the last one of 335,
-//! left one thread 5 blocks against 4.3). Which thread runs a block never changes a sum.
+//! one-thread speed on the bench specimen (nine blocks of 1,024 particles and one of 335 had
+//! left one thread 5 blocks' work against 4.3). Which thread runs a block never changes a sum.
 
 use super::{PairForce, V3};
 use std::ops::Range;
@@ -73,11 +73,16 @@ impl BlockIncidence {
         let half = first + (self.block_start[blocks.end] - first) / 2;
         let inner = blocks.start + 1..blocks.end;
         let past = inner.start + self.block_start[inner.clone()].partition_point(|&s| s < half);
+        // The boundaries on either side of half, kept inside the range; the nearer one wins.
+        let (below, above) = (
+            past.saturating_sub(1).max(inner.start),
+            past.min(inner.end - 1),
+        );
         let distance = |b: usize| self.block_start[b].abs_diff(half);
-        if past == inner.end || (past > inner.start && distance(past - 1) <= distance(past)) {
-            past - 1
+        if distance(below) <= distance(above) {
+            below
         } else {
-            past
+            above
         }
     }
 
