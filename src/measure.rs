@@ -4,6 +4,12 @@
 //! - Young's modulus, **tangent at 50 % of peak** (ISRM suggested method): least-squares slope of q
 //!   against axial strain over the pre-peak points with 40 % ≤ q/q_peak ≤ 60 %; **secant at 50 %**:
 //!   q₅₀/ε_a(q₅₀) with ε_a interpolated where q first reaches 50 % of peak.
+//! - Young's modulus, **secant at 0.1 % axial strain**: q(ε_a = 10⁻³)/10⁻³, q interpolated
+//!   linearly between the two recorded points around ε_a = 10⁻³ (NaN when the curve peaks or ends
+//!   before). It is the small-strain (elastic-range) stiffness: in the bonded specimens here less
+//!   than 1 % of the bonds have broken at 0.1 % strain, whereas at σ3 = 6–9 MPa the 50 %-of-peak
+//!   point falls where bonds break in bursts and the curve is nearly flat, so E50 there changes
+//!   by several per cent with any perturbation (the loading-rate study in the README).
 //! - Poisson's ratio ν = −dε_lat/dε_ax over the same window (ε_lat negative when the specimen
 //!   bulges).
 //! - Mohr–Coulomb fit to peaks: σ1 = a + b·σ3 by least squares, then
@@ -49,6 +55,8 @@ pub struct CurveProperties {
     pub youngs_modulus_tangent50_gpa: f64,
     /// Secant modulus at 50 % of peak [GPa].
     pub youngs_modulus_secant50_gpa: f64,
+    /// Secant modulus at 0.1 % axial strain [GPa] (NaN if the peak or the end comes first).
+    pub youngs_modulus_secant_0p1pct_strain_gpa: f64,
     /// Poisson's ratio over the 40–60 % window [-].
     pub poisson_ratio: f64,
     /// Index of the peak point.
@@ -72,6 +80,24 @@ pub fn linear_fit(x: &[f64], y: &[f64]) -> Option<(f64, f64)> {
     let sxy: f64 = x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum();
     let slope = sxy / sxx;
     Some((slope, my - slope * mx))
+}
+
+/// Axial strain of the small-strain secant modulus [-] (0.1 %).
+pub const SMALL_STRAIN: f64 = 1e-3;
+
+/// Secant modulus q(ε)/ε [GPa] at axial strain `eps` (measured from `e0`), q interpolated
+/// linearly between the first two points that bracket it; NaN when `curve` does not reach it.
+fn secant_at_axial_strain(curve: &[CurvePoint], e0: f64, eps: f64) -> f64 {
+    for w in curve.windows(2) {
+        let (a, b) = (w[0].axial_strain - e0, w[1].axial_strain - e0);
+        if a < eps && b >= eps {
+            let t = (eps - a) / (b - a);
+            let q = w[0].deviatoric_stress_mpa
+                + t * (w[1].deviatoric_stress_mpa - w[0].deviatoric_stress_mpa);
+            return q / eps / 1e3;
+        }
+    }
+    f64::NAN
 }
 
 /// Derive the properties of one curve. Strains are measured from the first point.
@@ -121,6 +147,7 @@ pub fn curve_properties(curve: &[CurvePoint]) -> Option<CurveProperties> {
             break;
         }
     }
+    let secant_small = secant_at_axial_strain(pre, e0, SMALL_STRAIN);
     let peak_confirmed = curve[peak_index..]
         .iter()
         .any(|p| p.deviatoric_stress_mpa < 0.95 * q_peak);
@@ -129,6 +156,7 @@ pub fn curve_properties(curve: &[CurvePoint]) -> Option<CurveProperties> {
         axial_strain_at_peak: peak.axial_strain - e0,
         youngs_modulus_tangent50_gpa: tangent,
         youngs_modulus_secant50_gpa: secant,
+        youngs_modulus_secant_0p1pct_strain_gpa: secant_small,
         poisson_ratio: nu,
         peak_index,
         peak_confirmed,

@@ -165,6 +165,8 @@ pub struct TestSummary {
     pub youngs_modulus_tangent50_gpa: f64,
     /// Secant modulus at 50 % of peak [GPa].
     pub youngs_modulus_secant50_gpa: f64,
+    /// Secant modulus at 0.1 % axial strain (small-strain stiffness) [GPa].
+    pub youngs_modulus_secant_0p1pct_strain_gpa: f64,
     /// Poisson's ratio (40–60 % window) [-].
     pub poisson_ratio: f64,
     /// Tensile bond breaks during loading.
@@ -312,6 +314,9 @@ pub fn summarize_test(run: &TestRun, specimen: &Specimen, wall_clock_s: f64) -> 
         youngs_modulus_gpa: e_t,
         youngs_modulus_tangent50_gpa: e_t,
         youngs_modulus_secant50_gpa: props.map(|p| p.youngs_modulus_secant50_gpa).unwrap_or(nan),
+        youngs_modulus_secant_0p1pct_strain_gpa: props
+            .map(|p| p.youngs_modulus_secant_0p1pct_strain_gpa)
+            .unwrap_or(nan),
         poisson_ratio: props.map(|p| p.poisson_ratio).unwrap_or(nan),
         cracks_tensile: t,
         cracks_shear: s,
@@ -795,12 +800,13 @@ pub fn format_report(s: &StudySummary) -> String {
     let _ = writeln!(o);
     let _ = writeln!(
         o,
-        "{:>8} {:>10} {:>9} {:>8} {:>8} {:>7} {:>7} {:>7} {:>8} {:>9} {:>8}  paper exp. (q, E, ν)",
+        "{:>8} {:>11} {:>9} {:>8} {:>8} {:>9} {:>7} {:>7} {:>7} {:>8} {:>9} {:>8}  paper exp. (q, E, ν)",
         "σ3 MPa",
         "q_peak MPa",
         "ε_peak %",
         "E50t GPa",
         "E50s GPa",
+        "E0.1% GPa",
         "ν",
         "tens.",
         "shear",
@@ -814,12 +820,14 @@ pub fn format_report(s: &StudySummary) -> String {
             .unwrap_or_default();
         let _ = writeln!(
             o,
-            "{:>8.2} {:>10.2} {:>9.3} {:>8.2} {:>8.2} {:>7.3} {:>7} {:>7} {:>8.3} {:>9.1e} {:>8.0}  {}",
+            "{:>8.2} {:>10.2}{} {:>9.3} {:>8.2} {:>8.2} {:>9.3} {:>7.3} {:>7} {:>7} {:>8.3} {:>9.1e} {:>8.0}  {}",
             t.confining_mpa,
             t.peak_deviatoric_stress_mpa,
+            if t.peak_confirmed { ' ' } else { '*' },
             100.0 * t.axial_strain_at_peak,
             t.youngs_modulus_tangent50_gpa,
             t.youngs_modulus_secant50_gpa,
+            t.youngs_modulus_secant_0p1pct_strain_gpa,
             t.poisson_ratio,
             t.cracks_tensile,
             t.cracks_shear,
@@ -829,6 +837,16 @@ pub fn format_report(s: &StudySummary) -> String {
             paper
         );
     }
+    if s.tests.iter().any(|t| !t.peak_confirmed) {
+        let _ = writeln!(
+            o,
+            "* no post-peak drop below 95 %: q_peak is the largest q reached before the test stopped, and E50 refers to it"
+        );
+    }
+    let _ = writeln!(
+        o,
+        "E50t / E50s: tangent / secant at 50 % of q_peak; E0.1%: secant at 0.1 % axial strain (small-strain stiffness)"
+    );
     if let Some(mc) = &s.mohr_coulomb {
         let _ = writeln!(
             o,

@@ -36,6 +36,11 @@ fn linear_elastic_brittle_curve_gives_its_modulus_and_poisson_ratio() {
     assert_relative_eq!(p.axial_strain_at_peak, 0.004, max_relative = 1e-12);
     assert_relative_eq!(p.youngs_modulus_tangent50_gpa, 5.0, max_relative = 1e-9);
     assert_relative_eq!(p.youngs_modulus_secant50_gpa, 5.0, max_relative = 1e-9);
+    assert_relative_eq!(
+        p.youngs_modulus_secant_0p1pct_strain_gpa,
+        5.0,
+        max_relative = 1e-9
+    );
     assert_relative_eq!(p.poisson_ratio, 0.25, max_relative = 1e-9);
     assert!(p.peak_confirmed);
 }
@@ -58,6 +63,39 @@ fn secant_is_below_tangent_for_a_concave_up_start() {
     assert!(!p.peak_confirmed, "no drop: peak is the last point");
     assert_relative_eq!(p.youngs_modulus_tangent50_gpa, 5.0, max_relative = 1e-9);
     assert!(p.youngs_modulus_secant50_gpa < 0.9 * p.youngs_modulus_tangent50_gpa);
+    // At 0.1 % strain the curve is at the end of its toe: q = 1 MPa, so 1 GPa.
+    assert_relative_eq!(
+        p.youngs_modulus_secant_0p1pct_strain_gpa,
+        1.0,
+        max_relative = 1e-9
+    );
+}
+
+#[test]
+fn small_strain_modulus_interpolates_between_records_and_is_nan_before_reaching_it() {
+    // Records every 0.03 % strain on q = 4000·ε + 2e6·ε² (MPa): 0.1 % falls between 0.09 % and
+    // 0.12 %, where linear interpolation of q gives 4000·ε + 2e6·(0.0009 + 0.0012)·ε − 2e6·0.0009·0.0012.
+    let c: Vec<CurvePoint> = (0..=20)
+        .map(|k| {
+            let eps = k as f64 * 3e-4;
+            point(eps, 4000.0 * eps + 2e6 * eps * eps, 0.0)
+        })
+        .collect();
+    let p = curve_properties(&c).unwrap();
+    let q_interp = 4000.0 * 1e-3 + 2e6 * (0.0009 + 0.0012) * 1e-3 - 2e6 * 0.0009 * 0.0012;
+    assert_relative_eq!(
+        p.youngs_modulus_secant_0p1pct_strain_gpa,
+        q_interp / 1e-3 / 1e3,
+        max_relative = 1e-9
+    );
+    // A brittle curve that peaks at 0.05 % strain has no small-strain secant at 0.1 %.
+    let mut brittle: Vec<CurvePoint> = (0..=5)
+        .map(|k| point(k as f64 * 1e-4, k as f64, 0.0))
+        .collect();
+    brittle.push(point(0.0006, 1.0, 0.0));
+    brittle.push(point(0.0015, 0.5, 0.0));
+    let b = curve_properties(&brittle).unwrap();
+    assert!(b.youngs_modulus_secant_0p1pct_strain_gpa.is_nan());
 }
 
 #[test]
