@@ -1000,6 +1000,32 @@ macro_rules! f64_offset {
 }
 pub(crate) use f64_offset;
 
+/// Groups of eight touching pairs ahead of the kernel whose slot history is prefetched.
+const PREFETCH_GROUPS: usize = 2;
+
+/// Ask for the cache lines of the history of the eight slots `list[from..from + 8]` (those that
+/// exist); a hint only, it changes no value.
+#[inline(always)]
+fn prefetch_slots(slots: &[ContactSlot], list: &[u32], from: usize) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        let end = list.len().min(from + LANES);
+        for &k in list.get(from..end).unwrap_or(&[]) {
+            if let Some(slot) = slots.get(k as usize) {
+                let first = (slot as *const ContactSlot).cast::<i8>();
+                // SAFETY: prefetching never faults; the addresses lie inside the slot.
+                unsafe {
+                    _mm_prefetch::<_MM_HINT_T0>(first);
+                    _mm_prefetch::<_MM_HINT_T0>(first.add(std::mem::size_of::<ContactSlot>() - 1));
+                }
+            }
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (slots, list, from);
+}
+
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn run_chunk_in<L: Lanes + ChunkSetup>(
@@ -1033,6 +1059,11 @@ fn run_chunk_in<L: Lanes + ChunkSetup>(
     let normal_prev_at = f64_offset!(ContactSlot, state.normal_prev);
     let normal_force_at = f64_offset!(ContactSlot, state.normal_force);
     for (g, group) in touching[..n_touching].chunks(LANES).enumerate() {
+        prefetch_slots(
+            slots,
+            &touching[..n_touching],
+            (g + PREFETCH_GROUPS) * LANES,
+        );
         let (idx, slot_idx, was_touching) =
             L::group_setup(&source, touching, g, group.len(), pairs, slots);
         let slot_base = slots.as_mut_ptr().cast::<f64>();
