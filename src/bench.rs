@@ -582,7 +582,13 @@ fn precompress(
     threads: usize,
     rss0: Option<u64>,
 ) -> Result<(Setup, PrecompressionReport, Option<f64>)> {
-    const CHUNK: u64 = 250;
+    // The coordination is checked every CHUNK steps: on the yardstick packing it rises from 3.5
+    // to 4 within about 250 steps of the first servo stress, so a coarser check overshoots a
+    // target such as LIGGGHTS' 3.6 (the side-by-side script matches its coordination).
+    const CHUNK: u64 = 25;
+    // The servo stress is raised at most every SERVO_CHECK steps, when the coordination has risen
+    // by less than 0.01 over them.
+    const SERVO_CHECK: u64 = 250;
     const MAX_STEPS: u64 = 200_000;
     let n = spheres.len();
     let target_z = args.target_coordination;
@@ -622,6 +628,9 @@ fn precompress(
         if z >= target_z {
             reached = true;
             break;
+        }
+        if !sim.step_count.is_multiple_of(SERVO_CHECK) {
+            continue;
         }
         // Raise the target once the walls hold it and the coordination has levelled off.
         let top_ok = (sim.walls[1].stress() - stress).abs() < 0.1 * stress;

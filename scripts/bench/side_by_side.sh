@@ -2,7 +2,7 @@
 # Side-by-side speed of rockdem, YADE and LIGGGHTS on the same 9,551-sphere cylinder packing.
 #
 #   scripts/bench/side_by_side.sh [ANCHORS_DIR] [--steps N] [--repeats K] [--threads "1 2"]
-#                                 [--npre N] [--no-yade] [--no-liggghts] [--keep]
+#                                 [--npre N] [--coordination Z|match] [--no-yade] [--no-liggghts] [--keep]
 #
 # ANCHORS_DIR holds the reference YADE/LIGGGHTS yardstick scripts and their copies of the packing
 # (yade_triax.py, liggghts_triax.in, packing_xyzr.txt, packing.data, plate_*.stl, gpm-9551.csv);
@@ -12,7 +12,8 @@
 # Cases (µs per particle-step, median of --repeats runs, 1 process per thread count in turn):
 #   bonded:   rockdem bench (parallel bonds d < 1.2(R1+R2))  vs  YADE JCFpm (same bonding rule)
 #             yade -n -x -jT yade_triax.py --model jcfpm --steps N --warmup 500
-#   unbonded: rockdem bench --unbonded (confined, pre-compressed to coordination ~4)
+#   unbonded: rockdem bench --unbonded (confined, pre-compressed to the coordination of LIGGGHTS'
+#             plain run: same contacts; --coordination Z sets it, default "match", 4 without LIGGGHTS)
 #             vs LIGGGHTS hooke/stiffness + history + sjkr + epsd2, rigid cylinder, pre-compressed
 #             liggghts -echo none -in liggghts_triax.in -var nsteps N -var confine 1 -var npre 8000 -var vpre 0.1
 #             (and its "plain" hooke/stiffness + history variant, -var plain 1); 2 threads = mpirun -np 2.
@@ -27,6 +28,7 @@ steps=3000
 repeats=3
 threads="1 2"
 npre=8000
+coordination=match
 run_yade=1
 run_liggghts=1
 keep=0
@@ -36,10 +38,11 @@ while [[ $# -gt 0 ]]; do
         --repeats) repeats=$2; shift 2 ;;
         --threads) threads=$2; shift 2 ;;
         --npre) npre=$2; shift 2 ;;
+        --coordination) coordination=$2; shift 2 ;;
         --no-yade) run_yade=0; shift ;;
         --no-liggghts) run_liggghts=0; shift ;;
         --keep) keep=1; shift ;;
-        -h|--help) sed -n '2,22p' "$0"; exit 0 ;;
+        -h|--help) sed -n '2,24p' "$0"; exit 0 ;;
         -*) echo "side_by_side.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
         *) anchors=$1; shift ;;
     esac
@@ -64,6 +67,8 @@ fi
 command -v python3 >/dev/null || fail "python3 is needed to read the JSON results"
 [[ "$steps" =~ ^[0-9]+$ && "$steps" -gt 0 ]] || fail "--steps must be a positive integer"
 [[ "$repeats" =~ ^[0-9]+$ && "$repeats" -gt 0 ]] || fail "--repeats must be a positive integer"
+[[ "$coordination" == match || "$coordination" =~ ^[0-9]+([.][0-9]+)?$ ]] \
+    || fail "--coordination must be a number (mean contacts per particle) or 'match', got '$coordination'"
 
 work=$(mktemp -d "${TMPDIR:-/tmp}/rockdem-side-by-side.XXXXXX")
 if [[ $keep == 0 ]]; then trap 'rm -rf "$work"' EXIT; else echo "work folder: $work" >&2; fi
@@ -79,11 +84,12 @@ echo "== building rockdem (release)" >&2
 (cd "$repo" && cargo build --release --quiet)
 rockdem="${CARGO_TARGET_DIR:-$repo/target}/release/rockdem"
 [[ -x "$rockdem" ]] || fail "rockdem binary not found at $rockdem"
-for mode in bonded unbonded; do
-    echo "== rockdem bench --$mode --steps $steps --repeats $repeats --threads $threads" >&2
+rockdem_bench() { # mode [extra bench arguments...]
+    local mode=$1; shift
+    echo "== rockdem bench --$mode --steps $steps --repeats $repeats --threads $threads $*" >&2
     # shellcheck disable=SC2086
     "$rockdem" bench --"$mode" --json --specimen "$work/gpm-9551.csv" --steps "$steps" \
-        --repeats "$repeats" --threads $threads > "$work/rockdem-$mode.json"
+        --repeats "$repeats" --threads $threads "$@" > "$work/rockdem-$mode.json"
     python3 - "$work/rockdem-$mode.json" "$mode" >> "$results" <<'EOF'
 import json, sys
 r = json.load(open(sys.argv[1]))
@@ -92,7 +98,8 @@ for run in r["runs"]:
                                                   "" if r["deterministic"] else ", NOT DETERMINISTIC")
     print("%s\trockdem\t%d\t%.4f\t%.4e\t%s" % (sys.argv[2], run["threads"], run["us_per_particle_step"], run["dt_s"], note))
 EOF
-done
+}
+rockdem_bench bonded
 
 # ---- YADE JCFpm ----
 if [[ $run_yade == 1 ]]; then
@@ -155,6 +162,19 @@ EOF
         done
     done
 fi
+
+# ---- rockdem unbonded, at the coordination of LIGGGHTS' plain run (same contacts) ----
+if [[ $coordination == match ]]; then
+    first_t=${threads%% *}
+    coordination=$(awk -F'\t' -v t="$first_t" '$2 == "liggghts-plain" && $3 == t { sub(/^coord /, "", $6); sub(/ .*/, "", $6); print $6 }' "$results")
+    if [[ -z "$coordination" || "$coordination" == nan ]]; then
+        coordination=4
+        echo "== no LIGGGHTS coordination to match; rockdem pre-compresses to coordination $coordination" >&2
+    else
+        echo "== matching LIGGGHTS plain ($first_t process(es)): rockdem pre-compresses to coordination $coordination" >&2
+    fi
+fi
+rockdem_bench unbonded --target-coordination "$coordination"
 
 # ---- table ----
 python3 - "$results" "$steps" "$repeats" <<'EOF'
