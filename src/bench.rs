@@ -7,7 +7,10 @@
 //!   bonds (nothing breaks while timing);
 //! - **unbonded**: no bonds; the specimen is first pre-compressed (untimed) by stress servos on the
 //!   top platen and on the sleeve until the mean coordination reaches the target (≈ 4, as the
-//!   yardstick runs had 3.6–4.2), then the sleeve is frozen and the platen loads axially.
+//!   yardstick runs had 3.6–4.2), then the sleeve is frozen and the platen loads axially. The
+//!   servo stress starts at 0.05 MPa and is raised by 1.5× whenever the coordination has levelled
+//!   off and the walls hold it (or have failed to for 2,000 steps), so the packing is near
+//!   equilibrium at the target.
 //!
 //! Every repeat builds a fresh [`Simulation`], runs `warmup` untimed steps, then times `steps`
 //! steps; the reported figure is the median over repeats (lower median for an even count). After
@@ -589,6 +592,7 @@ fn precompress(
     // The servo stress is raised at most every SERVO_CHECK steps, when the coordination has risen
     // by less than 0.01 over them.
     const SERVO_CHECK: u64 = 250;
+    const STALL_CHECKS: u32 = 8;
     const MAX_STEPS: u64 = 200_000;
     let n = spheres.len();
     let target_z = args.target_coordination;
@@ -600,7 +604,10 @@ fn precompress(
         relaxation: 0.5,
         max_speed_m_s: 0.5,
     };
-    let mut stress = 0.5e6;
+    // Start low and raise the stress in steps of 1.5× (below), so that the packing is near
+    // equilibrium when the coordination first reaches the target: started at 0.5 MPa, the
+    // yardstick packing overshot to a timed coordination of 4.0 for any target from 3.6 to 4.
+    let mut stress = 0.05e6;
     let pre = Setup {
         positions: spheres.positions,
         radii: spheres.radii,
@@ -622,6 +629,7 @@ fn precompress(
     let t0 = Instant::now();
     let mut z_prev = coordination(&sim);
     let mut reached = false;
+    let mut checks_at_level = 0;
     while sim.step_count < MAX_STEPS {
         sim.run(CHUNK).context("pre-compression")?;
         let z = coordination(&sim);
@@ -632,10 +640,13 @@ fn precompress(
         if !sim.step_count.is_multiple_of(SERVO_CHECK) {
             continue;
         }
-        // Raise the target once the walls hold it and the coordination has levelled off.
+        // Raise the target once the coordination has levelled off and the walls hold it (or
+        // have not managed to in STALL_CHECKS checks: a loose packing at a low stress).
         let top_ok = (sim.walls[1].stress() - stress).abs() < 0.1 * stress;
         let side_ok = (sim.walls[2].stress() - stress).abs() < 0.1 * stress;
-        if top_ok && side_ok && z - z_prev < 0.01 {
+        checks_at_level += 1;
+        if z - z_prev < 0.01 && ((top_ok && side_ok) || checks_at_level >= STALL_CHECKS) {
+            checks_at_level = 0;
             stress *= 1.5;
             for w in &mut sim.walls[1..] {
                 w.motion = servo(stress);

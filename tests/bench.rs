@@ -165,3 +165,49 @@ fn bench_contact_kernels_give_the_same_state_hash() {
         assert_eq!(h.1, hashes[0].1, "{} differs from {}", h.0, hashes[0].0);
     }
 }
+
+/// `--target-coordination`: the pre-compression stops at the first check at or above the target
+/// (every 25 steps, so close to it) and the timed run starts from that packing, so its
+/// coordination is near the target too: the side-by-side script relies on this to compare
+/// rockdem and LIGGGHTS at the same contacts.
+#[test]
+fn unbonded_bench_times_the_packing_at_the_target_coordination() {
+    let (_dir, file, _) = block_specimen();
+    for target in [3.0, 3.5] {
+        let t = format!("{target}");
+        let out = bench(&[
+            "--specimen",
+            &file,
+            "--unbonded",
+            "--target-coordination",
+            &t,
+            "--steps",
+            "100",
+            "--warmup",
+            "10",
+            "--repeats",
+            "1",
+            "--threads",
+            "1",
+            "--json",
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let pre = &v["precompression"];
+        assert_eq!(pre["reached_target"], true, "{pre}");
+        let z_pre = pre["coordination"].as_f64().unwrap();
+        let z_timed = v["coordination"].as_f64().unwrap();
+        assert!(
+            (target..target + 0.15).contains(&z_pre),
+            "target {target}: pre-compression stopped at {z_pre}"
+        );
+        assert!(
+            (z_timed - target).abs() < 0.3,
+            "target {target}: timed at coordination {z_timed}"
+        );
+    }
+}
