@@ -7,9 +7,10 @@
 //! - Young's modulus, **secant at 0.1 % axial strain**: q(ε_a = 10⁻³)/10⁻³, q interpolated
 //!   linearly between the two recorded points around ε_a = 10⁻³ (NaN when the curve peaks or ends
 //!   before). It is the small-strain (elastic-range) stiffness: in the bonded specimens here less
-//!   than 1 % of the bonds break between the start of loading and 0.1 % strain, whereas at σ3 = 6–9 MPa the 50 %-of-peak
-//!   point falls where bonds break in bursts and the curve is nearly flat, so E50 there changes
-//!   by several per cent with any perturbation (the loading-rate study in the README).
+//!   than 1 % of the bonds break between the start of loading and 0.1 % strain, whereas at
+//!   σ3 = 6–9 MPa the 50 %-of-peak point falls where bonds break in bursts and the curve is nearly
+//!   flat, so E50 there changes by several per cent with any perturbation (the loading-rate study
+//!   in the README).
 //! - Poisson's ratio ν = −dε_lat/dε_ax over the same window (ε_lat negative when the specimen
 //!   bulges).
 //! - Mohr–Coulomb fit to peaks: σ1 = a + b·σ3 by least squares, then
