@@ -45,6 +45,33 @@ fn bench(args: &[&str]) -> std::process::Output {
         .expect("run rockdem bench")
 }
 
+/// `rockdem bench --unbonded --json` on one thread with 10 warm-up steps, `steps` timed steps, one
+/// repeat and the `extra` options; asserts success and returns the JSON report.
+fn unbonded_json(file: &str, steps: &str, extra: &[&str]) -> serde_json::Value {
+    let mut args = vec![
+        "--specimen",
+        file,
+        "--unbonded",
+        "--steps",
+        steps,
+        "--warmup",
+        "10",
+        "--repeats",
+        "1",
+        "--threads",
+        "1",
+        "--json",
+    ];
+    args.extend_from_slice(extra);
+    let out = bench(&args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("one JSON object")
+}
+
 #[test]
 fn bench_json_reports_the_named_fields_and_identical_thread_counts() {
     let (_dir, file, expected_bonds) = block_specimen();
@@ -135,28 +162,7 @@ fn bench_contact_kernels_give_the_same_state_hash() {
     }
     let mut hashes = Vec::new();
     for (kernel, ran) in kernels {
-        let out = bench(&[
-            "--specimen",
-            file,
-            "--unbonded",
-            "--steps",
-            "300",
-            "--warmup",
-            "10",
-            "--repeats",
-            "1",
-            "--threads",
-            "1",
-            "--json",
-            "--contact-kernel",
-            kernel,
-        ]);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let v = unbonded_json(file, "300", &["--contact-kernel", kernel]);
         assert_eq!(v["contact_kernel"], ran);
         assert!(v["contacts_per_particle"].as_f64().unwrap() > 1.0);
         hashes.push((kernel, v["runs"][0]["state_hash"].clone()));
@@ -175,28 +181,7 @@ fn unbonded_bench_times_the_packing_at_the_target_coordination() {
     let (_dir, file, _) = block_specimen();
     for target in [3.0, 3.5] {
         let t = format!("{target}");
-        let out = bench(&[
-            "--specimen",
-            &file,
-            "--unbonded",
-            "--target-coordination",
-            &t,
-            "--steps",
-            "100",
-            "--warmup",
-            "10",
-            "--repeats",
-            "1",
-            "--threads",
-            "1",
-            "--json",
-        ]);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let v = unbonded_json(&file, "100", &["--target-coordination", &t]);
         let pre = &v["precompression"];
         assert_eq!(pre["reached_target"], true, "{pre}");
         let z_pre = pre["coordination"].as_f64().unwrap();
