@@ -997,10 +997,10 @@ fn cycle_stage(sim: &mut Simulation, mean_radius: f64, cap: u64) -> Result<u64> 
 fn max_overlap(sim: &Simulation) -> f64 {
     let p = &sim.particles;
     sim.contacts
-        .slots
+        .pairs
         .iter()
-        .map(|s| {
-            let (i, j) = (s.i as usize, s.j as usize);
+        .map(|&[i, j]| {
+            let (i, j) = (i as usize, j as usize);
             p.radius[i] + p.radius[j] - (p.position[j] - p.position[i]).norm()
         })
         .fold(0.0, f64::max)

@@ -280,7 +280,14 @@ struct TestRunState {
     below_since_strain: Option<f64>,
 }
 
-const CHECKPOINT_MAGIC: &[u8; 16] = b"rockdem-ckpt-v3\n";
+/// Layout of the simulation state inside a checkpoint, raised when its fields change (2: contact
+/// history split into pairs, hot history and effect history, session 9).
+const CHECKPOINT_LAYOUT: u32 = 2;
+
+/// `rockdem-v{results version}-ckpt{layout}`: a checkpoint is resumed only by an engine with the
+/// same arithmetic ([`crate::engine::RESULTS_VERSION`]) and the same state layout.
+const CHECKPOINT_MAGIC: &[u8; 16] = b"rockdem-v3-ckpt2";
+const _: () = assert!(CHECKPOINT_MAGIC[15] == b'0' + CHECKPOINT_LAYOUT as u8);
 
 impl TestRun {
     /// Set up the test: walls at the specimen boundary, bonds installed, servos on.
@@ -722,14 +729,31 @@ impl TestRun {
 mod tests {
     use super::*;
 
-    /// A checkpoint must not be resumed by an engine that sums in another order: its magic
-    /// carries the engine's results version.
+    /// A checkpoint must not be resumed by an engine that sums in another order or lays out its
+    /// state differently: its magic carries the engine's results version and the layout.
     #[test]
     fn checkpoint_magic_names_the_engine_results_version() {
         let magic = std::str::from_utf8(CHECKPOINT_MAGIC).unwrap();
         assert_eq!(
             magic,
-            format!("rockdem-ckpt-v{}\n", crate::engine::RESULTS_VERSION)
+            format!(
+                "rockdem-v{}-ckpt{CHECKPOINT_LAYOUT}",
+                crate::engine::RESULTS_VERSION
+            )
         );
+    }
+
+    /// Regression (session 9, contact history split): a checkpoint of the previous layout, whose
+    /// slots held (i, j) and the rolling moment, is refused with the version message instead of
+    /// being decoded as the new layout.
+    #[test]
+    fn checkpoint_of_the_previous_layout_is_refused() {
+        let mut old = b"rockdem-ckpt-v3\n".to_vec();
+        old.extend_from_slice(&7u64.to_le_bytes());
+        old.extend_from_slice(&[0u8; 64]);
+        let Err(err) = TestRun::restore(&old, 7, 1) else {
+            panic!("a checkpoint of the previous layout was restored")
+        };
+        assert!(err.to_string().contains("another version"), "{err}");
     }
 }

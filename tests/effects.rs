@@ -162,14 +162,14 @@ fn rolling_moment_is_kr_times_rotation_until_mu_r_r_fn() {
     for k in 1..=steps_to_limit / 2 {
         sim.step().unwrap();
         if k == steps_to_limit / 2 {
-            let m = sim.contacts.slots[0].state.rolling_moment;
+            let m = sim.contacts.aux[0].rolling_moment;
             assert_relative_eq!(m.z, -kr * w * sim.dt * k as f64, max_relative = 1e-9);
         }
     }
     for _ in 0..steps_to_limit {
         sim.step().unwrap();
     }
-    let m = sim.contacts.slots[0].state.rolling_moment;
+    let m = sim.contacts.aux[0].rolling_moment;
     assert_relative_eq!(m.norm(), limit, max_relative = 1e-9);
     // Newton's third law for the moment: the torques of the pair sum to the moment of the force
     // (two particles, no walls: the resultants are the pair's force and torques).
@@ -178,6 +178,47 @@ fn rolling_moment_is_kr_times_rotation_until_mu_r_r_fn() {
     let arm = p.position[1] - p.position[0];
     let total = p.torque[0] + p.torque[1] + arm.cross(&p.force[1]);
     assert!(total.norm() < 1e-9 * limit.max(1e-30), "{total:?}");
+}
+
+/// Regression (session 9: the rolling moment moved out of the contact's hot history into its own
+/// store): when the spheres separate the moment is cleared, and a new contact of the same pair
+/// starts from zero, so its first step's moment is exactly −k_r·ω·Δt again.
+#[test]
+fn rolling_moment_is_cleared_when_the_contact_ends_and_restarts_from_zero() {
+    let overlap = 2e-6;
+    let mut sim = touching_pair(
+        overlap,
+        &[Effect::RollingResistance(RollingResistance {
+            coefficient: 1.0,
+        })],
+        0.0,
+    );
+    for p in 0..2 {
+        sim.particles.fixed[p] = FIX_VELOCITY | FIX_SPIN;
+    }
+    let w = 1e-2;
+    sim.particles.angular_velocity[1] = V3::new(0.0, 0.0, w);
+    for _ in 0..20 {
+        sim.step().unwrap();
+    }
+    let built = sim.contacts.aux[0].rolling_moment;
+    assert!(built.z < 0.0, "{built:?}");
+    // Apart by a gap smaller than the Verlet skin: the pair stays a candidate, not touching.
+    sim.particles.position[1].x = 2.0 * R + 1e-7;
+    sim.step().unwrap();
+    assert!(!sim.contacts.slots[0].state.touching);
+    assert_eq!(sim.contacts.aux[0].rolling_moment, V3::zeros());
+    sim.particles.position[1].x = 2.0 * R - overlap;
+    sim.step().unwrap();
+    assert!(sim.contacts.slots[0].state.touching);
+    let mat = sim.material;
+    let kn = PI * R * R * mat.contact_modulus / (2.0 * R);
+    let kr = kn / mat.contact_stiffness_ratio * (0.5 * R) * (0.5 * R);
+    assert_relative_eq!(
+        sim.contacts.aux[0].rolling_moment.z,
+        -kr * w * sim.dt,
+        max_relative = 1e-9
+    );
 }
 
 #[test]
@@ -196,7 +237,7 @@ fn equal_spins_create_no_rolling_moment() {
     for _ in 0..100 {
         sim.step().unwrap();
     }
-    assert_eq!(sim.contacts.slots[0].state.rolling_moment, V3::zeros());
+    assert_eq!(sim.contacts.aux[0].rolling_moment, V3::zeros());
 }
 
 fn block_bonds(effects: &[Effect], threads: usize) -> Vec<(u32, u32)> {

@@ -608,7 +608,7 @@ fn every_contact_kernel_gives_the_same_state() {
             results.push((
                 k,
                 state_bits(&sim),
-                bincode::serialize(&sim.contacts.slots).unwrap(),
+                bincode::serialize(&(&sim.contacts.slots, &sim.contacts.aux)).unwrap(),
             ));
         }
         for r in &results[1..] {

@@ -213,6 +213,16 @@ impl<A: SlotSplit, B: SlotSplit, C: SlotSplit, D: SlotSplit> SlotSplit for (A, B
     }
 }
 
+impl<A: SlotSplit, B: SlotSplit, C: SlotSplit, D: SlotSplit, E: SlotSplit> SlotSplit
+    for (A, B, C, D, E)
+{
+    fn split_slots(self, k: usize) -> (Self, Self) {
+        let ((a0, b0), (a1, b1)) = (self.0, self.1).split_slots(k);
+        let ((c0, d0, e0), (c1, d1, e1)) = (self.2, self.3, self.4).split_slots(k);
+        ((a0, b0, c0, d0, e0), (a1, b1, c1, d1, e1))
+    }
+}
+
 /// A range of blocks: its slot data and its particles' resultants.
 pub struct Block<'a, S> {
     /// Per-slot data of the range's slots.

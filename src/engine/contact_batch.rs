@@ -38,6 +38,7 @@ use super::blocks::BlockResultants;
 use super::bonds::Bond;
 use super::contacts::ContactSlot;
 use super::lanes::{LANES, Lanes, Portable, V3Lanes, avx512_available};
+use super::laws::ContactAuxState;
 use super::particles::Particles;
 use super::{PairForce, V3};
 use crate::config::Material;
@@ -390,9 +391,11 @@ pub fn linear_kernel<L: Lanes>(b: &LinearLanes<L>, c: &LinearConstants) -> Linea
     }
 }
 
-/// The per-pair contact code for one slot (slot, its force, its overlap flag, its pair), which the
-/// batched stage calls for the pairs the lanes hand back.
-pub type PerPair<'a> = dyn Fn(&mut ContactSlot, &mut PairForce, &mut bool, [u32; 2]) + Sync + 'a;
+/// The per-pair contact code for one slot (its history and effect history, its force, its overlap
+/// flag, its pair), which the batched stage calls for the pairs the lanes hand back.
+pub type PerPair<'a> = dyn Fn((&mut ContactSlot, &mut ContactAuxState), &mut PairForce, &mut bool, [u32; 2])
+    + Sync
+    + 'a;
 
 /// Number of candidate slots handled per chunk (the unit of parallel work).
 pub const CHUNK: usize = 1024;
@@ -570,15 +573,15 @@ pub fn with_chunk_scratch<R>(f: impl FnOnce(&mut ChunkScratch) -> R) -> R {
 }
 
 /// One chunk of the contact stage (at most [`CHUNK`] slots; all slices the same length).
-/// `per_pair` is the per-pair code, called for the pairs the lanes hand back. The touching slots
-/// and those that separated are listed in `lists`, and the touching ones' forces are in `forces`
-/// in list order.
+/// `history` is the slots' history and effect history. `per_pair` is the per-pair code, called for
+/// the pairs the lanes hand back. The touching slots and those that separated are listed in
+/// `lists`, and the touching ones' forces are in `forces` in list order.
 #[allow(clippy::too_many_arguments)]
 pub fn run_chunk(
     lanes: BatchLanes,
     p: &Particles,
     c: &LinearConstants,
-    slots: &mut [ContactSlot],
+    history: (&mut [ContactSlot], &mut [ContactAuxState]),
     forces: &mut ChunkForces,
     overlapping: &mut [bool],
     pairs: &[[u32; 2]],
@@ -587,7 +590,7 @@ pub fn run_chunk(
 ) {
     match lanes {
         BatchLanes::Portable => {
-            run_chunk_in::<Portable>(p, c, slots, forces, overlapping, pairs, per_pair, lists)
+            run_chunk_in::<Portable>(p, c, history, forces, overlapping, pairs, per_pair, lists)
         }
         #[cfg(target_arch = "x86_64")]
         BatchLanes::Avx512 => {
@@ -598,7 +601,7 @@ pub fn run_chunk(
                 "AVX-512 lanes on a CPU without AVX-512F"
             );
             // SAFETY: the CPU has AVX-512F.
-            unsafe { run_chunk_avx512(p, c, slots, forces, overlapping, pairs, per_pair, lists) }
+            unsafe { run_chunk_avx512(p, c, history, forces, overlapping, pairs, per_pair, lists) }
         }
         #[cfg(not(target_arch = "x86_64"))]
         BatchLanes::Avx512 => unreachable!("AVX-512 lanes are never resolved off x86-64"),
@@ -611,14 +614,14 @@ pub fn run_chunk(
 unsafe fn run_chunk_avx512(
     p: &Particles,
     c: &LinearConstants,
-    slots: &mut [ContactSlot],
+    history: (&mut [ContactSlot], &mut [ContactAuxState]),
     forces: &mut ChunkForces,
     overlapping: &mut [bool],
     pairs: &[[u32; 2]],
     per_pair: &PerPair<'_>,
     lists: &mut ChunkLists,
 ) {
-    run_chunk_in::<super::lanes::Avx512>(p, c, slots, forces, overlapping, pairs, per_pair, lists)
+    run_chunk_in::<super::lanes::Avx512>(p, c, history, forces, overlapping, pairs, per_pair, lists)
 }
 
 /// The index work of a chunk around the kernels: the overlap pass and the set-up of each batch of
@@ -1003,8 +1006,8 @@ pub(crate) use f64_offset;
 /// Groups of eight touching pairs ahead of the kernel whose slot history is prefetched.
 const PREFETCH_GROUPS: usize = 2;
 
-/// Ask for the cache lines of the history of the eight slots `list[from..from + 8]` (those that
-/// exist); a hint only, it changes no value.
+/// Ask for the cache line of the history of the eight slots `list[from..from + 8]` (those that
+/// exist; a slot is one aligned 64-byte line); a hint only, it changes no value.
 #[inline(always)]
 fn prefetch_slots(slots: &[ContactSlot], list: &[u32], from: usize) {
     #[cfg(target_arch = "x86_64")]
@@ -1013,12 +1016,8 @@ fn prefetch_slots(slots: &[ContactSlot], list: &[u32], from: usize) {
         let end = list.len().min(from + LANES);
         for &k in list.get(from..end).unwrap_or(&[]) {
             if let Some(slot) = slots.get(k as usize) {
-                let first = (slot as *const ContactSlot).cast::<i8>();
-                // SAFETY: prefetching never faults; the addresses lie inside the slot.
-                unsafe {
-                    _mm_prefetch::<_MM_HINT_T0>(first);
-                    _mm_prefetch::<_MM_HINT_T0>(first.add(std::mem::size_of::<ContactSlot>() - 1));
-                }
+                // SAFETY: prefetching never faults; the address is the slot's.
+                unsafe { _mm_prefetch::<_MM_HINT_T0>((slot as *const ContactSlot).cast::<i8>()) };
             }
         }
     }
@@ -1031,7 +1030,7 @@ fn prefetch_slots(slots: &[ContactSlot], list: &[u32], from: usize) {
 fn run_chunk_in<L: Lanes + ChunkSetup>(
     p: &Particles,
     c: &LinearConstants,
-    slots: &mut [ContactSlot],
+    (slots, aux): (&mut [ContactSlot], &mut [ContactAuxState]),
     forces: &mut ChunkForces,
     overlapping: &mut [bool],
     pairs: &[[u32; 2]],
@@ -1039,7 +1038,7 @@ fn run_chunk_in<L: Lanes + ChunkSetup>(
     lists: &mut ChunkLists,
 ) {
     let len = slots.len();
-    assert!(len <= CHUNK && overlapping.len() == len && pairs.len() == len);
+    assert!(len <= CHUNK && overlapping.len() == len && pairs.len() == len && aux.len() == len);
     let source = ParticleSource::new(p);
     // 1. Overlap test; lists of touching and of separated slots.
     let ChunkLists {
@@ -1052,6 +1051,7 @@ fn run_chunk_in<L: Lanes + ChunkSetup>(
     let (n_touching, n_separated) = (*n_touching, *n_separated);
     for &k in &separated[..n_separated] {
         slots[k as usize].state = Default::default();
+        aux[k as usize] = Default::default();
     }
     // 2. Eight touching pairs at a time: gather, kernel, masked scatter.
     assert!(std::mem::size_of::<ContactSlot>().is_multiple_of(8));
@@ -1096,7 +1096,12 @@ fn run_chunk_in<L: Lanes + ChunkSetup>(
                 s.sliding = out.sliding >> l & 1 == 1;
             } else {
                 let mut pf = PairForce::default();
-                per_pair(&mut slots[k], &mut pf, &mut overlapping[k], pairs[k]);
+                per_pair(
+                    (&mut slots[k], &mut aux[k]),
+                    &mut pf,
+                    &mut overlapping[k],
+                    pairs[k],
+                );
                 forces.set(g * LANES + l, &pf);
             }
         }
@@ -1113,9 +1118,11 @@ pub(crate) mod tests {
     use rand_chacha::ChaCha8Rng;
 
     /// Independent pairs (2m, 2m+1) covering every branch of the scalar law.
+    #[derive(Clone)]
     struct Case {
         particles: Particles,
         slots: Vec<ContactSlot>,
+        aux: Vec<ContactAuxState>,
         forces: Vec<PairForce>,
         overlapping: Vec<bool>,
         pairs: Vec<[u32; 2]>,
@@ -1150,7 +1157,7 @@ pub(crate) mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let (mut pos, mut rad) = (Vec::new(), Vec::new());
         let (mut vel, mut spin) = (Vec::new(), Vec::new());
-        let mut slots = Vec::new();
+        let (mut slots, mut pairs) = (Vec::new(), Vec::new());
         let mut cov = Coverage::default();
         for m in 0..n_pairs {
             let (mut ri, mut rj) = (rng.random_range(4e-4..7e-4), rng.random_range(4e-4..7e-4));
@@ -1213,17 +1220,14 @@ pub(crate) mod tests {
                 3 => cov.large_rotation += 1,
                 _ => cov.continuing += 1,
             }
-            slots.push(ContactSlot {
-                i: 2 * m as u32,
-                j: 2 * m as u32 + 1,
-                state,
-            });
+            slots.push(ContactSlot { state });
+            pairs.push([2 * m as u32, 2 * m as u32 + 1]);
         }
         let mut particles = Particles::new(&pos, &rad, 2600.0);
         particles.velocity = vel;
         particles.angular_velocity = spin;
         let overlapping = slots.iter().map(|s| s.state.touching).collect();
-        let pairs = slots.iter().map(|s| [s.i, s.j]).collect();
+        let aux = vec![ContactAuxState::default(); slots.len()];
         let forces = (0..slots.len())
             .map(|_| PairForce {
                 force_on_j: unit(&mut rng),
@@ -1235,6 +1239,7 @@ pub(crate) mod tests {
             Case {
                 particles,
                 slots,
+                aux,
                 forces,
                 overlapping,
                 pairs,
@@ -1254,7 +1259,7 @@ pub(crate) mod tests {
             })
             .collect();
         (
-            bincode::serialize(&c.slots).unwrap(),
+            bincode::serialize(&(&c.slots, &c.aux)).unwrap(),
             forces,
             c.overlapping.clone(),
         )
@@ -1268,7 +1273,7 @@ pub(crate) mod tests {
                 mat,
                 &law,
                 dt,
-                &mut c.slots[k],
+                (&mut c.slots[k], &mut c.aux[k]),
                 &mut c.forces[k],
                 &mut c.overlapping[k],
                 c.pairs[k],
@@ -1279,21 +1284,34 @@ pub(crate) mod tests {
     fn batched_stage(c: &mut Case, mat: &Material, dt: f64, lanes: BatchLanes) {
         let law = ContactLaw::LINEAR;
         let p = &c.particles;
-        let per_pair = |s: &mut ContactSlot, f: &mut PairForce, o: &mut bool, pair: [u32; 2]| {
-            update_contact_pair(p, mat, &law, dt, s, f, o, pair)
-        };
+        let per_pair =
+            |s: (&mut ContactSlot, &mut ContactAuxState),
+             f: &mut PairForce,
+             o: &mut bool,
+             pair: [u32; 2]| { update_contact_pair(p, mat, &law, dt, s, f, o, pair) };
         let constants = LinearConstants::new(mat, dt);
         with_chunk_scratch(|scratch| {
             let ChunkScratch { forces, lists } = scratch;
-            for (((s, f), o), pr) in c
+            for ((((s, a), f), o), pr) in c
                 .slots
                 .chunks_mut(CHUNK)
+                .zip(c.aux.chunks_mut(CHUNK))
                 .zip(c.forces.chunks_mut(CHUNK))
                 .zip(c.overlapping.chunks_mut(CHUNK))
                 .zip(c.pairs.chunks(CHUNK))
             {
                 let was: Vec<bool> = o.to_vec();
-                run_chunk(lanes, p, &constants, s, forces, o, pr, &per_pair, lists);
+                run_chunk(
+                    lanes,
+                    p,
+                    &constants,
+                    (s, a),
+                    forces,
+                    o,
+                    pr,
+                    &per_pair,
+                    lists,
+                );
                 // The per-pair code's outputs: this step's force for touching pairs, zero for
                 // pairs that separated, untouched for the rest.
                 for (t, &k) in lists.touching().iter().enumerate() {
@@ -1336,13 +1354,7 @@ pub(crate) mod tests {
                 && cov.rounded_overlap_not_positive > 50,
             "{cov:?}"
         );
-        let mut expected = Case {
-            particles: reference.particles.clone(),
-            slots: reference.slots.clone(),
-            forces: reference.forces.clone(),
-            overlapping: reference.overlapping.clone(),
-            pairs: reference.pairs.clone(),
-        };
+        let mut expected = reference.clone();
         per_pair_stage(&mut expected, &mat, dt);
         let sliding = expected.slots.iter().filter(|s| s.state.sliding).count();
         let touching = expected.slots.iter().filter(|s| s.state.touching).count();
@@ -1356,22 +1368,10 @@ pub(crate) mod tests {
         } else {
             eprintln!("this CPU has no AVX-512F: only the portable lanes are compared");
         }
-        let mut twice = Case {
-            particles: expected.particles.clone(),
-            slots: expected.slots.clone(),
-            forces: expected.forces.clone(),
-            overlapping: expected.overlapping.clone(),
-            pairs: expected.pairs.clone(),
-        };
+        let mut twice = expected.clone();
         per_pair_stage(&mut twice, &mat, dt);
         for l in lanes {
-            let mut got = Case {
-                particles: reference.particles.clone(),
-                slots: reference.slots.clone(),
-                forces: reference.forces.clone(),
-                overlapping: reference.overlapping.clone(),
-                pairs: reference.pairs.clone(),
-            };
+            let mut got = reference.clone();
             batched_stage(&mut got, &mat, dt, l);
             assert!(
                 bits(&got) == bits(&expected),

@@ -2,6 +2,11 @@
 //! (i < j). The candidate list is the Verlet list (pairs closer than Ri + Rj + skin); only the pairs
 //! that overlap carry force. On every neighbour-list rebuild the history of pairs that are still
 //! candidates is carried over by a merge of the two sorted lists.
+//!
+//! The store is a set of parallel arrays, one entry per candidate, so that the contact stage only
+//! loads what it uses: the compact pair list (8 bytes) for every candidate, and the hot history
+//! ([`ContactSlot`], one 64-byte cache line) only for the pairs that touch. The history of
+//! optional effects ([`ContactAuxState`]) is a separate array, loaded only by laws that use it.
 
 use super::PairForce;
 use super::assign;
@@ -10,27 +15,30 @@ use super::contact_batch::{
     BatchLanes, CHUNK, ChunkScratch, LinearConstants, PerPair, run_chunk, with_chunk_scratch,
 };
 use super::geom::pair_geom;
-use super::laws::{ContactLaw, ContactState};
+use super::laws::{ContactAuxState, ContactLaw, ContactState};
 use super::particles::Particles;
 use crate::config::Material;
 use serde::{Deserialize, Serialize};
 
-/// One candidate pair and its contact history.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// The hot history of one candidate pair, aligned to a 64-byte cache line (its pair is the entry
+/// of [`ContactStore::pairs`] with the same index).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[repr(C, align(64))]
 pub struct ContactSlot {
-    /// Lower particle index.
-    pub i: u32,
-    /// Higher particle index.
-    pub j: u32,
     /// History.
     pub state: ContactState,
 }
 
+const _: () = assert!(std::mem::size_of::<ContactSlot>() == 64);
+
 /// Contact candidates, their cross-block force records and the block structure.
 #[derive(Debug, Clone, Default)]
 pub struct ContactStore {
-    /// Candidate pairs sorted by (i, j).
+    /// History of the candidate pairs, in the order of `pairs`.
     pub slots: Vec<ContactSlot>,
+    /// History of optional effects, one per slot ([`ContactAuxState`]; all zero unless the contact
+    /// law has such an effect).
+    pub aux: Vec<ContactAuxState>,
     /// Cross records, one per slot: the last force of a touching pair whose j lies in a later
     /// block than i ([`crate::engine::blocks`]); zero for pairs apart (zeroed once when a pair
     /// separates). Pairs inside one block add their force to the particles directly and leave
@@ -39,7 +47,7 @@ pub struct ContactStore {
     /// Whether the pair overlapped in the last step; equals the slot's `state.touching` between
     /// steps.
     pub overlapping: Vec<bool>,
-    /// `(i, j)` of every slot, a compact copy the contact stage streams through so that the
+    /// `(i, j)` of every slot (i < j), sorted; the contact stage streams through it so that the
     /// history of pairs that do not touch is never loaded.
     pub pairs: Vec<[u32; 2]>,
     /// Blocks of the owner-block force sums and the per-particle lists of cross records.
@@ -50,41 +58,48 @@ impl ContactStore {
     /// Replace the candidate list by `pairs` (sorted by (i, j), i < j), keeping the history of
     /// pairs present in both lists.
     pub fn rebuild(&mut self, pairs: &[(u32, u32)], n_particles: usize) {
-        let old = std::mem::take(&mut self.slots);
+        let old_pairs = std::mem::take(&mut self.pairs);
+        let old_slots = std::mem::take(&mut self.slots);
+        let old_aux = std::mem::take(&mut self.aux);
         let mut slots = Vec::with_capacity(pairs.len());
+        let mut aux = Vec::with_capacity(pairs.len());
         let mut k = 0usize;
         for &(i, j) in pairs {
-            while k < old.len() && (old[k].i, old[k].j) < (i, j) {
+            while k < old_pairs.len() && (old_pairs[k][0], old_pairs[k][1]) < (i, j) {
                 k += 1;
             }
-            let state = if k < old.len() && (old[k].i, old[k].j) == (i, j) {
-                old[k].state
+            if k < old_pairs.len() && old_pairs[k] == [i, j] {
+                slots.push(old_slots[k]);
+                aux.push(old_aux[k]);
             } else {
-                ContactState::default()
-            };
-            slots.push(ContactSlot { i, j, state });
+                slots.push(ContactSlot::default());
+                aux.push(ContactAuxState::default());
+            }
         }
-        self.slots = slots;
-        self.cross_records.clear();
-        self.cross_records
-            .resize(self.slots.len(), PairForce::default());
-        self.overlapping.clear();
-        self.overlapping
-            .extend(self.slots.iter().map(|s| s.state.touching));
-        self.pairs.clear();
-        self.pairs.extend(self.slots.iter().map(|s| [s.i, s.j]));
-        self.incidence =
-            BlockIncidence::build(n_particles, self.pairs.iter().map(|&[i, j]| (i, j)));
+        let pairs = pairs.iter().map(|&(i, j)| [i, j]).collect();
+        *self = Self::from_parts(pairs, slots, aux, n_particles);
     }
 
-    /// Store with exactly these slots (a restored checkpoint), incidence rebuilt.
-    pub fn from_slots(slots: Vec<ContactSlot>, n_particles: usize) -> Self {
-        let incidence = BlockIncidence::build(n_particles, slots.iter().map(|s| (s.i, s.j)));
+    /// Store with exactly these candidates (sorted pairs), their history and their effect
+    /// history (a restored checkpoint); cross records zero, incidence rebuilt. Panics if the
+    /// three lists differ in length.
+    pub fn from_parts(
+        pairs: Vec<[u32; 2]>,
+        slots: Vec<ContactSlot>,
+        aux: Vec<ContactAuxState>,
+        n_particles: usize,
+    ) -> Self {
+        assert!(
+            slots.len() == pairs.len() && aux.len() == pairs.len(),
+            "contact store lists of different lengths"
+        );
+        let incidence = BlockIncidence::build(n_particles, pairs.iter().map(|&[i, j]| (i, j)));
         Self {
             cross_records: vec![PairForce::default(); slots.len()],
             overlapping: slots.iter().map(|s| s.state.touching).collect(),
-            pairs: slots.iter().map(|s| [s.i, s.j]).collect(),
+            pairs,
             slots,
+            aux,
             incidence,
         }
     }
@@ -107,7 +122,7 @@ pub fn update_contact_pair(
     mat: &Material,
     law: &ContactLaw,
     dt: f64,
-    slot: &mut ContactSlot,
+    (slot, aux): (&mut ContactSlot, &mut ContactAuxState),
     out: &mut PairForce,
     overlapping: &mut bool,
     [i, j]: [u32; 2],
@@ -124,6 +139,7 @@ pub fn update_contact_pair(
         // while the pair is apart.
         if was_touching {
             slot.state = Default::default();
+            *aux = Default::default();
             *out = PairForce::default();
         }
         return;
@@ -139,12 +155,14 @@ pub fn update_contact_pair(
         &p.angular_velocity[j],
     );
     let cp = assign::sphere_contact(mat, ri, rj);
-    *out = law.force(&g, &cp, dt, &mut slot.state);
+    *out = law.force(&g, &cp, dt, &mut slot.state, aux);
 }
 
-/// Slot data of one block of the contact store: slots, overlap flags, pairs, cross records.
+/// Slot data of one block of the contact store: history, effect history, overlap flags, pairs,
+/// cross records.
 pub type ContactBlockSlots<'a> = (
     &'a mut [ContactSlot],
+    &'a mut [ContactAuxState],
     &'a mut [bool],
     &'a [[u32; 2]],
     &'a mut [PairForce],
@@ -162,7 +180,7 @@ pub fn contact_block(
     block: Block<'_, ContactBlockSlots<'_>>,
 ) {
     let Block {
-        slots: (slots, overlapping, pairs, records),
+        slots: (slots, aux, overlapping, pairs, records),
         mut resultants,
     } = block;
     resultants.zero();
@@ -171,10 +189,11 @@ pub fn contact_block(
             let r = start..(start + CHUNK).min(slots.len());
             let (s, o) = (&mut slots[r.clone()], &mut overlapping[r.clone()]);
             let (pr, rec) = (&pairs[r.clone()], &mut records[r.clone()]);
+            let a = &mut aux[r.clone()];
             match lanes {
                 Some(lanes) => {
                     let ChunkScratch { forces, lists } = &mut *scratch;
-                    run_chunk(lanes, p, constants, s, forces, o, pr, per_pair, lists)
+                    run_chunk(lanes, p, constants, (s, a), forces, o, pr, per_pair, lists)
                 }
                 None => {
                     // The per-pair code fills the same lists and forces.
@@ -182,7 +201,7 @@ pub fn contact_block(
                     for k in 0..r.len() {
                         let was_touching = o[k];
                         let mut pf = PairForce::default();
-                        per_pair(&mut s[k], &mut pf, &mut o[k], pr[k]);
+                        per_pair((&mut s[k], &mut a[k]), &mut pf, &mut o[k], pr[k]);
                         if o[k] {
                             scratch.push_active(k, &pf);
                         } else if was_touching {

@@ -26,7 +26,7 @@ use super::bonds::{Bond, BondStore, bond_block, update_bond};
 use super::contact_batch::{BatchLanes, ContactKernel, LinearConstants};
 use super::contacts::{ContactSlot, ContactStore, contact_block, update_contact_pair};
 use super::grid::NeighborGrid;
-use super::laws::{BondState, BreakMode, ContactLaw};
+use super::laws::{BondState, BreakMode, ContactAuxState, ContactLaw};
 use super::particles::{FIX_SPIN, FIX_VELOCITY, Particles};
 use super::timestep;
 use super::wall_stage;
@@ -325,8 +325,9 @@ impl SimulationBuilder {
         sim.update_wall_areas();
         sim.rebuild();
         // Count contacts that already overlap so the first estimate sees them.
-        for s in &mut sim.contacts.slots {
-            let (i, j) = (s.i as usize, s.j as usize);
+        let contacts = &mut sim.contacts;
+        for (s, &[i, j]) in contacts.slots.iter_mut().zip(&contacts.pairs) {
+            let (i, j) = (i as usize, j as usize);
             let d = (sim.particles.position[j] - sim.particles.position[i]).norm();
             s.state.touching = d < sim.particles.radius[i] + sim.particles.radius[j];
         }
@@ -386,7 +387,9 @@ pub struct SimulationState {
     material: Material,
     params: EngineParams,
     particles: Particles,
+    contact_pairs: Vec<[u32; 2]>,
     contact_slots: Vec<super::contacts::ContactSlot>,
+    contact_aux: Vec<ContactAuxState>,
     bonds: Vec<Bond>,
     bonds_installed: usize,
     bonds_need_compaction: bool,
@@ -418,7 +421,9 @@ impl Simulation {
             material: self.material,
             params: self.params,
             particles: self.particles.clone(),
+            contact_pairs: self.contacts.pairs.clone(),
             contact_slots: self.contacts.slots.clone(),
+            contact_aux: self.contacts.aux.clone(),
             bonds: self.bonds.bonds.clone(),
             bonds_installed: self.bonds.installed,
             bonds_need_compaction: self.bonds.needs_compaction,
@@ -451,7 +456,7 @@ impl Simulation {
         Ok(Self {
             material: s.material,
             params,
-            contacts: ContactStore::from_slots(s.contact_slots, n),
+            contacts: ContactStore::from_parts(s.contact_pairs, s.contact_slots, s.contact_aux, n),
             bonds: BondStore::restore(s.bonds, s.bonds_installed, s.bonds_need_compaction, n),
             particles: s.particles,
             walls: s.walls,
@@ -758,7 +763,7 @@ impl Simulation {
         let mat = &self.material;
         let law = self.contact_law;
         let dt = self.dt;
-        let per_pair = |slot: &mut ContactSlot,
+        let per_pair = |slot: (&mut ContactSlot, &mut ContactAuxState),
                         out: &mut PairForce,
                         overlapping: &mut bool,
                         pair: [u32; 2]| {
@@ -768,6 +773,7 @@ impl Simulation {
         let c = &mut self.contacts;
         let slots = (
             c.slots.as_mut_slice(),
+            c.aux.as_mut_slice(),
             c.overlapping.as_mut_slice(),
             c.pairs.as_slice(),
             c.cross_records.as_mut_slice(),
@@ -992,17 +998,15 @@ impl Simulation {
             .filter(|b| !b.broken)
             .map(|b| b.state.stored_energy(&b.params))
             .sum();
-        let contacts: f64 = self
-            .contacts
-            .slots
-            .iter()
-            .map(|s| {
+        let c = &self.contacts;
+        let contacts: f64 = (c.slots.iter().zip(&c.aux).zip(&c.pairs))
+            .map(|((s, aux), &[i, j])| {
                 let cp = assign::sphere_contact(
                     &self.material,
-                    p.radius[s.i as usize],
-                    p.radius[s.j as usize],
+                    p.radius[i as usize],
+                    p.radius[j as usize],
                 );
-                self.contact_law.stored_energy(&cp, &s.state)
+                self.contact_law.stored_energy(&cp, &s.state, aux)
             })
             .sum();
         let walls: f64 = self
@@ -1011,7 +1015,8 @@ impl Simulation {
             .flat_map(|w| w.slots.iter())
             .map(|s| {
                 let cp = assign::wall_contact(&self.material, p.radius[s.particle as usize]);
-                self.contact_law.stored_energy(&cp, &s.state)
+                self.contact_law
+                    .stored_energy(&cp, &s.state, &ContactAuxState::default())
             })
             .sum();
         bonds + contacts + walls

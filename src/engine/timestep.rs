@@ -43,8 +43,9 @@ pub fn stiffness_sums(
         let d = (pos[j] - pos[i]).norm();
         (0.5 * (d + rad[i] - rad[j]), 0.5 * (d + rad[j] - rad[i]))
     };
-    for s in contacts.slots.iter().filter(|s| s.state.touching) {
-        let (i, j) = (s.i as usize, s.j as usize);
+    let touching = contacts.slots.iter().zip(&contacts.pairs);
+    for (_, &[i, j]) in touching.filter(|(s, _)| s.state.touching) {
+        let (i, j) = (i as usize, j as usize);
         let p = assign::sphere_contact(mat, rad[i], rad[j]);
         let d = (pos[j] - pos[i]).norm();
         let (kn, ks, k_roll) = law.tangent_stiffness(&p, rad[i] + rad[j] - d, true);

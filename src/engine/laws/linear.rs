@@ -14,7 +14,10 @@ use crate::engine::geom::{FrameRotation, PairGeom, rotate_with_pair};
 use crate::engine::{PairForce, V3};
 use serde::{Deserialize, Serialize};
 
-/// History of one contact (also used for particle–wall contacts).
+/// History of one contact (also used for particle–wall contacts): 58 bytes of data, 64 with
+/// padding, so that with [`crate::engine::contacts::ContactSlot`]'s alignment one contact's
+/// history is one cache line. History that only an optional effect needs lives in
+/// [`crate::engine::laws::ContactAuxState`] instead.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct ContactState {
     /// Shear force on j [N], in the contact plane.
@@ -27,9 +30,6 @@ pub struct ContactState {
     pub touching: bool,
     /// True when the last update hit the Coulomb limit.
     pub sliding: bool,
-    /// Rolling-resistance moment on j [N·m] (zero unless the contact law has rolling resistance,
-    /// [`crate::engine::laws::rolling`]).
-    pub rolling_moment: V3,
 }
 
 /// The linear contact law (stateless; parameters come from [`ContactParams`]).

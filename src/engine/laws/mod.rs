@@ -33,6 +33,17 @@ pub use linear::{ContactState, LinearContact};
 pub use parallel_bond::{BondState, BreakMode};
 pub use rolling::RollingResistance;
 
+/// History of a particle–particle contact that only optional effects use (rolling resistance
+/// today), kept apart from the hot [`ContactState`] so that the default law loads one 64-byte
+/// cache line of history per touching pair ([`crate::engine::contacts::ContactStore::aux`]).
+/// A new effect that needs per-contact history adds its field here. All zero while the pair is
+/// apart; a contact starts from zero.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct ContactAuxState {
+    /// Rolling-resistance moment on j [N·m] ([`rolling`]; zero without rolling resistance).
+    pub rolling_moment: super::V3,
+}
+
 /// Normal/shear stiffness model of the contacts.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
@@ -60,7 +71,8 @@ impl ContactLaw {
         rolling: None,
     };
 
-    /// Contact force for one particle–particle pair this step; updates the pair's history.
+    /// Contact force for one particle–particle pair this step; updates the pair's history
+    /// (`aux` only when an effect uses it: it is reset when a contact starts or ends).
     #[inline]
     pub fn force(
         &self,
@@ -68,14 +80,22 @@ impl ContactLaw {
         p: &ContactParams,
         dt: f64,
         state: &mut ContactState,
+        aux: &mut ContactAuxState,
     ) -> PairForce {
         match &self.rolling {
             None => self.wall_force(g, p, dt, state),
             Some(r) => {
+                if !state.touching {
+                    *aux = ContactAuxState::default();
+                }
                 let normal_prev = state.normal_prev;
                 let mut out = self.wall_force(g, p, dt, state);
-                let ks = self.shear_stiffness(p, state);
-                r.apply(g, p, ks, dt, &normal_prev, state, &mut out);
+                if state.touching {
+                    let ks = self.shear_stiffness(p, state);
+                    r.apply(g, p, ks, dt, &normal_prev, state, aux, &mut out);
+                } else {
+                    *aux = ContactAuxState::default();
+                }
                 out
             }
         }
@@ -124,17 +144,23 @@ impl ContactLaw {
         (kn, ks, kr)
     }
 
-    /// Elastic energy stored in one contact [J] (rolling spring included).
+    /// Elastic energy stored in one contact [J] (rolling spring included; wall contacts pass
+    /// `ContactAuxState::default()`).
     #[inline]
-    pub fn stored_energy(&self, p: &ContactParams, state: &ContactState) -> f64 {
+    pub fn stored_energy(
+        &self,
+        p: &ContactParams,
+        state: &ContactState,
+        aux: &ContactAuxState,
+    ) -> f64 {
         let base = match &self.stiffness {
             ContactStiffness::Linear => LinearContact.stored_energy(p, state),
             ContactStiffness::HertzMindlin(h) => h.stored_energy(p, state),
         };
         match &self.rolling {
-            Some(r) if state.touching && state.rolling_moment != super::V3::zeros() => {
+            Some(r) if state.touching && aux.rolling_moment != super::V3::zeros() => {
                 let kr = r.stiffness(p, self.shear_stiffness(p, state));
-                base + 0.5 * state.rolling_moment.norm_squared() / kr
+                base + 0.5 * aux.rolling_moment.norm_squared() / kr
             }
             _ => base,
         }

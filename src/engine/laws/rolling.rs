@@ -16,6 +16,7 @@ use crate::engine::PairForce;
 use crate::engine::V3;
 use crate::engine::assign::ContactParams;
 use crate::engine::geom::{FrameRotation, PairGeom, rotate_with_pair};
+use crate::engine::laws::ContactAuxState;
 use crate::engine::laws::linear::ContactState;
 use serde::{Deserialize, Serialize};
 
@@ -33,9 +34,9 @@ impl RollingResistance {
         ks * p.effective_radius * p.effective_radius
     }
 
-    /// Update the rolling moment of a touching contact (after its force law ran, so
-    /// `s.normal_force` is this step's Fn and `ks` the shear stiffness used; `normal_prev` is the
-    /// normal before this step) and add it to `out`.
+    /// Update the rolling moment `aux.rolling_moment` of a touching contact (after its force law
+    /// ran, so `s.normal_force` is this step's Fn and `ks` the shear stiffness used; `normal_prev`
+    /// is the normal before this step) and add it to `out`.
     #[inline]
     #[allow(clippy::too_many_arguments)]
     pub fn apply(
@@ -45,7 +46,8 @@ impl RollingResistance {
         ks: f64,
         dt: f64,
         normal_prev: &V3,
-        s: &mut ContactState,
+        s: &ContactState,
+        aux: &mut ContactAuxState,
         out: &mut PairForce,
     ) {
         if !s.touching {
@@ -54,11 +56,11 @@ impl RollingResistance {
         let n = g.normal;
         let dtheta = g.relative_angular_velocity * dt;
         let dtheta_b = dtheta - n * dtheta.dot(&n);
-        let mut m = if s.rolling_moment == V3::zeros() {
+        let mut m = if aux.rolling_moment == V3::zeros() {
             V3::zeros()
         } else {
             let rot = FrameRotation::new(normal_prev, &n, g.mean_spin_about_normal * dt);
-            rotate_with_pair(&s.rolling_moment, &rot)
+            rotate_with_pair(&aux.rolling_moment, &rot)
         };
         m -= dtheta_b * self.stiffness(p, ks);
         let limit = self.coefficient * p.effective_radius * s.normal_force;
@@ -66,7 +68,7 @@ impl RollingResistance {
         if m2 > limit * limit {
             m *= limit / m2.sqrt();
         }
-        s.rolling_moment = m;
+        aux.rolling_moment = m;
         out.torque_on_j += m;
         out.torque_on_i -= m;
     }
