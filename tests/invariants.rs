@@ -563,7 +563,9 @@ fn separated_contact_leaves_no_stale_force() {
         "the overlap should push the pair apart"
     );
     for _ in 0..3 {
-        assert_eq!(sim.contacts.cross_records[0].force_on_j, V3::zeros());
+        // (One block here, so the pair has no cross record; any record must be zero.)
+        let records = &sim.contacts.cross_records;
+        assert!(records.iter().all(|r| r.force_on_j == V3::zeros()));
         assert_eq!(sim.particles.force[0], V3::zeros());
         assert_eq!(sim.particles.force[1], V3::zeros());
         assert_eq!(sim.particles.torque[0], V3::zeros());

@@ -13,6 +13,11 @@
 //! - otherwise (j in a later block) the pair's force is written to the slot's *cross record*, and
 //!   the integrate stage adds the records of particle j in increasing slot order.
 //!
+//! Only cross slots have a record: the records form one compact array in slot order (slot k's is
+//! entry `cross_rank[k]`, the number of cross slots before k), so a block owns a contiguous range
+//! of it and the integrate stage reads a small array (on the bench specimen 14 % of the contact
+//! candidates cross, 72 B each) instead of picking lines out of one record per slot.
+//!
 //! The resultant of particle p is therefore, in exactly this order: the contacts of p's block, the
 //! bonds of p's block (each in slot order), the walls, then the contact records and the bond
 //! records from earlier blocks (each in slot order). The order depends only on n and the pair
@@ -58,10 +63,13 @@ pub struct BlockIncidence {
     particles: usize,
     /// First slot of each block; `blocks() + 1` entries.
     block_start: Vec<u32>,
-    /// `cross_slots[cross_start[p]..cross_start[p + 1]]`: the slots with j = p and i in an earlier
-    /// block, ascending.
+    /// `cross_records[cross_start[p]..cross_start[p + 1]]`: the records of the slots with j = p
+    /// and i in an earlier block, in ascending slot order.
     cross_start: Vec<u32>,
-    cross_slots: Vec<u32>,
+    cross_records: Vec<u32>,
+    /// `cross_rank[k]`: number of cross slots before slot k, `slots + 1` entries; the record of a
+    /// cross slot k is entry `cross_rank[k]` of the store's record array.
+    cross_rank: Vec<u32>,
 }
 
 impl BlockIncidence {
@@ -116,19 +124,25 @@ impl BlockIncidence {
         }
         debug_assert_eq!(block_start[blocks], slots);
         let mut fill = cross_start.clone();
-        let mut cross_slots = vec![0u32; cross_start[n] as usize];
-        for (k, (i, j)) in pairs.enumerate() {
+        let mut cross_records = vec![0u32; cross_start[n] as usize];
+        let mut cross_rank = Vec::with_capacity(slots as usize + 1);
+        let mut rank = 0u32;
+        for (i, j) in pairs {
+            cross_rank.push(rank);
             if j as usize / block_len != i as usize / block_len {
-                cross_slots[fill[j as usize] as usize] = k as u32;
+                cross_records[fill[j as usize] as usize] = rank;
                 fill[j as usize] += 1;
+                rank += 1;
             }
         }
+        cross_rank.push(rank);
         Self {
             block_len,
             particles: n,
             block_start,
             cross_start,
-            cross_slots,
+            cross_records,
+            cross_rank,
         }
     }
 
@@ -147,9 +161,24 @@ impl BlockIncidence {
         self.block_start[b] as usize..self.block_start[b + 1] as usize
     }
 
-    /// Number of slots whose j lies in a later block than i (their forces go through records).
+    /// Number of slots whose j lies in a later block than i (their forces go through records):
+    /// the length of the store's record array.
     pub fn cross_slots(&self) -> usize {
-        self.cross_slots.len()
+        self.cross_records.len()
+    }
+
+    /// The record array of a store with this structure, as the block stages write it (`records`
+    /// has one entry per cross slot).
+    pub fn records<'a>(&'a self, records: &'a mut [PairForce]) -> CrossRecords<'a> {
+        assert_eq!(
+            records.len(),
+            self.cross_records.len(),
+            "record array does not match the store's cross slots"
+        );
+        CrossRecords {
+            records,
+            rank: &self.cross_rank,
+        }
     }
 
     /// Add the cross records of particle `p` (slots with j = p from earlier blocks) to its
@@ -160,10 +189,43 @@ impl BlockIncidence {
             self.cross_start[p] as usize,
             self.cross_start[p + 1] as usize,
         );
-        for &k in &self.cross_slots[a..b] {
-            let pf = &records[k as usize];
+        for &r in &self.cross_records[a..b] {
+            let pf = &records[r as usize];
             *force += pf.force_on_j;
             *torque += pf.torque_on_j;
+        }
+    }
+}
+
+/// The cross records of a range of slots (contiguous in the store's record array), addressed by
+/// slot: [`BlockIncidence::records`], split with the range's other slot data.
+pub struct CrossRecords<'a> {
+    records: &'a mut [PairForce],
+    /// `cross_rank` of the range's slots and of the slot after it.
+    rank: &'a [u32],
+}
+
+impl<'a> CrossRecords<'a> {
+    #[inline(always)]
+    fn index(&self, k: usize) -> usize {
+        (self.rank[k] - self.rank[0]) as usize
+    }
+
+    /// The record of slot k of the range (which must be a cross slot: the record of another
+    /// slot is its next cross slot's).
+    #[inline(always)]
+    pub fn set(&mut self, k: usize, pf: PairForce) {
+        let r = self.index(k);
+        self.records[r] = pf;
+    }
+
+    /// The records of the sub-range `slots` of this range.
+    #[inline(always)]
+    pub fn range(&mut self, slots: Range<usize>) -> CrossRecords<'_> {
+        let (a, b) = (self.index(slots.start), self.index(slots.end));
+        CrossRecords {
+            records: &mut self.records[a..b],
+            rank: &self.rank[slots.start..=slots.end],
         }
     }
 }
@@ -183,6 +245,23 @@ impl<T: Send> SlotSplit for &mut [T] {
 impl<T: Sync> SlotSplit for &[T] {
     fn split_slots(self, k: usize) -> (Self, Self) {
         self.split_at(k)
+    }
+}
+
+impl SlotSplit for CrossRecords<'_> {
+    fn split_slots(self, k: usize) -> (Self, Self) {
+        let at = (self.rank[k] - self.rank[0]) as usize;
+        let (r0, r1) = self.records.split_at_mut(at);
+        (
+            CrossRecords {
+                records: r0,
+                rank: &self.rank[..=k],
+            },
+            CrossRecords {
+                records: r1,
+                rank: &self.rank[k..],
+            },
+        )
     }
 }
 
@@ -263,7 +342,7 @@ impl<'a> BlockResultants<'a> {
     }
 
     /// Add `n` pair forces, in slot order: entry t is `entry(t) = (slot k, pair (i, j), force)`.
-    /// The force goes to i, and to j if j is in this block; otherwise into `records[k]`.
+    /// The force goes to i, and to j if j is in this block; otherwise into slot k's record.
     ///
     /// All pairs (i, ·) of one particle i are consecutive, so their i-side terms are summed in
     /// registers and stored once when the run of i ends. The sequence of operations on every
@@ -274,7 +353,7 @@ impl<'a> BlockResultants<'a> {
         &mut self,
         n: usize,
         entry: impl Fn(usize) -> (usize, [u32; 2], PairForce),
-        records: &mut [PairForce],
+        records: &mut CrossRecords<'_>,
     ) {
         let (first, block) = (self.first, self.force.len());
         let mut run = usize::MAX;
@@ -298,7 +377,7 @@ impl<'a> BlockResultants<'a> {
                 self.force[j] += pf.force_on_j;
                 self.torque[j] += pf.torque_on_j;
             } else {
-                records[k] = pf;
+                records.set(k, pf);
             }
         }
         if run != usize::MAX {
@@ -314,12 +393,12 @@ impl<'a> BlockResultants<'a> {
         &mut self,
         n: usize,
         entry: impl Fn(usize) -> (usize, [u32; 2]),
-        records: &mut [PairForce],
+        records: &mut CrossRecords<'_>,
     ) {
         for t in 0..n {
             let (k, [_, j]) = entry(t);
             if (j as usize).wrapping_sub(self.first) >= self.force.len() {
-                records[k] = PairForce::default();
+                records.set(k, PairForce::default());
             }
         }
     }
@@ -413,17 +492,21 @@ mod tests {
         assert_eq!(inc.blocks(), 4);
         assert!(inc.cross_slots() > 0);
         let forces: Vec<PairForce> = (0..pairs.len()).map(|k| pf(1.0 + k as f64)).collect();
-        let mut records = vec![PairForce::default(); pairs.len()];
+        let mut records = vec![PairForce::default(); inc.cross_slots()];
         let mut force = vec![V3::repeat(f64::NAN); n];
         let mut torque = vec![V3::repeat(f64::NAN); n];
-        let slots = (pairs.as_slice(), forces.as_slice(), records.as_mut_slice());
+        let slots = (
+            pairs.as_slice(),
+            forces.as_slice(),
+            inc.records(&mut records),
+        );
         let ran = for_each_block(&inc, slots, &mut force, &mut torque, &|b| {
             let Block {
-                slots: (pairs, forces, records),
+                slots: (pairs, forces, mut records),
                 mut resultants,
             } = b;
             resultants.zero();
-            resultants.add_in_order(pairs.len(), |k| (k, pairs[k], forces[k]), records);
+            resultants.add_in_order(pairs.len(), |k| (k, pairs[k], forces[k]), &mut records);
             1
         });
         assert_eq!(ran, 4);

@@ -4,7 +4,7 @@
 
 use super::PairForce;
 use super::assign::BondParams;
-use super::blocks::{Block, BlockIncidence};
+use super::blocks::{Block, BlockIncidence, CrossRecords};
 use super::bond_batch::{PerBond, run_chunk};
 use super::contact_batch::{BatchLanes, CHUNK, ChunkScratch, with_chunk_scratch};
 use super::geom::pair_geom;
@@ -38,8 +38,8 @@ pub struct Bond {
 pub struct BondStore {
     /// Bonds (intact, plus those broken since the last compaction).
     pub bonds: Vec<Bond>,
-    /// Cross records, one per bond: the last force of a bond whose j lies in a later block than i
-    /// ([`crate::engine::blocks`]); bonds inside one block leave theirs at zero.
+    /// Cross records, one per bond whose j lies in a later block than i, in bond order: its last
+    /// force ([`crate::engine::blocks`]).
     pub cross_records: Vec<PairForce>,
     /// Blocks of the owner-block force sums and the per-particle lists of cross records.
     pub incidence: BlockIncidence,
@@ -88,10 +88,10 @@ impl BondStore {
     }
 
     fn reindex(&mut self, n_particles: usize) {
+        self.incidence = BlockIncidence::build(n_particles, self.bonds.iter().map(|b| (b.i, b.j)));
         self.cross_records.clear();
         self.cross_records
-            .resize(self.bonds.len(), PairForce::default());
-        self.incidence = BlockIncidence::build(n_particles, self.bonds.iter().map(|b| (b.i, b.j)));
+            .resize(self.incidence.cross_slots(), PairForce::default());
     }
 
     /// Number of intact bonds.
@@ -143,17 +143,17 @@ pub fn bond_block(
     p: &Particles,
     dt: f64,
     per_bond: &PerBond<'_>,
-    block: Block<'_, (&mut [Bond], &mut [PairForce])>,
+    block: Block<'_, (&mut [Bond], CrossRecords<'_>)>,
 ) -> u32 {
     let Block {
-        slots: (bonds, records),
+        slots: (bonds, mut records),
         mut resultants,
     } = block;
     with_chunk_scratch(|scratch| {
         let mut broke = 0;
         for start in (0..bonds.len()).step_by(CHUNK) {
             let r = start..(start + CHUNK).min(bonds.len());
-            let (b, rec) = (&mut bonds[r.clone()], &mut records[r.clone()]);
+            let (b, mut rec) = (&mut bonds[r.clone()], records.range(r.clone()));
             match lanes {
                 Some(lanes) => {
                     let ChunkScratch { forces, lists } = &mut *scratch;
@@ -174,7 +174,7 @@ pub fn bond_block(
                     }
                 }
             }
-            scratch.sum_into(&mut resultants, |k| [b[k].i, b[k].j], rec);
+            scratch.sum_into(&mut resultants, |k| [b[k].i, b[k].j], &mut rec);
         }
         broke
     })

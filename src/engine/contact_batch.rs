@@ -34,7 +34,7 @@
 //! requirement for adding one. `ContactKernel` picks the path; the engine's tests run the same
 //! simulation through every path and require identical states.
 
-use super::blocks::BlockResultants;
+use super::blocks::{BlockResultants, CrossRecords};
 use super::bonds::Bond;
 use super::contacts::ContactSlot;
 use super::lanes::{LANES, Lanes, Portable, V3Lanes, avx512_available};
@@ -530,7 +530,7 @@ impl ChunkScratch {
         &self,
         resultants: &mut BlockResultants<'_>,
         pair: impl Fn(usize) -> [u32; 2],
-        records: &mut [PairForce],
+        records: &mut CrossRecords<'_>,
     ) {
         let (active, inactive) = (self.lists.touching(), self.lists.separated());
         resultants.add_in_order(

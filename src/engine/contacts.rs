@@ -10,7 +10,7 @@
 
 use super::PairForce;
 use super::assign;
-use super::blocks::{Block, BlockIncidence};
+use super::blocks::{Block, BlockIncidence, CrossRecords};
 use super::contact_batch::{
     BatchLanes, CHUNK, ChunkScratch, LinearConstants, PerPair, run_chunk, with_chunk_scratch,
 };
@@ -39,10 +39,10 @@ pub struct ContactStore {
     /// History of optional effects, one per slot ([`ContactAuxState`]; all zero unless the contact
     /// law has such an effect).
     pub aux: Vec<ContactAuxState>,
-    /// Cross records, one per slot: the last force of a touching pair whose j lies in a later
-    /// block than i ([`crate::engine::blocks`]); zero for pairs apart (zeroed once when a pair
-    /// separates). Pairs inside one block add their force to the particles directly and leave
-    /// their record at zero.
+    /// Cross records, one per slot whose j lies in a later block than i, in slot order
+    /// ([`crate::engine::blocks`]): the last force of the pair while it touches, zero while it is
+    /// apart (zeroed once when it separates). Pairs inside one block add their force to the
+    /// particles directly and have no record.
     pub cross_records: Vec<PairForce>,
     /// Whether the pair overlapped in the last step; equals the slot's `state.touching` between
     /// steps.
@@ -95,7 +95,7 @@ impl ContactStore {
         );
         let incidence = BlockIncidence::build(n_particles, pairs.iter().map(|&[i, j]| (i, j)));
         Self {
-            cross_records: vec![PairForce::default(); slots.len()],
+            cross_records: vec![PairForce::default(); incidence.cross_slots()],
             overlapping: slots.iter().map(|s| s.state.touching).collect(),
             pairs,
             slots,
@@ -165,7 +165,7 @@ pub type ContactBlockSlots<'a> = (
     &'a mut [ContactAuxState],
     &'a mut [bool],
     &'a [[u32; 2]],
-    &'a mut [PairForce],
+    CrossRecords<'a>,
 );
 
 /// The contact stage for one block ([`crate::engine::blocks`]): its particles' resultants are
@@ -180,7 +180,7 @@ pub fn contact_block(
     block: Block<'_, ContactBlockSlots<'_>>,
 ) {
     let Block {
-        slots: (slots, aux, overlapping, pairs, records),
+        slots: (slots, aux, overlapping, pairs, mut records),
         mut resultants,
     } = block;
     resultants.zero();
@@ -188,7 +188,7 @@ pub fn contact_block(
         for start in (0..slots.len()).step_by(CHUNK) {
             let r = start..(start + CHUNK).min(slots.len());
             let (s, o) = (&mut slots[r.clone()], &mut overlapping[r.clone()]);
-            let (pr, rec) = (&pairs[r.clone()], &mut records[r.clone()]);
+            let (pr, mut rec) = (&pairs[r.clone()], records.range(r.clone()));
             let a = &mut aux[r.clone()];
             match lanes {
                 Some(lanes) => {
@@ -210,7 +210,7 @@ pub fn contact_block(
                     }
                 }
             }
-            scratch.sum_into(&mut resultants, |k| pr[k], rec);
+            scratch.sum_into(&mut resultants, |k| pr[k], &mut rec);
         }
     });
 }

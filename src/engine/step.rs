@@ -776,7 +776,7 @@ impl Simulation {
             c.aux.as_mut_slice(),
             c.overlapping.as_mut_slice(),
             c.pairs.as_slice(),
-            c.cross_records.as_mut_slice(),
+            c.incidence.records(&mut c.cross_records),
         );
         blocks::for_each_block(&c.incidence, slots, &mut force, &mut torque, &|block| {
             contact_block(batched, p, &constants, &per_pair, block);
@@ -800,7 +800,7 @@ impl Simulation {
         let store = &mut self.bonds;
         let slots = (
             store.bonds.as_mut_slice(),
-            store.cross_records.as_mut_slice(),
+            store.incidence.records(&mut store.cross_records),
         );
         let newly_broken =
             blocks::for_each_block(&store.incidence, slots, &mut force, &mut torque, &|block| {
