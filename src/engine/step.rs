@@ -882,20 +882,25 @@ impl Simulation {
                     .incidence
                     .gather_cross(k, &contacts.cross_records, f, t);
                 bonds.incidence.gather_cross(k, &bonds.cross_records, f, t);
+                // The update runs on copies in registers, stored once: read back from memory, the
+                // checks below loaded 16 bytes across the halves of two separate stores, which
+                // cannot be forwarded (a stall on every particle; 12 % of the stage's samples).
+                let (mut vk, mut wk) = (*v, *w);
                 let flags = fixed[k];
                 if flags & FIX_VELOCITY == 0 {
-                    *v += damped(f, v, alpha) * (inv_m[k] * dt);
+                    vk += damped(f, &vk, alpha) * (inv_m[k] * dt);
                 }
                 if flags & FIX_SPIN == 0 {
-                    *w += damped(t, w, alpha) * (inv_i[k] * dt);
+                    wk += damped(t, &wk, alpha) * (inv_i[k] * dt);
                 }
-                *x += *v * dt;
+                let xk = *x + vk * dt;
+                (*x, *v, *w) = (xk, vk, wk);
                 // One sum carries any NaN/inf of the nine components.
-                let finite = (x.sum() + v.sum() + w.sum()).is_finite();
+                let finite = (xk.sum() + vk.sum() + wk.sum()).is_finite();
                 let r = radius[k];
                 IntegrateStats {
-                    max_disp2: (*x - pos_at_build[k]).norm_squared(),
-                    too_fast: v.norm_squared() * dt2 > 0.25 * r * r,
+                    max_disp2: (xk - pos_at_build[k]).norm_squared(),
+                    too_fast: vk.norm_squared() * dt2 > 0.25 * r * r,
                     finite,
                 }
             })
