@@ -67,11 +67,12 @@ pub struct BenchArgs {
     /// engine default). A thinner skin means fewer contact candidates and more list rebuilds.
     #[arg(long, value_name = "F")]
     pub skin_fraction: Option<f64>,
-    /// Implementation of the contact and bond stages: `auto` (eight-pair batches for the linear
-    /// contact law and the parallel bond, in
-    /// AVX-512 registers when the CPU has them), `per_pair`, `portable` (eight-pair batches
-    /// without explicit SIMD instructions) or `avx512`. All give bit-identical results (the report's state hashes
-    /// show it); this option exists to time them.
+    /// Implementation of the contact and bond stages and of the integrate stage's particle
+    /// update: `auto` (eight-pair batches for the linear contact law and the parallel bond, in
+    /// AVX-512 registers when the CPU has them, and eight particles at a time in the update with
+    /// AVX-512), `per_pair`, `portable` (eight-pair batches without explicit SIMD instructions;
+    /// both update particles one at a time) or `avx512`. All give bit-identical results (the
+    /// report's state hashes show it); this option exists to time them.
     #[arg(long, value_enum, default_value_t = ContactKernel::Auto, value_name = "KERNEL")]
     pub contact_kernel: ContactKernel,
 }

@@ -46,7 +46,9 @@ use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
 /// Which implementation runs the contact stage and the bond stage (the bond stage has a batched
-/// kernel for its one law, [`crate::engine::bond_batch`], used with the same lanes).
+/// kernel for its one law, [`crate::engine::bond_batch`], used with the same lanes), and the
+/// particle update of the integrate stage (eight particles at a time with AVX-512 lanes,
+/// [`crate::engine::integrate`]; the scalar code otherwise).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
 #[value(rename_all = "snake_case")]

@@ -26,6 +26,7 @@ pub mod contact_batch;
 pub mod contacts;
 pub mod geom;
 pub mod grid;
+pub mod integrate;
 pub mod lanes;
 pub mod laws;
 pub mod particles;

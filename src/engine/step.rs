@@ -26,8 +26,9 @@ use super::bonds::{Bond, BondStore, bond_block, update_bond};
 use super::contact_batch::{BatchLanes, ContactKernel, LinearConstants};
 use super::contacts::{ContactSlot, ContactStore, contact_block, update_contact_pair};
 use super::grid::NeighborGrid;
+use super::integrate::{ChunkState, IntegrateInputs, IntegrateStats, integrate_chunk};
 use super::laws::{BondState, BreakMode, ContactAuxState, ContactLaw};
-use super::particles::{FIX_SPIN, FIX_VELOCITY, Particles};
+use super::particles::{FIX_VELOCITY, Particles};
 use super::timestep;
 use super::wall_stage;
 use super::walls::{Wall, WallArea, WallMotion, WallShape, WallSlot};
@@ -41,7 +42,8 @@ use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 use std::time::Instant;
 
-const MIN_CHUNK: usize = 256;
+/// Particles per task of the integrate stage (a multiple of the eight lanes).
+const INTEGRATE_CHUNK: usize = 256;
 
 /// Wall-clock seconds spent in each pipeline stage, summed over steps.
 #[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
@@ -405,13 +407,6 @@ pub struct SimulationState {
     pos_at_build: Vec<V3>,
     max_disp_since_build: f64,
     skin: f64,
-}
-
-#[derive(Clone, Copy)]
-struct IntegrateStats {
-    max_disp2: f64,
-    too_fast: bool,
-    finite: bool,
 }
 
 impl Simulation {
@@ -863,59 +858,48 @@ impl Simulation {
     }
 
     fn integrate_stage(&mut self) -> IntegrateStats {
-        let dt = self.dt;
-        let dt2 = dt * dt;
-        let alpha = self.params.local_damping;
+        let lanes = self.batch_lanes;
         let p = &mut self.particles;
-        let pos_at_build = &self.pos_at_build;
-        let (radius, inv_m, inv_i, fixed) = (&p.radius, &p.inv_mass, &p.inv_inertia, &p.fixed);
+        let inputs = IntegrateInputs {
+            dt: self.dt,
+            alpha: self.params.local_damping,
+            radius: &p.radius,
+            inv_mass: &p.inv_mass,
+            inv_inertia: &p.inv_inertia,
+            fixed: &p.fixed,
+            pos_at_build: &self.pos_at_build,
+        };
         let (contacts, bonds) = (&self.contacts, &self.bonds);
         p.position
-            .par_iter_mut()
-            .zip(p.velocity.par_iter_mut())
-            .zip(p.angular_velocity.par_iter_mut())
-            .zip(p.force.par_iter_mut().zip(p.torque.par_iter_mut()))
-            .enumerate()
-            .with_min_len(MIN_CHUNK)
-            .map(|(k, (((x, v), w), (f, t)))| {
-                contacts
-                    .incidence
-                    .gather_cross(k, &contacts.cross_records, f, t);
-                bonds.incidence.gather_cross(k, &bonds.cross_records, f, t);
-                // The update runs on copies in registers, stored once: read back from memory, the
-                // checks below loaded 16 bytes across the halves of two separate stores, which
-                // cannot be forwarded (a stall on every particle; 12 % of the stage's samples).
-                let (mut vk, mut wk) = (*v, *w);
-                let flags = fixed[k];
-                if flags & FIX_VELOCITY == 0 {
-                    vk += damped(f, &vk, alpha) * (inv_m[k] * dt);
-                }
-                if flags & FIX_SPIN == 0 {
-                    wk += damped(t, &wk, alpha) * (inv_i[k] * dt);
-                }
-                let xk = *x + vk * dt;
-                (*x, *v, *w) = (xk, vk, wk);
-                // One sum carries any NaN/inf of the nine components.
-                let finite = (xk.sum() + vk.sum() + wk.sum()).is_finite();
-                let r = radius[k];
-                IntegrateStats {
-                    max_disp2: (xk - pos_at_build[k]).norm_squared(),
-                    too_fast: vk.norm_squared() * dt2 > 0.25 * r * r,
-                    finite,
-                }
-            })
-            .reduce(
-                || IntegrateStats {
-                    max_disp2: 0.0,
-                    too_fast: false,
-                    finite: true,
-                },
-                |a, b| IntegrateStats {
-                    max_disp2: a.max_disp2.max(b.max_disp2),
-                    too_fast: a.too_fast || b.too_fast,
-                    finite: a.finite && b.finite,
-                },
+            .par_chunks_mut(INTEGRATE_CHUNK)
+            .zip(p.velocity.par_chunks_mut(INTEGRATE_CHUNK))
+            .zip(p.angular_velocity.par_chunks_mut(INTEGRATE_CHUNK))
+            .zip(
+                p.force
+                    .par_chunks_mut(INTEGRATE_CHUNK)
+                    .zip(p.torque.par_chunks_mut(INTEGRATE_CHUNK)),
             )
+            .enumerate()
+            .map(|(c, (((x, v), w), (f, t)))| {
+                let first = c * INTEGRATE_CHUNK;
+                for (l, (f, t)) in f.iter_mut().zip(t.iter_mut()).enumerate() {
+                    let k = first + l;
+                    contacts
+                        .incidence
+                        .gather_cross(k, &contacts.cross_records, f, t);
+                    bonds.incidence.gather_cross(k, &bonds.cross_records, f, t);
+                }
+                let chunk = ChunkState {
+                    first,
+                    x,
+                    v,
+                    w,
+                    f,
+                    t,
+                };
+                integrate_chunk(lanes, &inputs, chunk)
+            })
+            .reduce(|| IntegrateStats::NONE, IntegrateStats::merge)
     }
 
     fn update_wall_areas(&mut self) {
@@ -1078,18 +1062,4 @@ fn new_pool(threads: usize) -> Result<Arc<rayon::ThreadPool>> {
         .build()
         .map_err(|e| Error::Setup(format!("cannot start {threads} threads: {e}")))?;
     Ok(Arc::new(pool))
-}
-
-/// F + F_d with Cundall local damping F_d,k = −α·|F_k|·sign(v_k) (sign 0 at rest).
-#[inline]
-fn damped(f: &V3, v: &V3, alpha: f64) -> V3 {
-    if alpha == 0.0 {
-        return *f;
-    }
-    // sign(v) from two comparisons, without branches: the sign of a velocity component is
-    // unpredictable (it flips as particles oscillate), so a branch here was mispredicted often.
-    V3::from_fn(|k, _| {
-        let s = f64::from(u8::from(v[k] > 0.0)) - f64::from(u8::from(v[k] < 0.0));
-        f[k] - alpha * f[k].abs() * s
-    })
 }
