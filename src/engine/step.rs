@@ -445,6 +445,12 @@ impl Simulation {
                 "checkpoint is inconsistent (particle arrays differ in length)".into(),
             ));
         }
+        let m = s.contact_pairs.len();
+        if s.contact_slots.len() != m || s.contact_aux.len() != m {
+            return Err(Error::Setup(
+                "checkpoint is inconsistent (contact arrays differ in length)".into(),
+            ));
+        }
         let pool = new_pool(threads)?;
         let mut params = s.params;
         params.threads = threads.max(1);
@@ -1062,4 +1068,43 @@ fn new_pool(threads: usize) -> Result<Arc<rayon::ThreadPool>> {
         .build()
         .map_err(|e| Error::Setup(format!("cannot start {threads} threads: {e}")))?;
     Ok(Arc::new(pool))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{EngineConfig, MaterialConfig};
+
+    /// A checkpoint whose contact arrays differ in length (a damaged or hand-edited file) is
+    /// refused with a message, not a panic inside the contact store.
+    #[test]
+    fn checkpoint_with_contact_arrays_of_different_lengths_is_refused() {
+        let mat = MaterialConfig {
+            bonded: false,
+            ..Default::default()
+        }
+        .validate()
+        .unwrap();
+        let eng = EngineConfig::default().validate().unwrap();
+        let r = 1e-3;
+        let sim = SimulationBuilder::new(
+            mat,
+            eng,
+            vec![V3::zeros(), V3::new(1.9 * r, 0.0, 0.0)],
+            vec![r, r],
+        )
+        .build()
+        .unwrap();
+        let good = sim.save_state();
+        assert_eq!(good.contact_pairs.len(), 1);
+        assert!(Simulation::from_state(good.clone(), 1).is_ok());
+        let mut bad = good;
+        bad.contact_aux.clear();
+        let err = Simulation::from_state(bad, 1).err().map(|e| e.to_string());
+        assert!(
+            err.as_deref()
+                .is_some_and(|e| e.contains("contact arrays differ in length")),
+            "{err:?}"
+        );
+    }
 }

@@ -16,9 +16,9 @@
 //! [`ContactStiffness`] and its arms below, and expose it to configs as a physical effect
 //! (`src/effects/`). History beyond [`ContactState`] (as the rolling moment) goes in
 //! [`ContactAuxState`], which the stores carry and reset for every law. The step loop, stores and
-//! CLI do not change. A new law runs in the per-pair
-//! contact stage; the eight-pair batched stage ([`crate::engine::contact_batch`]) is a speed-up
-//! for the plain linear law only and is not needed to add a law.
+//! CLI do not change. A new law runs in the per-pair contact stage; the eight-pair batched stage
+//! ([`crate::engine::contact_batch`]) is a speed-up for the plain linear law only and is not needed
+//! to add a law.
 
 pub mod hertz;
 pub mod linear;
