@@ -45,67 +45,52 @@ fn bench(args: &[&str]) -> std::process::Output {
         .expect("run rockdem bench")
 }
 
-/// `rockdem bench --unbonded --json` on one thread with 10 warm-up steps, `steps` timed steps, one
-/// repeat and the `extra` options; asserts success and returns the JSON report.
-fn unbonded_json(file: &str, steps: &str, extra: &[&str]) -> serde_json::Value {
+/// `rockdem bench --json` with 10 warm-up steps, `steps` timed steps, one repeat, the thread counts
+/// `threads` and the `extra` options; asserts success and returns the JSON report.
+fn bench_json(file: &str, steps: &str, threads: &[&str], extra: &[&str]) -> serde_json::Value {
     let mut args = vec![
         "--specimen",
         file,
-        "--unbonded",
         "--steps",
         steps,
         "--warmup",
         "10",
         "--repeats",
         "1",
-        "--threads",
-        "1",
         "--json",
+        "--threads",
     ];
+    args.extend_from_slice(threads);
     args.extend_from_slice(extra);
     let out = bench(&args);
     assert!(
         out.status.success(),
-        "{}",
+        "{extra:?}: {}",
         String::from_utf8_lossy(&out.stderr)
     );
     serde_json::from_slice(&out.stdout).expect("one JSON object")
+}
+
+/// [`bench_json`] for `--unbonded` on one thread.
+fn unbonded_json(file: &str, steps: &str, extra: &[&str]) -> serde_json::Value {
+    let mut args = vec!["--unbonded"];
+    args.extend_from_slice(extra);
+    bench_json(file, steps, &["1"], &args)
 }
 
 #[test]
 fn bench_json_reports_the_named_fields_and_identical_thread_counts() {
     let (_dir, file, expected_bonds) = block_specimen();
     let file = file.as_str();
-    let common_args = [
-        "--specimen",
-        file,
-        "--steps",
-        "60",
-        "--warmup",
-        "10",
-        "--repeats",
-        "1",
-        "--threads",
-        "1",
-        "2",
-        "--json",
-    ];
     for (mode, skin) in [("--bonded", None), ("--unbonded", Some("0.1"))] {
-        let mut args: Vec<&str> = common_args.to_vec();
-        args.push(mode);
+        let mut args = vec![mode];
         if mode == "--unbonded" {
             args.extend(["--target-coordination", "1.0"]);
         }
         if let Some(s) = skin {
             args.extend(["--skin-fraction", s]);
         }
-        let out = bench(&args);
-        assert!(
-            out.status.success(),
-            "{mode}: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+        let v = bench_json(file, "60", &["1", "2"], &args);
         for key in [
             "us_per_particle_step",
             "particles",
