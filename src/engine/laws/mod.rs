@@ -74,7 +74,7 @@ impl ContactLaw {
     };
 
     /// Contact force for one particle–particle pair this step; updates the pair's history
-    /// (`aux` only when an effect uses it: it is reset when a contact starts or ends).
+    /// (`aux` only when an effect uses it: it is reset when a contact ends).
     #[inline]
     pub fn force(
         &self,
@@ -87,9 +87,8 @@ impl ContactLaw {
         match &self.rolling {
             None => self.wall_force(g, p, dt, state),
             Some(r) => {
-                if !state.touching {
-                    *aux = ContactAuxState::default();
-                }
+                // `aux` is zero while the pair is apart (reset below, and by the stores when a
+                // pair separates or is new), so a contact starts from zero.
                 let normal_prev = state.normal_prev;
                 let mut out = self.wall_force(g, p, dt, state);
                 if state.touching {
