@@ -43,7 +43,7 @@ pub struct BenchArgs {
     #[arg(long)]
     pub unbonded: bool,
     /// Timed steps per repeat.
-    #[arg(long, default_value_t = 3000, value_name = "N")]
+    #[arg(long, default_value_t = 3000, value_name = "N", value_parser = crate::args::at_least_one)]
     pub steps: u64,
     /// Untimed steps before the timed ones (after pre-compression in `--unbonded` mode).
     #[arg(long, default_value_t = 200, value_name = "N")]
@@ -52,20 +52,20 @@ pub struct BenchArgs {
     #[arg(long, num_args = 1.., default_values_t = [1usize, 2], value_name = "T")]
     pub threads: Vec<usize>,
     /// Repeats per thread count (each on a freshly built simulation); the median is reported.
-    #[arg(long, default_value_t = 3, value_name = "K")]
+    #[arg(long, default_value_t = 3, value_name = "K", value_parser = crate::args::at_least_one_usize)]
     pub repeats: usize,
     /// Print one JSON object on standard output instead of the tables.
     #[arg(long)]
     pub json: bool,
     /// Axial strain rate of the loading platen [1/s] (0.1/s × 50 mm = 5 mm/s, as YADE's anchor).
-    #[arg(long, default_value_t = 0.1, value_name = "RATE_PER_S")]
+    #[arg(long, default_value_t = 0.1, value_name = "RATE_PER_S", value_parser = crate::args::rate)]
     pub strain_rate: f64,
     /// `--unbonded`: mean coordination (2 × touching contacts / particles) to pre-compress to.
-    #[arg(long, default_value_t = 4.0, value_name = "Z")]
+    #[arg(long, default_value_t = 4.0, value_name = "Z", value_parser = crate::args::coordination)]
     pub target_coordination: f64,
     /// Verlet skin as a fraction of the mean radius (`engine.verlet_skin_fraction`; default: the
     /// engine default). A thinner skin means fewer contact candidates and more list rebuilds.
-    #[arg(long, value_name = "F")]
+    #[arg(long, value_name = "F", value_parser = crate::args::skin_fraction)]
     pub skin_fraction: Option<f64>,
     /// Implementation of the contact and bond stages and of the integrate stage's particle
     /// update: `auto` (eight-pair batches for the linear contact law and the parallel bond, in

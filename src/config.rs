@@ -111,67 +111,73 @@ pub struct Material {
 impl MaterialConfig {
     /// Check every range and convert to SI. The error names the field, the value and the range.
     pub fn validate(&self) -> Result<Material> {
-        let inf = f64::INFINITY;
-        let density = check_range("density_kg_m3", self.density_kg_m3, 0.0, false, inf, false)?;
+        let density = check_range(
+            "material.density_kg_m3",
+            self.density_kg_m3,
+            100.0,
+            true,
+            30000.0,
+            true,
+        )?;
         let e = check_range(
-            "contact_modulus_gpa",
+            "material.contact_modulus_gpa",
             self.contact_modulus_gpa,
             0.0,
             false,
-            inf,
-            false,
+            1000.0,
+            true,
         )?;
         let kr = check_range(
-            "contact_stiffness_ratio",
+            "material.contact_stiffness_ratio",
             self.contact_stiffness_ratio,
-            0.0,
-            false,
-            inf,
-            false,
+            0.01,
+            true,
+            100.0,
+            true,
         )?;
-        let mu = check_range("friction", self.friction, 0.0, true, inf, false)?;
+        let mu = check_range("material.friction", self.friction, 0.0, true, 10.0, true)?;
         let eb = check_range(
-            "bond_modulus_gpa",
+            "material.bond_modulus_gpa",
             self.bond_modulus_gpa,
             0.0,
             true,
-            inf,
-            false,
+            1000.0,
+            true,
         )?;
         let kbr = check_range(
-            "bond_stiffness_ratio",
+            "material.bond_stiffness_ratio",
             self.bond_stiffness_ratio,
-            0.0,
-            false,
-            inf,
-            false,
+            0.01,
+            true,
+            100.0,
+            true,
         )?;
         let lam = check_range(
-            "bond_radius_multiplier",
+            "material.bond_radius_multiplier",
             self.bond_radius_multiplier,
             0.0,
             false,
-            inf,
-            false,
+            2.0,
+            true,
         )?;
         let sc = check_range(
-            "bond_tensile_strength_mpa",
+            "material.bond_tensile_strength_mpa",
             self.bond_tensile_strength_mpa,
             0.0,
             false,
-            inf,
-            false,
+            1e4,
+            true,
         )?;
         let coh = check_range(
-            "bond_cohesion_mpa",
+            "material.bond_cohesion_mpa",
             self.bond_cohesion_mpa,
             0.0,
             false,
-            inf,
-            false,
+            1e4,
+            true,
         )?;
         let phi = check_range(
-            "bond_friction_angle_deg",
+            "material.bond_friction_angle_deg",
             self.bond_friction_angle_deg,
             0.0,
             true,
@@ -179,14 +185,29 @@ impl MaterialConfig {
             false,
         )?;
         let beta = check_range(
-            "moment_contribution_factor",
+            "material.moment_contribution_factor",
             self.moment_contribution_factor,
             0.0,
             true,
             1.0,
             true,
         )?;
-        let muw = check_range("wall_friction", self.wall_friction, 0.0, true, inf, false)?;
+        let muw = check_range(
+            "material.wall_friction",
+            self.wall_friction,
+            0.0,
+            true,
+            10.0,
+            true,
+        )?;
+        if self.bonded && eb == 0.0 {
+            return Err(invalid(
+                "material.bond_modulus_gpa",
+                0,
+                "(0, 1000] GPa when `bonded = true` (a bond without stiffness carries nothing and \
+                 never breaks); set `bonded = false` for an unbonded granular model",
+            ));
+        }
         Ok(Material {
             bonded: self.bonded,
             density,
@@ -269,14 +290,7 @@ impl EngineConfig {
             true,
         )?;
         let dt = match self.timestep_s {
-            Some(v) => Some(check_range(
-                "timestep_s",
-                v,
-                0.0,
-                false,
-                f64::INFINITY,
-                false,
-            )?),
+            Some(v) => Some(check_range("engine.timestep_s", v, 0.0, false, 1.0, true)?),
             None => None,
         };
         if self.density_scaling && dt.is_none() {

@@ -1176,7 +1176,7 @@ pub fn run_crossval(
     let sigma3 = xv.sigma3(cfg)?;
     decks::check_protocol(&cfg.test, sigma3)?;
     let (mat_cfg, eng_cfg) = cfg.validate()?;
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    crate::run_dir::claim_folder(out, "crossval", &cfg.name)?;
     if !quiet {
         eprintln!("crossval {}: preparing the specimen…", cfg.name);
     }
@@ -1653,13 +1653,13 @@ pub struct CrossvalArgs {
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Geometric scale of the specimen (overrides `specimen.scale`; e.g. 0.5 for a quick check).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::args::scale)]
     pub scale: Option<f64>,
     /// Confining stress [MPa] (overrides `crossval.sigma3_mpa`).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::args::sigma3)]
     pub sigma3: Option<f64>,
     /// Runs at once (overrides `crossval.jobs`; 0 = all cores).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::args::workers)]
     pub jobs: Option<usize>,
     /// Exit with an error when a comparison fails or an engine did not run.
     #[arg(long)]
@@ -1672,6 +1672,7 @@ pub struct CrossvalArgs {
 /// `rockdem crossval`.
 pub fn run(args: &CrossvalArgs) -> Result<()> {
     let (mut cfg, mut xv) = read_config(&args.config)?;
+    crate::lab::refuse_scale_of_loaded_specimen(args.scale, &cfg)?;
     if let Some(s) = args.scale {
         cfg.specimen.scale = s;
     }

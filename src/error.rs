@@ -70,6 +70,13 @@ pub enum Error {
     #[error("{0}")]
     Setup(String),
 
+    /// The work was stopped by a signal (SIGINT/SIGTERM) before it finished.
+    #[error("interrupted before the work was complete{}", if resume.is_empty() { String::new() } else { format!("; {resume}") })]
+    Interrupted {
+        /// How to continue (the command to resume with), or empty.
+        resume: String,
+    },
+
     /// I/O failure.
     #[error("I/O error on {path}: {source}")]
     Io {

@@ -474,10 +474,23 @@ impl SpecimenConfig {
 
     /// Check every field; errors name the field, its value, the allowed range and what to change.
     pub fn validate(&self) -> Result<()> {
-        let inf = f64::INFINITY;
-        check_range("diameter_mm", self.diameter_mm, 0.0, false, inf, false)?;
-        check_range("height_mm", self.height_mm, 0.0, false, inf, false)?;
-        check_range("scale", self.scale, 0.0, false, inf, false)?;
+        check_range(
+            "specimen.diameter_mm",
+            self.diameter_mm,
+            0.0,
+            false,
+            1000.0,
+            true,
+        )?;
+        check_range(
+            "specimen.height_mm",
+            self.height_mm,
+            0.0,
+            false,
+            2000.0,
+            true,
+        )?;
+        check_range("specimen.scale", self.scale, 0.0, false, 4.0, true)?;
         self.psd.validate()?;
         check_range("hpm_radius_mm", self.hpm_radius_mm, 0.0, false, 100.0, true)?;
         let n0 = self.target_porosity;
@@ -491,12 +504,12 @@ impl SpecimenConfig {
             ));
         }
         check_range(
-            "locked_in_stress_mpa",
+            "specimen.locked_in_stress_mpa",
             self.locked_in_stress_mpa,
             0.0,
             false,
-            inf,
-            false,
+            100.0,
+            true,
         )?;
         if self.min_contacts_floater > 12 {
             return Err(invalid(
@@ -965,6 +978,7 @@ fn rebuild(
 fn cycle_to_ratio(sim: &mut Simulation, ratio: f64, cap: u64) -> Result<u64> {
     let mut steps = 0;
     while steps < cap {
+        crate::interrupt::check()?;
         let n = CHECK_EVERY.min(cap - steps);
         sim.run(n)?;
         steps += n;
@@ -981,6 +995,7 @@ fn cycle_to_ratio(sim: &mut Simulation, ratio: f64, cap: u64) -> Result<u64> {
 fn cycle_stage(sim: &mut Simulation, mean_radius: f64, cap: u64) -> Result<u64> {
     let mut steps = 0;
     while steps < cap {
+        crate::interrupt::check()?;
         let n = CHECK_EVERY.min(cap - steps);
         sim.run(n)?;
         steps += n;
@@ -1032,6 +1047,7 @@ fn servo_to(
                 max_speed_m_s: vmax,
             };
         }
+        crate::interrupt::check()?;
         sim.run(CHECK_EVERY)?;
         steps += CHECK_EVERY;
         let stress_ok = sim

@@ -22,16 +22,17 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, Clone, Default, Args)]
 pub struct RunOverrides {
     /// Specimen scale (overrides `specimen.scale`).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::args::scale)]
     pub scale: Option<f64>,
     /// Axial strain rate [1/s] (overrides `test.axial_strain_rate_per_s`).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::args::rate)]
     pub rate: Option<f64>,
 }
 
 impl RunOverrides {
     /// Apply the overrides to `model` and validate it (a bad value names the config field).
     pub fn apply(&self, model: &mut RunConfig) -> crate::error::Result<()> {
+        refuse_scale_of_loaded_specimen(self.scale, model)?;
         if let Some(s) = self.scale {
             model.specimen.scale = s;
         }
@@ -50,6 +51,23 @@ impl RunOverrides {
     }
 }
 
+/// `--scale` cannot apply to a specimen loaded from `specimen_path` (its size is fixed by the
+/// file), so it is refused rather than recorded as applied.
+pub fn refuse_scale_of_loaded_specimen(
+    scale: Option<f64>,
+    model: &RunConfig,
+) -> crate::error::Result<()> {
+    match (scale, &model.specimen_path) {
+        (Some(s), Some(p)) => Err(crate::error::Error::Setup(format!(
+            "--scale {s} does not apply: the config loads its specimen from {} \
+             (`specimen_path`), whose size the file fixes; remove --scale, or remove \
+             `specimen_path` to generate a specimen at that scale",
+            p.display()
+        ))),
+        _ => Ok(()),
+    }
+}
+
 /// Arguments shared by compare, diagnose and calibrate.
 #[derive(Debug, Clone, Args)]
 pub struct LabArgs {
@@ -64,7 +82,7 @@ pub struct LabArgs {
     #[command(flatten)]
     pub overrides: RunOverrides,
     /// Runs at once (0 = all cores).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = crate::args::workers)]
     pub jobs: usize,
     /// Do not append to the model's history file.
     #[arg(long)]
@@ -78,13 +96,13 @@ pub struct DiagnoseArgs {
     #[command(flatten)]
     pub lab: LabArgs,
     /// Grid points per effect in the first search stage.
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = 4, value_parser = crate::args::grid)]
     pub grid: usize,
     /// Bracket-halving rounds after the grid (2 runs per confinement each).
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = 3, value_parser = crate::args::rounds)]
     pub rounds: usize,
     /// Minimum fraction of the misfit an effect must remove to count.
-    #[arg(long, default_value_t = 0.3)]
+    #[arg(long, default_value_t = 0.3, value_parser = crate::args::fraction)]
     pub min_improvement: f64,
 }
 
@@ -100,7 +118,7 @@ pub struct CalibrateArgs {
     #[arg(long, value_delimiter = ',')]
     pub params: Vec<String>,
     /// Maximum model evaluations (each = one run per confinement).
-    #[arg(long, default_value_t = 40)]
+    #[arg(long, default_value_t = 40, value_parser = crate::args::budget)]
     pub budget: usize,
     /// Calibrated model file [default: <model>-calibrated.toml next to the model].
     #[arg(long)]
@@ -129,7 +147,10 @@ fn setup(a: &LabArgs, command: &str) -> Result<Setup> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("results").join(format!("{}-{command}", model.name)));
-    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    crate::run_dir::claim_folder(&out, command, &model.name)?;
+    for w in &measured.warnings {
+        eprintln!("WARNING (measurements): {w}");
+    }
     eprintln!(
         "rockdem {command}: {} vs {} at sigma3 = {:?} MPa (specimen scale {}, rate {}/s)",
         model.name,
@@ -215,14 +236,72 @@ pub fn diagnose_command(a: &DiagnoseArgs) -> Result<()> {
     Ok(())
 }
 
+/// First line of a model written by `rockdem calibrate`.
+const CALIBRATED_HEADER: &str = "# Calibrated by `rockdem calibrate`";
+/// First line of measurements written by `rockdem synthesize`.
+const SYNTHETIC_HEADER: &str = "# synthetic measurements written by rockdem";
+
+/// `path` may be (re)written only when it is absent or a file that starts with `header` (one
+/// that rockdem wrote); checked before any work.
+fn check_replaceable_file(path: &Path, header: &str, option: &str) -> Result<()> {
+    if !path.exists() {
+        return Ok(());
+    }
+    if path.is_dir() {
+        anyhow::bail!(
+            "{option} {} is a folder; give the path of a file to write",
+            path.display()
+        );
+    }
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    if !text.starts_with(header) {
+        anyhow::bail!(
+            "{option} {} exists and was not written by rockdem (its first line is not `{header}…`); \
+             rockdem never replaces a file it did not create: give another {option}",
+            path.display()
+        );
+    }
+    Ok(())
+}
+
+/// The file a calibrated model is written to: `--write`, or `<model>-calibrated.toml`.
+fn calibrated_target(a: &CalibrateArgs) -> PathBuf {
+    a.write.clone().unwrap_or_else(|| {
+        let stem = a
+            .lab
+            .model
+            .file_stem()
+            .map(|s| s.to_string_lossy().to_string())
+            .unwrap_or_else(|| "model".into());
+        a.lab
+            .model
+            .with_file_name(format!("{stem}-calibrated.toml"))
+    })
+}
+
 /// `rockdem calibrate`.
 pub fn calibrate_command(a: &CalibrateArgs) -> Result<()> {
-    let s = setup(&a.lab, "calibrate")?;
+    let target = calibrated_target(a);
+    check_replaceable_file(&target, CALIBRATED_HEADER, "--write")?;
+    let model = a.lab.overrides.read_model(&a.lab.model)?;
     let params = if a.params.is_empty() {
-        default_parameters(&s.model)
+        default_parameters(&model)
     } else {
         a.params.clone()
     };
+    for p in &params {
+        crate::model::get_parameter(&model, p).with_context(|| format!("--params {p}"))?;
+    }
+    if a.budget < params.len() + 1 {
+        anyhow::bail!(
+            "--budget {} is too small for {} parameter(s): a calibration needs at least {} \
+             evaluations (the start and one step per parameter); raise --budget",
+            a.budget,
+            params.len(),
+            params.len() + 1
+        );
+    }
+    let s = setup(&a.lab, "calibrate")?;
     let c = calibrate(
         &s.model,
         &s.measured,
@@ -234,21 +313,10 @@ pub fn calibrate_command(a: &CalibrateArgs) -> Result<()> {
     )?;
     let text = format_calibration(&c);
     println!("{text}");
-    let target = a.write.clone().unwrap_or_else(|| {
-        let stem = a
-            .lab
-            .model
-            .file_stem()
-            .map(|s| s.to_string_lossy().to_string())
-            .unwrap_or_else(|| "model".into());
-        a.lab
-            .model
-            .with_file_name(format!("{stem}-calibrated.toml"))
-    });
     let mut model = c.model.clone();
     model.name = format!("{}-calibrated", model.name);
     let body = format!(
-        "# Calibrated by `rockdem calibrate` against {} (misfit {:.4} -> {:.4}, {} simulations).\n{}",
+        "{CALIBRATED_HEADER} against {} (misfit {:.4} -> {:.4}, {} simulations).\n{}",
         s.measured.name,
         c.start_misfit,
         c.misfit,
@@ -281,16 +349,16 @@ pub struct SynthesizeArgs {
     /// Model config that plays the laboratory (e.g. with an effect the model under test lacks).
     pub model: PathBuf,
     /// Confining stresses [MPa], comma separated.
-    #[arg(long, value_delimiter = ',', default_values_t = vec![3.0, 6.0, 9.0])]
+    #[arg(long, value_delimiter = ',', default_values_t = vec![3.0, 6.0, 9.0], value_parser = crate::args::sigma3)]
     pub sigma3: Vec<f64>,
     /// Noise standard deviation as a fraction of each test's peak.
-    #[arg(long, default_value_t = 0.01)]
+    #[arg(long, default_value_t = 0.01, value_parser = crate::args::noise)]
     pub noise: f64,
     /// Noise seed.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Points per curve.
-    #[arg(long, default_value_t = 60)]
+    #[arg(long, default_value_t = 60, value_parser = crate::args::curve_points)]
     pub points: usize,
     /// Cheap-run overrides of the model.
     #[command(flatten)]
@@ -302,6 +370,7 @@ pub struct SynthesizeArgs {
 
 /// `rockdem synthesize`: synthetic measurements from a model (curves + Gaussian noise).
 pub fn synthesize_command(a: &SynthesizeArgs) -> Result<()> {
+    check_replaceable_file(&a.out, SYNTHETIC_HEADER, "--out")?;
     let model = a.overrides.read_model(&a.model)?;
     let eval = Evaluator::new(&model, 0, None)?;
     let tests = eval.evaluate(&model, &a.sigma3)?;

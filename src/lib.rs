@@ -4,6 +4,7 @@
 //! SI units inside the engine; units are spelt out in every config and output name.
 #![warn(missing_docs)]
 
+pub mod args;
 pub mod bench;
 pub mod compare;
 pub mod config;
@@ -15,6 +16,7 @@ pub mod engine;
 pub mod error;
 pub mod genesis;
 pub mod history;
+pub mod interrupt;
 pub mod lab;
 pub mod measure;
 pub mod measured;
@@ -24,7 +26,9 @@ pub mod protocol;
 pub mod reference;
 pub mod reproduce;
 pub mod run;
+pub mod run_dir;
 pub mod specimen;
+pub mod specimen_check;
 pub mod svg;
 pub mod sweep;
 

@@ -30,10 +30,10 @@ enum Command {
         #[arg(long)]
         resume: bool,
         /// Geometric scale of the specimen (overrides `specimen.scale`; e.g. 0.4 for a quick look).
-        #[arg(long)]
+        #[arg(long, value_parser = rockdem::args::scale)]
         scale: Option<f64>,
         /// Threads (overrides `engine.threads`; 0 = all cores).
-        #[arg(long)]
+        #[arg(long, value_parser = rockdem::args::workers)]
         threads: Option<usize>,
         /// No progress or report on the terminal.
         #[arg(long)]
@@ -82,8 +82,43 @@ enum Command {
     Synthesize(rockdem::lab::SynthesizeArgs),
 }
 
-fn main() -> Result<()> {
+fn main() -> std::process::ExitCode {
+    install_interrupt_handler();
     let cli = Cli::parse();
+    match dispatch(cli) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) if rockdem::interrupt::requested() => {
+            eprintln!("rockdem: {e:#}");
+            std::process::ExitCode::from(130)
+        }
+        Err(e) => {
+            eprintln!("Error: {e:?}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+/// SIGINT, SIGTERM and SIGHUP ask the running work to stop at its next check (a running study
+/// writes a checkpoint of each test first); a second signal ends the process at once.
+fn install_interrupt_handler() {
+    let result = ctrlc::set_handler(|| {
+        if rockdem::interrupt::requested() {
+            eprintln!("\nrockdem: second interrupt, stopping now");
+            std::process::exit(130);
+        }
+        eprintln!(
+            "\nrockdem: interrupted; stopping at the next checkpoint (interrupt again to quit at once)"
+        );
+        rockdem::interrupt::request();
+    });
+    if let Err(e) = result {
+        eprintln!(
+            "rockdem: cannot install the interrupt handler ({e}); Ctrl-C ends the run without a checkpoint"
+        );
+    }
+}
+
+fn dispatch(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Run {
             config,
@@ -100,6 +135,7 @@ fn main() -> Result<()> {
                 }
                 None => RunConfig::embedded_default(),
             };
+            rockdem::lab::refuse_scale_of_loaded_specimen(scale, &cfg)?;
             if let Some(s) = scale {
                 cfg.specimen.scale = s;
             }
@@ -107,7 +143,22 @@ fn main() -> Result<()> {
                 cfg.engine.threads = t;
             }
             let out = out.unwrap_or_else(|| PathBuf::from("results").join(&cfg.name));
-            let res = run_study(&cfg, &out, overwrite || resume, resume, quiet)?;
+            let res = run_study(&cfg, &out, overwrite, resume, quiet).map_err(|e| {
+                let anyhow_err = anyhow::Error::from(e);
+                if rockdem::interrupt::requested() {
+                    let cmd = match &config {
+                        Some(p) => format!(
+                            "rockdem run {} --out {} --resume",
+                            p.display(),
+                            out.display()
+                        ),
+                        None => format!("rockdem run --out {} --resume", out.display()),
+                    };
+                    anyhow_err.context(format!("resume with: {cmd}"))
+                } else {
+                    anyhow_err
+                }
+            })?;
             if !quiet {
                 println!("{}", format_report(&res.summary));
                 println!("results in {}", res.out_dir.display());

@@ -165,7 +165,7 @@ pub fn curve_properties(curve: &[CurvePoint]) -> Option<CurveProperties> {
 }
 
 /// Mohr–Coulomb envelope fitted to (σ3, σ1) peak pairs.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct MohrCoulombFit {
     /// Cohesion c [MPa].
     pub cohesion_mpa: f64,

@@ -19,7 +19,7 @@
 //! | column                  | required | unit      | meaning                                          |
 //! |-------------------------|----------|-----------|--------------------------------------------------|
 //! | `test_id`               | no¹      | text      | test (specimen) name                             |
-//! | `confining_mpa`         | yes      | MPa       | confining stress σ3, constant within a test, ≥ 0 |
+//! | `confining_mpa`         | yes      | MPa       | confining stress σ3, constant within a test, 0–500 |
 //! | `axial_strain`          | yes      | –         | axial strain, strictly increasing within a test  |
 //! | `deviatoric_stress_mpa` | yes      | MPa       | deviatoric stress q = σ1 − σ3                    |
 //! | `lateral_strain`        | no       | –         | lateral strain (negative when the specimen bulges) |
@@ -29,14 +29,16 @@
 //! ¹ Without a `test_id` column the whole file is one test whose id is the file stem.
 //!
 //! Optional columns may have empty cells (not measured at that point); required ones may not.
-//! A test needs at least 3 points. |strain| > 0.5 is rejected as "probably percent".
+//! A test needs at least 3 points. |strain| > 0.5 is rejected as "probably percent"; the values
+//! and the quantities derived from the curve must also pass the plausibility checks below.
 //!
 //! # Summary CSV
 //!
-//! One row per test: `confining_mpa` (required, ≥ 0) and at least one of
-//! `peak_deviatoric_stress_mpa` (MPa, > 0), `youngs_modulus_gpa` (GPa, > 0, ≤ 1000),
-//! `poisson_ratio` (−, in (−1, 0.5]), `axial_strain_at_peak` (−, in (0, 0.5]); optional
-//! `test_id`. An empty cell means "not measured" (`None`); a row must give at least one value.
+//! One row per test: `confining_mpa` (required, MPa, in [0, 500]) and at least one of
+//! `peak_deviatoric_stress_mpa` (MPa, in (0, 2000]), `youngs_modulus_gpa` (GPa, in
+//! [0.001, 1000]), `poisson_ratio` (−, in (−1, 0.5]), `axial_strain_at_peak` (−, in (0, 0.2]);
+//! optional `test_id`. An empty cell means "not measured" (`None`); a row must give at least one
+//! value. The plausibility checks below apply.
 //!
 //! # Common CSV rules
 //!
@@ -79,7 +81,80 @@
 //!
 //! ```text
 //! data/t3.csv:7: column `axial_strain`: 0.0015 is not larger than 0.0015 on line 6 (test `T3`) ...
+//! data/t3.csv:4: column `confining_mpa`: confining_mpa = 3000 MPa is implausible (allowed: ...
+//!     ...): the value is probably in kPa: divide by 1000 (3000 kPa = 3 MPa), ...
 //! ```
+//!
+//! # Plausibility checks
+//!
+//! A file in kPa, psi or percent under a header that says MPa or fraction parses without error,
+//! so every value, given or derived from a curve, is checked against what a rock triaxial test
+//! can produce, and the values of one test against each other. Where the evidence is certain the
+//! data are refused ([`MeasuredErrorKind::Implausible`]: a value out of range;
+//! [`MeasuredErrorKind::Inconsistent`]: values that contradict each other); where it is only
+//! suspicious they are read and a line is added to [`Measurements::warnings`]. Every message
+//! names `file:line`, the column, the value, the allowed range and the likely fix (divide by 1000
+//! for kPa, by 100 for percent, ...).
+//!
+//! 1. **Confining stress** σ3 in [0, [`MAX_CONFINING_MPA`] = 500] MPa, the same bound as the
+//!    model's `test.confining_mpa` (a σ3 the model refuses cannot be compared; high-pressure rock
+//!    rigs reach 200–500 MPa, conventional cells 70–140 MPa). A kPa file writes 3 MPa as 3000, a
+//!    Pa file as 3e6: refused, with the conversion. Above [`WARN_CONFINING_MPA`] = 100 MPa: a
+//!    warning (beyond most cells, and where a kPa file of a 0.1–0.5 MPa test lands).
+//! 2. **Deviatoric stress** |q| ≤ [`MAX_DEVIATORIC_MPA`] = 2000 MPa at every point and at the
+//!    peak: the strongest rocks (UCS up to ~500 MPa) reach q ≈ 1500–2000 MPa only near
+//!    σ3 = 500 MPa; a kPa file gives 22390 for 22.39 MPa. A peak above
+//!    [`WARN_DEVIATORIC_MPA`] = 1000 MPa: a warning.
+//! 3. **Young's modulus**, given or derived from a curve, in [[`MIN_MODULUS_GPA`] = 0.001,
+//!    [`MAX_MODULUS_GPA`] = 1000] GPa: diamond is ≈ 1000 GPa and rocks ≤ ~150 GPa (above: MPa,
+//!    or a curve in kPa); 1 MPa is softer than soft clay. Below [`WARN_MODULUS_GPA`] = 0.1 GPa:
+//!    a warning. Soils span 0.001–0.1 GPa, the weakest rocks (chalk, tuff, mudstone, weak printed
+//!    rock; the seed paper's saturated specimens: 0.36 GPa) start near 0.1 GPa; and strains in
+//!    percent divide a derived modulus by 100, which puts a 1–10 GPa rock at 0.01–0.1 GPa, so a
+//!    0.01 GPa threshold would miss them.
+//! 4. **Axial strain at peak** (summary, or the peak of a curve as written) ≤
+//!    [`MAX_STRAIN_AT_PEAK`] = 0.2: brittle rocks peak at 0.2–2 % strain, ductile ones at high σ3
+//!    at up to ~10 %; a peak at 20 % is a strain in percent (0.45 % read as 0.45) or a test that
+//!    hardens without a peak (cut it). Above [`WARN_STRAIN_AT_PEAK`] = 0.1: a warning. (Any
+//!    |strain| > [`MAX_STRAIN`] = 0.5 is refused as percent.)
+//! 5. **Modulus against peak**, per test (a summary row; a curve; a summary row combined with
+//!    the curve it is compared with, rule 6): r = E·ε_peak/q_peak, the tangent modulus over the
+//!    secant modulus at peak, in [`MODULUS_RATIO_LIMITS`] = [0.5, 20]; outside
+//!    [`MODULUS_RATIO_WARN`] = [0.8, 10] a warning. A curve that rises from the origin and bends
+//!    over has r ≥ 1, a seating toe raises it (typically 1–3); rockdem's own DEM curves give 1–4
+//!    (2.7, 3.6, 0.95 at σ3 = 3, 6, 9 MPa in `reports/reproduce-full`; 3.7 bonded and 1.5
+//!    unbonded in `reports/crossval-gpm-full`). r < 0.5 would need a secant at peak twice the
+//!    tangent at 50 %, r > 20 a peak at 20 times the elastic strain. Unit slips move r by orders
+//!    of magnitude (strains in percent ×100, moduli in MPa ×1000, stresses in kPa ÷1000); the
+//!    message lists the conversions that bring r into the band, or for a curve a strain offset to
+//!    subtract. (Within one curve the units cancel: r there catches offsets and odd shapes.)
+//!    Without ε_peak: q_peak/E ≤ 0.2/0.5 = 0.4 (else ε_peak would exceed 0.2). On the data in
+//!    `measurements/`: template summary row r = 1.47, template curve r = 1.00; the seed paper
+//!    gives no ε_peak, its q_peak/E = 0.0076, 0.0072, 0.0076 at σ3 = 3, 6, 9 MPa, so a peak strain
+//!    of about 0.004–0.14 would be accepted, 0.006–0.07 without a warning.
+//! 6. **Curve against summary row of one test** (same `test_id`): peak within a factor
+//!    [`PEAK_AGREEMENT`] = 1.5, E within [`MODULUS_AGREEMENT`] = 3 (tangent, secant and average
+//!    moduli of one curve differ by up to ~2×), strain at peak: a warning beyond a factor 3,
+//!    refused beyond 10 ([`STRAIN_AT_PEAK_AGREEMENT`]; a flat peak moves it, a unit slip 100×).
+//!    Refusals name both lines. A curve that ends at its highest point may stop before the peak
+//!    (gauges lost, or only its first part written): a higher peak in the summary row is then
+//!    refused only beyond a factor [`TRUNCATED_PEAK_AGREEMENT`] = 10 (a warning beyond 1.5), its
+//!    strain at peak is not compared when it lies beyond the curve's end, and r of the
+//!    combination gives at most a warning. The first summary row and the first curve at one σ3
+//!    not tied by `test_id` (which [`Measurements::summary_at`] combines) are checked alike, with
+//!    warnings (they may be replicates).
+//! 7. **σ3 against q**: no rule. q ≫ σ3 is normal at low confinement, and porous rocks at high
+//!    σ3 yield at q < σ3 (shear-enhanced compaction), so the ratio has no sound bound; kPa files
+//!    are caught by rules 1, 2 and 5.
+//! 8. **Volumetric strain**, on rows that also give lateral strain:
+//!    |ε_v − (ε_a + 2ε_l)| ≤ [`VOLUMETRIC_TOLERANCE`]·|ε_a| + [`VOLUMETRIC_FLOOR`]
+//!    = 0.3·|ε_a| + 1e-4; beyond [`VOLUMETRIC_WARN`]·|ε_a| + 1e-4 = 0.1·|ε_a| + 1e-4 a warning.
+//!    The second-order terms that ε_a + 2ε_l drops stay below 0.1·|ε_a| up to a few percent
+//!    strain, 1e-4 covers gauge resolution and rounding; a flipped sign of ε_l or ε_v gives a
+//!    difference of ~|ε_a|, percent 100×. The message names the likely mix-up.
+//! 9. **Poisson's ratio derived from a curve**: |ν| ≤ [`MAX_DERIVED_POISSON`] = 5 (a lateral
+//!    strain in percent beside an axial strain as a fraction gives 100ν, 5–50 for ν = 0.05–0.5);
+//!    outside (−1, 0.5] a warning (dilatancy already in the 40–60 % window, or sign or units).
 //!
 //! # Derived values ([`Measurements::summary_at`], [`MeasuredCurve::derived_summary`])
 //!
@@ -105,6 +180,77 @@ pub const MAX_STRAIN: f64 = 0.5;
 
 /// Confining stresses closer than this (in MPa) are the same σ3.
 pub const SIGMA3_TOLERANCE_MPA: f64 = 1e-9;
+
+/// Largest confining stress σ3 accepted [MPa], in measurements and in the model config
+/// (`test.confining_mpa`): the reach of the highest-pressure rock triaxial rigs. A kPa file
+/// writes 3 MPa as 3000.
+pub const MAX_CONFINING_MPA: f64 = 500.0;
+
+/// Confining stresses above this [MPa] are accepted with a warning: beyond most triaxial cells,
+/// and where a kPa file of a low-confinement test (0.1–0.5 MPa) lands.
+pub const WARN_CONFINING_MPA: f64 = 100.0;
+
+/// Largest |deviatoric stress| accepted [MPa]: stronger than any rock at σ3 ≤
+/// [`MAX_CONFINING_MPA`]. A kPa file writes 22.39 MPa as 22390.
+pub const MAX_DEVIATORIC_MPA: f64 = 2000.0;
+
+/// A peak deviatoric stress above this [MPa] is accepted with a warning.
+pub const WARN_DEVIATORIC_MPA: f64 = 1000.0;
+
+/// Largest Young's modulus accepted [GPa] (diamond ≈ 1000 GPa; rocks ≤ ~150 GPa). Larger: MPa.
+pub const MAX_MODULUS_GPA: f64 = 1000.0;
+
+/// Smallest Young's modulus accepted [GPa] (1 MPa: softer than soft clay).
+pub const MIN_MODULUS_GPA: f64 = 0.001;
+
+/// A Young's modulus below this [GPa] is accepted with a warning: soil range, and where a rock's
+/// modulus derived from strains in percent lands (2.9 GPa → 0.029 GPa).
+pub const WARN_MODULUS_GPA: f64 = 0.1;
+
+/// Largest axial strain at peak accepted [-]: no rock test peaks at 20 % axial strain.
+pub const MAX_STRAIN_AT_PEAK: f64 = 0.2;
+
+/// An axial strain at peak above this [-] is accepted with a warning.
+pub const WARN_STRAIN_AT_PEAK: f64 = 0.1;
+
+/// Allowed band of r = E·ε_peak/q_peak (tangent modulus at 50 % of peak over the secant modulus
+/// at peak) [-]. Strains in percent multiply r by 100, moduli in MPa by 1000, stresses in kPa
+/// divide it by 1000.
+pub const MODULUS_RATIO_LIMITS: (f64, f64) = (0.5, 20.0);
+
+/// r = E·ε_peak/q_peak outside this band (but inside [`MODULUS_RATIO_LIMITS`]) gives a warning.
+pub const MODULUS_RATIO_WARN: (f64, f64) = (0.8, 10.0);
+
+/// A curve and a summary row of one test must agree on the peak within this factor.
+pub const PEAK_AGREEMENT: f64 = 1.5;
+
+/// When the curve ends at its highest point (it may stop before the peak) and the summary row
+/// gives a higher peak, the two are refused only beyond this factor (a warning beyond
+/// [`PEAK_AGREEMENT`]).
+pub const TRUNCATED_PEAK_AGREEMENT: f64 = 10.0;
+
+/// A curve and a summary row of one test must agree on Young's modulus within this factor
+/// (tangent, secant and average moduli of one curve differ by up to ~2×).
+pub const MODULUS_AGREEMENT: f64 = 3.0;
+
+/// Axial strain at peak of a curve and a summary row of one test: a warning beyond the first
+/// factor, refused beyond the second (a flat peak moves it, a unit slip moves it 100×).
+pub const STRAIN_AT_PEAK_AGREEMENT: (f64, f64) = (3.0, 10.0);
+
+/// |ε_v − (ε_a + 2ε_l)| is refused above this fraction of |ε_a| (plus
+/// [`VOLUMETRIC_FLOOR`]).
+pub const VOLUMETRIC_TOLERANCE: f64 = 0.3;
+
+/// |ε_v − (ε_a + 2ε_l)| above this fraction of |ε_a| (plus [`VOLUMETRIC_FLOOR`]) gives a
+/// warning.
+pub const VOLUMETRIC_WARN: f64 = 0.1;
+
+/// Absolute allowance on |ε_v − (ε_a + 2ε_l)| [-] (gauge resolution and rounding).
+pub const VOLUMETRIC_FLOOR: f64 = 1e-4;
+
+/// Largest |Poisson's ratio| derived from a curve accepted [-]; lateral strains in percent
+/// beside axial ones as fractions give 100 ν.
+pub const MAX_DERIVED_POISSON: f64 = 5.0;
 
 // ------------------------------------------------------------------------------------------ API
 
@@ -164,6 +310,10 @@ pub struct Measurements {
     pub summary: Vec<MeasuredSummary>,
     /// Every file read (manifest first when there is one), in reading order.
     pub sources: Vec<PathBuf>,
+    /// Suspicious but possible values (see the module docs, "Plausibility checks"), in reading
+    /// order, each as `file:line: column `name`: message` with the likely fix. Empty for clean
+    /// data; callers should show them prominently.
+    pub warnings: Vec<String>,
 }
 
 /// The `measured.toml` manifest.
@@ -228,6 +378,12 @@ pub enum MeasuredErrorKind {
     TooFewPoints,
     /// A test id used twice.
     DuplicateTestId,
+    /// A value (given or derived from a curve) outside the range any rock test can produce:
+    /// wrong units, most likely (see the module docs, "Plausibility checks").
+    Implausible,
+    /// Values of one test that contradict each other (modulus, peak and strain at peak; a curve
+    /// and its summary row; volumetric and axial/lateral strain).
+    Inconsistent,
 }
 
 /// An error in measured data: file, 1-based physical line and column, and what to change.
@@ -356,14 +512,9 @@ impl MeasuredCurve {
             poisson_ratio: None,
             axial_strain_at_peak: None,
         };
-        // First point of maximum deviatoric stress.
-        let mut ip = None::<usize>;
-        for (i, p) in self.points.iter().enumerate() {
-            if ip.is_none_or(|j| p.deviatoric_stress_mpa > self.points[j].deviatoric_stress_mpa) {
-                ip = Some(i);
-            }
-        }
-        let Some(ip) = ip else { return out };
+        let Some(ip) = peak_index(&self.points) else {
+            return out;
+        };
         let peak = &self.points[ip];
         out.peak_deviatoric_stress_mpa = Some(peak.deviatoric_stress_mpa);
         out.axial_strain_at_peak = Some(peak.axial_strain);
@@ -413,6 +564,17 @@ impl Manifest {
 }
 
 // ------------------------------------------------------------------------------ derivation
+
+/// Index of the first point of maximum deviatoric stress.
+fn peak_index(points: &[MeasuredPoint]) -> Option<usize> {
+    let mut ip = None::<usize>;
+    for (i, p) in points.iter().enumerate() {
+        if ip.is_none_or(|j| p.deviatoric_stress_mpa > points[j].deviatoric_stress_mpa) {
+            ip = Some(i);
+        }
+    }
+    ip
+}
 
 /// Modulus [GPa] and Poisson's ratio over the stress window [lo, hi] of a rising branch.
 fn tangent_window(rising: &[MeasuredPoint], lo: f64, hi: f64) -> (Option<f64>, Option<f64>) {
@@ -867,7 +1029,44 @@ impl Table {
                 ),
             ));
         }
+        if value > MAX_CONFINING_MPA {
+            return Err(self.err(
+                MeasuredErrorKind::Implausible,
+                line,
+                Some(CONFINING),
+                format!(
+                    "confining_mpa = {value} MPa is implausible (allowed: 0 to \
+                     {MAX_CONFINING_MPA} MPa, the bound of test.confining_mpa; no rock triaxial \
+                     rig confines beyond it): {}",
+                    stress_fix(value, MAX_CONFINING_MPA)
+                ),
+            ));
+        }
         Ok(())
+    }
+
+    /// |q| ≤ [`MAX_DEVIATORIC_MPA`] at every point.
+    fn check_deviatoric(&self, line: usize, value: f64) -> Result<(), MeasuredError> {
+        if value.abs() > MAX_DEVIATORIC_MPA {
+            return Err(self.err(
+                MeasuredErrorKind::Implausible,
+                line,
+                Some(DEVIATORIC),
+                format!(
+                    "deviatoric_stress_mpa = {value} MPa is implausible (allowed: |q| ≤ \
+                     {MAX_DEVIATORIC_MPA} MPa, stronger than any rock at σ3 ≤ \
+                     {MAX_CONFINING_MPA} MPa): {}",
+                    stress_fix(value.abs(), MAX_DEVIATORIC_MPA)
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Warning text `file:line: column `name`: message`.
+    fn warning(&self, line: usize, column: &str, message: String) -> String {
+        self.err(MeasuredErrorKind::Implausible, line, Some(column), message)
+            .to_string()
     }
 }
 
@@ -1099,9 +1298,27 @@ struct CurveAt {
     curve: MeasuredCurve,
     first_line: usize,
     id_column: bool,
+    /// Physical line of each point.
+    lines: Vec<usize>,
 }
 
-fn parse_curves(t: &Table) -> Result<Vec<CurveAt>, MeasuredError> {
+impl CurveAt {
+    fn last_line(&self) -> usize {
+        self.lines.last().copied().unwrap_or(self.first_line)
+    }
+
+    /// `file:first–last`, for messages about the whole curve.
+    fn span(&self) -> String {
+        format!(
+            "{}:{}-{}",
+            self.curve.source.display(),
+            self.first_line,
+            self.last_line()
+        )
+    }
+}
+
+fn parse_curves(t: &Table, warnings: &mut Vec<String>) -> Result<Vec<CurveAt>, MeasuredError> {
     // Per test: curve, first line, line of the previous point.
     let mut tests: Vec<(CurveAt, usize)> = Vec::new();
     let default_id = stem(&t.file);
@@ -1128,6 +1345,7 @@ fn parse_curves(t: &Table) -> Result<Vec<CurveAt>, MeasuredError> {
         let volumetric = t.number(line, cells, VOLUMETRIC)?;
         let cracks = t.number(line, cells, CRACKS)?;
         t.check_confining(line, confining)?;
+        t.check_deviatoric(line, q)?;
         t.check_strain(line, AXIAL, Some(axial))?;
         t.check_strain(line, LATERAL, lateral)?;
         t.check_strain(line, VOLUMETRIC, volumetric)?;
@@ -1180,6 +1398,7 @@ fn parse_curves(t: &Table) -> Result<Vec<CurveAt>, MeasuredError> {
                     ));
                 }
                 c.curve.points.push(point);
+                c.lines.push(line);
                 *prev_line = line;
             }
             None => tests.push((
@@ -1192,6 +1411,7 @@ fn parse_curves(t: &Table) -> Result<Vec<CurveAt>, MeasuredError> {
                     },
                     first_line: line,
                     id_column,
+                    lines: vec![line],
                 },
                 line,
             )),
@@ -1230,12 +1450,16 @@ fn parse_curves(t: &Table) -> Result<Vec<CurveAt>, MeasuredError> {
                 ),
             ));
         }
+        check_curve(t, &c, warnings)?;
         out.push(c);
     }
     Ok(out)
 }
 
-fn parse_summary(t: &Table) -> Result<Vec<(usize, MeasuredSummary)>, MeasuredError> {
+fn parse_summary(
+    t: &Table,
+    warnings: &mut Vec<String>,
+) -> Result<Vec<(usize, MeasuredSummary)>, MeasuredError> {
     let mut out: Vec<(usize, MeasuredSummary)> = Vec::with_capacity(t.rows.len());
     for (line, cells) in &t.rows {
         let line = *line;
@@ -1265,13 +1489,21 @@ fn parse_summary(t: &Table) -> Result<Vec<(usize, MeasuredSummary)>, MeasuredErr
             peak_ok,
             "> 0 MPa, compression positive",
         )?;
-        let e_ok = s.youngs_modulus_gpa.is_none_or(|v| v > 0.0 && v <= 1000.0);
-        range(
-            YOUNGS,
-            s.youngs_modulus_gpa,
-            e_ok,
-            "(0, 1000] GPa; a larger value is probably in MPa",
-        )?;
+        let e_ok = s.youngs_modulus_gpa.is_none_or(|v| v > 0.0);
+        range(YOUNGS, s.youngs_modulus_gpa, e_ok, "> 0 GPa")?;
+        if let Some(e) = s.youngs_modulus_gpa.filter(|e| *e > MAX_MODULUS_GPA) {
+            return Err(t.err(
+                MeasuredErrorKind::OutOfRange,
+                line,
+                Some(YOUNGS),
+                format!(
+                    "youngs_modulus_gpa = {e} GPa is out of range (allowed: {MIN_MODULUS_GPA} to \
+                     {MAX_MODULUS_GPA} GPa; diamond is ~1000 GPa, rocks at most ~150 GPa): it is \
+                     probably in MPa: divide by 1000 ({e} MPa = {} GPa)",
+                    sig(e / 1e3)
+                ),
+            ));
+        }
         let nu_ok = s.poisson_ratio.is_none_or(|v| v > -1.0 && v <= 0.5);
         range(POISSON, s.poisson_ratio, nu_ok, "(-1, 0.5]")?;
         t.check_strain(line, STRAIN_AT_PEAK, s.axial_strain_at_peak)?;
@@ -1282,6 +1514,7 @@ fn parse_summary(t: &Table) -> Result<Vec<(usize, MeasuredSummary)>, MeasuredErr
             strain_ok,
             "(0, 0.5], a fraction, compression positive",
         )?;
+        check_summary_row(t, line, &s, warnings)?;
         if s.peak_deviatoric_stress_mpa.is_none()
             && s.youngs_modulus_gpa.is_none()
             && s.poisson_ratio.is_none()
@@ -1316,6 +1549,831 @@ fn parse_summary(t: &Table) -> Result<Vec<(usize, MeasuredSummary)>, MeasuredErr
     Ok(out)
 }
 
+// ------------------------------------------------------------------------------ plausibility
+
+/// A value that is possible but suspicious (warning) or impossible (refusal).
+enum Verdict {
+    Ok,
+    Warn(String),
+    Refuse(String),
+}
+
+/// `x` with 4 significant digits, plain decimals where short.
+fn sig(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let mag = x.abs().log10().floor() as i32;
+    if (-4..6).contains(&mag) {
+        let decimals = usize::try_from(3 - mag).unwrap_or(0);
+        let s = format!("{x:.decimals$}");
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        }
+    } else {
+        format!("{x:.3e}")
+    }
+}
+
+/// The unit conversions that bring a stress `v` (> `max`) to at most `max` MPa.
+fn stress_fix(v: f64, max: f64) -> String {
+    let mut fixes = Vec::new();
+    if v / 1e3 <= max {
+        fixes.push(format!(
+            "in kPa: divide by 1000 ({v} kPa = {} MPa)",
+            sig(v / 1e3)
+        ));
+    } else if v / 1e6 <= max {
+        fixes.push(format!(
+            "in Pa: divide by 1e6 ({v} Pa = {} MPa)",
+            sig(v / 1e6)
+        ));
+    }
+    if v * 0.006895 <= max {
+        fixes.push(format!(
+            "in psi: multiply by 0.006895 ({v} psi = {} MPa)",
+            sig(v * 0.006895)
+        ));
+    }
+    if fixes.is_empty() {
+        "no unit conversion (kPa / 1000, Pa / 1e6, psi x 0.006895) brings it into range: check \
+         the column"
+            .to_string()
+    } else {
+        format!(
+            "the value is probably {}; stresses are in MPa",
+            fixes.join(", or ")
+        )
+    }
+}
+
+fn confining_warning(v: f64) -> String {
+    format!(
+        "confining_mpa = {v} MPa is above {WARN_CONFINING_MPA} MPa (accepted up to \
+         {MAX_CONFINING_MPA} MPa): beyond most triaxial cells; if this is a high-pressure test, \
+         ignore this warning, if the file is in kPa, divide by 1000 ({v} kPa = {} MPa)",
+        sig(v / 1e3)
+    )
+}
+
+fn peak_warning(q: f64, what: &str) -> String {
+    format!(
+        "{what} = {q} MPa is above {WARN_DEVIATORIC_MPA} MPa (accepted up to \
+         {MAX_DEVIATORIC_MPA} MPa): stronger than almost any rock; if the stresses are in kPa, \
+         divide by 1000 ({q} kPa = {} MPa)",
+        sig(q / 1e3)
+    )
+}
+
+/// Which of E, ε_peak and q_peak are given in a summary row (else derived from a curve, where
+/// unit factors of the derived ones cancel).
+#[derive(Clone, Copy)]
+struct Given {
+    e: bool,
+    eps: bool,
+    q: bool,
+}
+
+/// Rule "E·ε_peak/q_peak within [`MODULUS_RATIO_LIMITS`]"; `what` says where the values come
+/// from; `offset` = the first axial strain of the curve the strain at peak is from.
+fn modulus_ratio(
+    e_gpa: f64,
+    eps: f64,
+    q_mpa: f64,
+    given: Given,
+    offset: Option<f64>,
+    what: &str,
+) -> Verdict {
+    if e_gpa <= 0.0 || eps <= 0.0 || q_mpa <= 0.0 {
+        return Verdict::Ok;
+    }
+    let r = e_gpa * 1e3 * eps / q_mpa;
+    let (lo, hi) = MODULUS_RATIO_LIMITS;
+    let (wlo, whi) = MODULUS_RATIO_WARN;
+    if (wlo..=whi).contains(&r) {
+        return Verdict::Ok;
+    }
+    let in_band = |x: f64| (lo..=hi).contains(&x);
+    // A conversion is worth naming when it lands near the band (the data may be odd as well).
+    let near_band = |x: f64| (0.5 * lo..=2.0 * hi).contains(&x);
+    // Unit factors that change r (those of two values derived from one curve cancel).
+    let strain_counts = given.eps || given.e;
+    let stress_counts = given.q || given.e;
+    let mut fixes: Vec<String> = Vec::new();
+    let mut fix = |ok: bool, factor: f64, text: &str| {
+        let r2 = r * factor;
+        if ok && near_band(r2) {
+            fixes.push(format!("{text} (ratio -> {})", sig(r2)));
+        }
+    };
+    if r > hi {
+        fix(
+            strain_counts,
+            0.01,
+            "if the axial strain is in percent, divide it by 100",
+        );
+        fix(
+            given.e,
+            1e-3,
+            "if youngs_modulus_gpa is in MPa, divide it by 1000",
+        );
+    } else if r < lo {
+        fix(
+            stress_counts,
+            1e3,
+            "if the deviatoric stress is in kPa, divide it by 1000",
+        );
+        fix(
+            given.e,
+            100.0,
+            "if E was computed from strains in percent, multiply it by 100",
+        );
+        fix(
+            strain_counts,
+            100.0,
+            "if the axial strain was divided by 100 twice, multiply it by 100",
+        );
+    }
+    if let Some(e0) = offset.filter(|e0| *e0 != 0.0 && eps > *e0) {
+        let r2 = e_gpa * 1e3 * (eps - e0) / q_mpa;
+        if near_band(r2) {
+            fixes.push(format!(
+                "if the strains are not zeroed at the start of loading (first point at {e0}), \
+                 subtract {e0} from every axial_strain (ratio -> {})",
+                sig(r2)
+            ));
+        }
+    }
+    let base = format!(
+        "E·ε_peak/q_peak = {} GPa x {} / {} MPa = {} {what}: the tangent modulus E = {} GPa vs \
+         the secant modulus at peak q_peak/ε_peak = {} GPa",
+        sig(e_gpa),
+        sig(eps),
+        sig(q_mpa),
+        sig(r),
+        sig(e_gpa),
+        sig(q_mpa / eps / 1e3)
+    );
+    if in_band(r) {
+        Verdict::Warn(format!(
+            "{base}; the ratio is outside the usual [{wlo}, {whi}] (accepted: [{lo}, {hi}]): {}",
+            if r > whi {
+                "a very ductile test, a long seating toe or a strain offset"
+            } else {
+                "a curve that stiffens strongly towards the peak"
+            }
+        ))
+    } else {
+        let fix = if fixes.is_empty() {
+            "check that the three values belong to one test and are in MPa, GPa and strain \
+             fractions"
+                .to_string()
+        } else {
+            fixes.join("; or ")
+        };
+        Verdict::Refuse(format!(
+            "{base}; allowed: a ratio in [{lo}, {hi}] (the secant at peak cannot be twice the \
+             tangent at 50 % of peak, nor 20 times softer; strains in percent give ~100x, moduli \
+             in MPa ~1000x): {fix}"
+        ))
+    }
+}
+
+/// Without ε_peak: q_peak/E > MAX_STRAIN_AT_PEAK / MODULUS_RATIO_LIMITS.0 means the strain at
+/// peak would exceed [`MAX_STRAIN_AT_PEAK`].
+fn peak_over_modulus(q_mpa: f64, e_gpa: f64, what: &str) -> Option<String> {
+    let x = q_mpa / (e_gpa * 1e3);
+    let max = MAX_STRAIN_AT_PEAK / MODULUS_RATIO_LIMITS.0;
+    (x > max).then(|| {
+        format!(
+            "q_peak/E = {} MPa / {} GPa = {} {what} implies an axial strain at peak of at least \
+             {} x q_peak/E = {} (allowed: q_peak/E ≤ {max}, so that ε_peak ≤ \
+             {MAX_STRAIN_AT_PEAK}): the peak is probably in kPa (divide by 1000) or E too small \
+             by 1000 (moduli in GPa)",
+            sig(q_mpa),
+            sig(e_gpa),
+            sig(x),
+            MODULUS_RATIO_LIMITS.0,
+            sig(x * MODULUS_RATIO_LIMITS.0)
+        )
+    })
+}
+
+/// Plausibility of one summary row (ranges, then E·ε_peak/q_peak).
+fn check_summary_row(
+    t: &Table,
+    line: usize,
+    s: &MeasuredSummary,
+    warnings: &mut Vec<String>,
+) -> Result<(), MeasuredError> {
+    if s.confining_mpa > WARN_CONFINING_MPA {
+        warnings.push(t.warning(line, CONFINING, confining_warning(s.confining_mpa)));
+    }
+    if let Some(q) = s.peak_deviatoric_stress_mpa {
+        if q > MAX_DEVIATORIC_MPA {
+            return Err(t.err(
+                MeasuredErrorKind::Implausible,
+                line,
+                Some(PEAK),
+                format!(
+                    "peak_deviatoric_stress_mpa = {q} MPa is implausible (allowed: up to \
+                     {MAX_DEVIATORIC_MPA} MPa, stronger than any rock at σ3 ≤ \
+                     {MAX_CONFINING_MPA} MPa): {}",
+                    stress_fix(q, MAX_DEVIATORIC_MPA)
+                ),
+            ));
+        }
+        if q > WARN_DEVIATORIC_MPA {
+            warnings.push(t.warning(line, PEAK, peak_warning(q, PEAK)));
+        }
+    }
+    if let Some(e) = s.youngs_modulus_gpa {
+        if e < MIN_MODULUS_GPA {
+            return Err(t.err(
+                MeasuredErrorKind::Implausible,
+                line,
+                Some(YOUNGS),
+                format!(
+                    "youngs_modulus_gpa = {e} GPa ({} MPa) is implausible (allowed: \
+                     {MIN_MODULUS_GPA} to {MAX_MODULUS_GPA} GPa; softer than soft clay, no \
+                     rock): moduli are in GPa (2.93, not 0.00293): if it was divided by 1000 \
+                     twice, multiply by 1000 ({} GPa)",
+                    sig(e * 1e3),
+                    sig(e * 1e3)
+                ),
+            ));
+        }
+        if e < WARN_MODULUS_GPA {
+            warnings.push(t.warning(
+                line,
+                YOUNGS,
+                format!(
+                    "youngs_modulus_gpa = {e} GPa is below {WARN_MODULUS_GPA} GPa (accepted down \
+                     to {MIN_MODULUS_GPA} GPa): soil, not rock; if it was computed from strains \
+                     in percent, multiply by 100 ({} GPa)",
+                    sig(e * 100.0)
+                ),
+            ));
+        }
+    }
+    if let Some(eps) = s.axial_strain_at_peak {
+        if eps > MAX_STRAIN_AT_PEAK {
+            return Err(t.err(
+                MeasuredErrorKind::Implausible,
+                line,
+                Some(STRAIN_AT_PEAK),
+                format!(
+                    "axial_strain_at_peak = {eps} is implausible (allowed: (0, \
+                     {MAX_STRAIN_AT_PEAK}]; no rock test peaks at 20 % axial strain): it is \
+                     probably in percent: divide by 100 ({eps} % = {})",
+                    sig(eps / 100.0)
+                ),
+            ));
+        }
+        if eps > WARN_STRAIN_AT_PEAK {
+            warnings.push(t.warning(
+                line,
+                STRAIN_AT_PEAK,
+                format!(
+                    "axial_strain_at_peak = {eps} is above {WARN_STRAIN_AT_PEAK} (accepted up to \
+                     {MAX_STRAIN_AT_PEAK}): a very ductile test; if it is in percent, divide by \
+                     100 ({eps} % = {})",
+                    sig(eps / 100.0)
+                ),
+            ));
+        }
+    }
+    let given = Given {
+        e: true,
+        eps: true,
+        q: true,
+    };
+    match (
+        s.youngs_modulus_gpa,
+        s.axial_strain_at_peak,
+        s.peak_deviatoric_stress_mpa,
+    ) {
+        (Some(e), Some(eps), Some(q)) => {
+            let what = "(all three given on this row)";
+            let column = [PEAK, YOUNGS, STRAIN_AT_PEAK].join("|");
+            match modulus_ratio(e, eps, q, given, None, what) {
+                Verdict::Ok => {}
+                Verdict::Warn(m) => warnings.push(t.warning(line, &column, m)),
+                Verdict::Refuse(m) => {
+                    return Err(t.err(MeasuredErrorKind::Inconsistent, line, Some(&column), m));
+                }
+            }
+        }
+        (Some(e), None, Some(q)) => {
+            if let Some(m) = peak_over_modulus(q, e, "(both given on this row)") {
+                let column = [PEAK, YOUNGS].join("|");
+                return Err(t.err(MeasuredErrorKind::Inconsistent, line, Some(&column), m));
+            }
+        }
+        _ => {}
+    }
+    Ok(())
+}
+
+/// Index of the points bracketing the 40–60 % window of the rising branch (for messages).
+fn window_points(points: &[MeasuredPoint], ip: usize) -> (usize, usize) {
+    let q_peak = points[ip].deviatoric_stress_mpa;
+    let rising = &points[..=ip];
+    let first = |level: f64| {
+        rising
+            .iter()
+            .position(|p| p.deviatoric_stress_mpa >= level)
+            .unwrap_or(ip)
+    };
+    let mut a = first(0.4 * q_peak);
+    let b = first(0.6 * q_peak).max(a);
+    if a > 0 && rising[a].deviatoric_stress_mpa > 0.6 * q_peak {
+        a -= 1;
+    }
+    (a, b)
+}
+
+/// Volumetric strain against ε_a + 2ε_l at one point: None when consistent within `rel`.
+fn volumetric_mismatch(p: &MeasuredPoint, rel: f64) -> Option<(f64, f64, f64, f64)> {
+    let (Some(l), Some(v)) = (p.lateral_strain, p.volumetric_strain) else {
+        return None;
+    };
+    let a = p.axial_strain;
+    let sum = a + 2.0 * l;
+    let tol = rel * a.abs() + VOLUMETRIC_FLOOR;
+    let d = (v - sum).abs();
+    (d > tol).then_some((v, sum, d, tol))
+}
+
+/// The likely cause of a volumetric mismatch.
+fn volumetric_hint(p: &MeasuredPoint, tol: f64) -> &'static str {
+    let (a, l, v) = (
+        p.axial_strain,
+        p.lateral_strain.unwrap_or(0.0),
+        p.volumetric_strain.unwrap_or(0.0),
+    );
+    let near = |x: f64| (v - x).abs() <= tol;
+    if near(-(a + 2.0 * l)) {
+        "volumetric_strain has the opposite sign: negate it (compression positive, ε_v = ε_a + \
+         2ε_l)"
+    } else if near(a - 2.0 * l) {
+        "lateral_strain has the opposite sign: negate it (compression positive: lateral strain is \
+         negative when the specimen bulges)"
+    } else if (v / 100.0 - (a + 2.0 * l)).abs() <= tol {
+        "volumetric_strain is in percent: divide it by 100"
+    } else if near(a + 2.0 * l / 100.0) {
+        "lateral_strain is in percent: divide it by 100"
+    } else if near(a + l) {
+        "volumetric_strain looks like ε_a + ε_l: it is ε_a + 2ε_l"
+    } else {
+        "check the signs (compression positive, lateral strain negative when bulging) and the \
+         units (fractions, not percent) of the three strains"
+    }
+}
+
+/// Plausibility of one curve: σ3, volumetric strain, peak, strain at peak, derived E and ν, and
+/// E·ε_peak/q_peak.
+fn check_curve(t: &Table, c: &CurveAt, warnings: &mut Vec<String>) -> Result<(), MeasuredError> {
+    let id = &c.curve.test_id;
+    let pts = &c.curve.points;
+    if c.curve.confining_mpa > WARN_CONFINING_MPA {
+        warnings.push(t.warning(
+            c.first_line,
+            CONFINING,
+            format!("test `{id}`: {}", confining_warning(c.curve.confining_mpa)),
+        ));
+    }
+    let volumetric = |rel: f64| {
+        pts.iter()
+            .zip(&c.lines)
+            .find_map(|(p, &line)| volumetric_mismatch(p, rel).map(|m| (p, line, m)))
+    };
+    if let Some((p, line, (v, sum, d, tol))) = volumetric(VOLUMETRIC_TOLERANCE) {
+        return Err(t.err(
+            MeasuredErrorKind::Inconsistent,
+            line,
+            Some(VOLUMETRIC),
+            format!(
+                "volumetric_strain = {v} but ε_a + 2ε_l = {} + 2 x ({}) = {}: they differ by {} \
+                 (allowed: {VOLUMETRIC_TOLERANCE} x |ε_a| + {VOLUMETRIC_FLOOR} = {}, test \
+                 `{id}`): {}",
+                p.axial_strain,
+                p.lateral_strain.unwrap_or(0.0),
+                sig(sum),
+                sig(d),
+                sig(tol),
+                volumetric_hint(p, tol)
+            ),
+        ));
+    }
+    if let Some((p, line, (v, sum, d, tol))) = volumetric(VOLUMETRIC_WARN) {
+        warnings.push(t.warning(
+            line,
+            VOLUMETRIC,
+            format!(
+                "volumetric_strain = {v} but ε_a + 2ε_l = {}: they differ by {} (more than \
+                 {VOLUMETRIC_WARN} x |ε_a| + {VOLUMETRIC_FLOOR} = {}; accepted up to \
+                 {VOLUMETRIC_TOLERANCE} x |ε_a|; test `{id}`, first such point): if it was \
+                 measured independently this may be fine, else {}",
+                sig(sum),
+                sig(d),
+                sig(tol),
+                volumetric_hint(p, tol)
+            ),
+        ));
+    }
+    let Some(ip) = peak_index(pts) else {
+        return Ok(());
+    };
+    let peak_line = c.lines[ip];
+    let (q_peak, eps_peak) = (pts[ip].deviatoric_stress_mpa, pts[ip].axial_strain);
+    if q_peak > WARN_DEVIATORIC_MPA {
+        warnings.push(t.warning(
+            peak_line,
+            DEVIATORIC,
+            format!(
+                "test `{id}`: {}",
+                peak_warning(q_peak, "peak deviatoric_stress_mpa")
+            ),
+        ));
+    }
+    let hardening = if ip + 1 == pts.len() {
+        "; the peak is the last point: if the test hardens to the end, drop the points beyond \
+         the strain range of interest"
+    } else {
+        ""
+    };
+    if eps_peak > MAX_STRAIN_AT_PEAK {
+        return Err(t.err(
+            MeasuredErrorKind::Implausible,
+            peak_line,
+            Some(AXIAL),
+            format!(
+                "axial_strain = {eps_peak} at the peak of test `{id}` (q = {q_peak} MPa) is \
+                 implausible (allowed: strain at peak ≤ {MAX_STRAIN_AT_PEAK}; no rock test peaks \
+                 at 20 % axial strain): the strains are probably in percent: divide every \
+                 axial_strain by 100 ({eps_peak} % = {}){hardening}",
+                sig(eps_peak / 100.0)
+            ),
+        ));
+    }
+    if eps_peak > WARN_STRAIN_AT_PEAK {
+        warnings.push(t.warning(
+            peak_line,
+            AXIAL,
+            format!(
+                "axial_strain = {eps_peak} at the peak of test `{id}` is above \
+                 {WARN_STRAIN_AT_PEAK} (accepted up to {MAX_STRAIN_AT_PEAK}): a very ductile \
+                 test; if the strains are in percent, divide every axial_strain by 100 \
+                 ({eps_peak} % = {}){hardening}",
+                sig(eps_peak / 100.0)
+            ),
+        ));
+    }
+    let d = c.curve.derived_summary();
+    let (wa, wb) = window_points(pts, ip);
+    let window = format!(
+        "derived from lines {}-{} (40-60 % of the peak {q_peak} MPa on line {peak_line})",
+        c.lines[wa], c.lines[wb]
+    );
+    if let Some(e) = d.youngs_modulus_gpa {
+        if !(MIN_MODULUS_GPA..=MAX_MODULUS_GPA).contains(&e) {
+            let (column, fix) = if e > MAX_MODULUS_GPA {
+                (
+                    DEVIATORIC,
+                    format!(
+                        "the deviatoric stress is probably in kPa (divide by 1000: E = {} GPa) \
+                         or the strains too small by 1000",
+                        sig(e / 1e3)
+                    ),
+                )
+            } else {
+                (
+                    AXIAL,
+                    format!(
+                        "the axial strains are probably too large (in percent: divide by 100, E \
+                         = {} GPa) or the stresses too small by 1000",
+                        sig(e * 100.0)
+                    ),
+                )
+            };
+            return Err(t.err(
+                MeasuredErrorKind::Implausible,
+                c.lines[wa],
+                Some(column),
+                format!(
+                    "Young's modulus of test `{id}` = {} GPa ({window}) is implausible (allowed: \
+                     {MIN_MODULUS_GPA} to {MAX_MODULUS_GPA} GPa): {fix}",
+                    sig(e)
+                ),
+            ));
+        }
+        if e < WARN_MODULUS_GPA {
+            warnings.push(t.warning(
+                c.lines[wa],
+                AXIAL,
+                format!(
+                    "Young's modulus of test `{id}` = {} GPa ({window}) is below \
+                     {WARN_MODULUS_GPA} GPa (accepted down to {MIN_MODULUS_GPA} GPa): soil, not \
+                     rock; if the strains are in percent, divide every axial_strain by 100 (E = \
+                     {} GPa)",
+                    sig(e),
+                    sig(e * 100.0)
+                ),
+            ));
+        }
+    }
+    if let Some(nu) = d.poisson_ratio {
+        if nu.abs() > MAX_DERIVED_POISSON {
+            return Err(t.err(
+                MeasuredErrorKind::Implausible,
+                c.lines[wa],
+                Some(LATERAL),
+                format!(
+                    "Poisson's ratio of test `{id}` = -Δlateral/Δaxial = {} ({window}) is \
+                     implausible (allowed: |ν| ≤ {MAX_DERIVED_POISSON}; elastic rock has ν in \
+                     (-1, 0.5]): lateral_strain is probably in percent beside an axial strain \
+                     as a fraction: divide every lateral_strain by 100 (ν = {})",
+                    sig(nu),
+                    sig(nu / 100.0)
+                ),
+            ));
+        }
+        if nu <= -1.0 || nu > 0.5 {
+            warnings.push(t.warning(
+                c.lines[wa],
+                LATERAL,
+                format!(
+                    "Poisson's ratio of test `{id}` = -Δlateral/Δaxial = {} ({window}) is outside \
+                     (-1, 0.5] (accepted up to |ν| = {MAX_DERIVED_POISSON}): dilatancy already in \
+                     the window, or lateral_strain in other units or sign (a fraction, negative \
+                     when the specimen bulges)",
+                    sig(nu)
+                ),
+            ));
+        }
+    }
+    if let Some(e) = d.youngs_modulus_gpa {
+        let derived = Given {
+            e: false,
+            eps: false,
+            q: false,
+        };
+        let what = format!("(test `{id}`, {window})");
+        match modulus_ratio(
+            e,
+            eps_peak,
+            q_peak,
+            derived,
+            Some(pts[0].axial_strain),
+            &what,
+        ) {
+            Verdict::Ok => {}
+            Verdict::Warn(m) => warnings.push(t.warning(peak_line, AXIAL, m)),
+            Verdict::Refuse(m) => {
+                return Err(t.err(MeasuredErrorKind::Inconsistent, peak_line, Some(AXIAL), m));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// A summary row against a curve: `linked` = the same test (same `test_id`: refused when they
+/// disagree), else the pair [`Measurements::summary_at`] combines at one σ3 (warnings).
+fn check_pair(
+    file: &Path,
+    line: usize,
+    s: &MeasuredSummary,
+    c: &CurveAt,
+    linked: bool,
+    warnings: &mut Vec<String>,
+) -> Result<(), MeasuredError> {
+    let id = &c.curve.test_id;
+    let d = c.curve.derived_summary();
+    let Some(ip) = peak_index(&c.curve.points) else {
+        return Ok(());
+    };
+    let peak_at = format!("{}:{}", c.curve.source.display(), c.lines[ip]);
+    let whose = if linked {
+        format!("the curve of the same test `{id}` ({})", c.span())
+    } else {
+        format!(
+            "the curve of test `{id}` at the same σ3 ({}; summary_at combines it with this row)",
+            c.span()
+        )
+    };
+    let mut out: Result<(), MeasuredError> = Ok(());
+    let mut report = |refuse: bool, column: &str, message: String| {
+        let e = at(MeasuredErrorKind::Inconsistent, file, line, column, message);
+        if refuse && linked {
+            if out.is_ok() {
+                out = Err(e);
+            }
+        } else {
+            warnings.push(e.to_string());
+        }
+    };
+    let factor = |a: f64, b: f64| (a > 0.0 && b > 0.0).then(|| (a / b).max(b / a));
+    // The unit slips that would make the two agree: (factor, fix when the value here is the
+    // larger, fix when the curve's is).
+    let scale_hint = |column: &str, g: f64, dv: f64, limit: f64| {
+        let slips: &[(f64, &str, &str)] = match column {
+            PEAK => &[
+                (
+                    1000.0,
+                    "this value in kPa: divide it by 1000",
+                    "the curve's deviatoric_stress_mpa in kPa: divide it by 1000",
+                ),
+                (
+                    1.0 / 0.006895,
+                    "this value in psi: multiply it by 0.006895",
+                    "the curve's deviatoric_stress_mpa in psi: multiply it by 0.006895",
+                ),
+            ],
+            YOUNGS => &[
+                (
+                    1000.0,
+                    "this value in MPa: divide it by 1000",
+                    "the curve's deviatoric_stress_mpa in kPa: divide it by 1000",
+                ),
+                (
+                    100.0,
+                    "the curve's axial_strain in percent: divide it by 100",
+                    "this value computed from strains in percent: multiply it by 100",
+                ),
+            ],
+            _ => &[(
+                100.0,
+                "this value in percent: divide it by 100",
+                "the curve's axial_strain in percent: divide it by 100",
+            )],
+        };
+        let r = g / dv;
+        slips
+            .iter()
+            .find_map(|&(k, here, curve)| {
+                let (after, text) = if r > 1.0 {
+                    (r / k, here)
+                } else {
+                    (r * k, curve)
+                };
+                (after.max(1.0 / after) <= limit).then(|| format!(" (probably {text})"))
+            })
+            .unwrap_or_default()
+    };
+    let fix = if linked {
+        "they are one test, so one of them is wrong: fix its units, or the test_id if they are \
+         different tests"
+    } else {
+        "if they are different tests this may be fine (replicates); else fix the units of the \
+         wrong one"
+    };
+    // A curve that ends at its highest point may stop before the peak (gauges lost, or only
+    // the first part written): a higher peak given here is then no contradiction.
+    let pts = &c.curve.points;
+    let ends_at_max = ip + 1 == pts.len();
+    let last_strain = pts[pts.len() - 1].axial_strain;
+    let stops_early = ends_at_max
+        && s.peak_deviatoric_stress_mpa
+            .zip(d.peak_deviatoric_stress_mpa)
+            .is_some_and(|(g, dv)| g > dv);
+    if let (Some(g), Some(dv)) = (s.peak_deviatoric_stress_mpa, d.peak_deviatoric_stress_mpa)
+        && let Some(f) = factor(g, dv).filter(|f| *f > PEAK_AGREEMENT)
+    {
+        let (refuse, allowed) = if stops_early {
+            (
+                f > TRUNCATED_PEAK_AGREEMENT,
+                format!(
+                    "the curve ends at its highest point, so it may stop before the peak: \
+                     accepted up to a factor {TRUNCATED_PEAK_AGREEMENT} with this warning"
+                ),
+            )
+        } else {
+            (true, format!("allowed: within a factor {PEAK_AGREEMENT}"))
+        };
+        report(
+            refuse,
+            PEAK,
+            format!(
+                "peak_deviatoric_stress_mpa = {g} MPa here but {whose} peaks at {dv} MPa \
+                 ({peak_at}): a factor {}{} ({allowed}); {fix}",
+                sig(f),
+                scale_hint(PEAK, g, dv, PEAK_AGREEMENT)
+            ),
+        );
+    }
+    if let (Some(g), Some(dv)) = (s.youngs_modulus_gpa, d.youngs_modulus_gpa)
+        && let Some(f) = factor(g, dv).filter(|f| *f > MODULUS_AGREEMENT)
+    {
+        report(
+            true,
+            YOUNGS,
+            format!(
+                "youngs_modulus_gpa = {g} GPa here but {whose} gives E = {} GPa (tangent at \
+                 50 % of peak): a factor {}{} (allowed: within a factor {MODULUS_AGREEMENT}); \
+                 {fix}",
+                sig(dv),
+                sig(f),
+                scale_hint(YOUNGS, g, dv, MODULUS_AGREEMENT)
+            ),
+        );
+    }
+    if let (Some(g), Some(dv)) = (s.axial_strain_at_peak, d.axial_strain_at_peak)
+        && let Some(f) = factor(g, dv)
+        && !(stops_early && g > last_strain)
+    {
+        let (warn, refuse) = STRAIN_AT_PEAK_AGREEMENT;
+        if f > warn {
+            report(
+                f > refuse,
+                STRAIN_AT_PEAK,
+                format!(
+                    "axial_strain_at_peak = {g} here but {whose} peaks at axial_strain = {dv} \
+                     ({peak_at}): a factor {}{} (a warning beyond a factor {warn}, refused \
+                     beyond {refuse} for one test); {fix}",
+                    sig(f),
+                    scale_hint(STRAIN_AT_PEAK, g, dv, warn)
+                ),
+            );
+        }
+    }
+    out?;
+    // E·ε_peak/q_peak of the combination, when it mixes given and derived values (all given:
+    // checked on the row; all derived: checked on the curve).
+    let given = Given {
+        e: s.youngs_modulus_gpa.is_some(),
+        eps: s.axial_strain_at_peak.is_some(),
+        q: s.peak_deviatoric_stress_mpa.is_some(),
+    };
+    let e = s.youngs_modulus_gpa.or(d.youngs_modulus_gpa);
+    let eps = s.axial_strain_at_peak.or(d.axial_strain_at_peak);
+    let q = s
+        .peak_deviatoric_stress_mpa
+        .or(d.peak_deviatoric_stress_mpa);
+    let n_given = [given.e, given.eps, given.q].iter().filter(|g| **g).count();
+    if n_given == 0 || n_given == 3 {
+        return Ok(());
+    }
+    let column: Vec<&str> = [
+        (given.q, PEAK),
+        (given.e, YOUNGS),
+        (given.eps, STRAIN_AT_PEAK),
+    ]
+    .iter()
+    .filter(|(g, _)| *g)
+    .map(|(_, c)| *c)
+    .collect();
+    let column = column.join("|");
+    let what = format!(
+        "(given here: {}; the rest derived from {whose})",
+        column.replace('|', ", ")
+    );
+    let verdict = match (e, eps, q) {
+        (Some(e), Some(eps), Some(q)) => {
+            let offset = (!given.eps).then(|| c.curve.points[0].axial_strain);
+            modulus_ratio(e, eps, q, given, offset, &what)
+        }
+        (Some(e), None, Some(q)) => {
+            peak_over_modulus(q, e, &what).map_or(Verdict::Ok, Verdict::Refuse)
+        }
+        _ => Verdict::Ok,
+    };
+    match verdict {
+        Verdict::Ok => {}
+        Verdict::Warn(m) => {
+            warnings.push(at(MeasuredErrorKind::Inconsistent, file, line, &column, m).to_string())
+        }
+        Verdict::Refuse(m) => {
+            let e = at(MeasuredErrorKind::Inconsistent, file, line, &column, m);
+            if linked && !ends_at_max {
+                return Err(e);
+            }
+            warnings.push(e.to_string());
+        }
+    }
+    Ok(())
+}
+
+/// An error at `file:line`, column `column`.
+fn at(
+    kind: MeasuredErrorKind,
+    file: &Path,
+    line: usize,
+    column: &str,
+    message: String,
+) -> MeasuredError {
+    MeasuredError {
+        kind,
+        file: file.to_path_buf(),
+        line: Some(line),
+        column: Some(column.to_string()),
+        message,
+        source: None,
+    }
+}
+
 // ------------------------------------------------------------------------------ sets
 
 /// Accumulates files of one `MEASURED` argument, checking cross-file consistency.
@@ -1324,6 +2382,7 @@ struct Collector {
     curves: Vec<CurveAt>,
     summary: Vec<(PathBuf, usize, MeasuredSummary)>,
     sources: Vec<PathBuf>,
+    warnings: Vec<String>,
 }
 
 impl Collector {
@@ -1359,7 +2418,7 @@ impl Collector {
         self.sources.push(path.to_path_buf());
         match table.kind {
             FileKind::Curves => {
-                for c in parse_curves(&table)? {
+                for c in parse_curves(&table, &mut self.warnings)? {
                     if let Some(prev) = self
                         .curves
                         .iter()
@@ -1387,7 +2446,7 @@ impl Collector {
                 }
             }
             FileKind::Summary => {
-                for (line, s) in parse_summary(&table)? {
+                for (line, s) in parse_summary(&table, &mut self.warnings)? {
                     if let Some(id) = &s.test_id
                         && let Some((pf, pl, _)) = self
                             .summary
@@ -1411,7 +2470,7 @@ impl Collector {
         Ok(())
     }
 
-    fn finish(self, name: String) -> Result<Measurements, MeasuredError> {
+    fn finish(mut self, name: String) -> Result<Measurements, MeasuredError> {
         // A summary row and a curve with the same test_id are one test: same σ3.
         for (file, line, s) in &self.summary {
             let Some(id) = &s.test_id else { continue };
@@ -1434,12 +2493,47 @@ impl Collector {
                 });
             }
         }
+        let mut warnings = std::mem::take(&mut self.warnings);
+        self.check_pairs(&mut warnings)?;
         Ok(Measurements {
             name,
             curves: self.curves.into_iter().map(|c| c.curve).collect(),
             summary: self.summary.into_iter().map(|(_, _, s)| s).collect(),
             sources: self.sources,
+            warnings,
         })
+    }
+
+    /// Curve against summary row: the pairs tied by `test_id` must agree (else refused); the
+    /// first summary row and the first curve at one σ3, which [`Measurements::summary_at`]
+    /// combines, give warnings when they do not.
+    fn check_pairs(&self, warnings: &mut Vec<String>) -> Result<(), MeasuredError> {
+        for (file, line, s) in &self.summary {
+            let Some(id) = &s.test_id else { continue };
+            if let Some(c) = self.curves.iter().find(|c| &c.curve.test_id == id) {
+                check_pair(file, *line, s, c, true, warnings)?;
+            }
+        }
+        for (k, (file, line, s)) in self.summary.iter().enumerate() {
+            let first = !self.summary[..k]
+                .iter()
+                .any(|(_, _, o)| same_sigma3(o.confining_mpa, s.confining_mpa));
+            if !first {
+                continue;
+            }
+            let Some(c) = self
+                .curves
+                .iter()
+                .find(|c| same_sigma3(c.curve.confining_mpa, s.confining_mpa))
+            else {
+                continue;
+            };
+            if s.test_id.as_ref() == Some(&c.curve.test_id) {
+                continue;
+            }
+            check_pair(file, *line, s, c, false, warnings)?;
+        }
+        Ok(())
     }
 }
 
@@ -1566,4 +2660,79 @@ fn dir_name(dir: &Path) -> String {
         .file_name()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| dir.display().to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sig_gives_four_significant_digits() {
+        assert_eq!(sig(1.0 / 3.0), "0.3333");
+        assert_eq!(sig(2930.0), "2930");
+        assert_eq!(sig(22.39), "22.39");
+        assert_eq!(sig(0.6), "0.6");
+        assert_eq!(sig(-26.0), "-26");
+        assert_eq!(sig(1e-7), "1.000e-7");
+        assert_eq!(sig(1.5e9), "1.500e9");
+        assert_eq!(sig(0.0), "0");
+    }
+
+    #[test]
+    fn stress_fix_names_the_conversions_that_fit() {
+        let f = stress_fix(3000.0, MAX_CONFINING_MPA);
+        assert!(f.contains("kPa: divide by 1000 (3000 kPa = 3 MPa)"), "{f}");
+        assert!(f.contains("psi: multiply by 0.006895"), "{f}");
+        let f = stress_fix(1e6, MAX_CONFINING_MPA);
+        assert!(f.contains("Pa: divide by 1e6") && !f.contains("kPa"), "{f}");
+        let f = stress_fix(1e12, MAX_CONFINING_MPA);
+        assert!(f.contains("no unit conversion"), "{f}");
+    }
+
+    #[test]
+    fn modulus_ratio_bands() {
+        let given = Given {
+            e: true,
+            eps: true,
+            q: true,
+        };
+        let v = |e, eps, q| modulus_ratio(e, eps, q, given, None, "");
+        assert!(matches!(v(2.93, 0.0112, 22.39), Verdict::Ok));
+        assert!(matches!(v(2.93, 0.1, 22.39), Verdict::Warn(_)));
+        match v(2.93, 0.45, 22.39) {
+            Verdict::Refuse(m) => assert!(m.contains("divide it by 100"), "{m}"),
+            _ => panic!("ratio ~49 must be refused"),
+        }
+        // A curve's own ratio: unit factors cancel, so only the offset is suggested.
+        let derived = Given {
+            e: false,
+            eps: false,
+            q: false,
+        };
+        match modulus_ratio(10.0, 0.052, 20.0, derived, Some(0.05), "") {
+            Verdict::Refuse(m) => {
+                assert!(
+                    m.contains("subtract 0.05") && !m.contains("divide it by 100"),
+                    "{m}"
+                )
+            }
+            _ => panic!("ratio 26 must be refused"),
+        }
+    }
+
+    #[test]
+    fn window_points_bracket_the_40_60_window() {
+        let p = |e: f64, q: f64| MeasuredPoint {
+            axial_strain: e,
+            deviatoric_stress_mpa: q,
+            lateral_strain: None,
+            volumetric_strain: None,
+            cracks: None,
+        };
+        // No point inside 4.8–7.2: the segment 1–2 carries the chord.
+        let coarse = [p(0.0, 0.0), p(0.001, 2.0), p(0.003, 10.0), p(0.004, 12.0)];
+        assert_eq!(window_points(&coarse, 3), (1, 2));
+        let fine: Vec<MeasuredPoint> = (0..=10).map(|k| p(k as f64, k as f64)).collect();
+        assert_eq!(window_points(&fine, 10), (4, 6));
+    }
 }

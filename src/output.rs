@@ -183,13 +183,24 @@ pub struct StagedDir {
 }
 
 impl StagedDir {
-    /// Stage `target`. Fails if it exists and `overwrite` is false.
+    /// Stage `target` for `command`. Fails, before any work, if `target` is a file, a folder
+    /// rockdem did not write ([`crate::run_dir`]), or exists and `overwrite` is false.
     pub fn new(target: &Path, overwrite: bool) -> Result<Self> {
-        if target.exists() && !overwrite {
-            return Err(Error::Setup(format!(
-                "output folder {} already exists; choose another --out or pass --overwrite",
-                target.display()
-            )));
+        Self::for_command(target, overwrite, "reproduce")
+    }
+
+    /// [`StagedDir::new`] with the command named in the folder's marker.
+    pub fn for_command(target: &Path, overwrite: bool, command: &str) -> Result<Self> {
+        use crate::run_dir::{Existing, inspect};
+        match inspect(target)? {
+            Existing::Absent | Existing::EmptyFolder => {}
+            Existing::Ours(_) if overwrite => {}
+            Existing::Ours(_) => {
+                return Err(Error::Setup(format!(
+                    "output folder {} already exists; choose another --out or pass --overwrite",
+                    target.display()
+                )));
+            }
         }
         let parent = target
             .parent()
@@ -210,6 +221,9 @@ impl StagedDir {
                 path: parent.display().to_string(),
                 source: e,
             })?;
+        let mut marker = crate::run_dir::new_marker(command, &name);
+        marker.complete_key = Some("complete".into());
+        crate::run_dir::write_marker(tmp.path(), &marker)?;
         Ok(Self {
             tmp: Some(tmp),
             target: target.to_path_buf(),
@@ -221,20 +235,31 @@ impl StagedDir {
         self.tmp.as_ref().expect("not committed").path()
     }
 
-    /// Move the staged folder to its target (replacing an old one, which is removed only after the
-    /// new one is complete).
+    /// Move the staged folder to its target. An old folder is first moved into a hidden
+    /// temporary folder beside it and removed only after the new one is in place.
     pub fn commit(mut self) -> Result<PathBuf> {
-        let tmp = self.tmp.take().expect("not committed").keep();
+        let tmp = self.tmp.take().expect("not committed");
         let io = |e: std::io::Error, p: &Path| Error::Io {
             path: p.display().to_string(),
             source: e,
         };
         if self.target.exists() {
-            let old = self.target.with_extension("old-removing");
+            let parent = tmp.path().parent().unwrap_or(Path::new(".")).to_path_buf();
+            let aside = tempfile::Builder::new()
+                .prefix(".rockdem-old-")
+                .tempdir_in(&parent)
+                .map_err(|e| io(e, &parent))?;
+            let old = aside.path().join("old");
             std::fs::rename(&self.target, &old).map_err(|e| io(e, &self.target))?;
-            std::fs::rename(&tmp, &self.target).map_err(|e| io(e, &tmp))?;
-            std::fs::remove_dir_all(&old).map_err(|e| io(e, &old))?;
+            let tmp = tmp.keep();
+            if let Err(e) = std::fs::rename(&tmp, &self.target) {
+                // Put the old folder back: nothing is lost.
+                let _ = std::fs::rename(&old, &self.target);
+                return Err(io(e, &tmp));
+            }
+            drop(aside);
         } else {
+            let tmp = tmp.keep();
             std::fs::rename(&tmp, &self.target).map_err(|e| io(e, &tmp))?;
         }
         Ok(self.target.clone())

@@ -517,8 +517,11 @@ impl TestRun {
         (t, s)
     }
 
-    /// Advance up to `max_steps` steps (fewer if the test finishes). Returns the steps taken.
+    /// Advance up to `max_steps` steps (fewer if the test finishes). Returns the steps taken, or
+    /// [`Error::Interrupted`] without stepping once a stop was requested
+    /// ([`crate::interrupt`]).
     pub fn advance(&mut self, max_steps: u64) -> Result<u64> {
+        crate::interrupt::check()?;
         let pool = self.sim.pool();
         pool.install(|| {
             crate::engine::warm::keep_workers_warm(|warm| self.advance_in_pool(max_steps, warm))

@@ -114,10 +114,10 @@ pub struct ReproduceArgs {
     #[arg(long)]
     pub gather: Option<PathBuf>,
     /// Runs at a time (0 = all cores); each run uses one engine thread.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = crate::args::workers)]
     pub threads: usize,
     /// Points per sweep, evenly spaced over each range (default 5, or 3 with --quick).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::args::sweep_points)]
     pub points: Option<usize>,
     /// Scale and loading rate of every run (instead of the mode's scale, 1.0 or 0.35 with
     /// --quick, and the shipped configs' 2 /s); the report states both and the command.
@@ -880,7 +880,7 @@ impl Outcome {
             poisson_ratio: t.poisson_ratio,
             cracks_tensile: t.cracks_tensile,
             cracks_shear: t.cracks_shear,
-            tensile_crack_fraction: t.tensile_crack_fraction,
+            tensile_crack_fraction: t.tensile_crack_fraction.unwrap_or(f64::NAN),
             crack_density_per_mm3: t.crack_density_per_mm3,
             cracks_during_consolidation: t.cracks_during_consolidation as u64,
             peak_confirmed: t.peak_confirmed,

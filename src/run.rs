@@ -9,8 +9,9 @@ use crate::config::{EngineConfig, EngineParams, Material, MaterialConfig};
 use crate::error::{Error, Result, check_range};
 use crate::genesis::{Specimen, SpecimenConfig, generate};
 use crate::measure::{CurveProperties, MohrCoulombFit, curve_properties, mohr_coulomb};
-use crate::output::{StagedDir, write_cracks, write_curve, write_vtk};
+use crate::output::{write_cracks, write_curve, write_vtk};
 use crate::protocol::{Phase, StopReason, TestConfig, TestKind, TestRun};
+use crate::run_dir::{Opened, RunDir};
 use crate::specimen::write_atomic;
 use serde::{Deserialize, Serialize};
 use std::io::IsTerminal;
@@ -117,6 +118,7 @@ impl RunConfig {
 
     /// Validate everything before any work is done.
     pub fn validate(&self) -> Result<(Material, EngineParams)> {
+        validate_name(&self.name)?;
         let m = self.material.validate()?;
         let e = self.engine.validate()?;
         crate::effects::validate_all(&self.effects)?;
@@ -146,8 +148,28 @@ impl RunConfig {
     }
 }
 
+/// A study name becomes a folder name (`results/<name>`): one path component, so that output
+/// never lands outside the folder meant for it.
+pub fn validate_name(name: &str) -> Result<()> {
+    let ok_char = |c: char| c.is_alphanumeric() || "-_.+".contains(c);
+    let ok = !name.is_empty()
+        && name.chars().count() <= 120
+        && !name.starts_with('.')
+        && name.chars().all(ok_char);
+    if ok {
+        Ok(())
+    } else {
+        Err(crate::error::invalid(
+            "name",
+            format!("{name:?}"),
+            "a folder name of 1 to 120 letters, digits, `-`, `_`, `.` or `+`, not starting with \
+             `.` (no `/`, `\\`, spaces or `..`; it names the results folder results/<name>)",
+        ))
+    }
+}
+
 /// Results of one test, as written to its `summary.json`.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct TestSummary {
     /// Test kind.
     pub test: TestKind,
@@ -173,8 +195,8 @@ pub struct TestSummary {
     pub cracks_tensile: u64,
     /// Shear bond breaks during loading.
     pub cracks_shear: u64,
-    /// Tensile share of loading cracks [-].
-    pub tensile_crack_fraction: f64,
+    /// Tensile share of loading cracks [-]; `null` when no bond broke during loading.
+    pub tensile_crack_fraction: Option<f64>,
     /// Loading cracks per specimen volume [1/mm³].
     pub crack_density_per_mm3: f64,
     /// Bond breaks during consolidation (not in the counts above).
@@ -215,7 +237,7 @@ pub struct TestSummary {
 }
 
 /// Whole-study summary (`summary.json` at the top of the output folder).
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct StudySummary {
     /// rockdem version.
     pub rockdem_version: String,
@@ -236,7 +258,7 @@ pub struct StudySummary {
 }
 
 /// How work was spread over cores.
-#[derive(Debug, Clone, Copy, Serialize)]
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
 pub struct Parallelism {
     /// Tests run concurrently.
     pub concurrent_tests: usize,
@@ -246,7 +268,7 @@ pub struct Parallelism {
 }
 
 /// Specimen facts for the summary.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct SpecimenSummary {
     /// Particles.
     pub particles: usize,
@@ -268,19 +290,42 @@ pub struct SpecimenSummary {
     pub seed: u64,
 }
 
-/// Obtain the specimen: load it, or generate it.
+/// Obtain the specimen: load it, or generate it. Either way the packing is checked for
+/// plausibility first ([`crate::specimen_check`]): an implausible one is refused with the lines
+/// of the file at fault, and warnings are printed.
 pub fn prepare_specimen(
     cfg: &RunConfig,
     material: &Material,
     engine: &EngineParams,
 ) -> Result<Specimen> {
-    match &cfg.specimen_path {
+    use crate::specimen_check::validate_spheres;
+    let gap = cfg.specimen.bond_gap_mm * 1e-3;
+    let (specimen, warnings) = match &cfg.specimen_path {
         Some(p) if p.is_file() => {
-            Specimen::from_spheres(crate::specimen::Spheres::read_csv(p)?, &cfg.specimen)
+            let (spheres, lines) = crate::specimen::read_csv_with_lines(p)?;
+            let w = validate_spheres(&spheres, Some(&lines), gap, &p.display().to_string())?;
+            (Specimen::from_spheres(spheres, &cfg.specimen)?, w)
         }
-        Some(p) => Specimen::read(p),
-        None => generate(&cfg.specimen, material, engine),
+        Some(p) => {
+            let csv = p.join("spheres.csv");
+            let w = match crate::specimen::read_csv_with_lines(&csv) {
+                Ok((raw, lines)) => {
+                    validate_spheres(&raw, Some(&lines), gap, &csv.display().to_string())?
+                }
+                Err(_) => Vec::new(), // Specimen::read reports the unreadable folder.
+            };
+            (Specimen::read(p)?, w)
+        }
+        None => {
+            let sp = generate(&cfg.specimen, material, engine)?;
+            let w = validate_spheres(&sp.spheres, None, gap, "generated specimen")?;
+            (sp, w)
+        }
+    };
+    for w in warnings {
+        eprintln!("WARNING (specimen): {w}");
     }
+    Ok(specimen)
 }
 
 /// Macro properties, crack statistics and run facts of a finished (or stopped) test: the one place
@@ -320,11 +365,7 @@ pub fn summarize_test(run: &TestRun, specimen: &Specimen, wall_clock_s: f64) -> 
         poisson_ratio: props.map(|p| p.poisson_ratio).unwrap_or(nan),
         cracks_tensile: t,
         cracks_shear: s,
-        tensile_crack_fraction: if total > 0 {
-            t as f64 / total as f64
-        } else {
-            nan
-        },
+        tensile_crack_fraction: (total > 0).then(|| t as f64 / total as f64),
         crack_density_per_mm3: total as f64 / (specimen.volume_m3() * 1e9),
         cracks_during_consolidation: run.load_start.map(|l| l.breaks_before).unwrap_or(0),
         peak_confirmed: props.map(|p| p.peak_confirmed).unwrap_or(false),
@@ -346,6 +387,137 @@ pub fn summarize_test(run: &TestRun, specimen: &Specimen, wall_clock_s: f64) -> 
         inertial_number: run.inertial_number(),
         wall_clock_s,
         threads_at_end: run.sim.threads(),
+    }
+}
+
+impl TestSummary {
+    /// Every number of the summary must be finite: a NaN or an infinity stops the study with the
+    /// quantity, the test and the likely cause, so none reaches a result file.
+    pub fn check_finite(&self) -> Result<()> {
+        let hint_window = "fewer than two recorded points lie between 40 and 60 % of the peak \
+                           (lower test.record_every_strain, or check that the curve rises)";
+        let fields: [(&str, f64, &str); 14] = [
+            (
+                "peak_deviatoric_stress_mpa",
+                self.peak_deviatoric_stress_mpa,
+                "the test recorded fewer than 3 loading points or no positive deviatoric stress (check the material and test.max_axial_strain)",
+            ),
+            (
+                "peak_axial_stress_mpa",
+                self.peak_axial_stress_mpa,
+                "as for the peak",
+            ),
+            (
+                "axial_strain_at_peak",
+                self.axial_strain_at_peak,
+                "as for the peak",
+            ),
+            (
+                "youngs_modulus_tangent50_gpa",
+                self.youngs_modulus_tangent50_gpa,
+                hint_window,
+            ),
+            (
+                "youngs_modulus_secant50_gpa",
+                self.youngs_modulus_secant50_gpa,
+                "the curve never crosses 50 % of its peak after the start",
+            ),
+            (
+                "youngs_modulus_secant_0p1pct_strain_gpa",
+                self.youngs_modulus_secant_0p1pct_strain_gpa,
+                "the test stopped before 0.1 % axial strain (raise test.max_axial_strain)",
+            ),
+            ("poisson_ratio", self.poisson_ratio, hint_window),
+            (
+                "crack_density_per_mm3",
+                self.crack_density_per_mm3,
+                "the specimen volume is zero",
+            ),
+            ("porosity", self.porosity, "the specimen volume is zero"),
+            (
+                "timestep_s",
+                self.timestep_s,
+                "the stiffness or mass of some particle is not finite",
+            ),
+            (
+                "max_mass_scale",
+                self.max_mass_scale,
+                "density scaling gave an infinite mass",
+            ),
+            (
+                "unbalanced_force_ratio_mean_prepeak",
+                self.unbalanced_force_ratio_mean_prepeak,
+                "no pre-peak points were recorded",
+            ),
+            (
+                "unbalanced_force_ratio_max_prepeak",
+                self.unbalanced_force_ratio_max_prepeak,
+                "forces became infinite",
+            ),
+            (
+                "inertial_number",
+                self.inertial_number,
+                "no peak was reached",
+            ),
+        ];
+        for (name, v, why) in fields {
+            if !v.is_finite() {
+                return Err(Error::Setup(format!(
+                    "test at σ3 = {} MPa: `{name}` came out as {v}, so no summary is written: \
+                     {why}. Values far outside the usual ranges (stiffness ratios, moduli) cause \
+                     this too; check the config",
+                    self.confining_mpa
+                )));
+            }
+        }
+        if let Some(f) = self.tensile_crack_fraction
+            && !f.is_finite()
+        {
+            return Err(Error::Setup(format!(
+                "test at σ3 = {} MPa: `tensile_crack_fraction` came out as {f}",
+                self.confining_mpa
+            )));
+        }
+        Ok(())
+    }
+}
+
+impl StudySummary {
+    /// [`TestSummary::check_finite`] for every test, and the specimen facts and the
+    /// Mohr–Coulomb fit.
+    pub fn check_finite(&self) -> Result<()> {
+        for t in &self.tests {
+            t.check_finite()?;
+        }
+        let sp = &self.specimen;
+        for (name, v) in [
+            ("specimen.porosity", sp.porosity),
+            ("specimen.diameter_mm", sp.diameter_mm),
+            ("specimen.height_mm", sp.height_mm),
+            ("specimen.radius_mean_mm", sp.radius_mean_mm),
+        ] {
+            if !v.is_finite() {
+                return Err(Error::Setup(format!(
+                    "`{name}` came out as {v}; the specimen is degenerate (no particles or zero \
+                     volume)"
+                )));
+            }
+        }
+        if let Some(mc) = &self.mohr_coulomb {
+            for (name, v) in [
+                ("cohesion_mpa", mc.cohesion_mpa),
+                ("friction_angle_deg", mc.friction_angle_deg),
+                ("rms_residual_mpa", mc.rms_residual_mpa),
+            ] {
+                if !v.is_finite() {
+                    return Err(Error::Setup(format!(
+                        "Mohr–Coulomb fit: `{name}` came out as {v}; the peaks do not rise with \
+                         σ3 in a way a straight line can fit"
+                    )));
+                }
+            }
+        }
+        Ok(())
     }
 }
 
@@ -416,6 +588,18 @@ fn run_one(
     (spare, cores_held): (&SpareCores, &mut usize),
 ) -> Result<TestSummary> {
     let t0 = Instant::now();
+    let done_file = dir.join("summary.json");
+    if done_file.is_file() {
+        // Finished before an interruption: its files are complete; keep them.
+        let text = std::fs::read_to_string(&done_file).map_err(|e| Error::Io {
+            path: done_file.display().to_string(),
+            source: e,
+        })?;
+        let summary: TestSummary = serde_json::from_str(&text)
+            .map_err(|e| Error::Setup(format!("{}: {e}", done_file.display())))?;
+        progress.lock().unwrap()[slot].done = true;
+        return Ok(summary);
+    }
     std::fs::create_dir_all(dir.join("vtk")).map_err(|e| Error::Io {
         path: dir.display().to_string(),
         source: e,
@@ -432,10 +616,25 @@ fn run_one(
     let mut last_ckpt = Instant::now();
     let mut vtk_targets: Vec<f64> = cfg.output.vtk_at_strains.clone();
     vtk_targets.sort_by(f64::total_cmp);
-    let mut next_vtk = 0;
+    // Targets passed before a checkpoint were written then (their files are in `dir`).
+    let passed = run.load_start.map_or(0, |_| {
+        let ea = run.axial_strain();
+        vtk_targets.iter().filter(|&&t| ea >= t).count()
+    });
+    let mut next_vtk = passed;
     progress.lock().unwrap()[slot].started = Some(t0);
     while !run.is_done() {
-        run.advance(500)?;
+        match run.advance(500) {
+            Err(Error::Interrupted { .. }) => {
+                ckpt.save(&name, &run)?;
+                return Err(Error::Interrupted {
+                    resume: String::new(),
+                });
+            }
+            r => {
+                r?;
+            }
+        }
         spare.top_up(&mut run.sim, cores_held)?;
         let ea = run.axial_strain();
         while next_vtk < vtk_targets.len()
@@ -469,6 +668,7 @@ fn run_one(
     let from = run.load_start.map(|l| l.breaks_before).unwrap_or(0);
     write_cracks(&dir.join("cracks.csv"), &run.sim.breaks, from)?;
     let summary = summarize_test(&run, specimen, t0.elapsed().as_secs_f64());
+    summary.check_finite()?;
     let json = serde_json::to_string_pretty(&summary).map_err(|e| Error::Setup(e.to_string()))?;
     write_atomic(&dir.join("summary.json"), json.as_bytes())?;
     progress.lock().unwrap()[slot].done = true;
@@ -531,9 +731,11 @@ pub struct Checkpoints {
 }
 
 impl Checkpoints {
-    /// Checkpoints for results folder `out_dir`; `resume` makes [`Checkpoints::load`] look for them.
-    pub fn new(out_dir: &Path, cfg: &RunConfig, specimen: &Specimen, resume: bool) -> Self {
-        let mut bytes = serde_json::to_vec(cfg).unwrap_or_default();
+    /// Checkpoints in folder `dir` for a run of `cfg` on `specimen`; `resume` makes
+    /// [`Checkpoints::load`] look for them. The key leaves out the thread count (results do not
+    /// depend on it), so a run may be resumed with another `--threads`.
+    pub fn new(dir: &Path, cfg: &RunConfig, specimen: &Specimen, resume: bool) -> Self {
+        let mut bytes = config_key(cfg).into_bytes();
         for (x, r) in specimen
             .spheres
             .positions
@@ -544,13 +746,8 @@ impl Checkpoints {
                 bytes.extend_from_slice(&v.to_bits().to_le_bytes());
             }
         }
-        let mut name = out_dir
-            .file_name()
-            .map(|n| n.to_os_string())
-            .unwrap_or_default();
-        name.push(".checkpoint");
         Self {
-            dir: out_dir.with_file_name(name),
+            dir: dir.to_path_buf(),
             key: fnv1a(&bytes),
             resume,
         }
@@ -588,21 +785,31 @@ impl Checkpoints {
             .map(Some)
             .map_err(|e| Error::Setup(format!("{}: {e}", f.display())))
     }
-
-    /// Remove all checkpoints (after the study completed).
-    pub fn clear(&self) -> Result<()> {
-        if self.dir.exists() {
-            std::fs::remove_dir_all(&self.dir).map_err(|e| Error::Io {
-                path: self.dir.display().to_string(),
-                source: e,
-            })?;
-        }
-        Ok(())
-    }
 }
 
-/// Run a study and write its folder `out_dir` (staged, then moved into place). With `resume`,
-/// tests continue from the checkpoints of an interrupted run of the same config.
+/// Key of a study's config for [`crate::run_dir`]: a hash of the resolved config without the
+/// thread count, and of the specimen file's bytes when the specimen is loaded (16 hex digits).
+pub fn config_key(cfg: &RunConfig) -> String {
+    let mut c = cfg.clone();
+    c.engine.threads = 0;
+    let mut bytes = serde_json::to_vec(&c).unwrap_or_default();
+    if let Some(p) = &cfg.specimen_path {
+        let files = if p.is_dir() {
+            vec![p.join("spheres.csv"), p.join("specimen.json")]
+        } else {
+            vec![p.clone()]
+        };
+        for f in files {
+            bytes.extend(std::fs::read(&f).unwrap_or_default());
+        }
+    }
+    format!("{:016x}", fnv1a(&bytes))
+}
+
+/// Run a study and write its folder `out_dir` (the rules for existing folders, `overwrite` and
+/// `resume` are in [`crate::run_dir`]). With `resume`, an interrupted run of the same config
+/// continues from its checkpoints; finished tests are kept. An interruption
+/// ([`crate::interrupt`]) checkpoints every running test and returns [`Error::Interrupted`].
 pub fn run_study(
     cfg: &RunConfig,
     out_dir: &Path,
@@ -612,12 +819,69 @@ pub fn run_study(
 ) -> Result<StudyResult> {
     let t0 = Instant::now();
     let (material, engine) = cfg.validate()?;
-    let staged = StagedDir::new(out_dir, overwrite)?;
+    let key = config_key(cfg);
+    let (dir, resumed) = match RunDir::open(out_dir, &cfg.name, &key, overwrite, resume)? {
+        Opened::AlreadyComplete(p) => return read_finished(&p),
+        Opened::Fresh(d) => (d, false),
+        Opened::Resumed(d) => (d, true),
+    };
+    if resumed && !quiet {
+        eprintln!(
+            "resuming the interrupted run in {} (finished tests are kept, running ones continue from their checkpoints)",
+            out_dir.display()
+        );
+    }
+    match study_in(cfg, &dir, (&material, &engine), resumed, quiet, t0) {
+        Ok(summary) => {
+            let out_dir = dir.commit()?;
+            Ok(StudyResult { summary, out_dir })
+        }
+        Err(Error::Interrupted { .. }) => Err(Error::Interrupted {
+            resume: format!(
+                "the finished tests and a checkpoint of each running test are kept in {}; run \
+                 the same command with --resume (same config and --out; the thread count may \
+                 differ) to continue, or delete {} to discard the run",
+                dir.root().join(crate::run_dir::IN_PROGRESS).display(),
+                dir.root().display()
+            ),
+        }),
+        Err(e) => {
+            dir.abandon()?;
+            Err(e)
+        }
+    }
+}
+
+/// The summary of a finished results folder (`--resume` when there is nothing left to do).
+fn read_finished(out_dir: &Path) -> Result<StudyResult> {
+    let f = out_dir.join("summary.json");
+    let text = std::fs::read_to_string(&f).map_err(|e| Error::Io {
+        path: f.display().to_string(),
+        source: e,
+    })?;
+    let summary: StudySummary = serde_json::from_str(&text)
+        .map_err(|e| Error::Setup(format!("{}: cannot read it back: {e}", f.display())))?;
+    Ok(StudyResult {
+        summary,
+        out_dir: out_dir.to_path_buf(),
+    })
+}
+
+/// The body of [`run_study`]: every file goes below `dir.staging()`.
+fn study_in(
+    cfg: &RunConfig,
+    dir: &RunDir,
+    (material, engine): (&Material, &EngineParams),
+    resume: bool,
+    quiet: bool,
+    t0: Instant,
+) -> Result<StudySummary> {
+    let staging = dir.staging();
     let cores = engine.threads.max(1);
     let sigmas = cfg.test.confinements_mpa();
     let concurrent = cores.min(sigmas.len()).max(1);
     let per_test = (cores / concurrent).max(1);
-    let mut eng_test = engine;
+    let mut eng_test = *engine;
     eng_test.threads = per_test;
     let spare = SpareCores::new(cores - concurrent * per_test);
     let show = !quiet && std::io::stderr().is_terminal();
@@ -628,9 +892,9 @@ pub fn run_study(
             cfg.name
         );
     }
-    let specimen = prepare_specimen(cfg, &material, &engine)?;
-    specimen.write(&staged.path().join("specimen"))?;
-    let ckpt = Checkpoints::new(out_dir, cfg, &specimen, resume);
+    let specimen = prepare_specimen(cfg, material, engine)?;
+    specimen.write(&staging.join("specimen"))?;
+    let ckpt = Checkpoints::new(&dir.checkpoints(), cfg, &specimen, resume);
     if !quiet {
         eprintln!(
             "specimen: {} particles, {} bonds, porosity {:.3}; running {} test(s), {} at a time",
@@ -676,17 +940,17 @@ pub fn run_study(
                             *n += 1;
                             k
                         };
-                        if k >= sigmas.len() {
+                        if k >= sigmas.len() || crate::interrupt::requested() {
                             break;
                         }
-                        let dir = staged.path().join(test_dir_name(cfg.test.kind, sigmas[k]));
+                        let test_dir = staging.join(test_dir_name(cfg.test.kind, sigmas[k]));
                         let r = run_one(
                             &specimen,
-                            &material,
+                            material,
                             &eng_test,
                             cfg,
                             sigmas[k],
-                            &dir,
+                            &test_dir,
                             &progress,
                             k,
                             &ckpt,
@@ -707,8 +971,32 @@ pub fn run_study(
         }
         finished.store(true, std::sync::atomic::Ordering::Relaxed);
     });
+    let tests = collect_tests(results.into_inner().unwrap(), &sigmas)?;
+    let summary = study_summary(cfg, &specimen, tests, t0, (concurrent, per_test));
+    summary.check_finite()?;
+    let json = serde_json::to_string_pretty(&summary).map_err(|e| Error::Setup(e.to_string()))?;
+    write_atomic(&staging.join("summary.json"), json.as_bytes())?;
+    let report = format_report(&summary);
+    write_atomic(&staging.join("report.txt"), report.as_bytes())?;
+    Ok(summary)
+}
+
+/// The tests' summaries in σ3 order, or the first failure (an interruption before any other).
+fn collect_tests(
+    results: Vec<Option<Result<TestSummary>>>,
+    sigmas: &[f64],
+) -> Result<Vec<TestSummary>> {
+    if crate::interrupt::requested()
+        || results
+            .iter()
+            .any(|r| matches!(r, Some(Err(Error::Interrupted { .. }))))
+    {
+        return Err(Error::Interrupted {
+            resume: String::new(),
+        });
+    }
     let mut tests = Vec::new();
-    for (k, r) in results.into_inner().unwrap().into_iter().enumerate() {
+    for (k, r) in results.into_iter().enumerate() {
         match r {
             Some(Ok(s)) => tests.push(s),
             Some(Err(e)) => {
@@ -725,6 +1013,17 @@ pub fn run_study(
             }
         }
     }
+    Ok(tests)
+}
+
+/// The whole-study summary: specimen facts, tests, Mohr–Coulomb fit over their peaks.
+fn study_summary(
+    cfg: &RunConfig,
+    specimen: &Specimen,
+    tests: Vec<TestSummary>,
+    t0: Instant,
+    (concurrent, per_test): (usize, usize),
+) -> StudySummary {
     let mc = if tests.len() >= 2 {
         let s3: Vec<f64> = tests.iter().map(|t| t.confining_mpa).collect();
         let s1: Vec<f64> = tests
@@ -736,7 +1035,7 @@ pub fn run_study(
         None
     };
     let radii = &specimen.spheres.radii;
-    let summary = StudySummary {
+    StudySummary {
         rockdem_version: env!("CARGO_PKG_VERSION").to_string(),
         name: cfg.name.clone(),
         specimen: SpecimenSummary {
@@ -758,14 +1057,7 @@ pub fn run_study(
             threads_per_test: per_test,
         },
         config: cfg.clone(),
-    };
-    let json = serde_json::to_string_pretty(&summary).map_err(|e| Error::Setup(e.to_string()))?;
-    write_atomic(&staged.path().join("summary.json"), json.as_bytes())?;
-    let report = format_report(&summary);
-    write_atomic(&staged.path().join("report.txt"), report.as_bytes())?;
-    let out_dir = staged.commit()?;
-    ckpt.clear()?;
-    Ok(StudyResult { summary, out_dir })
+    }
 }
 
 /// The paper's experiment at this σ3 (from `reference/paper.toml`): peak q [MPa], E [GPa], ν.
@@ -831,7 +1123,7 @@ pub fn format_report(s: &StudySummary) -> String {
             t.poisson_ratio,
             t.cracks_tensile,
             t.cracks_shear,
-            t.tensile_crack_fraction,
+            t.tensile_crack_fraction.unwrap_or(0.0),
             t.unbalanced_force_ratio_mean_prepeak,
             t.wall_clock_s,
             paper

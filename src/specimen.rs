@@ -27,79 +27,7 @@ impl Spheres {
 
     /// Read a CSV specimen file (`x,y,z,radius` header; metres).
     pub fn read_csv(path: &Path) -> Result<Self> {
-        let err = |m: String| Error::Specimen {
-            path: path.display().to_string(),
-            message: m,
-        };
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            err(format!(
-                "cannot read it ({e}); give the path of a CSV file with header x,y,z,radius"
-            ))
-        })?;
-        let mut rdr = csv::ReaderBuilder::new()
-            .trim(csv::Trim::All)
-            .comment(Some(b'#'))
-            .from_reader(text.as_bytes());
-        let headers = rdr
-            .headers()
-            .map_err(|e| err(format!("bad header: {e}")))?
-            .clone();
-        let want = ["x", "y", "z", "radius"];
-        let cols: Vec<usize> = want
-            .iter()
-            .map(|w| {
-                headers.iter().position(|h| h == *w).ok_or_else(|| {
-                    err(format!(
-                        "line 1: missing column `{w}` (header must contain x,y,z,radius in metres; found {:?})",
-                        headers.iter().collect::<Vec<_>>()
-                    ))
-                })
-            })
-            .collect::<Result<_>>()?;
-        let mut s = Spheres::default();
-        for (k, rec) in rdr.records().enumerate() {
-            let line = rec
-                .as_ref()
-                .ok()
-                .and_then(|r| r.position())
-                .map(|p| p.line())
-                .unwrap_or(k as u64 + 2);
-            let rec = rec.map_err(|e| err(format!("line {line}: {e}")))?;
-            let mut v = [0.0; 4];
-            for (c, &col) in cols.iter().enumerate() {
-                let field = rec.get(col).unwrap_or("");
-                v[c] = field.parse::<f64>().map_err(|_| {
-                    err(format!(
-                        "line {line}, column `{}`: `{field}` is not a number",
-                        want[c]
-                    ))
-                })?;
-                if !v[c].is_finite() {
-                    return Err(err(format!(
-                        "line {line}, column `{}`: value is not finite",
-                        want[c]
-                    )));
-                }
-            }
-            if v[3] <= 0.0 {
-                return Err(err(format!(
-                    "line {line}, column `radius`: {} m must be > 0",
-                    v[3]
-                )));
-            }
-            if v[3] > 0.1 {
-                return Err(err(format!(
-                    "line {line}, column `radius`: {} m is larger than 10 cm; the file must be in metres",
-                    v[3]
-                )));
-            }
-            s.positions.push(V3::new(v[0], v[1], v[2]));
-            s.radii.push(v[3]);
-        }
-        if s.is_empty() {
-            return Err(err("no spheres in the file".into()));
-        }
-        Ok(s)
+        read_csv_with_lines(path).map(|(s, _)| s)
     }
 
     /// Write the CSV file atomically (temporary file in the same folder, then rename).
@@ -132,6 +60,131 @@ impl Spheres {
         self.positions = order.iter().map(|&k| self.positions[k]).collect();
         self.radii = order.iter().map(|&k| self.radii[k]).collect();
         order
+    }
+}
+
+/// Read a CSV specimen file (`x,y,z,radius` header; metres) as [`Spheres::read_csv`] does, and
+/// return with it the 1-based physical line of the file each sphere was read from (comment and
+/// blank lines counted), so later checks can point at the line to fix.
+pub fn read_csv_with_lines(path: &Path) -> Result<(Spheres, Vec<u64>)> {
+    let err = |m: String| Error::Specimen {
+        path: path.display().to_string(),
+        message: m,
+    };
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        err(format!(
+            "cannot read it ({e}); give the path of a CSV file with header x,y,z,radius"
+        ))
+    })?;
+    let mut rdr = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .comment(Some(b'#'))
+        .from_reader(text.as_bytes());
+    let headers = rdr
+        .headers()
+        .map_err(|e| err(format!("bad header: {e}")))?
+        .clone();
+    let want = ["x", "y", "z", "radius"];
+    let cols: Vec<usize> = want
+        .iter()
+        .map(|w| {
+            headers.iter().position(|h| h == *w).ok_or_else(|| {
+                err(format!(
+                    "line 1: missing column `{w}` (header must contain x,y,z,radius in metres; found {:?})",
+                    headers.iter().collect::<Vec<_>>()
+                ))
+            })
+        })
+        .collect::<Result<_>>()?;
+    let mut s = Spheres::default();
+    let mut lines = Vec::new();
+    let mut counter = LineCounter::default();
+    for (k, rec) in rdr.records().enumerate() {
+        let pos = match &rec {
+            Ok(r) => r.position().cloned(),
+            Err(e) => e.position().cloned(),
+        };
+        let line = pos
+            .map(|p| counter.line_of(text.as_bytes(), p.byte()))
+            .unwrap_or(k as u64 + 2);
+        let rec = rec.map_err(|e| err(format!("line {line}: {e}")))?;
+        let mut v = [0.0; 4];
+        for (c, &col) in cols.iter().enumerate() {
+            let field = rec.get(col).unwrap_or("");
+            v[c] = field.parse::<f64>().map_err(|_| {
+                err(format!(
+                    "line {line}, column `{}`: `{field}` is not a number",
+                    want[c]
+                ))
+            })?;
+            if !v[c].is_finite() {
+                return Err(err(format!(
+                    "line {line}, column `{}`: value is not finite",
+                    want[c]
+                )));
+            }
+        }
+        if v[3] <= 0.0 {
+            return Err(err(format!(
+                "line {line}, column `radius`: {} m must be > 0",
+                v[3]
+            )));
+        }
+        if v[3] > 0.1 {
+            return Err(err(format!(
+                "line {line}, column `radius`: {} m is larger than 10 cm; the file must be in metres",
+                v[3]
+            )));
+        }
+        s.positions.push(V3::new(v[0], v[1], v[2]));
+        s.radii.push(v[3]);
+        lines.push(line);
+    }
+    if s.is_empty() {
+        return Err(err("no spheres in the file".into()));
+    }
+    Ok((s, lines))
+}
+
+/// 1-based physical line of the records of a CSV text, queried in increasing byte order.
+///
+/// The csv reader reports each record at the byte where it started reading it, before the blank
+/// and `#` comment lines it skips, and its line count leaves those lines out; the line is therefore
+/// counted here from the text: line terminators are `\n`, `\r\n` and a lone `\r`, as for the reader.
+#[derive(Default)]
+struct LineCounter {
+    byte: usize,
+    line: u64,
+}
+
+impl LineCounter {
+    /// Line of the first byte of the record the reader reports at `byte` of `text`.
+    fn line_of(&mut self, text: &[u8], byte: u64) -> u64 {
+        let mut b = usize::try_from(byte).unwrap_or(usize::MAX).min(text.len());
+        // Skip what the reader skips before the record: line terminators and comment lines.
+        loop {
+            match text.get(b) {
+                Some(b'\r' | b'\n') => b += 1,
+                Some(b'#') => {
+                    while text.get(b).is_some_and(|c| !matches!(c, b'\r' | b'\n')) {
+                        b += 1;
+                    }
+                }
+                _ => break,
+            }
+        }
+        if self.line == 0 || b < self.byte {
+            *self = Self { byte: 0, line: 1 };
+        }
+        while self.byte < b {
+            match text[self.byte] {
+                b'\n' => self.line += 1,
+                b'\r' if text.get(self.byte + 1) != Some(&b'\n') => self.line += 1,
+                _ => {}
+            }
+            self.byte += 1;
+        }
+        self.line
     }
 }
 

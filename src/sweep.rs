@@ -150,10 +150,7 @@ pub fn expand(base: &toml::Value, spec: &SweepSpec, origin: &str) -> Result<Vec<
 
 /// Write job files `job_NNN.toml` and `manifest.json` into `dir`.
 pub fn write_jobs(dir: &Path, spec: &SweepSpec, jobs: &[SweepJob]) -> Result<Manifest> {
-    std::fs::create_dir_all(dir).map_err(|e| Error::Io {
-        path: dir.display().to_string(),
-        source: e,
-    })?;
+    crate::run_dir::claim_folder(dir, "sweep", &spec.parameter)?;
     let mut entries = Vec::new();
     for j in jobs {
         let file = PathBuf::from(format!("job_{:03}.toml", j.index));

@@ -3,7 +3,10 @@
 
 use std::path::{Path, PathBuf};
 
-use rockdem::measured::{Manifest, MeasuredCurve, MeasuredErrorKind, MeasuredPoint, Measurements};
+use rockdem::measured::{
+    MAX_CONFINING_MPA, MODULUS_RATIO_WARN, Manifest, MeasuredCurve, MeasuredErrorKind,
+    MeasuredPoint, Measurements, WARN_CONFINING_MPA,
+};
 
 fn repo(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)
@@ -764,4 +767,707 @@ fn errors_convert_to_the_library_error() {
     assert_eq!(err.kind, MeasuredErrorKind::Io);
     let lib: rockdem::Error = err.into();
     assert!(lib.to_string().contains("/nonexistent/measured-dir"));
+}
+
+// ---------------------------------------------------------------------- plausibility
+
+/// `msg` contains every one of `parts`.
+#[track_caller]
+fn has_all(msg: &str, parts: &[&str]) {
+    for p in parts {
+        assert!(msg.contains(p), "`{p}` missing from: {msg}");
+    }
+}
+
+/// Read `text` as file `name`, which must be accepted; its warnings.
+#[track_caller]
+fn warnings_of(name: &str, text: &str) -> Vec<String> {
+    let dir = tempfile::tempdir().unwrap();
+    let path = write(dir.path(), name, text);
+    Measurements::read(&path)
+        .unwrap_or_else(|e| panic!("must be accepted: {e}"))
+        .warnings
+}
+
+/// Exactly one warning, naming `name:line` and `column`; returned for further checks.
+#[track_caller]
+fn one_warning(warnings: &[String], name: &str, line: usize, column: &str) -> String {
+    assert_eq!(warnings.len(), 1, "{warnings:#?}");
+    let w = warnings[0].clone();
+    has_all(&w, &[&format!("{name}:{line}:"), &format!("`{column}`")]);
+    w
+}
+
+/// A template with its example rows uncommented.
+fn uncommented_template(name: &str) -> String {
+    let text = std::fs::read_to_string(repo("measurements").join(name)).unwrap();
+    let header = text.lines().find(|l| !l.starts_with('#')).unwrap();
+    text.lines()
+        .map(|l| match l.strip_prefix("# ") {
+            Some(rest) if rest.split(',').count() == header.split(',').count() => rest,
+            _ => l,
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// σ3 in [0, 500] MPa, the bound of `test.confining_mpa`: 3000 (kPa) and 1e6 (Pa) are refused with
+/// the conversion; above 100 MPa a warning.
+#[test]
+fn confining_above_the_model_bound_is_refused() {
+    assert_eq!(MAX_CONFINING_MPA, 500.0);
+    // The kPa case: 3 MPa written as 3000.
+    let msg = expect_err(
+        "t3.csv",
+        &format!("{HEAD}A,3000,0,0\nA,3000,0.001,1\nA,3000,0.002,2\n"),
+        MeasuredErrorKind::Implausible,
+        4,
+        "confining_mpa",
+    );
+    has_all(
+        &msg,
+        &[
+            "3000 MPa",
+            "0 to 500 MPa",
+            "test.confining_mpa",
+            "kPa: divide by 1000",
+            "3000 kPa = 3 MPa",
+        ],
+    );
+    let msg = expect_err(
+        "s.csv",
+        "confining_mpa,peak_deviatoric_stress_mpa\n3,22.39\n3000,22.39\n",
+        MeasuredErrorKind::Implausible,
+        3,
+        "confining_mpa",
+    );
+    has_all(&msg, &["3000 MPa", "divide by 1000"]);
+    // σ3 = 1e6: not even kPa; Pa.
+    let msg = expect_err(
+        "s.csv",
+        "confining_mpa,peak_deviatoric_stress_mpa\n1e6,22.39\n",
+        MeasuredErrorKind::Implausible,
+        2,
+        "confining_mpa",
+    );
+    has_all(
+        &msg,
+        &[
+            "1000000 MPa",
+            "0 to 500 MPa",
+            "Pa: divide by 1e6",
+            "= 1 MPa",
+        ],
+    );
+    expect_err(
+        "s.csv",
+        "confining_mpa,poisson_ratio\n500.001,0.2\n",
+        MeasuredErrorKind::Implausible,
+        2,
+        "confining_mpa",
+    );
+    // 500 is accepted, with a warning (above 100 MPa); 100 without.
+    let w = warnings_of(
+        "s.csv",
+        "confining_mpa,peak_deviatoric_stress_mpa\n100,500\n500,900\n",
+    );
+    let w = one_warning(&w, "s.csv", 3, "confining_mpa");
+    has_all(&w, &["500 MPa", "above 100 MPa", "divide by 1000"]);
+    // In a curve: one warning per test, on its first line.
+    let w = warnings_of(
+        "t3.csv",
+        &format!("{HEAD}A,200,0,0\nA,200,0.001,10\nA,200,0.002,20\n"),
+    );
+    one_warning(&w, "t3.csv", 4, "confining_mpa");
+}
+
+/// |q| ≤ 2000 MPa at every point and at the peak: a kPa file gives 22390; above 1000 a warning.
+#[test]
+fn deviatoric_stress_above_bound_is_refused() {
+    let msg = expect_err(
+        "t3.csv",
+        &format!("{HEAD}A,3,0,0\nA,3,0.005,14650\nA,3,0.0112,22390\n"),
+        MeasuredErrorKind::Implausible,
+        5,
+        "deviatoric_stress_mpa",
+    );
+    has_all(
+        &msg,
+        &[
+            "14650 MPa",
+            "2000 MPa",
+            "divide by 1000",
+            "14650 kPa = 14.65 MPa",
+        ],
+    );
+    expect_err(
+        "t3.csv",
+        &format!("{HEAD}A,3,0,0\nA,3,0.005,-2500\nA,3,0.0112,20\n"),
+        MeasuredErrorKind::Implausible,
+        5,
+        "deviatoric_stress_mpa",
+    );
+    let msg = expect_err(
+        "s.csv",
+        "confining_mpa,peak_deviatoric_stress_mpa,youngs_modulus_gpa\n3,22390,2.93\n",
+        MeasuredErrorKind::Implausible,
+        2,
+        "peak_deviatoric_stress_mpa",
+    );
+    has_all(
+        &msg,
+        &["22390 MPa", "up to 2000 MPa", "22390 kPa = 22.39 MPa"],
+    );
+    let w = warnings_of(
+        "s.csv",
+        "confining_mpa,peak_deviatoric_stress_mpa\n300,1500\n",
+    );
+    assert_eq!(w.len(), 2, "σ3 and peak: {w:#?}");
+    has_all(
+        &w[1],
+        &[
+            "s.csv:2:",
+            "`peak_deviatoric_stress_mpa`",
+            "above 1000 MPa",
+            "1.5 MPa",
+        ],
+    );
+}
+
+/// Young's modulus, given or derived, in [0.001, 1000] GPa; below 0.1 GPa a warning.
+#[test]
+fn youngs_modulus_bounds() {
+    let msg = expect_err(
+        "s.csv",
+        "confining_mpa,youngs_modulus_gpa\n3,2930\n",
+        MeasuredErrorKind::OutOfRange,
+        2,
+        "youngs_modulus_gpa",
+    );
+    has_all(
+        &msg,
+        &["2930 GPa", "1000 GPa", "divide by 1000", "= 2.93 GPa"],
+    );
+    let msg = expect_err(
+        "s.csv",
+        "confining_mpa,youngs_modulus_gpa\n3,0.0005\n",
+        MeasuredErrorKind::Implausible,
+        2,
+        "youngs_modulus_gpa",
+    );
+    has_all(
+        &msg,
+        &["0.0005 GPa", "0.001 to 1000 GPa", "multiply by 1000"],
+    );
+    let w = warnings_of("s.csv", "confining_mpa,youngs_modulus_gpa\n3,0.029\n");
+    let w = one_warning(&w, "s.csv", 2, "youngs_modulus_gpa");
+    has_all(
+        &w,
+        &["0.029 GPa", "below 0.1 GPa", "multiply by 100 (2.9 GPa)"],
+    );
+    // Derived from a curve: stresses in kPa make it 1000 times too stiff.
+    let msg = expect_err(
+        "t3.csv",
+        &format!("{HEAD}A,0,0,0\nA,0,0.0005,750\nA,0,0.001,1500\nA,0,0.0012,1200\n"),
+        MeasuredErrorKind::Implausible,
+        5,
+        "deviatoric_stress_mpa",
+    );
+    has_all(
+        &msg,
+        &[
+            "1500 GPa",
+            "lines 5-6",
+            "0.001 to 1000 GPa",
+            "kPa (divide by 1000",
+        ],
+    );
+    // Derived, far too soft: refused; soil-like: a warning.
+    let msg = expect_err(
+        "t3.csv",
+        &format!("{HEAD}A,0,0,0\nA,0,0.02,0.01\nA,0,0.04,0.02\nA,0,0.05,0.018\n"),
+        MeasuredErrorKind::Implausible,
+        5,
+        "axial_strain",
+    );
+    has_all(&msg, &["0.0005 GPa", "in percent: divide by 100"]);
+    let w = warnings_of(
+        "t3.csv",
+        &format!("{HEAD}A,0,0,0\nA,0,0.02,1\nA,0,0.04,2\nA,0,0.05,1.8\n"),
+    );
+    let w = one_warning(&w, "t3.csv", 5, "axial_strain");
+    has_all(
+        &w,
+        &[
+            "0.05 GPa",
+            "below 0.1 GPa",
+            "divide every axial_strain by 100",
+        ],
+    );
+}
+
+/// Strain at peak (summary, or the peak of a curve) ≤ 0.2; above 0.1 a warning.
+#[test]
+fn strain_at_peak_bounds() {
+    let msg = expect_err(
+        "s.csv",
+        "confining_mpa,axial_strain_at_peak\n3,0.45\n",
+        MeasuredErrorKind::Implausible,
+        2,
+        "axial_strain_at_peak",
+    );
+    has_all(
+        &msg,
+        &[
+            "= 0.45",
+            "(0, 0.2]",
+            "percent: divide by 100",
+            "0.45 % = 0.0045",
+        ],
+    );
+    let w = warnings_of("s.csv", "confining_mpa,axial_strain_at_peak\n3,0.15\n");
+    let w = one_warning(&w, "s.csv", 2, "axial_strain_at_peak");
+    has_all(&w, &["0.15", "above 0.1", "divide by 100"]);
+    let msg = expect_err(
+        "t3.csv",
+        &format!("{HEAD}A,3,0,0\nA,3,0.1,10\nA,3,0.2,20\nA,3,0.3,25\nA,3,0.35,20\n"),
+        MeasuredErrorKind::Implausible,
+        7,
+        "axial_strain",
+    );
+    has_all(
+        &msg,
+        &[
+            "axial_strain = 0.3 at the peak of test `A`",
+            "≤ 0.2",
+            "divide every axial_strain by 100",
+        ],
+    );
+    assert!(!msg.contains("last point"), "{msg}");
+    let w = warnings_of(
+        "t3.csv",
+        &format!("{HEAD}A,3,0,0\nA,3,0.05,10\nA,3,0.1,20\nA,3,0.15,25\nA,3,0.16,20\n"),
+    );
+    let w = one_warning(&w, "t3.csv", 7, "axial_strain");
+    has_all(
+        &w,
+        &["0.15", "above 0.1", "divide every axial_strain by 100"],
+    );
+}
+
+/// Strains in percent that all stay ≤ 0.5 (which the |strain| > 0.5 rule misses): a curve 0–0.45
+/// with q up to 22 MPa beside a summary E of 2.9 GPa; the same curve stopping at 0.18; a summary
+/// row of a stiff rock with its peak strain in percent.
+#[test]
+fn percent_strains_at_most_half_are_refused() {
+    let mut curve = String::from("test_id,confining_mpa,axial_strain,deviatoric_stress_mpa\n");
+    for k in 0..=9 {
+        let eps = 0.05 * k as f64;
+        curve.push_str(&format!("P,3,{eps},{}\n", 22.0 * eps / 0.45));
+    }
+    let summary = "test_id,confining_mpa,youngs_modulus_gpa\nP,3,2.9\n";
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "curves.csv", &curve);
+    write(dir.path(), "summary.csv", summary);
+    let err = Measurements::read(dir.path()).unwrap_err();
+    let msg = err.to_string();
+    assert_eq!(err.kind, MeasuredErrorKind::Implausible, "{msg}");
+    assert_eq!(err.column.as_deref(), Some("axial_strain"), "{msg}");
+    has_all(
+        &msg,
+        &[
+            "curves.csv:11:",
+            "axial_strain = 0.45 at the peak of test `P` (q = 22 MPa)",
+            "probably in percent: divide every axial_strain by 100",
+            "0.45 % = 0.0045",
+        ],
+    );
+    // Stopping at 0.18 (a warning alone) the curve's modulus disagrees with the summary's.
+    let short: String = curve.lines().take(5).collect::<Vec<_>>().join("\n") + "\nP,3,0.18,8.8\n";
+    write(dir.path(), "curves.csv", &short);
+    let err = Measurements::read(dir.path()).unwrap_err();
+    let msg = err.to_string();
+    assert_eq!(err.kind, MeasuredErrorKind::Inconsistent, "{msg}");
+    assert_eq!(err.column.as_deref(), Some("youngs_modulus_gpa"), "{msg}");
+    has_all(
+        &msg,
+        &[
+            "summary.csv:2:",
+            "youngs_modulus_gpa = 2.9 GPa here",
+            "curves.csv:2-6",
+            "within a factor 3",
+            "a factor 59.32 (probably the curve's axial_strain in percent: divide it by 100)",
+        ],
+    );
+    // Granite: 200 MPa, 60 GPa, peak strain 0.2 % written as 0.2.
+    let msg = expect_err(
+        "s.csv",
+        "confining_mpa,peak_deviatoric_stress_mpa,youngs_modulus_gpa,axial_strain_at_peak\n\
+         10,200,60,0.2\n",
+        MeasuredErrorKind::Inconsistent,
+        2,
+        "peak_deviatoric_stress_mpa|youngs_modulus_gpa|axial_strain_at_peak",
+    );
+    has_all(
+        &msg,
+        &["= 60", "in percent, divide it by 100 (ratio -> 0.6)"],
+    );
+}
+
+/// E·ε_peak/q_peak in [0.5, 20] (warning outside [0.8, 10]), on a summary row, on a curve and on
+/// a summary row combined with its curve; without ε_peak, q_peak/E ≤ 0.4.
+#[test]
+fn modulus_ratio_must_be_plausible() {
+    let head = "confining_mpa,peak_deviatoric_stress_mpa,youngs_modulus_gpa,axial_strain_at_peak\n";
+    let all = "peak_deviatoric_stress_mpa|youngs_modulus_gpa|axial_strain_at_peak";
+    // A weak rock with its peak in kPa: ratio 1/750.
+    let msg = expect_err(
+        "s.csv",
+        &format!("{head}3,1500,0.5,0.004\n"),
+        MeasuredErrorKind::Inconsistent,
+        2,
+        all,
+    );
+    has_all(
+        &msg,
+        &[
+            "0.5 GPa x 0.004 / 1500 MPa = 0.001333",
+            "[0.5, 20]",
+            "in kPa, divide it by 1000 (ratio -> 1.333)",
+        ],
+    );
+    // Without the strain at peak: q/E = 3 would put the peak beyond 20 % strain.
+    let msg = expect_err(
+        "s.csv",
+        &format!("{head}3,1500,0.5,\n"),
+        MeasuredErrorKind::Inconsistent,
+        2,
+        "peak_deviatoric_stress_mpa|youngs_modulus_gpa",
+    );
+    has_all(&msg, &["q_peak/E = 1500 MPa / 0.5 GPa = 3", "≤ 0.4", "kPa"]);
+    // A curve whose strain is not zeroed: ratio 26; subtracting the offset gives 1.
+    let msg = expect_err(
+        "t3.csv",
+        &format!("{HEAD}O,3,0.05,0\nO,3,0.051,10\nO,3,0.052,20\nO,3,0.053,15\n"),
+        MeasuredErrorKind::Inconsistent,
+        6,
+        "axial_strain",
+    );
+    has_all(
+        &msg,
+        &[
+            "= 26",
+            "test `O`",
+            "subtract 0.05 from every axial_strain (ratio -> 1)",
+        ],
+    );
+    // A summary row giving E only, combined with its curve (same test): ratio 100.
+    let dir = tempfile::tempdir().unwrap();
+    write(
+        dir.path(),
+        "c.csv",
+        &format!("{HEAD}A,3,0,0\nA,3,0.001,1\nA,3,0.002,2\nA,3,0.2,1.5\n"),
+    );
+    write(
+        dir.path(),
+        "s.csv",
+        "test_id,confining_mpa,peak_deviatoric_stress_mpa,axial_strain_at_peak\nA,3,2,0.2\n",
+    );
+    let err = Measurements::read(dir.path()).unwrap_err();
+    let msg = err.to_string();
+    assert_eq!(err.kind, MeasuredErrorKind::Inconsistent, "{msg}");
+    // (The strain-at-peak factor 100 is caught first.)
+    has_all(
+        &msg,
+        &[
+            "s.csv:2:",
+            "`axial_strain_at_peak`",
+            "a factor 100",
+            "percent",
+        ],
+    );
+    write(
+        dir.path(),
+        "s.csv",
+        "test_id,confining_mpa,youngs_modulus_gpa\nA,3,2.5\n",
+    );
+    let m = Measurements::read(dir.path()).unwrap();
+    assert!(m.warnings.is_empty(), "ratio 2.5: {:#?}", m.warnings);
+    // Warning band.
+    let w = warnings_of("s.csv", &format!("{head}3,20,10,0.024\n"));
+    let w = one_warning(&w, "s.csv", 2, all);
+    has_all(&w, &["= 12", "outside the usual [0.8, 10]"]);
+    let w = warnings_of("s.csv", &format!("{head}3,20,10,0.0013\n"));
+    has_all(&one_warning(&w, "s.csv", 2, all), &["= 0.65"]);
+    assert!(warnings_of("s.csv", &format!("{head}3,22.39,2.93,0.0112\n")).is_empty());
+}
+
+/// A curve and a summary row of one test (same test_id): peak within 1.5x, E within 3x, strain
+/// at peak refused beyond 10x (warning beyond 3x). The same pair tied only by σ3: warnings.
+#[test]
+fn curve_and_summary_of_one_test_must_agree() {
+    let dir = tempfile::tempdir().unwrap();
+    write(
+        dir.path(),
+        "c.csv",
+        &format!("{HEAD}A,3,0,0\nA,3,0.001,1\nA,3,0.002,2\nA,3,0.0025,1.8\n"),
+    );
+    let read_with = |summary: &str| {
+        write(dir.path(), "s.csv", summary);
+        Measurements::read(dir.path())
+    };
+    let refused = |summary: &str, column: &str| {
+        let err = read_with(summary).unwrap_err();
+        let msg = err.to_string();
+        assert_eq!(err.kind, MeasuredErrorKind::Inconsistent, "{msg}");
+        assert_eq!(err.column.as_deref(), Some(column), "{msg}");
+        has_all(&msg, &["s.csv:2:", "c.csv:4-7", "test `A`"]);
+        msg
+    };
+    let msg = refused(
+        "test_id,confining_mpa,peak_deviatoric_stress_mpa\nA,3,3.5\n",
+        "peak_deviatoric_stress_mpa",
+    );
+    has_all(
+        &msg,
+        &[
+            "3.5 MPa here",
+            "peaks at 2 MPa (",
+            "c.csv:6)",
+            "a factor 1.75",
+            "within a factor 1.5",
+        ],
+    );
+    let msg = refused(
+        "test_id,confining_mpa,youngs_modulus_gpa\nA,3,4\n",
+        "youngs_modulus_gpa",
+    );
+    has_all(
+        &msg,
+        &["4 GPa here", "E = 1 GPa", "a factor 4", "within a factor 3"],
+    );
+    let msg = refused(
+        "test_id,confining_mpa,axial_strain_at_peak\nA,3,0.03\n",
+        "axial_strain_at_peak",
+    );
+    has_all(&msg, &["0.03 here", "axial_strain = 0.002", "a factor 15"]);
+    let msg = refused(
+        "test_id,confining_mpa,axial_strain_at_peak\nA,3,0.2\n",
+        "axial_strain_at_peak",
+    );
+    has_all(
+        &msg,
+        &["a factor 100 (probably this value in percent: divide it by 100)"],
+    );
+    // Within the factors: accepted; a strain factor of 4: a warning.
+    let m = read_with(
+        "test_id,confining_mpa,peak_deviatoric_stress_mpa,youngs_modulus_gpa\nA,3,2.9,2.9\n",
+    )
+    .unwrap();
+    assert!(m.warnings.is_empty(), "{:#?}", m.warnings);
+    let m = read_with("test_id,confining_mpa,axial_strain_at_peak\nA,3,0.008\n").unwrap();
+    let w = one_warning(&m.warnings, "s.csv", 2, "axial_strain_at_peak");
+    has_all(&w, &["a factor 4"]);
+    // No test_id: another test at the same σ3, combined by summary_at: warnings only.
+    let m = read_with("confining_mpa,peak_deviatoric_stress_mpa,youngs_modulus_gpa\n3,3.5,4\n")
+        .unwrap();
+    assert!(m.warnings.len() >= 2, "{:#?}", m.warnings);
+    has_all(
+        &m.warnings[0],
+        &[
+            "s.csv:2:",
+            "`peak_deviatoric_stress_mpa`",
+            "summary_at combines",
+            "replicates",
+        ],
+    );
+    has_all(&m.warnings[1], &["s.csv:2:", "`youngs_modulus_gpa`"]);
+}
+
+/// ε_v = ε_a + 2ε_l within 0.3·|ε_a| + 1e-4 (warning beyond 0.1·|ε_a| + 1e-4), with the likely
+/// mix-up named.
+#[test]
+fn volumetric_strain_must_match_axial_and_lateral() {
+    let head = "test_id,confining_mpa,axial_strain,deviatoric_stress_mpa,lateral_strain,\
+                volumetric_strain\n";
+    let msg = expect_err(
+        "t3.csv",
+        &format!(
+            "{head}A,3,0,0,0,0\nA,3,0.001,3,0.0003,0.0004\nA,3,0.002,6,0.0006,0.0008\n\
+             A,3,0.003,8,0.0009,0.0012\n"
+        ),
+        MeasuredErrorKind::Inconsistent,
+        3,
+        "volumetric_strain",
+    );
+    has_all(
+        &msg,
+        &[
+            "volumetric_strain = 0.0004",
+            "ε_a + 2ε_l = 0.001 + 2 x (0.0003) = 0.0016",
+            "0.3 x |ε_a| + 0.0001",
+            "lateral_strain has the opposite sign: negate it",
+        ],
+    );
+    let msg = expect_err(
+        "t3.csv",
+        &format!("{head}A,3,0,0,0,0\nA,3,0.001,3,-0.0003,0.04\nA,3,0.002,6,-0.0006,0.08\n"),
+        MeasuredErrorKind::Inconsistent,
+        3,
+        "volumetric_strain",
+    );
+    has_all(&msg, &["volumetric_strain is in percent: divide it by 100"]);
+    let msg = expect_err(
+        "t3.csv",
+        &format!("{head}A,3,0,0,0,0\nA,3,0.001,3,-0.0003,-0.0004\nA,3,0.002,6,-0.0006,-0.0008\n"),
+        MeasuredErrorKind::Inconsistent,
+        3,
+        "volumetric_strain",
+    );
+    has_all(
+        &msg,
+        &["volumetric_strain has the opposite sign: negate it"],
+    );
+    let w = warnings_of(
+        "t3.csv",
+        &format!(
+            "{head}A,3,0,0,0,0\nA,3,0.005,10,-0.00125,0.0025\nA,3,0.01,20,-0.0025,0.0065\n\
+             A,3,0.012,18,-0.004,0.004\n"
+        ),
+    );
+    let w = one_warning(&w, "t3.csv", 4, "volumetric_strain");
+    has_all(&w, &["0.0065", "first such point"]);
+}
+
+/// Poisson's ratio derived from a curve: |ν| > 5 refused (lateral strain in percent beside axial
+/// strain as a fraction); outside (-1, 0.5] a warning.
+#[test]
+fn derived_poisson_ratio_bounds() {
+    let head = "test_id,confining_mpa,axial_strain,deviatoric_stress_mpa,lateral_strain\n";
+    let msg = expect_err(
+        "t3.csv",
+        &format!("{head}A,3,0,0,0\nA,3,0.001,3,-0.025\nA,3,0.002,6,-0.05\nA,3,0.003,8,-0.075\n"),
+        MeasuredErrorKind::Implausible,
+        3,
+        "lateral_strain",
+    );
+    has_all(
+        &msg,
+        &[
+            "= 25",
+            "|ν| ≤ 5",
+            "divide every lateral_strain by 100 (ν = 0.25)",
+        ],
+    );
+    let w = warnings_of(
+        "t3.csv",
+        &format!(
+            "{head}A,3,0,0,0\nA,3,0.001,3,-0.0007\nA,3,0.002,6,-0.0014\nA,3,0.003,8,-0.0021\n"
+        ),
+    );
+    let w = one_warning(&w, "t3.csv", 3, "lateral_strain");
+    has_all(&w, &["= 0.7", "outside (-1, 0.5]"]);
+}
+
+/// The paper's experiment and the templates pass with no error and no warning; their ratios are
+/// well inside the bands (paper: q_peak/E only, the paper gives no strain at peak).
+#[test]
+fn real_data_and_templates_pass_without_warnings() {
+    let dir = repo("measurements/paper-3dp-experiment");
+    for path in [
+        dir.clone(),
+        dir.join("measured.toml"),
+        dir.join("summary.csv"),
+    ] {
+        let m = Measurements::read(&path).unwrap();
+        assert!(
+            m.warnings.is_empty(),
+            "{}: {:#?}",
+            path.display(),
+            m.warnings
+        );
+        for s in &m.summary {
+            let q_over_e =
+                s.peak_deviatoric_stress_mpa.unwrap() / (s.youngs_modulus_gpa.unwrap() * 1e3);
+            assert!((0.007..0.008).contains(&q_over_e), "{q_over_e}");
+            assert!(s.confining_mpa <= WARN_CONFINING_MPA);
+        }
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let ratio = |s: &rockdem::measured::MeasuredSummary| {
+        s.youngs_modulus_gpa.unwrap() * 1e3 * s.axial_strain_at_peak.unwrap()
+            / s.peak_deviatoric_stress_mpa.unwrap()
+    };
+    let curves = write(
+        tmp.path(),
+        "c.csv",
+        &uncommented_template("template-curves.csv"),
+    );
+    let m = Measurements::read(&curves).unwrap();
+    assert!(m.warnings.is_empty(), "{:#?}", m.warnings);
+    let r = ratio(&m.curves[0].derived_summary());
+    assert!((r - 1.0).abs() < 0.01, "template curve: {r}");
+    let summary = write(
+        tmp.path(),
+        "s.csv",
+        &uncommented_template("template-summary.csv"),
+    );
+    let m = Measurements::read(&summary).unwrap();
+    assert!(m.warnings.is_empty(), "{:#?}", m.warnings);
+    let r = ratio(&m.summary[0]);
+    assert!((r - 1.466).abs() < 0.001, "template summary T1: {r}");
+    let (lo, hi) = MODULUS_RATIO_WARN;
+    assert!(lo < 1.0 && hi > 1.466);
+}
+
+/// A curve that ends at its highest point may stop before the peak: a higher peak in the summary
+/// row of the same test is then a warning up to a factor 10 and refused beyond. The two templates
+/// read together are such a pair (the curve template's rows stop at 14.65 MPa, T1's peak is 22.39).
+#[test]
+fn a_curve_that_may_stop_before_the_peak_gives_a_warning() {
+    let dir = tempfile::tempdir().unwrap();
+    write(
+        dir.path(),
+        "c.csv",
+        &uncommented_template("template-curves.csv"),
+    );
+    write(
+        dir.path(),
+        "s.csv",
+        &uncommented_template("template-summary.csv"),
+    );
+    let m = Measurements::read(dir.path()).unwrap();
+    let w = one_warning(&m.warnings, "s.csv", 6, "peak_deviatoric_stress_mpa");
+    has_all(
+        &w,
+        &[
+            "22.39 MPa here",
+            "test `T1`",
+            "peaks at 14.65 MPa",
+            "c.csv:10)",
+            "may stop before the peak",
+        ],
+    );
+    // A factor 100 is refused all the same.
+    write(
+        dir.path(),
+        "s.csv",
+        "test_id,confining_mpa,peak_deviatoric_stress_mpa\nT1,3,1465\n",
+    );
+    let err = Measurements::read(dir.path()).unwrap_err();
+    assert_eq!(err.kind, MeasuredErrorKind::Inconsistent, "{err}");
+    has_all(
+        &err.to_string(),
+        &["s.csv:2:", "`peak_deviatoric_stress_mpa`", "a factor 100"],
+    );
+    write(
+        dir.path(),
+        "s.csv",
+        "test_id,confining_mpa,peak_deviatoric_stress_mpa\nT1,3,0.01465\n",
+    );
+    let err = Measurements::read(dir.path()).unwrap_err();
+    has_all(
+        &err.to_string(),
+        &["a factor 1000 (probably the curve's deviatoric_stress_mpa in kPa: divide it by 1000)"],
+    );
 }
