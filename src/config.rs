@@ -160,12 +160,14 @@ impl MaterialConfig {
             2.0,
             true,
         )?;
+        // Strengths up to 1e6 MPa: far above any rock, which is how a model asks for bonds that
+        // never break (closed-form tests do); 1e300 and the like are refused.
         let sc = check_range(
             "material.bond_tensile_strength_mpa",
             self.bond_tensile_strength_mpa,
             0.0,
             false,
-            1e4,
+            1e6,
             true,
         )?;
         let coh = check_range(
@@ -173,7 +175,7 @@ impl MaterialConfig {
             self.bond_cohesion_mpa,
             0.0,
             false,
-            1e4,
+            1e6,
             true,
         )?;
         let phi = check_range(

@@ -21,7 +21,7 @@
 //!    cycled to the ratio (at most [`RELAX_STEPS`]).
 //! 4. **Compact, then lock in σ₀** with stress servos on all three walls ([`WallMotion::Servo`],
 //!    platen area π(D/2)², sleeve area πDH): first to the compaction stress σc = [`COMPACTION_STRESS_FACTOR`]·σ₀
-//!    (at most 1 % of E*), then down to σ₀ = [`SpecimenConfig::locked_in_stress_mpa`] in
+//!    (at most 1 % of E*; σ₀ itself at most 0.2 % of E*), then down to σ₀ = [`SpecimenConfig::locked_in_stress_mpa`] in
 //!    [`LOCK_IN_RAMP_STAGES`] geometric steps σc·(σ₀/σc)^(k/K). The compaction and the last
 //!    unloading step cycle until every wall stress is within [`STRESS_TOLERANCE`] of its target and
 //!    the ratio is below [`EQUILIBRIUM_RATIO`] on two consecutive checks [`CHECK_EVERY`] steps apart
@@ -419,6 +419,27 @@ impl Default for SpecimenConfig {
             seed: 1,
         }
     }
+}
+
+/// Largest locked-in stress genesis accepts, as a fraction of the contact modulus E*: at 1 % of
+/// E* the largest contact overlap of a full-size GPM packing reaches 22.5 % of the smaller radius
+/// (at 0.1 %, 4.9 %), close to the 25 % that [`crate::specimen_check`] refuses as implausible.
+pub const MAX_LOCKED_IN_FRACTION_OF_MODULUS: f64 = 0.002;
+
+/// The locked-in stress must stay below [`MAX_LOCKED_IN_FRACTION_OF_MODULUS`] of E* [Pa].
+pub fn check_locked_in_stress(cfg: &SpecimenConfig, contact_modulus_pa: f64) -> Result<()> {
+    let limit_mpa = MAX_LOCKED_IN_FRACTION_OF_MODULUS * contact_modulus_pa * 1e-6;
+    if cfg.locked_in_stress_mpa > limit_mpa {
+        return Err(invalid(
+            "specimen.locked_in_stress_mpa",
+            cfg.locked_in_stress_mpa,
+            &format!(
+                "at most 0.2 % of material.contact_modulus_gpa ({limit_mpa} MPa here): above it the \
+                 packing is pressed so hard that contact overlaps approach a quarter of a radius"
+            ),
+        ));
+    }
+    Ok(())
 }
 
 impl SpecimenConfig {
@@ -1104,16 +1125,7 @@ pub fn generate(
     engine: &EngineParams,
 ) -> Result<Specimen> {
     cfg.validate()?;
-    if cfg.locked_in_stress_mpa * 1e6 > 0.01 * material.contact_modulus {
-        return Err(invalid(
-            "locked_in_stress_mpa",
-            cfg.locked_in_stress_mpa,
-            &format!(
-                "at most 1 % of the contact modulus ({} MPa), or contact overlaps exceed ~1 % of the radius",
-                0.01 * material.contact_modulus * 1e-6
-            ),
-        ));
-    }
+    check_locked_in_stress(cfg, material.contact_modulus)?;
     let rc = 0.5 * cfg.vessel_diameter_m();
     let h = cfg.vessel_height_m();
     let n = cfg.particle_count();

@@ -181,40 +181,40 @@ pub const MAX_STRAIN: f64 = 0.5;
 /// Confining stresses closer than this (in MPa) are the same σ3.
 pub const SIGMA3_TOLERANCE_MPA: f64 = 1e-9;
 
-/// Largest confining stress σ3 accepted [MPa], in measurements and in the model config
+/// Largest confining stress σ3 accepted (MPa), in measurements and in the model config
 /// (`test.confining_mpa`): the reach of the highest-pressure rock triaxial rigs. A kPa file
 /// writes 3 MPa as 3000.
 pub const MAX_CONFINING_MPA: f64 = 500.0;
 
-/// Confining stresses above this [MPa] are accepted with a warning: beyond most triaxial cells,
+/// Confining stresses above this (MPa) are accepted with a warning: beyond most triaxial cells,
 /// and where a kPa file of a low-confinement test (0.1–0.5 MPa) lands.
 pub const WARN_CONFINING_MPA: f64 = 100.0;
 
-/// Largest |deviatoric stress| accepted [MPa]: stronger than any rock at σ3 ≤
+/// Largest |deviatoric stress| accepted (MPa): stronger than any rock at σ3 ≤
 /// [`MAX_CONFINING_MPA`]. A kPa file writes 22.39 MPa as 22390.
 pub const MAX_DEVIATORIC_MPA: f64 = 2000.0;
 
-/// A peak deviatoric stress above this [MPa] is accepted with a warning.
+/// A peak deviatoric stress above this (MPa) is accepted with a warning.
 pub const WARN_DEVIATORIC_MPA: f64 = 1000.0;
 
-/// Largest Young's modulus accepted [GPa] (diamond ≈ 1000 GPa; rocks ≤ ~150 GPa). Larger: MPa.
+/// Largest Young's modulus accepted (GPa) (diamond ≈ 1000 GPa; rocks ≤ ~150 GPa). Larger: MPa.
 pub const MAX_MODULUS_GPA: f64 = 1000.0;
 
-/// Smallest Young's modulus accepted [GPa] (1 MPa: softer than soft clay).
+/// Smallest Young's modulus accepted (GPa) (1 MPa: softer than soft clay).
 pub const MIN_MODULUS_GPA: f64 = 0.001;
 
-/// A Young's modulus below this [GPa] is accepted with a warning: soil range, and where a rock's
+/// A Young's modulus below this (GPa) is accepted with a warning: soil range, and where a rock's
 /// modulus derived from strains in percent lands (2.9 GPa → 0.029 GPa).
 pub const WARN_MODULUS_GPA: f64 = 0.1;
 
-/// Largest axial strain at peak accepted [-]: no rock test peaks at 20 % axial strain.
+/// Largest axial strain at peak accepted (dimensionless): no rock test peaks at 20 % axial strain.
 pub const MAX_STRAIN_AT_PEAK: f64 = 0.2;
 
-/// An axial strain at peak above this [-] is accepted with a warning.
+/// An axial strain at peak above this (dimensionless) is accepted with a warning.
 pub const WARN_STRAIN_AT_PEAK: f64 = 0.1;
 
 /// Allowed band of r = E·ε_peak/q_peak (tangent modulus at 50 % of peak over the secant modulus
-/// at peak) [-]. Strains in percent multiply r by 100, moduli in MPa by 1000, stresses in kPa
+/// at peak) (dimensionless). Strains in percent multiply r by 100, moduli in MPa by 1000, stresses in kPa
 /// divide it by 1000.
 pub const MODULUS_RATIO_LIMITS: (f64, f64) = (0.5, 20.0);
 
@@ -245,10 +245,10 @@ pub const VOLUMETRIC_TOLERANCE: f64 = 0.3;
 /// warning.
 pub const VOLUMETRIC_WARN: f64 = 0.1;
 
-/// Absolute allowance on |ε_v − (ε_a + 2ε_l)| [-] (gauge resolution and rounding).
+/// Absolute allowance on |ε_v − (ε_a + 2ε_l)| (dimensionless) (gauge resolution and rounding).
 pub const VOLUMETRIC_FLOOR: f64 = 1e-4;
 
-/// Largest |Poisson's ratio| derived from a curve accepted [-]; lateral strains in percent
+/// Largest |Poisson's ratio| derived from a curve accepted (dimensionless); lateral strains in percent
 /// beside axial ones as fractions give 100 ν.
 pub const MAX_DERIVED_POISSON: f64 = 5.0;
 
@@ -576,7 +576,7 @@ fn peak_index(points: &[MeasuredPoint]) -> Option<usize> {
     ip
 }
 
-/// Modulus [GPa] and Poisson's ratio over the stress window [lo, hi] of a rising branch.
+/// Modulus (GPa) and Poisson's ratio over the stress window [lo, hi] of a rising branch.
 fn tangent_window(rising: &[MeasuredPoint], lo: f64, hi: f64) -> (Option<f64>, Option<f64>) {
     let window: Vec<&MeasuredPoint> = rising
         .iter()
@@ -1613,7 +1613,7 @@ fn confining_warning(v: f64) -> String {
     format!(
         "confining_mpa = {v} MPa is above {WARN_CONFINING_MPA} MPa (accepted up to \
          {MAX_CONFINING_MPA} MPa): beyond most triaxial cells; if this is a high-pressure test, \
-         ignore this warning, if the file is in kPa, divide by 1000 ({v} kPa = {} MPa)",
+         ignore this warning; if the file is in kPa, divide by 1000 ({v} kPa = {} MPa)",
         sig(v / 1e3)
     )
 }

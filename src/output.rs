@@ -1,6 +1,7 @@
 //! Result files. Every file is written through [`crate::specimen::write_atomic`] (temporary file,
-//! then rename), and a run's folder is assembled under a temporary name and renamed into place only
-//! when complete, so an interrupted run never leaves partial results.
+//! then rename), and a folder of results is assembled apart and moved into place only when complete
+//! (`rockdem run`: [`crate::run_dir`]; reports: [`StagedDir`]), so an interrupted run never leaves
+//! partial results where complete ones are expected.
 //!
 //! - `curve.csv`: one row per recorded point, columns named with units (see [`CURVE_HEADER`]);
 //! - `cracks.csv`: every bond break (step, time, position, normal, mode, bond radius, forces);

@@ -101,7 +101,14 @@ impl TestConfig {
                 ));
             }
             for &s in &self.confining_mpa {
-                check_range("test.confining_mpa", s, 0.0, false, 500.0, true)?;
+                check_range(
+                    "test.confining_mpa",
+                    s,
+                    0.0,
+                    false,
+                    crate::measured::MAX_CONFINING_MPA,
+                    true,
+                )?;
             }
         }
         check_range(

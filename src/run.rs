@@ -124,6 +124,7 @@ impl RunConfig {
         crate::effects::validate_all(&self.effects)?;
         if self.specimen_path.is_none() {
             self.specimen.validate()?;
+            crate::genesis::check_locked_in_stress(&self.specimen, m.contact_modulus)?;
         }
         self.test.validate()?;
         check_range(

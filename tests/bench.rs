@@ -126,7 +126,7 @@ fn bench_rejects_a_skin_outside_its_range_by_name() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
-        err.contains("verlet_skin_fraction") && err.contains('3'),
+        err.contains("--skin-fraction") && err.contains('3') && err.contains("(0, 2]"),
         "{err}"
     );
 }

@@ -372,14 +372,14 @@ fn bad_input_names_the_field() {
                 locked_in_stress_mpa: 0.0,
                 ..Default::default()
             },
-            "locked_in_stress_mpa",
+            "specimen.locked_in_stress_mpa",
         ),
         (
             SpecimenConfig {
                 height_mm: -50.0,
                 ..Default::default()
             },
-            "height_mm",
+            "specimen.height_mm",
         ),
         (
             SpecimenConfig {
@@ -391,13 +391,13 @@ fn bad_input_names_the_field() {
     ] {
         assert_eq!(field_of(&cfg.validate().unwrap_err()), field);
     }
-    // Material-dependent check in generate: σ0 above 1 % of E*.
+    // Material-dependent check in generate: σ0 above 0.2 % of E*.
     let cfg = SpecimenConfig {
         locked_in_stress_mpa: 50.0,
         ..config(SpecimenKind::Gpm, 1)
     };
     let e = generate(&cfg, &material(), &engine(1)).unwrap_err();
-    assert_eq!(field_of(&e), "locked_in_stress_mpa");
+    assert_eq!(field_of(&e), "specimen.locked_in_stress_mpa");
 }
 
 #[test]
