@@ -127,6 +127,18 @@ impl RunConfig {
             crate::genesis::check_locked_in_stress(&self.specimen, m.contact_modulus)?;
         }
         self.test.validate()?;
+        // A study's summary reads the secant modulus at 0.1 % axial strain: stopping earlier would
+        // leave it undefined after all the work, so it is refused here.
+        if self.test.max_axial_strain < MIN_STUDY_STRAIN {
+            return Err(crate::error::invalid(
+                "test.max_axial_strain",
+                self.test.max_axial_strain,
+                &format!(
+                    "[{MIN_STUDY_STRAIN}, 0.5] for a study: its summary reads the modulus at \
+                     0.1 % axial strain"
+                ),
+            ));
+        }
         check_range(
             "output.checkpoint_every_s",
             self.output.checkpoint_every_s,
@@ -148,6 +160,9 @@ impl RunConfig {
         Ok((m, e))
     }
 }
+
+/// Smallest `test.max_axial_strain` of a study (twice the 0.1 % of the small-strain modulus).
+pub const MIN_STUDY_STRAIN: f64 = 0.002;
 
 /// A study name becomes a folder name (`results/<name>`): one path component, so that output
 /// never lands outside the folder meant for it.
@@ -592,12 +607,7 @@ fn run_one(
     let done_file = dir.join("summary.json");
     if done_file.is_file() {
         // Finished before an interruption: its files are complete; keep them.
-        let text = std::fs::read_to_string(&done_file).map_err(|e| Error::Io {
-            path: done_file.display().to_string(),
-            source: e,
-        })?;
-        let summary: TestSummary = serde_json::from_str(&text)
-            .map_err(|e| Error::Setup(format!("{}: {e}", done_file.display())))?;
+        let summary: TestSummary = read_summary(&done_file)?;
         progress.lock().unwrap()[slot].done = true;
         return Ok(summary);
     }
@@ -855,17 +865,20 @@ pub fn run_study(
 
 /// The summary of a finished results folder (`--resume` when there is nothing left to do).
 fn read_finished(out_dir: &Path) -> Result<StudyResult> {
-    let f = out_dir.join("summary.json");
-    let text = std::fs::read_to_string(&f).map_err(|e| Error::Io {
+    Ok(StudyResult {
+        summary: read_summary(&out_dir.join("summary.json"))?,
+        out_dir: out_dir.to_path_buf(),
+    })
+}
+
+/// A `summary.json` that rockdem wrote, read back.
+fn read_summary<T: serde::de::DeserializeOwned>(f: &Path) -> Result<T> {
+    let text = std::fs::read_to_string(f).map_err(|e| Error::Io {
         path: f.display().to_string(),
         source: e,
     })?;
-    let summary: StudySummary = serde_json::from_str(&text)
-        .map_err(|e| Error::Setup(format!("{}: cannot read it back: {e}", f.display())))?;
-    Ok(StudyResult {
-        summary,
-        out_dir: out_dir.to_path_buf(),
-    })
+    serde_json::from_str(&text)
+        .map_err(|e| Error::Setup(format!("{}: cannot read it back: {e}", f.display())))
 }
 
 /// The body of [`run_study`]: every file goes below `dir.staging()`.

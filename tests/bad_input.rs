@@ -140,7 +140,7 @@ fn config_cases() -> Vec<Case> {
         ("specimen", "bond_gap_mm", &["-0.1", "100"]),
         ("specimen", "min_contacts_floater", &["13"]),
         ("test", "axial_strain_rate_per_s", &["0", "-1", "1e6"]),
-        ("test", "max_axial_strain", &["0", "0.9"]),
+        ("test", "max_axial_strain", &["0", "0.0008", "0.9"]),
         ("test", "post_peak_drop", &["0", "2"]),
         ("test", "record_every_strain", &["0", "0.1"]),
         ("test", "consolidation_max_steps", &["0"]),

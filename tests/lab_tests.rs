@@ -371,3 +371,45 @@ fn a_plain_sphere_csv_loads_as_a_specimen_with_the_same_bonds() {
     .unwrap();
     assert_eq!(run.sim.bonds.bonds.len(), specimen().bonds.len());
 }
+
+/// No NaN or infinity reaches a summary: the guard names the quantity and the test.
+#[test]
+fn a_non_finite_summary_value_is_refused_by_name() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut cfg = RunConfig {
+        specimen: SpecimenConfig {
+            scale: 0.3,
+            ..Default::default()
+        },
+        ..RunConfig::default()
+    };
+    cfg.test.confining_mpa = vec![1.0];
+    cfg.test.axial_strain_rate_per_s = 10.0;
+    cfg.test.max_axial_strain = 0.003;
+    cfg.output.vtk_at_peak_and_end = false;
+    let r = run_study(&cfg, &tmp.path().join("o"), false, false, true).unwrap();
+    r.summary.check_finite().unwrap();
+    let mut s = r.summary.clone();
+    s.tests[0].youngs_modulus_tangent50_gpa = f64::NAN;
+    let e = s.check_finite().unwrap_err().to_string();
+    assert!(
+        e.contains("youngs_modulus_tangent50_gpa") && e.contains("σ3 = 1 MPa"),
+        "{e}"
+    );
+    let mut s = r.summary.clone();
+    s.tests[0].poisson_ratio = f64::INFINITY;
+    assert!(
+        s.check_finite()
+            .unwrap_err()
+            .to_string()
+            .contains("poisson_ratio")
+    );
+    let mut s = r.summary;
+    s.specimen.porosity = f64::NAN;
+    assert!(
+        s.check_finite()
+            .unwrap_err()
+            .to_string()
+            .contains("specimen.porosity")
+    );
+}
