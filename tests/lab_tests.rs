@@ -204,11 +204,8 @@ fn unknown_config_key_is_rejected_by_name() {
     );
 }
 
-/// Three tests on two cores: the test that starts last takes over the core of the worker that
-/// found the queue empty. The study's curves must equal those of the same study on one thread.
-#[test]
-fn study_handing_cores_to_the_last_test_matches_the_serial_study() {
-    let tmp = tempfile::tempdir().unwrap();
+/// A 0.3-scale study at `sigma3` [MPa], loaded at 10/s to 0.3 % strain, without VTK files.
+fn short_study(sigma3: &[f64]) -> RunConfig {
     let mut cfg = RunConfig {
         specimen: SpecimenConfig {
             scale: 0.3,
@@ -216,10 +213,19 @@ fn study_handing_cores_to_the_last_test_matches_the_serial_study() {
         },
         ..RunConfig::default()
     };
-    cfg.test.confining_mpa = vec![1.0, 2.0, 3.0];
+    cfg.test.confining_mpa = sigma3.to_vec();
     cfg.test.axial_strain_rate_per_s = 10.0;
     cfg.test.max_axial_strain = 0.003;
     cfg.output.vtk_at_peak_and_end = false;
+    cfg
+}
+
+/// Three tests on two cores: the test that starts last takes over the core of the worker that
+/// found the queue empty. The study's curves must equal those of the same study on one thread.
+#[test]
+fn study_handing_cores_to_the_last_test_matches_the_serial_study() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut cfg = short_study(&[1.0, 2.0, 3.0]);
     let mut studies = Vec::new();
     for threads in [1, 2] {
         cfg.engine.threads = threads;
@@ -376,17 +382,7 @@ fn a_plain_sphere_csv_loads_as_a_specimen_with_the_same_bonds() {
 #[test]
 fn a_non_finite_summary_value_is_refused_by_name() {
     let tmp = tempfile::tempdir().unwrap();
-    let mut cfg = RunConfig {
-        specimen: SpecimenConfig {
-            scale: 0.3,
-            ..Default::default()
-        },
-        ..RunConfig::default()
-    };
-    cfg.test.confining_mpa = vec![1.0];
-    cfg.test.axial_strain_rate_per_s = 10.0;
-    cfg.test.max_axial_strain = 0.003;
-    cfg.output.vtk_at_peak_and_end = false;
+    let cfg = short_study(&[1.0]);
     let r = run_study(&cfg, &tmp.path().join("o"), false, false, true).unwrap();
     r.summary.check_finite().unwrap();
     let mut s = r.summary.clone();
