@@ -129,7 +129,9 @@ const MAX_PARTICLES: usize = 5_000_000;
 const MIN_DIAMETERS_ACROSS: f64 = 3.0;
 
 /// Which of the paper's two specimen models to build.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize, Default,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum SpecimenKind {
     /// Graded particle model: radii from [`SpecimenConfig::psd`].
@@ -781,6 +783,17 @@ impl Specimen {
             config: cfg.clone(),
             report,
         })
+    }
+
+    /// The same packing with its bonds re-listed for another installation gap [m] (PFC `contact
+    /// method bond gap` applied to the packing as it is; nothing else changes).
+    pub fn with_bond_gap(&self, gap_m: f64) -> Self {
+        let mut s = self.clone();
+        s.bonds = gap_pairs(&s.spheres.positions, &s.spheres.radii, gap_m);
+        s.bond_gap_m = gap_m;
+        s.config.bond_gap_mm = gap_m * 1e3;
+        s.report.bonds_per_particle = 2.0 * s.bonds.len() as f64 / s.len().max(1) as f64;
+        s
     }
 
     /// Volume of the cylinder π(D/2)²H [m³].

@@ -14,6 +14,7 @@ pub mod diagnose;
 pub mod effects;
 pub mod engine;
 pub mod error;
+pub mod fit;
 pub mod genesis;
 pub mod history;
 pub mod interrupt;

@@ -75,6 +75,9 @@ enum Command {
     Diagnose(rockdem::lab::DiagnoseArgs),
     /// Fit micro-parameters (and effect parameters) to measurements; writes the calibrated model.
     Calibrate(rockdem::lab::CalibrateArgs),
+    /// Calibrate any numeric parameters (CMA-ES, several packings, cached and resumable) to the
+    /// targets of a plan file: measured or published values, also "the model at parameter X".
+    Fit(rockdem::fit::FitArgs),
     /// Print a model's compare/calibrate history and plot its error across versions.
     History(rockdem::lab::HistoryArgs),
     /// Write synthetic measurements from a model (its curves plus Gaussian noise), e.g. to check
@@ -224,6 +227,7 @@ fn dispatch(cli: Cli) -> Result<()> {
         Command::Compare(args) => rockdem::lab::compare_command(&args),
         Command::Diagnose(args) => rockdem::lab::diagnose_command(&args),
         Command::Calibrate(args) => rockdem::lab::calibrate_command(&args),
+        Command::Fit(args) => rockdem::fit::fit_command(&args),
         Command::History(args) => rockdem::lab::history_command(&args),
         Command::Synthesize(args) => rockdem::lab::synthesize_command(&args),
     }

@@ -336,10 +336,26 @@ pub struct Evaluator {
     cache_hits: AtomicUsize,
 }
 
+/// Hash of a specimen's spheres and bonds (part of every run key).
+pub fn specimen_key(specimen: &Specimen) -> u64 {
+    let s = &specimen.spheres;
+    let mut bytes = Vec::with_capacity(s.radii.len() * 32);
+    for (p, r) in s.positions.iter().zip(&s.radii) {
+        for c in p.iter().chain(std::iter::once(r)) {
+            bytes.extend_from_slice(&c.to_le_bytes());
+        }
+    }
+    for &(i, j) in &specimen.bonds {
+        bytes.extend_from_slice(&i.to_le_bytes());
+        bytes.extend_from_slice(&j.to_le_bytes());
+    }
+    crate::run::fnv1a(&bytes)
+}
+
 /// Hash of everything that decides a run's result, including the engine's
 /// [`crate::engine::RESULTS_VERSION`]: a cache written by an engine that sums in another order
 /// is not reused.
-fn run_key(model: &RunConfig, specimen_key: u64, sigma3: f64) -> u64 {
+pub fn run_key(model: &RunConfig, specimen_key: u64, sigma3: f64) -> u64 {
     run_key_for_engine(model, specimen_key, sigma3, crate::engine::RESULTS_VERSION)
 }
 
@@ -430,18 +446,7 @@ impl Evaluator {
     }
 
     fn specimen_key(&self) -> u64 {
-        let s = &self.specimen.spheres;
-        let mut bytes = Vec::with_capacity(s.radii.len() * 32);
-        for (p, r) in s.positions.iter().zip(&s.radii) {
-            for c in p.iter().chain(std::iter::once(r)) {
-                bytes.extend_from_slice(&c.to_le_bytes());
-            }
-        }
-        for &(i, j) in &self.specimen.bonds {
-            bytes.extend_from_slice(&i.to_le_bytes());
-            bytes.extend_from_slice(&j.to_le_bytes());
-        }
-        crate::run::fnv1a(&bytes)
+        specimen_key(&self.specimen)
     }
 
     /// Run every (model, σ3) pair; results in the same order as `models`, then σ3.
@@ -555,41 +560,51 @@ impl Evaluator {
         sigma3: f64,
         (spare, cores_held): (&SpareCores, &mut usize),
     ) -> Result<ModelTest> {
-        let (material, engine) = model.validate()?;
-        let engine = crate::config::EngineParams {
-            threads: *cores_held,
-            ..engine
-        };
-        let mut test = model.test.clone();
-        if sigma3 == 0.0 {
-            test.kind = TestKind::Ucs;
-        } else if test.kind == TestKind::Ucs {
-            bail!("the model's test is UCS but a measurement has sigma3 = {sigma3} MPa");
-        }
-        let mut run = TestRun::with_effects(
-            &self.specimen,
-            &material,
-            &engine,
-            &test,
-            sigma3,
-            &model.effects,
-        )?;
-        while !run.is_done() {
-            run.advance(5_000)?;
+        simulate_with(&self.specimen, model, sigma3, *cores_held, |run| {
             spare.top_up(&mut run.sim, cores_held)?;
-        }
-        let props = curve_properties(&run.curve);
-        let nan = f64::NAN;
-        Ok(ModelTest {
-            confining_mpa: sigma3,
-            curve: run.curve.clone(),
-            peak_deviatoric_stress_mpa: props.map(|p| p.peak_deviatoric_stress_mpa).unwrap_or(nan),
-            axial_strain_at_peak: props.map(|p| p.axial_strain_at_peak).unwrap_or(nan),
-            youngs_modulus_gpa: props.map(|p| p.youngs_modulus_tangent50_gpa).unwrap_or(nan),
-            poisson_ratio: props.map(|p| p.poisson_ratio).unwrap_or(nan),
-            cracks: run.loading_cracks(),
+            Ok(())
         })
     }
+}
+
+/// One test of `model` on `specimen` at σ3 (UCS at σ3 = 0) on one thread.
+pub fn simulate_test(specimen: &Specimen, model: &RunConfig, sigma3: f64) -> Result<ModelTest> {
+    simulate_with(specimen, model, sigma3, 1, |_| Ok(()))
+}
+
+/// One test, calling `between` after every chunk of steps (e.g. to add idle cores).
+fn simulate_with(
+    specimen: &Specimen,
+    model: &RunConfig,
+    sigma3: f64,
+    threads: usize,
+    mut between: impl FnMut(&mut TestRun) -> Result<()>,
+) -> Result<ModelTest> {
+    let (material, engine) = model.validate()?;
+    let engine = crate::config::EngineParams { threads, ..engine };
+    let mut test = model.test.clone();
+    if sigma3 == 0.0 {
+        test.kind = TestKind::Ucs;
+    } else if test.kind == TestKind::Ucs {
+        bail!("the model's test is UCS but a measurement has sigma3 = {sigma3} MPa");
+    }
+    let mut run =
+        TestRun::with_effects(specimen, &material, &engine, &test, sigma3, &model.effects)?;
+    while !run.is_done() {
+        run.advance(5_000)?;
+        between(&mut run)?;
+    }
+    let props = curve_properties(&run.curve);
+    let nan = f64::NAN;
+    Ok(ModelTest {
+        confining_mpa: sigma3,
+        curve: run.curve.clone(),
+        peak_deviatoric_stress_mpa: props.map(|p| p.peak_deviatoric_stress_mpa).unwrap_or(nan),
+        axial_strain_at_peak: props.map(|p| p.axial_strain_at_peak).unwrap_or(nan),
+        youngs_modulus_gpa: props.map(|p| p.youngs_modulus_tangent50_gpa).unwrap_or(nan),
+        poisson_ratio: props.map(|p| p.poisson_ratio).unwrap_or(nan),
+        cracks: run.loading_cracks(),
+    })
 }
 
 /// Names of the model parameters that can be set by [`set_parameter`] besides every numeric
@@ -611,6 +626,7 @@ pub fn get_parameter(model: &RunConfig, name: &str) -> Result<f64> {
     match name {
         "material.modulus_gpa" => return Ok(model.material.bond_modulus_gpa),
         "material.stiffness_ratio" => return Ok(model.material.bond_stiffness_ratio),
+        "specimen.bond_gap_mm" => return Ok(model.specimen.bond_gap_mm),
         _ => {}
     }
     if let Some(key) = name.strip_prefix("material.") {
@@ -633,7 +649,7 @@ pub fn get_parameter(model: &RunConfig, name: &str) -> Result<f64> {
             .ok_or_else(|| anyhow!("`{name}`: effect `{kind}` has no numeric parameter `{p}`"));
     }
     bail!(
-        "unknown model parameter `{name}` (use material.<key>, material.modulus_gpa, material.stiffness_ratio or effects.<kind>.<parameter>)"
+        "unknown model parameter `{name}` (use material.<key>, material.modulus_gpa, material.stiffness_ratio, specimen.bond_gap_mm or effects.<kind>.<parameter>)"
     )
 }
 
@@ -662,6 +678,12 @@ pub fn set_parameter(model: &mut RunConfig, name: &str, value: f64) -> Result<()
         "material.stiffness_ratio" => {
             model.material.bond_stiffness_ratio = value;
             model.material.contact_stiffness_ratio = value;
+        }
+        // The one specimen setting that does not change the packing: bonds are re-listed on it
+        // (crate::genesis::Specimen::with_bond_gap).
+        "specimen.bond_gap_mm" => {
+            model.specimen.bond_gap_mm = value;
+            model.specimen.validate()?;
         }
         _ => {
             if let Some(key) = name.strip_prefix("material.") {

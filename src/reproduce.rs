@@ -3,7 +3,7 @@
 //!
 //! # What is run ([`Plan`])
 //! - **Baseline** GPM and HPM triaxial tests at σ3 = 3, 6, 9 MPa with the shipped baseline configs
-//!   (`configs/gpm-baseline.toml`, `configs/hpm-baseline.toml`): stress–strain curves against the
+//!   (`configs/gpm-text-implied.toml`, `configs/hpm-text-implied.toml`): stress–strain curves against the
 //!   paper's experiment and the Mohr–Coulomb fit (the paper's Fig. 5).
 //! - **Five sweeps** for GPM and HPM at σ3 = [`SWEEP_CONFINEMENT_MPA`] (the paper does not state its
 //!   sweep confinement; its sweeps all start at its 3 MPa baseline, 22.22 MPa ≈ the 22.39 MPa of the
@@ -74,7 +74,7 @@ use std::sync::{Arc, Mutex, OnceLock};
 use std::time::Instant;
 
 /// The HPM baseline config (shipped next to the GPM one, which is [`crate::run::DEFAULT_CONFIG`]).
-pub const HPM_CONFIG: &str = include_str!("../configs/hpm-baseline.toml");
+pub const HPM_CONFIG: &str = include_str!("../configs/hpm-text-implied.toml");
 /// Confining stress of every sweep [MPa] (assumption, see the module docs).
 pub const SWEEP_CONFINEMENT_MPA: f64 = 3.0;
 /// Friction-angle sweep range [deg] (assumption: the paper gives none).
@@ -133,7 +133,7 @@ pub struct ReproduceArgs {
 
 /// Where the loading rate of a report comes from: the shipped config, or `--rate`.
 fn rate_provenance(rate_per_s: f64) -> String {
-    let shipped = base_config(crate::run::DEFAULT_CONFIG, "configs/gpm-baseline.toml")
+    let shipped = base_config(crate::run::DEFAULT_CONFIG, "configs/gpm-text-implied.toml")
         .test
         .axial_strain_rate_per_s;
     if rate_per_s == shipped {
@@ -555,8 +555,8 @@ impl Plan {
     pub fn full() -> Self {
         Self {
             quick: false,
-            gpm: base_config(crate::run::DEFAULT_CONFIG, "configs/gpm-baseline.toml"),
-            hpm: Some(base_config(HPM_CONFIG, "configs/hpm-baseline.toml")),
+            gpm: base_config(crate::run::DEFAULT_CONFIG, "configs/gpm-text-implied.toml"),
+            hpm: Some(base_config(HPM_CONFIG, "configs/hpm-text-implied.toml")),
             gpm_baseline_mpa: vec![3.0, 6.0, 9.0],
             hpm_baseline_mpa: vec![3.0, 6.0, 9.0],
             sweep_confinement_mpa: SWEEP_CONFINEMENT_MPA,
@@ -3364,7 +3364,7 @@ pub fn write_report(data: &Data, dir: &Path, wall_clock_s: f64) -> Result<Vec<Ro
     let m = &plan.gpm.material;
     let _ = writeln!(
         md,
-        "\nBaseline micro-parameters (`configs/gpm-baseline.toml`, `configs/hpm-baseline.toml`; Table 1 is absent, so these are the values the paper's §4 implies — every sweep's low end reproduces its 3 MPa baseline — plus documented assumptions): E* = Ē* = {} GPa, κ* = κ̄* = {}, μ = {}, c̄ = {} MPa, σ̄c = {} MPa, φ̄ = {}°, λ̄ = {}, β̄ = {}, ρ = {} kg/m³. Loading: ε̇ = {} /s{} (quasi-static evidence below), stop 20 % after the peak or at ε = {} (UCS: {}).\n",
+        "\nBaseline micro-parameters (`configs/gpm-text-implied.toml`, `configs/hpm-text-implied.toml`; Table 1 is absent, so these are the values the paper's §4 implies — every sweep's low end reproduces its 3 MPa baseline — plus documented assumptions): E* = Ē* = {} GPa, κ* = κ̄* = {}, μ = {}, c̄ = {} MPa, σ̄c = {} MPa, φ̄ = {}°, λ̄ = {}, β̄ = {}, ρ = {} kg/m³. Loading: ε̇ = {} /s{} (quasi-static evidence below), stop 20 % after the peak or at ε = {} (UCS: {}).\n",
         sig(m.contact_modulus_gpa),
         sig(m.contact_stiffness_ratio),
         sig(m.friction),

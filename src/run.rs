@@ -2,7 +2,7 @@
 //! per confining stress (run in parallel across cores), macro properties, Mohr–Coulomb fit, result
 //! files and a printed report.
 //!
-//! The embedded default config ([`DEFAULT_CONFIG`], `configs/gpm-baseline.toml`) is the paper's GPM
+//! The embedded default config ([`DEFAULT_CONFIG`], `configs/gpm-text-implied.toml`) is the paper's GPM
 //! specimen at σ3 = 3, 6, 9 MPa with the baseline micro-parameters its §4 implies.
 
 use crate::config::{EngineConfig, EngineParams, Material, MaterialConfig};
@@ -20,7 +20,7 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 /// The embedded default study (the paper's GPM baseline).
-pub const DEFAULT_CONFIG: &str = include_str!("../configs/gpm-baseline.toml");
+pub const DEFAULT_CONFIG: &str = include_str!("../configs/gpm-text-implied.toml");
 
 /// Output options (`[output]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -112,7 +112,7 @@ impl RunConfig {
 
     /// The embedded default.
     pub fn embedded_default() -> Self {
-        Self::from_toml(DEFAULT_CONFIG, "<embedded gpm-baseline.toml>")
+        Self::from_toml(DEFAULT_CONFIG, "<embedded gpm-text-implied.toml>")
             .expect("embedded config is valid")
     }
 

@@ -54,10 +54,10 @@ fn uncomment_rows(bytes: &[u8]) -> Vec<u8> {
 /// out in full (every key of the format appears once).
 static CONFIG_SEEDS: LazyLock<Vec<Vec<u8>>> = LazyLock::new(|| {
     let mut seeds: Vec<Vec<u8>> = [
-        "configs/gpm-baseline.toml",
+        "configs/gpm-text-implied.toml",
         "configs/gpm-fast.toml",
         "configs/gpm-quasistatic.toml",
-        "configs/hpm-baseline.toml",
+        "configs/hpm-text-implied.toml",
     ]
     .iter()
     .map(|p| read_repo(p))
@@ -72,7 +72,7 @@ static CONFIG_SEEDS: LazyLock<Vec<Vec<u8>>> = LazyLock::new(|| {
             .expect("a config serialises")
             .into_bytes(),
     );
-    let mut with_effects = read_repo("configs/gpm-baseline.toml");
+    let mut with_effects = read_repo("configs/gpm-text-implied.toml");
     with_effects.extend_from_slice(
         br#"
 [[effects]]
@@ -104,7 +104,7 @@ parameter = "material.bond_cohesion_mpa"
 values = [10.0, 30.0]
 also = ["material.bond_tensile_strength_mpa"]
 "#;
-    let mut a = read_repo("configs/gpm-baseline.toml");
+    let mut a = read_repo("configs/gpm-text-implied.toml");
     a.extend_from_slice(sweep);
     let b = br#"name = "coh"
 [specimen]
