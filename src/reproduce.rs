@@ -2,13 +2,13 @@
 //! with SVG figures that compares every number of the paper (`reference/paper.toml`) with rockdem's.
 //!
 //! # What is run ([`Plan`])
-//! - **Baseline** GPM and HPM triaxial tests at σ3 = 3, 6, 9 MPa with the shipped baseline configs
-//!   (`configs/gpm-text-implied.toml`, `configs/hpm-text-implied.toml`): stress–strain curves against the
+//! - **Baseline** GPM and HPM triaxial tests at σ3 = 3, 6, 9 MPa with the reconstructed baseline
+//!   configs (`configs/gpm-paper.toml`, `configs/hpm-paper.toml`): stress–strain curves against the
 //!   paper's experiment and the Mohr–Coulomb fit (the paper's Fig. 5).
 //! - **Five sweeps** for GPM and HPM at σ3 = [`SWEEP_CONFINEMENT_MPA`] (the paper does not state its
 //!   sweep confinement; its sweeps all start at its 3 MPa baseline, 22.22 MPa ≈ the 22.39 MPa of the
-//!   3 MPa experiment, so 3 MPa is assumed): E* 1–9 GPa (`material.contact_modulus_gpa`, with
-//!   `material.bond_modulus_gpa` set to the same value), κ* 0.2–1.0 (contact and bond stiffness
+//!   3 MPa experiment, so 3 MPa is assumed): E* 1–9 GPa read as multiples 1–9 of the baseline's
+//!   `material.contact_modulus_gpa` and `material.bond_modulus_gpa` (the paper's E* is not PFC's), κ* 0.2–1.0 (contact and bond stiffness
 //!   ratios together), μ 0.2–1.0 (`material.friction`), c̄ 10–50 MPa (`material.bond_cohesion_mpa`,
 //!   σ̄c kept as configured), φ̄ 10–50° (`material.bond_friction_angle_deg`; the paper gives no
 //!   range — an assumption). Every sweep is expanded with [`crate::sweep::expand`].
@@ -74,7 +74,7 @@ use std::sync::{Arc, Mutex, OnceLock};
 use std::time::Instant;
 
 /// The HPM baseline config (shipped next to the GPM one, which is [`crate::run::DEFAULT_CONFIG`]).
-pub const HPM_CONFIG: &str = include_str!("../configs/hpm-text-implied.toml");
+pub const HPM_CONFIG: &str = include_str!("../configs/hpm-paper.toml");
 /// Confining stress of every sweep [MPa] (assumption, see the module docs).
 pub const SWEEP_CONFINEMENT_MPA: f64 = 3.0;
 /// Friction-angle sweep range [deg] (assumption: the paper gives none).
@@ -133,7 +133,7 @@ pub struct ReproduceArgs {
 
 /// Where the loading rate of a report comes from: the shipped config, or `--rate`.
 fn rate_provenance(rate_per_s: f64) -> String {
-    let shipped = base_config(crate::run::DEFAULT_CONFIG, "configs/gpm-text-implied.toml")
+    let shipped = base_config(crate::run::DEFAULT_CONFIG, "configs/gpm-paper.toml")
         .test
         .axial_strain_rate_per_s;
     if rate_per_s == shipped {
@@ -555,8 +555,8 @@ impl Plan {
     pub fn full() -> Self {
         Self {
             quick: false,
-            gpm: base_config(crate::run::DEFAULT_CONFIG, "configs/gpm-text-implied.toml"),
-            hpm: Some(base_config(HPM_CONFIG, "configs/hpm-text-implied.toml")),
+            gpm: base_config(crate::run::DEFAULT_CONFIG, "configs/gpm-paper.toml"),
+            hpm: Some(base_config(HPM_CONFIG, "configs/hpm-paper.toml")),
             gpm_baseline_mpa: vec![3.0, 6.0, 9.0],
             hpm_baseline_mpa: vec![3.0, 6.0, 9.0],
             sweep_confinement_mpa: SWEEP_CONFINEMENT_MPA,
@@ -712,9 +712,20 @@ impl Plan {
         let value = toml::Value::try_from(&base.config).map_err(|e| Error::Setup(e.to_string()))?;
         let spec = sweep.param.spec(sweep.values.clone());
         let jobs = expand(&value, &spec, "reproduce")?;
+        // The paper's E* is not PFC's (its macro E is ~5 GPa per GPa of E*): its sweep values are
+        // read as multiples of its low end, the baseline, applied to the model's own E* and Ē*.
+        let (ec, eb) = (
+            base.config.material.contact_modulus_gpa,
+            base.config.material.bond_modulus_gpa,
+        );
+        let low = Param::EffectiveModulus.range().0;
         Ok(jobs
             .into_iter()
-            .map(|j| {
+            .map(|mut j| {
+                if sweep.param == Param::EffectiveModulus {
+                    j.config.material.contact_modulus_gpa = ec * j.value / low;
+                    j.config.material.bond_modulus_gpa = eb * j.value / low;
+                }
                 let id = format!(
                     "{}-{}_{}-s3_{}",
                     kind_key(kind),
@@ -3364,14 +3375,16 @@ pub fn write_report(data: &Data, dir: &Path, wall_clock_s: f64) -> Result<Vec<Ro
     let m = &plan.gpm.material;
     let _ = writeln!(
         md,
-        "\nBaseline micro-parameters (`configs/gpm-text-implied.toml`, `configs/hpm-text-implied.toml`; Table 1 is absent, so these are the values the paper's §4 implies — every sweep's low end reproduces its 3 MPa baseline — plus documented assumptions): E* = Ē* = {} GPa, κ* = κ̄* = {}, μ = {}, c̄ = {} MPa, σ̄c = {} MPa, φ̄ = {}°, λ̄ = {}, β̄ = {}, ρ = {} kg/m³. Loading: ε̇ = {} /s{} (quasi-static evidence below), stop 20 % after the peak or at ε = {} (UCS: {}).\n",
+        "\nBaseline micro-parameters (`configs/gpm-paper.toml`, `configs/hpm-paper.toml`: Table 1 is absent, so the values the text states — κ*, μ and c̄ at their sweep low ends — are held and the others reconstructed by `rockdem fit reference/table1-fit.toml` from the paper's own model results; the header of each file records the fit): E* = {} GPa, Ē* = {} GPa, κ* = κ̄* = {}, μ = {}, c̄ = {} MPa, σ̄c = {} MPa, φ̄ = {}°, λ̄ = {}, bond gap {} mm, β̄ = {}, ρ = {} kg/m³. Loading: ε̇ = {} /s{} (quasi-static evidence below), stop 20 % after the peak or at ε = {} (UCS: {}).\n",
         sig(m.contact_modulus_gpa),
+        sig(m.bond_modulus_gpa),
         sig(m.contact_stiffness_ratio),
         sig(m.friction),
         sig(m.bond_cohesion_mpa),
         sig(m.bond_tensile_strength_mpa),
         sig(m.bond_friction_angle_deg),
         sig(m.bond_radius_multiplier),
+        sig(plan.gpm.specimen.bond_gap_mm),
         sig(m.moment_contribution_factor),
         sig(m.density_kg_m3),
         sig(plan.gpm.test.axial_strain_rate_per_s),
@@ -3625,14 +3638,22 @@ pub fn write_report(data: &Data, dir: &Path, wall_clock_s: f64) -> Result<Vec<Ro
         let spec = p.spec(sw.values.clone());
         let _ = writeln!(
             md,
-            "`{}`{} = {:?}\n",
+            "`{}`{} = {:?}{}\n",
             spec.parameter,
             if spec.also.is_empty() {
                 String::new()
             } else {
                 format!(" (also {})", spec.also.join(", "))
             },
-            sw.values
+            sw.values,
+            if p == Param::EffectiveModulus {
+                format!(
+                    " × the baseline's E* and Ē* ÷ {} GPa (the paper's values as multiples of its low end)",
+                    Param::EffectiveModulus.range().0
+                )
+            } else {
+                String::new()
+            }
         );
         let mut trows = Vec::new();
         let mut fits = Vec::new();

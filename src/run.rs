@@ -2,8 +2,10 @@
 //! per confining stress (run in parallel across cores), macro properties, Mohr–Coulomb fit, result
 //! files and a printed report.
 //!
-//! The embedded default config ([`DEFAULT_CONFIG`], `configs/gpm-text-implied.toml`) is the paper's GPM
-//! specimen at σ3 = 3, 6, 9 MPa with the baseline micro-parameters its §4 implies.
+//! The embedded default config ([`DEFAULT_CONFIG`], `configs/gpm-paper.toml`) is the paper's GPM
+//! specimen at σ3 = 3, 6, 9 MPa with its Table 1 reconstructed by `rockdem fit
+//! reference/table1-fit.toml` (the header of the file records how); the values the text alone
+//! implies are `configs/gpm-text-implied.toml`.
 
 use crate::config::{EngineConfig, EngineParams, Material, MaterialConfig};
 use crate::error::{Error, Result, check_range};
@@ -20,7 +22,7 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 /// The embedded default study (the paper's GPM baseline).
-pub const DEFAULT_CONFIG: &str = include_str!("../configs/gpm-text-implied.toml");
+pub const DEFAULT_CONFIG: &str = include_str!("../configs/gpm-paper.toml");
 
 /// Output options (`[output]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -112,7 +114,7 @@ impl RunConfig {
 
     /// The embedded default.
     pub fn embedded_default() -> Self {
-        Self::from_toml(DEFAULT_CONFIG, "<embedded gpm-text-implied.toml>")
+        Self::from_toml(DEFAULT_CONFIG, "<embedded gpm-paper.toml>")
             .expect("embedded config is valid")
     }
 

@@ -38,7 +38,10 @@ const NOISE_FACTOR: f64 = 1.5;
 const SIGMA3: [f64; 2] = [3.0, 9.0];
 
 fn base_model() -> RunConfig {
-    let mut m = RunConfig::embedded_default();
+    let mut m = RunConfig::read(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/gpm-text-implied.toml"),
+    )
+    .expect("shipped config");
     m.name = "hidden-effect-base".into();
     m.specimen.scale = 0.35;
     m.test.confining_mpa = SIGMA3.to_vec();

@@ -70,6 +70,19 @@ pub struct FidelityCheck {
     pub transfer_error: Vec<Option<f64>>,
     /// Wall clock of the check [s].
     pub wall_clock_s: f64,
+    /// The winner after the plan's `[[correction]]`s, re-run at the check scale (None: no
+    /// corrections).
+    pub corrected: Option<Evaluation>,
+}
+
+impl FitResult {
+    /// The values written to the calibrated configs: the corrected ones when a correction ran.
+    pub fn final_values(&self) -> &[f64] {
+        match self.check.as_ref().and_then(|c| c.corrected.as_ref()) {
+            Some(e) => &e.values,
+            None => &self.search.best().values,
+        }
+    }
 }
 
 /// Everything a fit produced.
@@ -223,6 +236,12 @@ fn fidelity_check(
     let obj = Objective::new(&at, packs, out.join("cache"));
     let best = result.best();
     let e = pool.install(|| obj.evaluate_targets(&best.values, &at.plan.seeds, &active))?;
+    let corrected = if plan.plan.corrections.is_empty() {
+        None
+    } else {
+        let x = corrected_values(plan, &best.values, &e)?;
+        Some(pool.install(|| obj.evaluate_targets(&x, &at.plan.seeds, &active))?)
+    };
     let transfer_error = e
         .targets
         .iter()
@@ -236,7 +255,42 @@ fn fidelity_check(
         evaluation: e,
         transfer_error,
         wall_clock_s: t0.elapsed().as_secs_f64(),
+        corrected,
     })
+}
+
+/// The plan's corrections applied to `x` with the check evaluation `e`, clamped to the bounds.
+fn corrected_values(plan: &Resolved, x: &[f64], e: &Evaluation) -> Result<Vec<f64>> {
+    let mut x = x.to_vec();
+    for c in &plan.plan.corrections {
+        let ratios: Vec<f64> = c
+            .targets
+            .iter()
+            .map(|id| {
+                let t = e.targets.iter().find(|t| &t.id == id).ok_or_else(|| {
+                    anyhow::anyhow!(
+                        "[[correction]]: target `{id}` is not among the checked targets"
+                    )
+                })?;
+                let m = t.mean.ok_or_else(|| {
+                    anyhow::anyhow!("[[correction]]: the check gave no value for `{id}`")
+                })?;
+                Ok(t.target / m)
+            })
+            .collect::<Result<_>>()?;
+        let f = ratios.iter().sum::<f64>() / ratios.len() as f64;
+        for n in &c.parameters {
+            let k = plan
+                .plan
+                .parameters
+                .iter()
+                .position(|p| &p.name == n)
+                .expect("validated");
+            let p = &plan.plan.parameters[k];
+            x[k] = (x[k] * f).clamp(p.lower, p.upper);
+        }
+    }
+    Ok(x)
 }
 
 /// `rockdem fit`.

@@ -355,6 +355,13 @@ impl<'a> Objective<'a> {
             Quantity::YoungsModulusGpa => find(t.confining_mpa[0])?.youngs_modulus_gpa,
             Quantity::PoissonRatio => find(t.confining_mpa[0])?.poisson_ratio,
             Quantity::AxialStrainAtPeak => find(t.confining_mpa[0])?.axial_strain_at_peak,
+            Quantity::TensileCrackPercent => {
+                let (tensile, shear) = find(t.confining_mpa[0])?.cracks;
+                if tensile + shear == 0 {
+                    return None;
+                }
+                100.0 * tensile as f64 / (tensile + shear) as f64
+            }
             Quantity::CohesionMpa | Quantity::FrictionAngleDeg => {
                 let mut s3 = Vec::new();
                 let mut s1 = Vec::new();
@@ -391,4 +398,19 @@ fn weighted_rms(targets: &[Target], errors: impl Iterator<Item = f64>) -> f64 {
         den += t.weight;
     }
     (num / den).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn errors_are_relative_except_poissons_ratio_and_a_missing_value_counts_fully() {
+        let q = Quantity::PeakDeviatoricStressMpa;
+        assert!((error_term(q, Some(11.0), 10.0) - 0.1).abs() < 1e-12);
+        assert!((error_term(q, Some(9.0), 10.0) + 0.1).abs() < 1e-12);
+        let nu = Quantity::PoissonRatio;
+        assert!((error_term(nu, Some(0.30), 0.25) - 0.05 / POISSON_SCALE).abs() < 1e-12);
+        assert_eq!(error_term(q, None, 10.0), MISSING_ERROR);
+    }
 }

@@ -26,6 +26,8 @@ pub enum Quantity {
     PoissonRatio,
     /// Axial strain at peak [-].
     AxialStrainAtPeak,
+    /// Tensile share of the bond breaks during loading [%].
+    TensileCrackPercent,
     /// Mohr–Coulomb cohesion c over the listed confinements [MPa].
     CohesionMpa,
     /// Mohr–Coulomb friction angle φ over the listed confinements [deg].
@@ -51,6 +53,7 @@ impl Quantity {
             Quantity::YoungsModulusGpa => "E [GPa]",
             Quantity::PoissonRatio => "ν [-]",
             Quantity::AxialStrainAtPeak => "ε_peak [-]",
+            Quantity::TensileCrackPercent => "tensile cracks [%]",
             Quantity::CohesionMpa => "c [MPa]",
             Quantity::FrictionAngleDeg => "φ [deg]",
         }
@@ -223,12 +226,28 @@ pub struct Stage {
     pub initial_step: Option<f64>,
 }
 
+/// A one-step correction after the scale check: the listed parameters are multiplied by the mean
+/// of target ÷ check value over the listed targets. Valid where those targets are proportional to
+/// those parameters (e.g. E to E* and Ē* together: linear in the paper's E* sweep and in rockdem's).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Correction {
+    /// Fitted parameters to scale.
+    pub parameters: Vec<String>,
+    /// Target ids whose check values set the factor.
+    pub targets: Vec<String>,
+}
+
 /// The plan file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Plan {
     /// Name (results folder and calibrated config names).
     pub name: String,
+    /// Lines copied into the header of every calibrated config (e.g. which held values the data
+    /// state and which are assumptions).
+    #[serde(default)]
+    pub notes: Vec<String>,
     /// One base config per specimen kind, e.g. `gpm = "../configs/gpm-text-implied.toml"` (paths
     /// relative to the plan file).
     pub models: BTreeMap<String, PathBuf>,
@@ -247,6 +266,9 @@ pub struct Plan {
     /// Fitted parameters.
     #[serde(default, rename = "parameter")]
     pub parameters: Vec<ParameterSpec>,
+    /// Corrections applied after `--check-scale` (optional).
+    #[serde(default, rename = "correction")]
+    pub corrections: Vec<Correction>,
     /// Stages (optional; default: one stage with every parameter).
     #[serde(default, rename = "stage")]
     pub stages: Vec<Stage>,
@@ -392,6 +414,21 @@ impl Plan {
             check_parameter(p, &models)?;
         }
         self.check_stages()?;
+        for c in &self.corrections {
+            if c.parameters.is_empty() || c.targets.is_empty() {
+                bail!("[[correction]]: parameters and targets must both be non-empty");
+            }
+            for n in &c.parameters {
+                if !self.parameters.iter().any(|p| &p.name == n) {
+                    bail!("[[correction]]: `{n}` is not a [[parameter]] of this plan");
+                }
+            }
+            for id in &c.targets {
+                if !self.targets.iter().any(|t| &t.id == id) {
+                    bail!("[[correction]]: `{id}` is not the id of a [[target]]");
+                }
+            }
+        }
         if self.targets.is_empty() {
             bail!("no [[target]]: the calibrator needs at least one value to fit");
         }

@@ -91,13 +91,26 @@ pub fn summary_text(plan: &Resolved, r: &FitResult) -> String {
         s,
         "\n| target | value | start, mean ± sd | fitted, mean ± sd ({} packings) | error |{}",
         best.seeds.len(),
-        full.map(|c| format!(" scale {}: mean ± sd | error | transfer |", c.scale))
-            .unwrap_or_default()
+        full.map(|c| format!(
+            " scale {}: mean ± sd | error | transfer |{}",
+            c.scale,
+            if c.corrected.is_some() {
+                " corrected: mean ± sd | error |"
+            } else {
+                ""
+            }
+        ))
+        .unwrap_or_default()
     );
     let _ = writeln!(
         s,
-        "|---|---|---|---|---|{}",
-        if full.is_some() { "---|---|---|" } else { "" }
+        "|---|---|---|---|---|{}{}",
+        if full.is_some() { "---|---|---|" } else { "" },
+        if full.is_some_and(|c| c.corrected.is_some()) {
+            "---|---|"
+        } else {
+            ""
+        }
     );
     for t in &best.targets {
         let st = start
@@ -114,6 +127,10 @@ pub fn summary_text(plan: &Resolved, r: &FitResult) -> String {
             pct(t.error)
         );
         if let Some(c) = full {
+            let corr = c
+                .corrected
+                .as_ref()
+                .and_then(|e| e.targets.iter().find(|f| f.id == t.id));
             match c.evaluation.targets.iter().position(|f| f.id == t.id) {
                 Some(j) => {
                     let f = &c.evaluation.targets[j];
@@ -121,6 +138,14 @@ pub fn summary_text(plan: &Resolved, r: &FitResult) -> String {
                     let _ = write!(line, " {} | {} | {tr} |", cell(f.mean, f.sd), pct(f.error));
                 }
                 None => line.push_str(" not run | | |"),
+            }
+            if c.corrected.is_some() {
+                match corr {
+                    Some(f) => {
+                        let _ = write!(line, " {} | {} |", cell(f.mean, f.sd), pct(f.error));
+                    }
+                    None => line.push_str(" | |"),
+                }
             }
         }
         let _ = writeln!(s, "{line}");
@@ -201,7 +226,7 @@ fn calibrated_config(
 ) -> Result<String> {
     let best = r.search.best();
     let mut m = RunConfig::read(model_path)?;
-    for (q, &v) in plan.plan.parameters.iter().zip(&best.values) {
+    for (q, &v) in plan.plan.parameters.iter().zip(r.final_values()) {
         set_parameter(&mut m, &q.name, v)?;
     }
     m.name = format!("{kind_key}-{}", plan.plan.name);
@@ -209,11 +234,12 @@ fn calibrated_config(
     let mut h = format!("{FIT_HEADER}: {command}\n");
     let _ = writeln!(
         h,
-        "# Base: {} (every value not listed below is held from it).",
-        model_path.display()
+        "# Base: models.{kind_key} = {:?} of the plan (every value not listed below is held from it).",
+        plan.plan.models[kind_key].display().to_string()
     );
     let ids: Vec<&str> = plan.plan.targets.iter().map(|t| t.id.as_str()).collect();
     let _ = writeln!(h, "# Data ({} targets): {}.", ids.len(), ids.join(", "));
+    let _ = model_path;
     let _ = writeln!(
         h,
         "# Misfit {:.4} -> {:.4} (means of {} packings, seeds {:?}, at scale {}); single packings \
@@ -229,14 +255,21 @@ fn calibrated_config(
     if let Some(c) = &r.check {
         let _ = writeln!(
             h,
-            "# At scale {}: misfit {:.4} (means of {} packings).",
+            "# At scale {} on the checked targets: misfit {:.4} (means of {} packings).",
             c.scale,
             c.evaluation.misfit,
             c.evaluation.seeds.len()
         );
+        if let Some(e) = &c.corrected {
+            let _ = writeln!(
+                h,
+                "# Corrected at scale {} ([[correction]] of the plan): misfit {:.4}; the values below are the corrected ones.",
+                c.scale, e.misfit
+            );
+        }
     }
     h.push_str("# Fitted (reconstructed):\n");
-    for (q, &v) in plan.plan.parameters.iter().zip(&best.values) {
+    for (q, &v) in plan.plan.parameters.iter().zip(r.final_values()) {
         let _ = writeln!(
             h,
             "#   {} = {} (bounds [{}, {}])",
@@ -246,7 +279,10 @@ fn calibrated_config(
             q.upper
         );
     }
-    h.push_str("# Held: every other value, as stated by the base config's comments.\n");
+    h.push_str("# Held at the base config's values: everything else.\n");
+    for n in &plan.plan.notes {
+        let _ = writeln!(h, "# {n}");
+    }
     Ok(format!("{h}{}", toml::to_string(&m)?))
 }
 
