@@ -164,6 +164,21 @@ pub fn summary_text(plan: &Resolved, r: &FitResult) -> String {
             "at scale {}: misfit {:.4}; single packings {:.4} ± {:.4}; check {:.0} s.",
             c.scale, c.evaluation.misfit, fm, fsd, c.wall_clock_s
         );
+        if let Some(e) = &c.corrected {
+            let vals: Vec<String> = p
+                .parameters
+                .iter()
+                .zip(&e.values)
+                .map(|(q, v)| format!("{} = {}", q.name, sig(*v)))
+                .collect();
+            let _ = writeln!(
+                s,
+                "corrected at scale {}: misfit {:.4} with {} (the values of the written configs).",
+                c.scale,
+                e.misfit,
+                vals.join(", ")
+            );
+        }
     }
     s
 }
