@@ -320,6 +320,8 @@ fn job_export_lists_every_job_and_each_parses() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("jobs");
     let mut plan = tiny_plan();
+    // σ̄c = c̄ in the base, so the run at c̄ = 10 MPa is the same in both tensile modes.
+    plan.gpm.material.bond_tensile_strength_mpa = plan.gpm.material.bond_cohesion_mpa;
     plan.sweeps.push(SweepPlan {
         param: Param::EffectiveModulus,
         values: vec![1.0, 9.0],
