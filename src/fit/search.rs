@@ -176,6 +176,10 @@ pub fn search(
     let total = s.evaluations;
     let mut last_stage = 0;
     'stages: for st in stages(plan) {
+        if used + 1 > total {
+            stopped_by = StopReason::Evaluations;
+            break;
+        }
         last_stage = steps.len();
         let start = pool.install(|| obj.evaluate_targets(&best_x, &seeds, &st.active))?;
         used += 1;
