@@ -414,9 +414,7 @@ impl Evaluator {
     /// Use this specimen for every run.
     pub fn with_specimen(specimen: Specimen, jobs: usize, cache_dir: Option<PathBuf>) -> Self {
         let jobs = if jobs == 0 {
-            std::thread::available_parallelism()
-                .map(|n| n.get())
-                .unwrap_or(1)
+            crate::args::cores()
         } else {
             jobs
         };

@@ -168,9 +168,7 @@ pub fn run_fit(
 ) -> Result<FitResult> {
     let t0 = Instant::now();
     let jobs = if jobs == 0 {
-        std::thread::available_parallelism()
-            .map(|n| n.get())
-            .unwrap_or(1)
+        crate::args::cores()
     } else {
         jobs
     };
