@@ -1,5 +1,5 @@
 //! The physical effects of `src/effects/`, each against a closed form or an invariant:
-//! Hertz–Mindlin force law and elastic rebound, rolling-resistance stiffness and limit (and no
+//! Hertz–Mindlin force law and elastic rebound, the crack-closure force law, rolling-resistance stiffness and limit (and no
 //! moment for equal spins), the unbonded fraction of partial bonding, the mean and spread of the
 //! strength scatter, the weakened break load of a bond across a print layer, and config handling.
 
@@ -7,6 +7,7 @@ mod common;
 
 use approx::assert_relative_eq;
 use rockdem::effects::Effect;
+use rockdem::effects::crack_closure::CrackClosure;
 use rockdem::effects::hertz_stiffness::HertzStiffness;
 use rockdem::effects::layer_anisotropy::LayerAnisotropy;
 use rockdem::effects::partial_bonding::PartialBonding;
@@ -84,6 +85,57 @@ fn hertz_shear_stiffness_follows_mindlin() {
     let fs = sim.particles.force[1].y;
     // The particles moved by v·dt within the step; the shear force is −ks·v·dt.
     assert_relative_eq!(fs, -ks * v * sim.dt, max_relative = 1e-3);
+}
+
+/// Normal force on particle 1 of a held pair after one step, and its shear force when it moves
+/// sideways at 10⁻⁴ m/s.
+fn pair_forces(overlap: f64, effects: &[Effect]) -> (f64, f64, f64) {
+    let mut sim = touching_pair(overlap, effects, 0.0);
+    for p in 0..2 {
+        sim.particles.fixed[p] = FIX_VELOCITY | FIX_SPIN;
+    }
+    sim.particles.velocity[1] = V3::new(0.0, 1e-4, 0.0);
+    sim.step().unwrap();
+    let f = sim.particles.force[1];
+    (f.x, f.y, sim.dt)
+}
+
+/// Fn = α·kn·δ up to δ_c = c·R̃, then α·kn·δ_c + kn·(δ − δ_c); ks = α·ks while open. The linear
+/// law on the same pair gives kn·δ and ks.
+#[test]
+fn crack_closure_force_is_soft_until_the_closure_overlap_then_linear() {
+    let c = CrackClosure {
+        closure_overlap_ratio: 0.004,
+        open_stiffness_ratio: 0.25,
+    };
+    let dc = 0.004 * 0.5 * R;
+    let effects = [Effect::CrackClosure(c)];
+    for overlap in [0.3 * dc, 0.9 * dc, 1.5 * dc, 4.0 * dc] {
+        let (lin, lin_shear, lin_dt) = pair_forces(overlap, &[]);
+        let kn = lin / overlap;
+        let (f, shear, dt) = pair_forces(overlap, &effects);
+        let expected = if overlap <= dc {
+            0.25 * kn * overlap
+        } else {
+            0.25 * kn * dc + kn * (overlap - dc)
+        };
+        assert_relative_eq!(f, expected, max_relative = 1e-12);
+        // Shear force −ks·v·dt: α·ks while open, ks once closed (same time step: the estimate
+        // uses the closed stiffness).
+        assert_eq!(dt, lin_dt);
+        let ratio = if overlap <= dc { 0.25 } else { 1.0 };
+        assert_relative_eq!(shear, ratio * lin_shear, max_relative = 1e-9);
+    }
+    // α = 1 is the linear law.
+    let one = [Effect::CrackClosure(CrackClosure {
+        closure_overlap_ratio: 0.004,
+        open_stiffness_ratio: 1.0,
+    })];
+    assert_relative_eq!(
+        pair_forces(dc, &one).0,
+        pair_forces(dc, &[]).0,
+        max_relative = 1e-12
+    );
 }
 
 /// Relative kinetic-energy change of a head-on Hertz collision without damping, at a time step

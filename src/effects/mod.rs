@@ -23,6 +23,7 @@
 //! gets the same draw whatever the thread count or the order of installation.
 
 pub mod bond_stiffness_scatter;
+pub mod crack_closure;
 pub mod hertz_stiffness;
 pub mod layer_anisotropy;
 pub mod partial_bonding;
@@ -149,6 +150,8 @@ effects! {
     LayerAnisotropy(layer_anisotropy::LayerAnisotropy),
     /// Seeded log-normal bond-stiffness scatter ([`bond_stiffness_scatter`]; README walkthrough).
     BondStiffnessScatter(bond_stiffness_scatter::BondStiffnessScatter),
+    /// Contacts soft until an initial overlap has closed ([`crack_closure`]).
+    CrackClosure(crack_closure::CrackClosure),
 }
 
 impl Effect {

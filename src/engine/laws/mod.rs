@@ -7,7 +7,8 @@
 //! parameters built by [`crate::engine::assign`], and their own history state.
 //!
 //! - [`hertz`]: Hertz–Mindlin contact (stiffness grows with the contact force);
-//! - [`rolling`]: rolling resistance added to either contact law.
+//! - [`closure`]: crack-closure contact (soft until an initial overlap has closed);
+//! - [`rolling`]: rolling resistance added to any contact law.
 //!
 //! The contact law in use is a [`ContactLaw`]: a normal/shear stiffness model
 //! ([`ContactStiffness`]) plus optional rolling resistance. To add a contact law: write one file
@@ -20,6 +21,7 @@
 //! ([`crate::engine::contact_batch`]) is a speed-up for the plain linear law only and is not needed
 //! to add a law.
 
+pub mod closure;
 pub mod hertz;
 pub mod linear;
 pub mod parallel_bond;
@@ -30,6 +32,7 @@ use super::assign::ContactParams;
 use super::geom::PairGeom;
 use serde::{Deserialize, Serialize};
 
+pub use closure::CrackClosure;
 pub use hertz::HertzMindlin;
 pub use linear::{ContactState, LinearContact};
 pub use parallel_bond::{BondState, BreakMode};
@@ -55,6 +58,8 @@ pub enum ContactStiffness {
     Linear,
     /// Hertz–Mindlin ([`hertz`]): stiffness grows with the contact force.
     HertzMindlin(HertzMindlin),
+    /// Crack closure ([`closure`]): soft until an initial overlap has closed.
+    CrackClosure(CrackClosure),
 }
 
 /// The particle–particle (and particle–wall) contact law in use.
@@ -114,6 +119,7 @@ impl ContactLaw {
         match &self.stiffness {
             ContactStiffness::Linear => LinearContact.force(g, p, dt, state),
             ContactStiffness::HertzMindlin(h) => h.force(g, p, dt, state),
+            ContactStiffness::CrackClosure(c) => c.force(g, p, dt, state),
         }
     }
 
@@ -123,6 +129,7 @@ impl ContactLaw {
         match &self.stiffness {
             ContactStiffness::Linear => p.ks,
             ContactStiffness::HertzMindlin(h) => h.shear_stiffness(p, state.normal_force),
+            ContactStiffness::CrackClosure(c) => c.shear_stiffness(p, state.normal_force),
         }
     }
 
@@ -135,7 +142,7 @@ impl ContactLaw {
         with_rolling: bool,
     ) -> (f64, f64, f64) {
         let (kn, ks) = match &self.stiffness {
-            ContactStiffness::Linear => (p.kn, p.ks),
+            ContactStiffness::Linear | ContactStiffness::CrackClosure(_) => (p.kn, p.ks),
             ContactStiffness::HertzMindlin(h) => h.tangent_stiffness(p, overlap),
         };
         let kr = match (&self.rolling, with_rolling) {
@@ -157,6 +164,7 @@ impl ContactLaw {
         let base = match &self.stiffness {
             ContactStiffness::Linear => LinearContact.stored_energy(p, state),
             ContactStiffness::HertzMindlin(h) => h.stored_energy(p, state),
+            ContactStiffness::CrackClosure(c) => c.stored_energy(p, state),
         };
         match &self.rolling {
             Some(r) if state.touching && aux.rolling_moment != super::V3::zeros() => {
