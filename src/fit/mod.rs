@@ -15,6 +15,7 @@
 //! re-runs the winner at full size on every packing and reports the transfer error
 //! (full − reduced)/|target| of every target.
 
+pub mod cma;
 pub mod objective;
 pub mod plan;
 pub mod report;

@@ -1,0 +1,170 @@
+//! A budgeted CMA-ES minimiser over bounded parameters, for callers with their own misfit
+//! (`rockdem diagnose`, the paper-experiment walk); `rockdem fit` drives the same optimiser
+//! through its stages in [`super::search`].
+//!
+//! Parameter k lives in u_k ∈ [0, 1] ([`ParameterSpec::to_unit`], log scale where the bounds span
+//! more than a factor 4); the optimiser's free coordinate is folded into [0, 1] by reflection
+//! ([`super::search::fold`]). The start point is evaluated first; then whole generations of λ
+//! candidates (λ = 4 + ⌊3 ln n⌋, Hansen 2016) while they fit in the evaluation budget. Candidates
+//! are evaluated one after another: each evaluation is itself parallel (one run per confinement,
+//! [`crate::model::Evaluator`]), so the sequence, and with it the result, does not depend on the
+//! core count.
+
+use super::plan::ParameterSpec;
+use super::search::fold;
+use anyhow::{Result, anyhow};
+use cmaes::{CMAESOptions, DVector};
+use serde::Serialize;
+use std::cell::RefCell;
+
+/// One evaluated point.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Trial {
+    /// Parameter values (in the units of their paths).
+    pub values: Vec<f64>,
+    /// Misfit (non-finite misfits are recorded as `f64::MAX`).
+    pub misfit: f64,
+}
+
+/// Population size for `dim` free parameters.
+pub fn population(dim: usize) -> usize {
+    4 + (3.0 * (dim.max(1) as f64).ln()).floor() as usize
+}
+
+/// Minimise `f` over `params` from `start`, within `budget` evaluations (the start point
+/// included); σ₀ = `initial_step` in unit coordinates. Returns every trial in evaluation order.
+pub fn minimize(
+    params: &[ParameterSpec],
+    start: &[f64],
+    budget: usize,
+    initial_step: f64,
+    seed: u64,
+    mut f: impl FnMut(&[f64]) -> Result<f64>,
+) -> Result<Vec<Trial>> {
+    let mut trials = vec![Trial {
+        values: start.to_vec(),
+        misfit: finite(f(start)?),
+    }];
+    let lambda = population(params.len());
+    if params.is_empty() || budget < 1 + lambda {
+        return Ok(trials);
+    }
+    let to_x = |y: &DVector<f64>| -> Vec<f64> {
+        params
+            .iter()
+            .enumerate()
+            .map(|(k, p)| p.from_unit(fold(y[k])))
+            .collect()
+    };
+    let mean: Vec<f64> = params
+        .iter()
+        .zip(start)
+        .map(|(p, &v)| p.to_unit(v.clamp(p.lower, p.upper)))
+        .collect();
+    let log: RefCell<(Vec<Trial>, Option<anyhow::Error>)> = RefCell::new((Vec::new(), None));
+    let objective = |y: &DVector<f64>| -> f64 {
+        let x = to_x(y);
+        let mut l = log.borrow_mut();
+        if l.1.is_some() {
+            return f64::MAX;
+        }
+        match f(&x) {
+            Ok(m) => {
+                let m = finite(m);
+                l.0.push(Trial {
+                    values: x,
+                    misfit: m,
+                });
+                m
+            }
+            Err(e) => {
+                l.1 = Some(e);
+                f64::MAX
+            }
+        }
+    };
+    let mut cma = CMAESOptions::new(mean, initial_step)
+        .population_size(lambda)
+        .seed(seed)
+        .build(objective)
+        .map_err(|e| anyhow!("CMA-ES options: {e:?}"))?;
+    while trials.len() + lambda <= budget {
+        let end = cma.next();
+        let mut l = log.borrow_mut();
+        if let Some(e) = l.1.take() {
+            return Err(e);
+        }
+        trials.append(&mut l.0);
+        if end.is_some() {
+            break;
+        }
+    }
+    Ok(trials)
+}
+
+fn finite(m: f64) -> f64 {
+    if m.is_finite() { m } else { f64::MAX }
+}
+
+/// The trial with the lowest misfit (the first of equals).
+pub fn best(trials: &[Trial]) -> &Trial {
+    trials
+        .iter()
+        .reduce(|a, b| if b.misfit < a.misfit { b } else { a })
+        .expect("at least the start point")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec(name: &str, lower: f64, upper: f64) -> ParameterSpec {
+        ParameterSpec {
+            name: name.into(),
+            lower,
+            upper,
+            log: None,
+            start: None,
+        }
+    }
+
+    /// A smooth bowl with its minimum inside the bounds (one on a log axis): CMA-ES reaches it
+    /// within 1 % of the range in 200 evaluations, and never leaves the bounds.
+    #[test]
+    fn finds_the_minimum_of_a_bowl_within_bounds_and_budget() {
+        let p = [spec("a", 0.0, 10.0), spec("b", 0.1, 100.0)];
+        let t = minimize(&p, &[9.0, 50.0], 200, 0.3, 7, |x| {
+            Ok((x[0] - 3.0).powi(2) + (x[1].ln() - 2.0f64.ln()).powi(2))
+        })
+        .unwrap();
+        assert!(t.len() <= 200);
+        assert!(
+            t.iter().all(
+                |t| (0.0..=10.0).contains(&t.values[0]) && (0.1..=100.0).contains(&t.values[1])
+            )
+        );
+        let b = best(&t);
+        assert!((b.values[0] - 3.0).abs() < 0.1, "{b:?}");
+        assert!((b.values[1] - 2.0).abs() < 0.1, "{b:?}");
+    }
+
+    #[test]
+    fn same_seed_same_trials_and_errors_stop_the_search() {
+        let p = [spec("a", -1.0, 1.0)];
+        let run = || minimize(&p, &[0.5], 30, 0.2, 3, |x| Ok(x[0].abs())).unwrap();
+        assert_eq!(run(), run());
+        let e = minimize(&p, &[0.5], 30, 0.2, 3, |x| {
+            if x[0] < 0.4 {
+                anyhow::bail!("no run")
+            } else {
+                Ok(x[0])
+            }
+        });
+        assert!(e.is_err());
+        // A budget below one generation evaluates the start point only.
+        assert_eq!(
+            minimize(&p, &[0.5], 3, 0.2, 3, |x| Ok(x[0])).unwrap().len(),
+            1
+        );
+    }
+}
