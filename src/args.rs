@@ -93,24 +93,9 @@ pub fn noise(s: &str) -> Result<f64, String> {
     in_range(number(s)?, 0.0, true, 0.5, true)
 }
 
-/// A fraction in [0, 1) (e.g. the share of misfit an effect must remove).
-pub fn fraction(s: &str) -> Result<f64, String> {
-    in_range(number(s)?, 0.0, true, 1.0, false)
-}
-
 /// Points per synthetic curve: 3 (the least a curve may have) to 100,000.
 pub fn curve_points(s: &str) -> Result<usize, String> {
     int_in(s, 3, 100_000)
-}
-
-/// Grid points per effect parameter: 2 to 50.
-pub fn grid(s: &str) -> Result<usize, String> {
-    int_in(s, 2, 50)
-}
-
-/// Refinement rounds: 0 to 20.
-pub fn rounds(s: &str) -> Result<usize, String> {
-    int_in(s, 0, 20)
 }
 
 /// Model evaluations of a calibration: 1 to 100,000 (checked against the parameter count later).
@@ -160,8 +145,8 @@ mod tests {
         assert!(e.contains("core") && e.contains("allowed"), "{e}");
         assert!(workers("-1").unwrap_err().contains("not a whole number"));
         assert!(noise("-1").unwrap_err().contains("[0, 0.5]"));
-        assert!(fraction("NaN").unwrap_err().contains("not a finite number"));
-        assert!(grid("0").unwrap_err().contains("2 to 50"));
+        assert!(noise("NaN").unwrap_err().contains("not a finite number"));
+        assert!(sweep_points("1").unwrap_err().contains("2 to 100"));
         assert!(curve_points("0").unwrap_err().contains("3 to 100000"));
         assert!(budget("0").unwrap_err().contains("1 to 100000"));
         assert!(scale("0").unwrap_err().contains("(0, 4]"));

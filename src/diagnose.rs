@@ -1,29 +1,47 @@
-//! `rockdem diagnose` (which missing physical effect explains the misfit?) and `rockdem calibrate`
-//! (fit micro-parameters and effect parameters to measurements).
+//! `rockdem diagnose`: which missing physical effect explains the misfit that re-calibration
+//! cannot?
 //!
-//! **Diagnose.** For every effect of [`Effect::catalogue`] not yet in the model: switch it on and
-//! fit its first fit parameter ([`crate::effects::FitParameter`], within its documented range) by
-//! a grid of `grid_points` values (cell centres, on a log scale where the parameter spans decades),
-//! then `refine_rounds` rounds of bracket halving (the two half-way points around the best value so
-//! far) — all candidate runs of a stage in parallel. Effects are ranked by the fraction of the base misfit
-//! they remove. A bonded specimen is chaotic in its parameters (a 0.1 % change of E* reorders the
-//! bond breaks and moves the misfit by several %), so the base model is also run with E* ∓ 0.1 %
-//! and the smallest of the three misfits is the *reference*: an effect "helps" only when it
-//! removes at least `min_improvement` (default 30 %) of the reference; when none does, the
-//! diagnosis says so instead of inventing one (a fitted parameter can always land on a lucky
-//! realisation, hence the reference and the threshold). For each candidate the
-//! report lists which error features it reduces (modulus, peak, strain at peak, ν, curve, E–σ3
-//! trend) by how much. Runs used = ((grid + 2·rounds) × effects + 3) × confinements, fewer with
-//! cache hits.
+//! 1. **Re-calibration alone.** The base parameters an effect competes with (`refit`; default
+//!    E* and Ē* together, κ*, c̄ and σ̄c) are fitted by CMA-ES ([`crate::fit::cma`]) within
+//!    `evaluations` evaluations on the first packing, then polished by [`POLISH_ROUNDS`] steps of
+//!    the nearly linear E ∝ E*, q ∝ c̄, σ̄c relations.
+//! 2. **Each candidate** (every effect of [`Effect::catalogue`] not yet in the model and
+//!    compatible with it, [`crate::effects::validate_all`]) is switched
+//!    on and its first fit parameter is fitted *together with the same base parameters*, from the
+//!    same start, with the same budget, polish and seed. A fitted effect parameter can always land
+//!    on a lucky realisation, and base parameters can absorb much of what an effect does: only
+//!    error that the re-calibrated base keeps counts. Successive halving keeps this affordable:
+//!    every candidate gets one CMA-ES generation (screening); the `finalists` best go on with the
+//!    whole budget (their first generation is the screening one, read back from the cache).
+//! 3. **Replicates.** The re-calibrated base and every finalist run on every packing (genesis
+//!    seeds); misfits are reported as mean ± sd.
+//! 4. **Judgement** of a candidate against the re-calibrated base, with m̄ the mean misfit:
+//!    - the base is the better (lower mean misfit) of the re-fitted and the given model: a re-fit
+//!      on one packing can fit that packing's quirks;
+//!    - *gain* g = mean over packings of (m_base,k − m_effect,k) (paired: the same packings), with
+//!      standard error se = max(sd(m_base,k − m_effect,k), √(sd_base² + sd_effect²))/√P (the
+//!      paired and the unpaired one; three paired differences can agree by chance); beyond the
+//!      noise when g/se exceeds the
+//!      one-sided Student-t quantile with P − 1 degrees of freedom at α = 0.05/m, m the number of
+//!      candidates judged (Bonferroni: with seven candidates one of them clears a loose threshold
+//!      by chance; P ≥ 2, one packing cannot measure the noise);
+//!    - *pays for its parameter*: ΔAICc = AICc(effect) − AICc(base) < 0, with
+//!      AICc = n·ln(m̄²) + 2k + 2k(k+1)/(n−k−1), n the number of misfit terms (data points) and
+//!      k the number of fitted parameters (Hurvich & Tsai 1989; the misfit is a root-mean-square
+//!      of relative errors, so n·ln(m̄²) is −2 ln L up to a constant for equal Gaussian errors).
+//!    - *verdict*: an effect *explains* the data when both hold; when a candidate gains more than
+//!      one standard error but fails either test, the question is *undecidable* at this noise
+//!      level; otherwise the data are *explained by re-calibration alone*.
+//! 5. **Words.** A verdict states what the winning effect measurably changed: the error features
+//!    ([`features`]) it lowered and raised, relative to the re-calibrated base, never a catalogue
+//!    description.
 //!
-//! **Calibrate.** Derivative-free: (1) a sensitivity step using the known, nearly linear
-//! micro–macro relations (E ∝ E*, peak ∝ c̄ and σ̄c; Potyondy & Cundall 2004, and the paper's §4
-//! sweeps), i.e. E* ← E*·mean(E_meas/E_model) and c̄, σ̄c ← ·mean(q_meas/q_model) when those
-//! parameters are being fitted; (2) Nelder–Mead (Lagarias et al. 1998 coefficients 1, 2, ½, ½) on
-//! the chosen parameters in normalised coordinates (log of positive parameters), clamped to their
-//! ranges, until the run budget is spent or the simplex collapses below 0.2 % in every coordinate.
+//! Runs, per confinement: (1 + finalists) × (`evaluations` + polish) + candidates × (1 + λ) on the
+//! first packing, plus (1 + finalists) × (P − 1) replicate runs, fewer with cache hits.
 
 use crate::effects::Effect;
+use crate::fit::cma;
+use crate::fit::plan::ParameterSpec;
 use crate::measured::Measurements;
 use crate::model::{Evaluator, Misfit, ModelTest, get_parameter, misfit, set_parameter};
 use crate::run::RunConfig;
@@ -35,32 +53,46 @@ use std::time::Instant;
 /// Diagnosis settings.
 #[derive(Debug, Clone)]
 pub struct DiagnoseOptions {
-    /// Grid points of the first search stage per effect.
-    pub grid_points: usize,
-    /// Bracket-halving rounds after the grid (two runs per confinement each).
-    pub refine_rounds: usize,
-    /// Minimum fraction of the misfit an effect must remove to count as an explanation.
-    pub min_improvement: f64,
+    /// Base parameters re-fitted with every candidate (and alone).
+    pub refit: Vec<String>,
+    /// CMA-ES evaluations per fit (the start point included).
+    pub evaluations: usize,
+    /// Candidates fitted with the whole budget and replicated after the screening generation.
+    pub finalists: usize,
+    /// Candidate effect kinds (empty: the whole catalogue).
+    pub candidates: Vec<String>,
+    /// CMA-ES seed.
+    pub seed: u64,
 }
+
+/// The base parameters re-fitted by default: E* and Ē* together, κ*, c̄ and σ̄c.
+pub const DEFAULT_REFIT: [&str; 4] = [
+    "material.modulus_gpa",
+    "material.stiffness_ratio",
+    "material.bond_cohesion_mpa",
+    "material.bond_tensile_strength_mpa",
+];
 
 impl Default for DiagnoseOptions {
     fn default() -> Self {
         Self {
-            grid_points: 4,
-            refine_rounds: 3,
-            min_improvement: 0.3,
+            refit: DEFAULT_REFIT.iter().map(|s| s.to_string()).collect(),
+            evaluations: 25,
+            finalists: 2,
+            candidates: Vec::new(),
+            seed: 1,
         }
     }
 }
 
-/// One error feature before and after an effect.
+/// One error feature before and after a change.
 #[derive(Debug, Clone, Serialize)]
 pub struct FeatureChange {
     /// Feature name.
     pub feature: &'static str,
-    /// RMS error with the base model.
+    /// RMS error before (mean over packings).
     pub before: f64,
-    /// RMS error with the effect.
+    /// RMS error after (mean over packings).
     pub after: f64,
 }
 
@@ -75,6 +107,48 @@ impl FeatureChange {
     }
 }
 
+/// A model run on every packing.
+#[derive(Debug, Clone, Serialize)]
+pub struct Replicated {
+    /// Misfit per packing.
+    pub per_packing: Vec<f64>,
+    /// Mean misfit.
+    pub mean: f64,
+    /// Sample standard deviation (0 with one packing).
+    pub sd: f64,
+    /// Misfit terms (data points) per packing.
+    pub terms: usize,
+    /// Error features, means over the packings.
+    pub features: Vec<(&'static str, f64)>,
+}
+
+/// A fitted model (the re-calibrated base or a candidate).
+#[derive(Debug, Clone, Serialize)]
+pub struct Fitted {
+    /// The model with its fitted values.
+    pub model: RunConfig,
+    /// Fitted parameters and their values.
+    pub parameters: Vec<(String, f64)>,
+    /// Misfit on the search packing.
+    pub search_misfit: f64,
+    /// Evaluations used.
+    pub evaluations: usize,
+    /// On every packing (for a screening fit: on the search packing only).
+    pub replicated: Replicated,
+}
+
+/// What a candidate did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    /// Removes error beyond the noise and pays for its parameter.
+    Explains,
+    /// Gains more than one standard error, but not beyond the noise or not enough to pay.
+    Undecidable,
+    /// No gain beyond one standard error.
+    NoGain,
+}
+
 /// A candidate effect after fitting.
 #[derive(Debug, Clone, Serialize)]
 pub struct Candidate {
@@ -82,31 +156,62 @@ pub struct Candidate {
     pub kind: String,
     /// The effect with its fitted parameter.
     pub effect: Effect,
-    /// Fitted parameter name and value.
-    pub parameter: (String, f64),
-    /// Misfit with the effect.
-    pub misfit: f64,
-    /// Fraction of the reference misfit removed ([`Diagnosis::reference_misfit`]).
-    pub reduction: f64,
-    /// What the effect can explain (from the effect).
-    pub explains: String,
-    /// Error features before/after.
+    /// The fit (effect parameter last).
+    pub fitted: Fitted,
+    /// Paired misfit gain over the re-calibrated base (mean over packings).
+    pub gain: f64,
+    /// Standard error of the gain (NaN with one packing).
+    pub gain_se: f64,
+    /// AICc(effect) − AICc(re-calibrated base).
+    pub delta_aicc: f64,
+    /// Judgement.
+    pub status: Status,
+    /// Gain ÷ standard error needed to count as beyond the noise.
+    pub t_critical: f64,
+    /// Error features: re-calibrated base → with the effect.
     pub features: Vec<FeatureChange>,
+}
+
+/// A candidate after the screening generation (search packing only).
+#[derive(Debug, Clone, Serialize)]
+pub struct Screened {
+    /// Effect kind.
+    pub kind: String,
+    /// Best misfit of the generation.
+    pub misfit: f64,
+    /// Its parameter values.
+    pub parameters: Vec<(String, f64)>,
+}
+
+/// The conclusion.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case", tag = "outcome", content = "effect")]
+pub enum Outcome {
+    /// This effect explains what re-calibration cannot.
+    Effect(String),
+    /// The data are explained by re-calibration alone.
+    Recalibration,
+    /// An effect may help, but not beyond the noise or the cost of its parameter.
+    Undecidable(String),
+    /// Every catalogued effect is already in the model.
+    NoCandidate,
 }
 
 /// Result of a diagnosis.
 #[derive(Debug, Clone, Serialize)]
 pub struct Diagnosis {
-    /// Misfit of the model as given.
-    pub base_misfit: f64,
-    /// Misfits of the model with E* perturbed by −0.1 % and +0.1 % (its run-to-run scatter).
-    pub base_scatter: Vec<f64>,
-    /// The smallest of the base misfit and its scatter: what an effect must improve on.
-    pub reference_misfit: f64,
-    /// Candidates, best first.
+    /// Packings (genesis seeds) of the replicates.
+    pub packings: usize,
+    /// The model as given.
+    pub given: Replicated,
+    /// The base model re-fitted alone.
+    pub recalibrated: Fitted,
+    /// Every candidate after its screening generation, lowest misfit first.
+    pub screened: Vec<Screened>,
+    /// The finalists of the screening, fitted with the whole budget: lowest mean misfit first.
     pub candidates: Vec<Candidate>,
-    /// True when the best candidate removes at least the minimum fraction.
-    pub found: bool,
+    /// The conclusion.
+    pub outcome: Outcome,
     /// Summary sentence.
     pub verdict: String,
     /// Simulations run.
@@ -115,6 +220,13 @@ pub struct Diagnosis {
     pub cache_hits: usize,
     /// Wall-clock time [s].
     pub wall_clock_s: f64,
+}
+
+impl Diagnosis {
+    /// True when an effect explains the data.
+    pub fn found(&self) -> bool {
+        matches!(self.outcome, Outcome::Effect(_))
+    }
 }
 
 fn e_slope(measured: &Measurements, model: &[ModelTest]) -> Option<f64> {
@@ -167,219 +279,542 @@ pub fn features(
     v
 }
 
-fn grid(lo: f64, hi: f64, n: usize, log: bool) -> Vec<f64> {
-    (0..n)
-        .map(|k| {
-            let t = (k as f64 + 0.5) / n as f64;
-            if log {
-                (lo.ln() + t * (hi.ln() - lo.ln())).exp()
-            } else {
-                lo + t * (hi - lo)
-            }
+fn mean_sd(v: &[f64]) -> (f64, f64) {
+    let n = v.len() as f64;
+    let mean = v.iter().sum::<f64>() / n;
+    let sd = if v.len() > 1 {
+        (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+    } else {
+        0.0
+    };
+    (mean, sd)
+}
+
+/// Run `model` on every packing.
+pub fn replicate(
+    model: &RunConfig,
+    measured: &Measurements,
+    packings: &[Evaluator],
+) -> Result<Replicated> {
+    let s3 = measured.confinements_mpa();
+    let mut per_packing = Vec::new();
+    let mut feats: Vec<Vec<(&'static str, f64)>> = Vec::new();
+    let mut terms = 0;
+    for eval in packings {
+        let tests = eval.evaluate(model, &s3)?;
+        let m = misfit(measured, &tests);
+        per_packing.push(m.total);
+        terms = m.terms;
+        feats.push(features(measured, &tests, &m));
+    }
+    let (mean, sd) = mean_sd(&per_packing);
+    let features = feats[0]
+        .iter()
+        .map(|(name, _)| {
+            let v: Vec<f64> = feats
+                .iter()
+                .filter_map(|f| f.iter().find(|(n, _)| n == name).map(|x| x.1))
+                .collect();
+            (*name, mean_sd(&v).0)
+        })
+        .collect();
+    Ok(Replicated {
+        per_packing,
+        mean,
+        sd,
+        terms,
+        features,
+    })
+}
+
+/// Bounds of a re-fitted base parameter: its calibration range ([`crate::calibrate::range_of`]),
+/// narrowed to a factor [`REFIT_SPAN`] either side of the start for positive log-scale
+/// parameters (a first guess is off by tens of percent, not by decades).
+pub fn parameter_spec(model: &RunConfig, name: &str) -> Result<ParameterSpec> {
+    let v = get_parameter(model, name)?;
+    let (mut lower, mut upper, log) = crate::calibrate::range_of(model, name, v);
+    if log && v > 0.0 && !name.starts_with("effects.") {
+        lower = lower.max(v / REFIT_SPAN);
+        upper = upper.min(v * REFIT_SPAN);
+    }
+    Ok(ParameterSpec {
+        name: name.to_string(),
+        lower,
+        upper,
+        log: Some(log),
+        start: Some(v),
+    })
+}
+
+/// Factor either side of the start that a re-fitted modulus or strength may move.
+pub const REFIT_SPAN: f64 = 3.0;
+
+/// Polishing rounds after the CMA-ES generations of a full fit (one evaluation each).
+pub const POLISH_ROUNDS: usize = 2;
+
+/// CMA-ES σ₀ in unit coordinates: a factor 1.4 on a re-fitted modulus or strength.
+pub const INITIAL_STEP: f64 = 0.15;
+
+/// Fit the parameters `names` of `model` on the first packing: CMA-ES within `evaluations`, then
+/// [`POLISH_ROUNDS`] sensitivity steps of E*, c̄ and σ̄c from the best point
+/// ([`crate::calibrate::sensitivity_step`]; the known, nearly linear E ∝ E*, q ∝ c̄, σ̄c relations
+/// that hold with or without an effect); then, with `polish` > 0, replicate the best on every
+/// packing (a screening fit, `polish` = 0, is not polished and stays on the search packing).
+pub fn fit_parameters(
+    model: &RunConfig,
+    names: &[String],
+    measured: &Measurements,
+    packings: &[Evaluator],
+    evaluations: usize,
+    seed: u64,
+    polish: usize,
+) -> Result<Fitted> {
+    let specs: Vec<ParameterSpec> = names
+        .iter()
+        .map(|n| parameter_spec(model, n))
+        .collect::<Result<_>>()?;
+    let start: Vec<f64> = specs
+        .iter()
+        .map(|p| p.start.unwrap().clamp(p.lower, p.upper))
+        .collect();
+    let s3 = measured.confinements_mpa();
+    let build = |x: &[f64]| -> Result<RunConfig> {
+        let mut m = model.clone();
+        for (p, &v) in specs.iter().zip(x) {
+            set_parameter(&mut m, &p.name, v)?;
+        }
+        Ok(m)
+    };
+    let run = |x: &[f64]| packings[0].evaluate(&build(x)?, &s3);
+    let mut trials = cma::minimize(&specs, &start, evaluations, INITIAL_STEP, seed, |x| {
+        Ok(misfit(measured, &run(x)?).total)
+    })?;
+    let ranges: Vec<(f64, f64, bool)> = specs.iter().map(|p| (p.lower, p.upper, false)).collect();
+    for _ in 0..polish {
+        let b = cma::best(&trials).values.clone();
+        let Some(x) = crate::calibrate::sensitivity_step(names, &b, &ranges, &run(&b)?, measured)
+        else {
+            break;
+        };
+        let m = misfit(measured, &run(&x)?).total;
+        trials.push(cma::Trial {
+            values: x,
+            misfit: if m.is_finite() { m } else { f64::MAX },
+        });
+    }
+    let best = cma::best(&trials);
+    let fitted = build(&best.values)?;
+    let on = if polish > 0 { packings } else { &packings[..1] };
+    Ok(Fitted {
+        replicated: replicate(&fitted, measured, on)?,
+        parameters: names.iter().cloned().zip(best.values.clone()).collect(),
+        search_misfit: best.misfit,
+        evaluations: trials.len(),
+        model: fitted,
+    })
+}
+
+fn aicc(r: &Replicated, k: usize) -> f64 {
+    let (n, k) = (r.terms as f64, k as f64);
+    if n - k - 1.0 <= 0.0 {
+        return f64::INFINITY;
+    }
+    n * r.mean.max(1e-300).powi(2).ln() + 2.0 * k + 2.0 * k * (k + 1.0) / (n - k - 1.0)
+}
+
+fn changes(before: &Replicated, after: &Replicated) -> Vec<FeatureChange> {
+    before
+        .features
+        .iter()
+        .filter_map(|(f, b)| {
+            let a = after.features.iter().find(|(g, _)| g == f)?.1;
+            Some(FeatureChange {
+                feature: f,
+                before: *b,
+                after: a,
+            })
         })
         .collect()
 }
 
-fn midpoint(a: f64, b: f64, log: bool) -> f64 {
-    if log { (a * b).sqrt() } else { 0.5 * (a + b) }
+/// Quantile p of Student's t with `dof` degrees of freedom (∞ for none): the CDF
+/// 1/2 + ∫₀ᵗ Γ((ν+1)/2)/(√(νπ) Γ(ν/2)) (1 + x²/ν)^(−(ν+1)/2) dx by Simpson's rule, inverted by
+/// bisection on [0, 1000].
+pub fn student_t_quantile(p: f64, dof: usize) -> f64 {
+    if dof == 0 {
+        return f64::INFINITY;
+    }
+    let nu = dof as f64;
+    let gamma = crate::effects::strength_scatter::gamma;
+    let c = gamma((nu + 1.0) / 2.0) / ((nu * std::f64::consts::PI).sqrt() * gamma(nu / 2.0));
+    let pdf = |x: f64| c * (1.0 + x * x / nu).powf(-(nu + 1.0) / 2.0);
+    let cdf = |t: f64| {
+        let n = 2000;
+        let h = t / n as f64;
+        let inner: f64 = (1..n)
+            .map(|k| (if k % 2 == 1 { 4.0 } else { 2.0 }) * pdf(k as f64 * h))
+            .sum();
+        0.5 + h / 3.0 * (pdf(0.0) + inner + pdf(t))
+    };
+    let (mut lo, mut hi) = (0.0, 1000.0);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if cdf(mid) < p { lo = mid } else { hi = mid }
+    }
+    0.5 * (lo + hi)
 }
 
-/// Run the diagnosis of `model` against `measured`.
+/// Judge a fitted candidate against the re-calibrated base.
+fn judge(
+    kind: String,
+    effect: Effect,
+    fitted: Fitted,
+    base: &Fitted,
+    t_critical: f64,
+) -> Candidate {
+    let (b, e) = (&base.replicated, &fitted.replicated);
+    let d: Vec<f64> = b
+        .per_packing
+        .iter()
+        .zip(&e.per_packing)
+        .map(|(x, y)| x - y)
+        .collect();
+    let (gain, sd) = mean_sd(&d);
+    // The larger of the paired and the unpaired standard error: three paired differences can
+    // agree by chance, and the sd of three values is itself uncertain.
+    let p = d.len() as f64;
+    let gain_se = if d.len() > 1 {
+        (sd / p.sqrt()).max(((b.sd * b.sd + e.sd * e.sd) / p).sqrt())
+    } else {
+        f64::NAN
+    };
+    let delta_aicc = aicc(e, fitted.parameters.len()) - aicc(b, base.parameters.len());
+    let status = if gain_se.is_finite() && gain > t_critical * gain_se && delta_aicc < 0.0 {
+        Status::Explains
+    } else if gain > 0.0 && (gain > gain_se || gain_se.is_nan()) {
+        Status::Undecidable
+    } else {
+        Status::NoGain
+    };
+    Candidate {
+        kind,
+        effect,
+        features: changes(b, e),
+        fitted,
+        gain,
+        gain_se,
+        delta_aicc,
+        status,
+        t_critical,
+    }
+}
+
+/// Run the diagnosis of `model` against `measured` on `packings` (one evaluator per genesis seed,
+/// the first one searched on).
 pub fn diagnose(
     model: &RunConfig,
     measured: &Measurements,
-    eval: &Evaluator,
+    packings: &[Evaluator],
     opts: &DiagnoseOptions,
 ) -> Result<Diagnosis> {
     let t0 = Instant::now();
-    let (runs0, hits0) = (eval.runs(), eval.cache_hits());
-    let s3 = measured.confinements_mpa();
-    if s3.is_empty() {
+    if packings.is_empty() {
+        bail!("diagnose needs at least one packing");
+    }
+    let count = |f: fn(&Evaluator) -> usize| packings.iter().map(f).sum::<usize>();
+    let (runs0, hits0) = (count(Evaluator::runs), count(Evaluator::cache_hits));
+    if measured.confinements_mpa().is_empty() {
         bail!("the measurements contain no test");
     }
-    let base_tests = eval.evaluate(model, &s3)?;
-    let base = misfit(measured, &base_tests);
-    // The base model's own run-to-run scatter: E* perturbed by ±0.1 % (no physical change).
-    let twins = crate::model::modulus_twins(model, &[0.999, 1.001])?;
-    let twin_misfits: Vec<f64> = eval
-        .evaluate_many(&twins, &s3)?
-        .iter()
-        .map(|t| misfit(measured, t).total)
-        .collect();
-    let reference = twin_misfits.iter().cloned().fold(base.total, f64::min);
-    let base_features = features(measured, &base_tests, &base);
-    let mut candidates = Vec::new();
+    for k in &opts.candidates {
+        if !Effect::catalogue().iter().any(|e| &e.kind() == k) {
+            bail!("candidate effect `{k}` is not in the catalogue");
+        }
+    }
+    let given = replicate(model, measured, packings)?;
+    let fit = |m: &RunConfig, names: &[String], evaluations: usize, polish: usize| {
+        fit_parameters(m, names, measured, packings, evaluations, opts.seed, polish)
+    };
+    let mut recalibrated = fit(model, &opts.refit, opts.evaluations, POLISH_ROUNDS)?;
+    let refit_helped = recalibrated.replicated.mean < given.mean;
+    if !refit_helped {
+        // The re-fit won on the search packing only: the model as given is the better base.
+        recalibrated = Fitted {
+            model: model.clone(),
+            parameters: opts
+                .refit
+                .iter()
+                .map(|n| Ok((n.clone(), get_parameter(model, n)?)))
+                .collect::<Result<_>>()?,
+            search_misfit: given.per_packing[0],
+            evaluations: recalibrated.evaluations,
+            replicated: given.clone(),
+        };
+    }
+    // Screening: one CMA-ES generation per candidate (the same draws as the first generation of
+    // its full fit, so the full fit reuses these runs from the cache).
+    let mut screened: Vec<Screened> = Vec::new();
+    let mut setups = Vec::new();
     for proto in Effect::catalogue() {
         let kind = proto.kind();
-        if model.effects.iter().any(|e| e.kind() == kind) {
+        let wanted = opts.candidates.is_empty() || opts.candidates.contains(&kind);
+        if !wanted || model.effects.iter().any(|e| e.kind() == kind) {
             continue;
         }
         let Some(fp) = proto.get().parameters().into_iter().next() else {
             continue;
         };
-        let name = format!("effects.{kind}.{}", fp.name);
-        let with = |v: f64| -> Result<RunConfig> {
-            let mut m = model.clone();
-            m.effects.push(proto.clone());
-            set_parameter(&mut m, &name, v)?;
-            Ok(m)
-        };
-        let mut tried: Vec<(f64, f64, Vec<ModelTest>)> = Vec::new();
-        let g = grid(fp.lower, fp.upper, opts.grid_points.max(2), fp.log_scale);
-        let models: Vec<RunConfig> = g.iter().map(|&v| with(v)).collect::<Result<_>>()?;
-        for (v, tests) in g.iter().zip(eval.evaluate_many(&models, &s3)?) {
-            tried.push((*v, misfit(measured, &tests).total, tests));
+        let mut with = model.clone();
+        with.effects.push(proto.clone());
+        if crate::effects::validate_all(&with.effects).is_err() {
+            // An alternative to an effect already in the model (e.g. a second contact stiffness
+            // model), not an addition.
+            continue;
         }
-        // Bracket refinement: the two half-way points around the best value so far, `refine_rounds`
-        // times (each round halves the bracket).
-        let best_of = |tried: &[(f64, f64, Vec<ModelTest>)]| {
-            tried
-                .iter()
-                .min_by(|a, b| a.1.total_cmp(&b.1))
-                .map(|t| t.0)
-                .expect("grid not empty")
-        };
-        let mut centre = best_of(&tried);
-        let k = g.iter().position(|&x| x == centre).expect("grid value");
-        let mut lo = if k > 0 { g[k - 1] } else { fp.lower };
-        let mut hi = if k + 1 < g.len() { g[k + 1] } else { fp.upper };
-        for _ in 0..opts.refine_rounds {
-            let pts = [
-                midpoint(lo, centre, fp.log_scale),
-                midpoint(centre, hi, fp.log_scale),
-            ];
-            let models: Vec<RunConfig> = pts.iter().map(|&v| with(v)).collect::<Result<_>>()?;
-            for (v, tests) in pts.iter().zip(eval.evaluate_many(&models, &s3)?) {
-                tried.push((*v, misfit(measured, &tests).total, tests));
-            }
-            let b = best_of(&tried);
-            if b == pts[0] {
-                hi = centre;
-                centre = b;
-            } else if b == pts[1] {
-                lo = centre;
-                centre = b;
-            } else {
-                lo = pts[0];
-                hi = pts[1];
-            }
-        }
-        let (v, mis, tests) = tried
-            .into_iter()
-            .min_by(|a, b| a.1.total_cmp(&b.1))
-            .expect("tried");
-        let fitted = with(v)?;
-        let effect = fitted.effects.last().cloned().expect("effect just pushed");
-        let m = misfit(measured, &tests);
-        let after = features(measured, &tests, &m);
-        let feats = base_features
-            .iter()
-            .filter_map(|(f, b)| {
-                after
-                    .iter()
-                    .find(|(g, _)| g == f)
-                    .map(|(_, a)| FeatureChange {
-                        feature: f,
-                        before: *b,
-                        after: *a,
-                    })
-            })
-            .collect();
-        candidates.push(Candidate {
+        let mut names = opts.refit.clone();
+        names.push(format!("effects.{kind}.{}", fp.name));
+        let first = (1 + cma::population(names.len())).min(opts.evaluations);
+        let f = fit(&with, &names, first, 0)?;
+        screened.push(Screened {
             kind: kind.clone(),
-            explains: effect.get().explains().to_string(),
-            effect,
-            parameter: (fp.name.to_string(), v),
-            misfit: mis,
-            reduction: if reference > 0.0 {
-                1.0 - mis / reference
-            } else {
-                0.0
-            },
-            features: feats,
+            misfit: f.search_misfit,
+            parameters: f.parameters,
         });
+        setups.push((kind, with, names));
     }
-    candidates.sort_by(|a, b| a.misfit.total_cmp(&b.misfit));
-    let found = candidates
-        .first()
-        .is_some_and(|c| c.reduction >= opts.min_improvement);
-    let verdict = match candidates.first() {
-        Some(c) if found => {
-            let top = c
-                .features
+    let mut order: Vec<usize> = (0..screened.len()).collect();
+    order.sort_by(|&a, &b| screened[a].misfit.total_cmp(&screened[b].misfit));
+    let finalists = opts.finalists.clamp(1, order.len().max(1));
+    let dof = packings.len().saturating_sub(1);
+    let t_critical = student_t_quantile(1.0 - 0.05 / finalists as f64, dof);
+    let mut candidates = Vec::new();
+    for &k in order.iter().take(finalists) {
+        let (kind, with, names) = &setups[k];
+        let fitted = fit(with, names, opts.evaluations, POLISH_ROUNDS)?;
+        let effect = crate::model::find_effect(&fitted.model.effects, kind)
+            .cloned()
+            .expect("effect just added");
+        candidates.push(judge(
+            kind.clone(),
+            effect,
+            fitted,
+            &recalibrated,
+            t_critical,
+        ));
+    }
+    screened.sort_by(|a, b| a.misfit.total_cmp(&b.misfit));
+    candidates.sort_by(|a, b| {
+        a.fitted
+            .replicated
+            .mean
+            .total_cmp(&b.fitted.replicated.mean)
+    });
+    let outcome = outcome(&candidates);
+    let verdict = verdict(
+        &outcome,
+        &given,
+        &recalibrated,
+        refit_helped,
+        &candidates,
+        packings.len(),
+    );
+    Ok(Diagnosis {
+        packings: packings.len(),
+        given,
+        recalibrated,
+        screened,
+        candidates,
+        outcome,
+        verdict,
+        runs: count(Evaluator::runs) - runs0,
+        cache_hits: count(Evaluator::cache_hits) - hits0,
+        wall_clock_s: t0.elapsed().as_secs_f64(),
+    })
+}
+
+/// Gain in standard errors (the gain itself with one packing).
+fn z(c: &Candidate) -> f64 {
+    if c.gain_se > 0.0 {
+        c.gain / c.gain_se
+    } else {
+        c.gain
+    }
+}
+
+fn most_significant(candidates: &[Candidate]) -> Option<&Candidate> {
+    candidates.iter().max_by(|a, b| z(a).total_cmp(&z(b)))
+}
+
+fn outcome(candidates: &[Candidate]) -> Outcome {
+    if candidates.is_empty() {
+        return Outcome::NoCandidate;
+    }
+    if let Some(c) = candidates.iter().find(|c| c.status == Status::Explains) {
+        return Outcome::Effect(c.kind.clone());
+    }
+    let undecided: Vec<Candidate> = candidates
+        .iter()
+        .filter(|c| c.status == Status::Undecidable)
+        .cloned()
+        .collect();
+    match most_significant(&undecided) {
+        Some(c) => Outcome::Undecidable(c.kind.clone()),
+        None => Outcome::Recalibration,
+    }
+}
+
+fn names(p: &[(String, f64)]) -> String {
+    p.iter()
+        .map(|(n, v)| format!("{} = {v:.4}", n.rsplit('.').next().unwrap_or(n)))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// What an effect measurably changed: the features it lowered and raised by more than 10 %.
+fn changed(features: &[FeatureChange]) -> String {
+    let list = |lowered: bool| {
+        features
+            .iter()
+            .filter(|f| f.before.max(f.after) > 0.005)
+            .filter(|f| {
+                if lowered {
+                    f.removed() > 0.1
+                } else {
+                    f.removed() < -0.1
+                }
+            })
+            .map(|f| format!("{} {:.3} -> {:.3}", f.feature, f.before, f.after))
+            .collect::<Vec<_>>()
+    };
+    let (down, up) = (list(true), list(false));
+    let mut s = String::new();
+    if !down.is_empty() {
+        let _ = write!(s, "it lowered the {} error", down.join(", the "));
+    }
+    if !up.is_empty() {
+        let sep = if s.is_empty() { "it" } else { "; it" };
+        let _ = write!(s, "{sep} raised the {} error", up.join(", the "));
+    }
+    if s.is_empty() {
+        s = "no error feature moved by more than 10 %".into();
+    }
+    s
+}
+
+fn verdict(
+    outcome: &Outcome,
+    given: &Replicated,
+    base: &Fitted,
+    refit_helped: bool,
+    candidates: &[Candidate],
+    packings: usize,
+) -> String {
+    let b = &base.replicated;
+    let recal = if refit_helped {
+        format!(
+            "re-calibrating {} takes the misfit from {:.4} ± {:.4} to {:.4} ± {:.4} ({packings} packing(s))",
+            names(&base.parameters),
+            given.mean,
+            given.sd,
+            b.mean,
+            b.sd
+        )
+    } else {
+        format!(
+            "the model as given, {:.4} ± {:.4} ({packings} packing(s)), is not improved by \
+             re-fitting {} on the search packing",
+            given.mean,
+            given.sd,
+            base.parameters
                 .iter()
-                .filter(|f| f.before > 0.02)
-                .max_by(|a, b| a.removed().total_cmp(&b.removed()));
-            let detail = top
-                .map(|f| {
+                .map(|(n, _)| n.rsplit('.').next().unwrap_or(n))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+    };
+    let find = |k: &str| {
+        candidates
+            .iter()
+            .find(|c| c.kind == k)
+            .expect("a candidate")
+    };
+    match outcome {
+        Outcome::Effect(k) => {
+            let c = find(k);
+            format!(
+                "{k} explains what re-calibration cannot: with {} the misfit is {:.4} ± {:.4} against \
+                 {:.4} ± {:.4} for the re-calibrated base ({:.1} standard errors, ΔAICc {:.1}); {}",
+                names(&c.fitted.parameters),
+                c.fitted.replicated.mean,
+                c.fitted.replicated.sd,
+                b.mean,
+                b.sd,
+                z(c),
+                c.delta_aicc,
+                changed(&c.features)
+            )
+        }
+        Outcome::Undecidable(k) => {
+            let c = find(k);
+            let t_needed = c.t_critical;
+            format!(
+                "undecidable at this noise level: {recal}; the best effect, {k}, lowers it by \
+                 {:.4} ± {:.4} (standard error over packings; {:.1} needed), ΔAICc {:.1} (< 0 needed); {}",
+                c.gain,
+                c.gain_se,
+                t_needed,
+                c.delta_aicc,
+                changed(&c.features)
+            )
+        }
+        Outcome::Recalibration => {
+            let tail = most_significant(candidates)
+                .map(|c| {
                     format!(
-                        ", {:.0} % of the {} error removed",
-                        100.0 * f.removed(),
-                        f.feature
+                        "; no effect removes more than one standard error of the packing scatter \
+                         (best {}: {:.4} ± {:.4})",
+                        c.kind, c.gain, c.gain_se
                     )
                 })
                 .unwrap_or_default();
-            format!(
-                "{}: explained by {} ({} = {:.4}){}; misfit {:.4} -> {:.4} ({:.0} % removed)",
-                c.explains,
-                c.kind,
-                c.parameter.0,
-                c.parameter.1,
-                detail,
-                reference,
-                c.misfit,
-                100.0 * c.reduction
-            )
+            let lead = if refit_helped {
+                "explained by re-calibration alone"
+            } else {
+                "no effect is indicated"
+            };
+            format!("{lead}: {recal}{tail}")
         }
-        Some(c) => format!(
-            "no candidate effect helps: the best, {}, removes only {:.0} % of the misfit {:.4} (threshold {:.0} %); the remaining error is not one of the catalogued effects (or is noise)",
-            c.kind,
-            100.0 * c.reduction,
-            reference,
-            100.0 * opts.min_improvement
-        ),
-        None => "every catalogued effect is already in the model".into(),
-    };
-    Ok(Diagnosis {
-        base_misfit: base.total,
-        base_scatter: twin_misfits,
-        reference_misfit: reference,
-        candidates,
-        found,
-        verdict,
-        runs: eval.runs() - runs0,
-        cache_hits: eval.cache_hits() - hits0,
-        wall_clock_s: t0.elapsed().as_secs_f64(),
-    })
+        Outcome::NoCandidate => format!("every catalogued effect is already in the model; {recal}"),
+    }
 }
 
 /// Plain-text report of a diagnosis.
 pub fn format_diagnosis(d: &Diagnosis) -> String {
     let mut s = String::new();
+    let r = |x: &Replicated| format!("{:.4} ± {:.4}", x.mean, x.sd);
+    let _ = writeln!(s, "as given        {}", r(&d.given));
     let _ = writeln!(
         s,
-        "base misfit {:.4}; with E* -0.1 %/+0.1 % (run-to-run scatter) {:.4?}; reference {:.4}",
-        d.base_misfit, d.base_scatter, d.reference_misfit
+        "re-calibrated   {}  ({})",
+        r(&d.recalibrated.replicated),
+        names(&d.recalibrated.parameters)
     );
     let _ = writeln!(
         s,
-        "{:<20} {:>22} {:>9} {:>9}  features (error before -> after)",
-        "effect", "fitted parameter", "misfit", "removed"
+        "{:<24} {:>17} {:>17} {:>8} {:<12} fitted",
+        "effect", "misfit", "gain ± se", "dAICc", "status"
     );
     for c in &d.candidates {
-        let f: Vec<String> = c
-            .features
-            .iter()
-            .map(|f| format!("{} {:.3}->{:.3}", f.feature, f.before, f.after))
-            .collect();
         let _ = writeln!(
             s,
-            "{:<20} {:>22} {:>9.4} {:>8.0} %  {}",
+            "{:<24} {:>17} {:>8.4} ± {:<6.4} {:>8.1} {:<12} {}",
             c.kind,
-            format!("{}={:.4}", c.parameter.0, c.parameter.1),
-            c.misfit,
-            100.0 * c.reduction,
-            f.join("; ")
+            r(&c.fitted.replicated),
+            c.gain,
+            c.gain_se,
+            c.delta_aicc,
+            format!("{:?}", c.status),
+            names(&c.fitted.parameters)
         );
     }
     let _ = writeln!(s, "\n{}", d.verdict);
@@ -391,312 +826,23 @@ pub fn format_diagnosis(d: &Diagnosis) -> String {
     s
 }
 
-/// Calibration settings.
-#[derive(Debug, Clone)]
-pub struct CalibrateOptions {
-    /// Parameters to fit (see [`crate::model::get_parameter`]).
-    pub parameters: Vec<String>,
-    /// Maximum number of model evaluations (each = one run per confinement).
-    pub budget: usize,
-}
+#[cfg(test)]
+mod tests {
+    use super::student_t_quantile;
 
-/// Default parameters: E*, c̄, σ̄c, κ*, μ, φ̄ and the first fit parameter of each enabled effect.
-pub fn default_parameters(model: &RunConfig) -> Vec<String> {
-    let mut v: Vec<String> = [
-        "material.modulus_gpa",
-        "material.bond_cohesion_mpa",
-        "material.bond_tensile_strength_mpa",
-        "material.stiffness_ratio",
-        "material.friction",
-        "material.bond_friction_angle_deg",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    for e in &model.effects {
-        if let Some(p) = e.get().parameters().first() {
-            v.push(format!("effects.{}.{}", e.kind(), p.name));
+    /// Tabulated one-sided quantiles (e.g. Abramowitz & Stegun Table 26.10).
+    #[test]
+    fn student_t_quantiles_match_the_tables() {
+        for (p, dof, t) in [
+            (0.975, 2, 4.303),
+            (0.95, 2, 2.920),
+            (0.975, 4, 2.776),
+            (0.99, 9, 2.821),
+            (0.975, 1, 12.706),
+        ] {
+            let q = student_t_quantile(p, dof);
+            assert!((q - t).abs() < 2e-3, "t({p}, {dof}) = {q}, table {t}");
         }
+        assert!(student_t_quantile(0.95, 0).is_infinite());
     }
-    v
-}
-
-/// One step of a calibration.
-#[derive(Debug, Clone, Serialize)]
-pub struct CalibrationStep {
-    /// Evaluation number (1-based).
-    pub evaluation: usize,
-    /// Parameter values.
-    pub values: Vec<f64>,
-    /// Misfit.
-    pub misfit: f64,
-}
-
-/// Result of a calibration.
-#[derive(Debug, Clone, Serialize)]
-pub struct Calibration {
-    /// The calibrated model.
-    pub model: RunConfig,
-    /// Parameter names.
-    pub parameters: Vec<String>,
-    /// Start and final values.
-    pub start: Vec<f64>,
-    /// Final values.
-    pub values: Vec<f64>,
-    /// Misfit of the start model.
-    pub start_misfit: f64,
-    /// Misfit of the calibrated model.
-    pub misfit: f64,
-    /// Every evaluation.
-    pub history: Vec<CalibrationStep>,
-    /// Simulations run.
-    pub runs: usize,
-    /// Wall-clock time [s].
-    pub wall_clock_s: f64,
-}
-
-/// Search range of a parameter: the effect's own range, else a factor 10 around the start for
-/// moduli and strengths, [0, 2] for friction, [0, 60]° for φ̄, [0.1, 10] for stiffness ratios.
-fn range_of(model: &RunConfig, name: &str, start: f64) -> (f64, f64, bool) {
-    if let Some(rest) = name.strip_prefix("effects.")
-        && let Some((kind, p)) = rest.split_once('.')
-        && let Some(e) = crate::model::find_effect(&model.effects, kind)
-        && let Some(fp) = e.get().parameters().into_iter().find(|f| f.name == p)
-    {
-        return (fp.lower, fp.upper, fp.log_scale && fp.lower > 0.0);
-    }
-    if name.ends_with("friction") {
-        (0.0, 2.0, false)
-    } else if name.ends_with("angle_deg") {
-        (0.0, 60.0, false)
-    } else if name.contains("ratio") {
-        (0.1, 10.0, true)
-    } else {
-        let s = start.abs().max(1e-9);
-        (s / 10.0, s * 10.0, true)
-    }
-}
-
-/// Fit `opts.parameters` of `model` to `measured`.
-pub fn calibrate(
-    model: &RunConfig,
-    measured: &Measurements,
-    eval: &Evaluator,
-    opts: &CalibrateOptions,
-) -> Result<Calibration> {
-    let t0 = Instant::now();
-    let runs0 = eval.runs();
-    let s3 = measured.confinements_mpa();
-    if s3.is_empty() {
-        bail!("the measurements contain no test");
-    }
-    let names = opts.parameters.clone();
-    let start: Vec<f64> = names
-        .iter()
-        .map(|n| get_parameter(model, n))
-        .collect::<Result<_>>()?;
-    let ranges: Vec<(f64, f64, bool)> = names
-        .iter()
-        .zip(&start)
-        .map(|(n, &v)| range_of(model, n, v))
-        .collect();
-    let to_u = |k: usize, v: f64| {
-        let (lo, hi, log) = ranges[k];
-        if log {
-            (v.max(lo).ln() - lo.ln()) / (hi.ln() - lo.ln())
-        } else {
-            (v - lo) / (hi - lo)
-        }
-    };
-    let from_u = |k: usize, u: f64| {
-        let (lo, hi, log) = ranges[k];
-        let u = u.clamp(0.0, 1.0);
-        if log {
-            (lo.ln() + u * (hi.ln() - lo.ln())).exp()
-        } else {
-            lo + u * (hi - lo)
-        }
-    };
-    let build = |vals: &[f64]| -> Result<RunConfig> {
-        let mut m = model.clone();
-        for (n, &v) in names.iter().zip(vals) {
-            set_parameter(&mut m, n, v)?;
-        }
-        Ok(m)
-    };
-    let history: std::cell::RefCell<Vec<CalibrationStep>> = Default::default();
-    let used = || history.borrow().len();
-    let evaluate = |vals: &[f64]| -> Result<(f64, Vec<ModelTest>)> {
-        let m = build(vals)?;
-        let tests = eval.evaluate(&m, &s3)?;
-        let f = misfit(measured, &tests).total;
-        let f = if f.is_finite() { f } else { f64::MAX };
-        let mut h = history.borrow_mut();
-        let evaluation = h.len() + 1;
-        h.push(CalibrationStep {
-            evaluation,
-            values: vals.to_vec(),
-            misfit: f,
-        });
-        Ok((f, tests))
-    };
-    let (f0, tests0) = evaluate(&start)?;
-    let mut best = (start.clone(), f0);
-    let budget = opts.budget.max(1);
-    // (1) Sensitivity step.
-    let mut x = start.clone();
-    let ratio = |get: &dyn Fn(&ModelTest) -> f64, getm: &dyn Fn(f64) -> Option<f64>| {
-        let r: Vec<f64> = tests0
-            .iter()
-            .filter_map(|t| {
-                let m = getm(t.confining_mpa)?;
-                let v = get(t);
-                (v.is_finite() && v > 0.0 && m > 0.0).then_some(m / v)
-            })
-            .collect();
-        (!r.is_empty()).then(|| r.iter().sum::<f64>() / r.len() as f64)
-    };
-    let e_ratio = ratio(&|t| t.youngs_modulus_gpa, &|s| {
-        measured.summary_at(s)?.youngs_modulus_gpa
-    });
-    let q_ratio = ratio(&|t| t.peak_deviatoric_stress_mpa, &|s| {
-        measured.summary_at(s)?.peak_deviatoric_stress_mpa
-    });
-    let mut stepped = false;
-    for (k, n) in names.iter().enumerate() {
-        let r = match n.as_str() {
-            "material.modulus_gpa" | "material.bond_modulus_gpa" => e_ratio,
-            "material.bond_cohesion_mpa" | "material.bond_tensile_strength_mpa" => q_ratio,
-            _ => None,
-        };
-        if let Some(r) = r {
-            let (lo, hi, _) = ranges[k];
-            x[k] = (x[k] * r).clamp(lo, hi);
-            stepped = true;
-        }
-    }
-    if stepped && used() < budget {
-        let (f, _) = evaluate(&x)?;
-        if f < best.1 {
-            best = (x.clone(), f);
-        }
-    }
-    // (2) Nelder–Mead in normalised coordinates around the best point so far.
-    let d = names.len();
-    let u0: Vec<f64> = (0..d).map(|k| to_u(k, best.0[k])).collect();
-    let vals = |u: &[f64]| -> Vec<f64> { (0..d).map(|k| from_u(k, u[k])).collect() };
-    let mut simplex: Vec<(Vec<f64>, f64)> = vec![(u0.clone(), best.1)];
-    for k in 0..d {
-        if used() >= budget {
-            break;
-        }
-        let mut u = u0.clone();
-        u[k] = if u[k] + 0.1 <= 1.0 {
-            u[k] + 0.1
-        } else {
-            u[k] - 0.1
-        };
-        let (f, _) = evaluate(&vals(&u))?;
-        simplex.push((u, f));
-    }
-    while simplex.len() == d + 1 && used() < budget {
-        simplex.sort_by(|a, b| a.1.total_cmp(&b.1));
-        let spread = (0..d)
-            .map(|k| {
-                simplex
-                    .iter()
-                    .map(|p| p.0[k])
-                    .fold(f64::NEG_INFINITY, f64::max)
-                    - simplex.iter().map(|p| p.0[k]).fold(f64::INFINITY, f64::min)
-            })
-            .fold(0.0, f64::max);
-        if spread < 2e-3 {
-            break;
-        }
-        let centroid: Vec<f64> = (0..d)
-            .map(|k| simplex[..d].iter().map(|p| p.0[k]).sum::<f64>() / d as f64)
-            .collect();
-        let worst = simplex[d].clone();
-        let along = |t: f64| -> Vec<f64> {
-            (0..d)
-                .map(|k| (centroid[k] + t * (worst.0[k] - centroid[k])).clamp(0.0, 1.0))
-                .collect()
-        };
-        let xr = along(-1.0);
-        let (fr, _) = evaluate(&vals(&xr))?;
-        if fr < simplex[0].1 {
-            if used() < budget {
-                let xe = along(-2.0);
-                let (fe, _) = evaluate(&vals(&xe))?;
-                simplex[d] = if fe < fr { (xe, fe) } else { (xr, fr) };
-            } else {
-                simplex[d] = (xr, fr);
-            }
-        } else if fr < simplex[d - 1].1 {
-            simplex[d] = (xr, fr);
-        } else {
-            if used() >= budget {
-                break;
-            }
-            let xc = if fr < worst.1 {
-                along(-0.5)
-            } else {
-                along(0.5)
-            };
-            let (fc, _) = evaluate(&vals(&xc))?;
-            if fc < worst.1.min(fr) {
-                simplex[d] = (xc, fc);
-            } else {
-                let b = simplex[0].0.clone();
-                for p in simplex.iter_mut().skip(1) {
-                    if used() >= budget {
-                        break;
-                    }
-                    let u: Vec<f64> = (0..d).map(|k| b[k] + 0.5 * (p.0[k] - b[k])).collect();
-                    let (f, _) = evaluate(&vals(&u))?;
-                    *p = (u, f);
-                }
-            }
-        }
-    }
-    for (u, f) in &simplex {
-        if *f < best.1 {
-            best = (vals(u), *f);
-        }
-    }
-    let calibrated = build(&best.0)?;
-    Ok(Calibration {
-        model: calibrated,
-        parameters: names,
-        start,
-        values: best.0,
-        start_misfit: f0,
-        misfit: best.1,
-        history: history.into_inner(),
-        runs: eval.runs() - runs0,
-        wall_clock_s: t0.elapsed().as_secs_f64(),
-    })
-}
-
-/// Plain-text report of a calibration.
-pub fn format_calibration(c: &Calibration) -> String {
-    let mut s = String::new();
-    let _ = writeln!(
-        s,
-        "{:<44} {:>12} {:>12}",
-        "parameter", "start", "calibrated"
-    );
-    for ((n, a), b) in c.parameters.iter().zip(&c.start).zip(&c.values) {
-        let _ = writeln!(s, "{n:<44} {a:>12.5} {b:>12.5}");
-    }
-    let _ = writeln!(
-        s,
-        "misfit {:.4} -> {:.4} in {} evaluation(s), {} simulation(s), {:.0} s",
-        c.start_misfit,
-        c.misfit,
-        c.history.len(),
-        c.runs,
-        c.wall_clock_s
-    );
-    s
 }

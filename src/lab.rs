@@ -7,10 +7,8 @@
 //! and loading rate for cheap exploratory runs (a diagnosis at scale 0.35 and 10/s takes minutes;
 //! say so when reporting numbers from it).
 
-use crate::diagnose::{
-    CalibrateOptions, DiagnoseOptions, calibrate, default_parameters, diagnose, features,
-    format_calibration, format_diagnosis,
-};
+use crate::calibrate::{CalibrateOptions, calibrate, default_parameters, format_calibration};
+use crate::diagnose::{DiagnoseOptions, diagnose, features, format_diagnosis};
 use crate::measured::Measurements;
 use crate::model::{Evaluator, misfit};
 use crate::run::RunConfig;
@@ -95,15 +93,35 @@ pub struct DiagnoseArgs {
     /// Model, measurements and run settings.
     #[command(flatten)]
     pub lab: LabArgs,
-    /// Grid points per effect in the first search stage.
-    #[arg(long, default_value_t = 4, value_parser = crate::args::grid)]
-    pub grid: usize,
-    /// Bracket-halving rounds after the grid (2 runs per confinement each).
-    #[arg(long, default_value_t = 3, value_parser = crate::args::rounds)]
-    pub rounds: usize,
-    /// Minimum fraction of the misfit an effect must remove to count.
-    #[arg(long, default_value_t = 0.3, value_parser = crate::args::fraction)]
-    pub min_improvement: f64,
+    /// Base parameters re-fitted alone and with every candidate, comma separated.
+    #[arg(long, value_delimiter = ',', default_values_t = crate::diagnose::DEFAULT_REFIT.map(String::from))]
+    pub refit: Vec<String>,
+    /// CMA-ES evaluations per fit (each = one run per confinement).
+    #[arg(long, default_value_t = 25, value_parser = crate::args::budget)]
+    pub evaluations: usize,
+    /// Candidates fitted with the whole budget after one screening generation each.
+    #[arg(long, default_value_t = 2, value_parser = crate::args::at_least_one_usize)]
+    pub finalists: usize,
+    /// Packings (genesis seeds from the model's seed up) every fitted model is replicated on.
+    #[arg(long, default_value_t = 3, value_parser = crate::args::at_least_one_usize)]
+    pub packings: usize,
+    /// Candidate effects, comma separated [default: the whole catalogue].
+    #[arg(long, value_delimiter = ',')]
+    pub effects: Vec<String>,
+}
+
+/// `rockdem walk` arguments.
+#[derive(Debug, Clone, Args)]
+pub struct WalkArgs {
+    /// Diagnosis settings (also: model, measurements and run settings).
+    #[command(flatten)]
+    pub diagnose: DiagnoseArgs,
+    /// CMA-ES evaluations of every calibration of the micro-parameters.
+    #[arg(long, default_value_t = 40, value_parser = crate::args::budget)]
+    pub calibration_evaluations: usize,
+    /// Most effects added.
+    #[arg(long, default_value_t = 2)]
+    pub max_effects: usize,
 }
 
 /// `rockdem calibrate` arguments.
@@ -212,19 +230,43 @@ pub fn compare_command(a: &LabArgs) -> Result<()> {
     record(a, "compare", &a.model, &s.model, &s, s.eval.runs())
 }
 
+fn check_diagnose_args(a: &DiagnoseArgs) -> Result<RunConfig> {
+    let model = a.lab.overrides.read_model(&a.lab.model)?;
+    for p in &a.refit {
+        crate::model::get_parameter(&model, p).with_context(|| format!("--refit {p}"))?;
+    }
+    let kinds: Vec<String> = crate::effects::Effect::catalogue()
+        .iter()
+        .map(|e| e.kind())
+        .collect();
+    for k in &a.effects {
+        if !kinds.contains(k) {
+            anyhow::bail!(
+                "--effects {k}: not a catalogued effect (one of: {})",
+                kinds.join(", ")
+            );
+        }
+    }
+    Ok(model)
+}
+
+fn diagnose_options(a: &DiagnoseArgs) -> DiagnoseOptions {
+    DiagnoseOptions {
+        refit: a.refit.clone(),
+        evaluations: a.evaluations,
+        finalists: a.finalists,
+        candidates: a.effects.clone(),
+        seed: 1,
+    }
+}
+
 /// `rockdem diagnose`.
 pub fn diagnose_command(a: &DiagnoseArgs) -> Result<()> {
+    check_diagnose_args(a)?;
     let s = setup(&a.lab, "diagnose")?;
-    let d = diagnose(
-        &s.model,
-        &s.measured,
-        &s.eval,
-        &DiagnoseOptions {
-            grid_points: a.grid,
-            refine_rounds: a.rounds,
-            min_improvement: a.min_improvement,
-        },
-    )?;
+    let packings =
+        crate::model::packings(&s.model, a.packings, a.lab.jobs, Some(s.out.join("cache")))?;
+    let d = diagnose(&s.model, &s.measured, &packings, &diagnose_options(a))?;
     let text = format_diagnosis(&d);
     println!("{text}");
     crate::specimen::write_atomic(&s.out.join("diagnosis.txt"), text.as_bytes())?;
@@ -233,6 +275,30 @@ pub fn diagnose_command(a: &DiagnoseArgs) -> Result<()> {
         serde_json::to_string_pretty(&d)?.as_bytes(),
     )?;
     println!("report: {}", s.out.join("diagnosis.txt").display());
+    Ok(())
+}
+
+/// `rockdem walk`.
+pub fn walk_command(a: &WalkArgs) -> Result<()> {
+    let d = &a.diagnose;
+    check_diagnose_args(d)?;
+    let s = setup(&d.lab, "walk")?;
+    let packings =
+        crate::model::packings(&s.model, d.packings, d.lab.jobs, Some(s.out.join("cache")))?;
+    let opts = crate::walk::WalkOptions {
+        evaluations: a.calibration_evaluations,
+        diagnose: diagnose_options(d),
+        max_effects: a.max_effects,
+    };
+    let w = crate::walk::walk(&s.model, &s.measured, &packings, &opts, &|st| {
+        eprintln!(
+            "walk: {}: misfit {:.4} +- {:.4}",
+            st.name, st.misfit.mean, st.misfit.sd
+        )
+    })?;
+    crate::walk::write(&w, &s.out)?;
+    println!("{}", crate::walk::report(&w));
+    println!("report: {}", s.out.join("report.md").display());
     Ok(())
 }
 

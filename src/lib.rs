@@ -6,6 +6,7 @@
 
 pub mod args;
 pub mod bench;
+pub mod calibrate;
 pub mod compare;
 pub mod config;
 pub mod crossval;
@@ -32,5 +33,6 @@ pub mod specimen;
 pub mod specimen_check;
 pub mod svg;
 pub mod sweep;
+pub mod walk;
 
 pub use error::{Error, Result};

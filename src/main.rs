@@ -73,6 +73,9 @@ enum Command {
     /// Switch on each physical effect the model lacks, fit it, and rank the effects by how much of
     /// the misfit they remove.
     Diagnose(rockdem::lab::DiagnoseArgs),
+    /// The loop as one report: as given → calibrated → diagnose → effect added and re-calibrated
+    /// → diagnose again; misfit, q, E, ν, c and φ at every step over several packings.
+    Walk(rockdem::lab::WalkArgs),
     /// Fit micro-parameters (and effect parameters) to measurements; writes the calibrated model.
     Calibrate(rockdem::lab::CalibrateArgs),
     /// Calibrate any numeric parameters (CMA-ES, several packings, cached and resumable) to the
@@ -226,6 +229,7 @@ fn dispatch(cli: Cli) -> Result<()> {
         Command::Crossval(args) => rockdem::crossval::run(&args),
         Command::Compare(args) => rockdem::lab::compare_command(&args),
         Command::Diagnose(args) => rockdem::lab::diagnose_command(&args),
+        Command::Walk(args) => rockdem::lab::walk_command(&args),
         Command::Calibrate(args) => rockdem::lab::calibrate_command(&args),
         Command::Fit(args) => rockdem::fit::fit_command(&args),
         Command::History(args) => rockdem::lab::history_command(&args),

@@ -141,6 +141,8 @@ impl TestErrors {
 pub struct Misfit {
     /// Root-mean-square of all terms [-].
     pub total: f64,
+    /// Number of terms (data points) in the total.
+    pub terms: usize,
     /// Per test.
     pub tests: Vec<TestErrors>,
 }
@@ -323,7 +325,11 @@ pub fn misfit(measured: &Measurements, model: &[ModelTest]) -> Misfit {
     } else {
         (terms.iter().sum::<f64>() / terms.len() as f64).sqrt()
     };
-    Misfit { total, tests }
+    Misfit {
+        total,
+        terms: terms.len(),
+        tests,
+    }
 }
 
 /// Runs models on one specimen, in parallel, with caching.
@@ -334,6 +340,30 @@ pub struct Evaluator {
     memory: Mutex<HashMap<u64, ModelTest>>,
     runs: AtomicUsize,
     cache_hits: AtomicUsize,
+}
+
+/// One evaluator per packing: genesis seeds `model.specimen.seed`, +1, … (`count` of them), all
+/// caching in `cache_dir` (run keys include the specimen). A model that loads its specimen from
+/// a file has one packing.
+pub fn packings(
+    model: &RunConfig,
+    count: usize,
+    jobs: usize,
+    cache_dir: Option<PathBuf>,
+) -> Result<Vec<Evaluator>> {
+    if count > 1 && model.specimen_path.is_some() {
+        bail!(
+            "{count} packings were asked for, but the model loads its one specimen from a file \
+             (`specimen_path`); use one packing, or remove `specimen_path` to generate packings"
+        );
+    }
+    (0..count.max(1) as u64)
+        .map(|k| {
+            let mut m = model.clone();
+            m.specimen.seed = model.specimen.seed.wrapping_add(k);
+            Evaluator::new(&m, jobs, cache_dir.clone())
+        })
+        .collect()
 }
 
 /// Hash of a specimen's spheres and bonds (part of every run key).

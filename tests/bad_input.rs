@@ -714,36 +714,30 @@ fn cli_cases() -> Vec<Case> {
             &[&["--rate"]],
         ),
         case(
-            "diagnose --min-improvement NaN",
+            "diagnose --evaluations 0",
+            &["diagnose", "model.toml", "lab.csv", "--evaluations", "0"],
+            &[&["--evaluations"], &["1 to"]],
+        ),
+        case(
+            "diagnose --packings 0",
+            &["diagnose", "model.toml", "lab.csv", "--packings", "0"],
+            &[&["--packings"]],
+        ),
+        case(
+            "diagnose --finalists NaN",
+            &["diagnose", "model.toml", "lab.csv", "--finalists", "NaN"],
+            &[&["--finalists"]],
+        ),
+        case(
+            "walk --calibration-evaluations 0",
             &[
-                "diagnose",
+                "walk",
                 "model.toml",
                 "lab.csv",
-                "--min-improvement",
-                "NaN",
+                "--calibration-evaluations",
+                "0",
             ],
-            &[&["--min-improvement"]],
-        ),
-        case(
-            "diagnose --min-improvement 1.5",
-            &[
-                "diagnose",
-                "model.toml",
-                "lab.csv",
-                "--min-improvement",
-                "1.5",
-            ],
-            &[&["--min-improvement"], &["[0, 1)"]],
-        ),
-        case(
-            "diagnose --grid 0",
-            &["diagnose", "model.toml", "lab.csv", "--grid", "0"],
-            &[&["--grid"], &["2 to 50"]],
-        ),
-        case(
-            "diagnose --rounds 1000",
-            &["diagnose", "model.toml", "lab.csv", "--rounds", "1000"],
-            &[&["--rounds"]],
+            &[&["--calibration-evaluations"], &["1 to"]],
         ),
         case(
             "calibrate --budget 0",

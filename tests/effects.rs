@@ -473,6 +473,16 @@ shear_modulus_gpa = 15.0
     ];
     let e = cfg.validate().unwrap_err().to_string();
     assert!(e.contains("partial_bonding"), "{e}");
+    // Two replacements of the contact stiffness model would leave one silently unused.
+    cfg.effects = vec![
+        Effect::HertzStiffness(hertz()),
+        Effect::CrackClosure(CrackClosure::default()),
+    ];
+    let e = cfg.validate().unwrap_err().to_string();
+    assert!(
+        e.contains("hertz_stiffness + crack_closure") && e.contains("at most one"),
+        "{e}"
+    );
 }
 
 #[test]

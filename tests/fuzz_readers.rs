@@ -63,7 +63,10 @@ static CONFIG_SEEDS: LazyLock<Vec<Vec<u8>>> = LazyLock::new(|| {
     .map(|p| read_repo(p))
     .collect();
     let full = RunConfig {
-        effects: Effect::catalogue(),
+        effects: Effect::catalogue()
+            .into_iter()
+            .filter(|e| e.kind() != "crack_closure")
+            .collect(),
         specimen_path: Some(PathBuf::from("specimen/spheres.csv")),
         ..RunConfig::embedded_default()
     };

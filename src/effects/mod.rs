@@ -165,8 +165,26 @@ impl Effect {
     }
 }
 
-/// Validate a list of effects: each one, and no kind twice.
+/// Validate a list of effects: each one, no kind twice, and at most one that replaces the
+/// contact stiffness model (Hertz–Mindlin and crack closure are alternatives, not additions).
 pub fn validate_all(effects: &[Effect]) -> Result<()> {
+    let sets_stiffness = |e: &Effect| {
+        let mut law = ContactLaw::LINEAR;
+        e.get().contact_law(&mut law);
+        law.stiffness != ContactLaw::LINEAR.stiffness
+    };
+    let stiffness: Vec<String> = effects
+        .iter()
+        .filter(|e| sets_stiffness(e))
+        .map(|e| e.kind())
+        .collect();
+    if stiffness.len() > 1 {
+        return Err(invalid(
+            "effects.kind",
+            stiffness.join(" + "),
+            "at most one effect that replaces the contact stiffness model",
+        ));
+    }
     for (k, e) in effects.iter().enumerate() {
         e.get().validate()?;
         if effects[..k].iter().any(|o| o.kind() == e.kind()) {
