@@ -283,8 +283,13 @@ fn pct(model: f64, measured: Option<f64>) -> String {
     }
 }
 
+/// Mean ± sd, or "–" where no packing gave a value (no NaN in a report).
 fn pm(s: Spread, digits: usize) -> String {
-    format!("{:.*} ± {:.*}", digits, s.mean, digits, s.sd)
+    if s.mean.is_finite() && s.sd.is_finite() {
+        format!("{:.*} ± {:.*}", digits, s.mean, digits, s.sd)
+    } else {
+        "–".into()
+    }
 }
 
 /// The report in Markdown.
@@ -321,9 +326,12 @@ pub fn report(w: &Walk) -> String {
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
     for st in &w.steps {
         for a in &st.at {
-            let nu_err = a.measured_poisson.map_or("–".into(), |m| {
-                format!("{:+.3}", a.poisson_ratio.mean - m)
-            });
+            let nu_err = match a.measured_poisson {
+                Some(m) if a.poisson_ratio.mean.is_finite() => {
+                    format!("{:+.3}", a.poisson_ratio.mean - m)
+                }
+                _ => "–".into(),
+            };
             let _ = writeln!(
                 s,
                 "| {} | {} | {} | {} | {} | {} | {} | {} |",
@@ -434,4 +442,75 @@ pub fn write(w: &Walk, out: &Path) -> Result<()> {
             .write(&out.join(format!("overlay-{file}.svg")))?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn replicated(mean: f64) -> Replicated {
+        Replicated {
+            per_packing: vec![mean],
+            mean,
+            sd: 0.0,
+            terms: 9,
+            features: Vec::new(),
+        }
+    }
+
+    /// Every step is a row, a step without a value prints "–" (never NaN), and an effect that did
+    /// not help says so.
+    #[test]
+    fn report_lists_every_step_and_prints_no_nan() {
+        let none = spread(&[]);
+        assert!(none.mean.is_nan());
+        let at = AtSigma3 {
+            confining_mpa: 3.0,
+            peak_deviatoric_stress_mpa: spread(&[20.0, 22.0]),
+            measured_peak_mpa: Some(22.39),
+            youngs_modulus_gpa: none,
+            measured_youngs_gpa: Some(2.93),
+            poisson_ratio: none,
+            measured_poisson: Some(0.234),
+        };
+        let mk = |name: &str, m: f64, kept: bool| WalkStep {
+            name: name.into(),
+            model: RunConfig::default(),
+            misfit: replicated(m),
+            at: vec![at.clone()],
+            cohesion_mpa: none,
+            friction_angle_deg: spread(&[30.0]),
+            diagnosis: Some("no effect is indicated".into()),
+            diagnosis_table: None,
+            kept,
+        };
+        let w = Walk {
+            measured: "lab".into(),
+            measured_cohesion_mpa: Some(2.3),
+            measured_friction_angle_deg: None,
+            packings: 2,
+            steps: vec![
+                mk("as given", 0.9, true),
+                mk("+ x, re-calibrated", 0.95, false),
+            ],
+        };
+        let r = report(&w);
+        assert!(!r.to_lowercase().contains("nan"), "{r}");
+        assert!(r.contains("| as given | 0.9000 ± 0.0000 |"), "{r}");
+        assert!(r.contains("no (did not help)"));
+        assert!(r.contains("21.00 ± 1.41 | -6.2 %"), "{r}");
+        let dir = tempfile::tempdir().unwrap();
+        write(&w, dir.path()).unwrap();
+        for f in [
+            "walk.json",
+            "report.md",
+            "misfit.svg",
+            "overlay-peak.svg",
+            "step-1.toml",
+        ] {
+            assert!(dir.path().join(f).is_file(), "{f}");
+        }
+        let json = std::fs::read_to_string(dir.path().join("walk.json")).unwrap();
+        assert!(!json.contains("NaN"));
+    }
 }
