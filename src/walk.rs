@@ -17,6 +17,13 @@
 //! peaks ([`crate::measure::mohr_coulomb`]). Outputs: `walk.json`, `report.md`, `misfit.svg` (the
 //! error history), `overlay-<quantity>.svg` (model and lab values against σ3) and one
 //! `step-<n>.toml` per step. Runs are cached in `<out>/cache`: the same command again resumes.
+//!
+//! The packings are made once, from the starting model, and every step is tested on them (common
+//! random numbers: steps differ by their parameters only). Genesis depends on the material (the
+//! servo walls bring the packing to its locked-in stress through the contact stiffness), so a
+//! `step-<n>.toml` run on its own regenerates its packings and gives results that differ by the
+//! packing scatter (for the reconstructed step 2 at scale 0.35: misfit 0.457 on its own packing
+//! against 0.467 on the walk's).
 
 use crate::diagnose::{
     DiagnoseOptions, Outcome, POLISH_ROUNDS, Replicated, diagnose, fit_parameters,
