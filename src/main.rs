@@ -70,8 +70,8 @@ enum Command {
     /// Run a model at the measured confinements and report where it fails (per test, per curve
     /// phase, per property, in words), with overlay plots.
     Compare(rockdem::lab::LabArgs),
-    /// Switch on each physical effect the model lacks, fit it, and rank the effects by how much of
-    /// the misfit they remove.
+    /// Switch on each physical effect the model lacks, fit it together with the base parameters it
+    /// competes with, and say whether it explains what re-calibration cannot (several packings).
     Diagnose(rockdem::lab::DiagnoseArgs),
     /// The loop as one report: as given → calibrated → diagnose → effect added and re-calibrated
     /// → diagnose again; misfit, q, E, ν, c and φ at every step over several packings.
