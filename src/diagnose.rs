@@ -45,6 +45,7 @@ use crate::fit::plan::ParameterSpec;
 use crate::measured::Measurements;
 use crate::model::{Evaluator, Misfit, ModelTest, get_parameter, misfit, set_parameter};
 use crate::run::RunConfig;
+use crate::stats::{mean_sd, student_t_quantile};
 use anyhow::{Result, bail};
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -279,17 +280,6 @@ pub fn features(
     v
 }
 
-fn mean_sd(v: &[f64]) -> (f64, f64) {
-    let n = v.len() as f64;
-    let mean = v.iter().sum::<f64>() / n;
-    let sd = if v.len() > 1 {
-        (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
-    } else {
-        0.0
-    };
-    (mean, sd)
-}
-
 /// Run `model` on every packing.
 pub fn replicate(
     model: &RunConfig,
@@ -415,11 +405,7 @@ pub fn fit_parameters(
 }
 
 fn aicc(r: &Replicated, k: usize) -> f64 {
-    let (n, k) = (r.terms as f64, k as f64);
-    if n - k - 1.0 <= 0.0 {
-        return f64::INFINITY;
-    }
-    n * r.mean.max(1e-300).powi(2).ln() + 2.0 * k + 2.0 * k * (k + 1.0) / (n - k - 1.0)
+    crate::stats::aicc(r.terms, k, r.mean)
 }
 
 fn changes(before: &Replicated, after: &Replicated) -> Vec<FeatureChange> {
@@ -435,33 +421,6 @@ fn changes(before: &Replicated, after: &Replicated) -> Vec<FeatureChange> {
             })
         })
         .collect()
-}
-
-/// Quantile p of Student's t with `dof` degrees of freedom (∞ for none): the CDF
-/// 1/2 + ∫₀ᵗ Γ((ν+1)/2)/(√(νπ) Γ(ν/2)) (1 + x²/ν)^(−(ν+1)/2) dx by Simpson's rule, inverted by
-/// bisection on [0, 1000].
-pub fn student_t_quantile(p: f64, dof: usize) -> f64 {
-    if dof == 0 {
-        return f64::INFINITY;
-    }
-    let nu = dof as f64;
-    let gamma = crate::effects::strength_scatter::gamma;
-    let c = gamma((nu + 1.0) / 2.0) / ((nu * std::f64::consts::PI).sqrt() * gamma(nu / 2.0));
-    let pdf = |x: f64| c * (1.0 + x * x / nu).powf(-(nu + 1.0) / 2.0);
-    let cdf = |t: f64| {
-        let n = 2000;
-        let h = t / n as f64;
-        let inner: f64 = (1..n)
-            .map(|k| (if k % 2 == 1 { 4.0 } else { 2.0 }) * pdf(k as f64 * h))
-            .sum();
-        0.5 + h / 3.0 * (pdf(0.0) + inner + pdf(t))
-    };
-    let (mut lo, mut hi) = (0.0, 1000.0);
-    for _ in 0..60 {
-        let mid = 0.5 * (lo + hi);
-        if cdf(mid) < p { lo = mid } else { hi = mid }
-    }
-    0.5 * (lo + hi)
 }
 
 /// Judge a fitted candidate against the re-calibrated base.
@@ -824,25 +783,4 @@ pub fn format_diagnosis(d: &Diagnosis) -> String {
         d.runs, d.cache_hits, d.wall_clock_s
     );
     s
-}
-
-#[cfg(test)]
-mod tests {
-    use super::student_t_quantile;
-
-    /// Tabulated one-sided quantiles (e.g. Abramowitz & Stegun Table 26.10).
-    #[test]
-    fn student_t_quantiles_match_the_tables() {
-        for (p, dof, t) in [
-            (0.975, 2, 4.303),
-            (0.95, 2, 2.920),
-            (0.975, 4, 2.776),
-            (0.99, 9, 2.821),
-            (0.975, 1, 12.706),
-        ] {
-            let q = student_t_quantile(p, dof);
-            assert!((q - t).abs() < 2e-3, "t({p}, {dof}) = {q}, table {t}");
-        }
-        assert!(student_t_quantile(0.95, 0).is_infinite());
-    }
 }

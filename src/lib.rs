@@ -31,6 +31,7 @@ pub mod run;
 pub mod run_dir;
 pub mod specimen;
 pub mod specimen_check;
+pub mod stats;
 pub mod svg;
 pub mod sweep;
 pub mod walk;

@@ -60,20 +60,7 @@ pub struct Spread {
 }
 
 fn spread(v: &[f64]) -> Spread {
-    let v: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
-    if v.is_empty() {
-        return Spread {
-            mean: f64::NAN,
-            sd: f64::NAN,
-        };
-    }
-    let n = v.len() as f64;
-    let mean = v.iter().sum::<f64>() / n;
-    let sd = if v.len() > 1 {
-        (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
-    } else {
-        0.0
-    };
+    let (mean, sd) = crate::stats::mean_sd(v);
     Spread { mean, sd }
 }
 
