@@ -290,9 +290,16 @@ fn pm(s: Spread, digits: usize) -> String {
 pub fn report(w: &Walk) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "# The walk against {}\n", w.measured);
+    let (scale, rate) = w.steps.first().map_or((f64::NAN, f64::NAN), |st| {
+        (
+            st.model.specimen.scale,
+            st.model.test.axial_strain_rate_per_s,
+        )
+    });
     let _ = writeln!(
         s,
-        "Means ± sd over {} packings. Lab Mohr–Coulomb: c = {} MPa, φ = {}°.\n",
+        "Specimen scale {scale}, axial strain rate {rate}/s. Means ± sd over {} packings. Lab \
+         Mohr–Coulomb: c = {} MPa, φ = {}°.\n",
         w.packings,
         w.measured_cohesion_mpa
             .map_or("–".into(), |c| format!("{c:.2}")),
