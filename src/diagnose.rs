@@ -600,8 +600,8 @@ fn z(c: &Candidate) -> f64 {
     }
 }
 
-fn most_significant(candidates: &[Candidate]) -> Option<&Candidate> {
-    candidates.iter().max_by(|a, b| z(a).total_cmp(&z(b)))
+fn most_significant<'a>(candidates: impl Iterator<Item = &'a Candidate>) -> Option<&'a Candidate> {
+    candidates.max_by(|a, b| z(a).total_cmp(&z(b)))
 }
 
 fn outcome(candidates: &[Candidate]) -> Outcome {
@@ -611,12 +611,10 @@ fn outcome(candidates: &[Candidate]) -> Outcome {
     if let Some(c) = candidates.iter().find(|c| c.status == Status::Explains) {
         return Outcome::Effect(c.kind.clone());
     }
-    let undecided: Vec<Candidate> = candidates
+    let undecided = candidates
         .iter()
-        .filter(|c| c.status == Status::Undecidable)
-        .cloned()
-        .collect();
-    match most_significant(&undecided) {
+        .filter(|c| c.status == Status::Undecidable);
+    match most_significant(undecided) {
         Some(c) => Outcome::Undecidable(c.kind.clone()),
         None => Outcome::Recalibration,
     }
@@ -727,7 +725,7 @@ fn verdict(
             )
         }
         Outcome::Recalibration => {
-            let tail = most_significant(candidates)
+            let tail = most_significant(candidates.iter())
                 .map(|c| {
                     format!(
                         "; no effect removes more than one standard error of the packing scatter \
