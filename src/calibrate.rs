@@ -180,16 +180,28 @@ pub fn calibrate(
     let u0: Vec<f64> = (0..d).map(|k| to_u(k, best.0[k])).collect();
     let vals = |u: &[f64]| -> Vec<f64> { (0..d).map(|k| from_u(k, u[k])).collect() };
     let mut simplex: Vec<(Vec<f64>, f64)> = vec![(u0.clone(), best.1)];
-    for k in 0..d {
-        if used() >= budget {
-            break;
-        }
+    let vertex = |k: usize| {
         let mut u = u0.clone();
         u[k] = if u[k] + 0.1 <= 1.0 {
             u[k] + 0.1
         } else {
             u[k] - 0.1
         };
+        u
+    };
+    if !eval.executor().is_local() {
+        // The simplex's vertices are independent: one batch, read back from the cache below.
+        let n = d.min(budget.saturating_sub(used()));
+        let models = (0..n)
+            .map(|k| build(&vals(&vertex(k))))
+            .collect::<Result<Vec<_>>>()?;
+        eval.evaluate_many(&models, &s3)?;
+    }
+    for k in 0..d {
+        if used() >= budget {
+            break;
+        }
+        let u = vertex(k);
         let (f, _) = evaluate(&vals(&u))?;
         simplex.push((u, f));
     }

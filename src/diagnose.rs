@@ -280,6 +280,28 @@ pub fn features(
     v
 }
 
+/// The tests of `model` on every packing, in their order: one packing after another here, all
+/// at once (one batch) on a remote executor.
+fn evaluate_on_all(
+    model: &RunConfig,
+    s3: &[f64],
+    packings: &[Evaluator],
+) -> Result<Vec<Vec<ModelTest>>> {
+    if packings.first().is_none_or(|p| p.executor().is_local()) {
+        return packings.iter().map(|e| e.evaluate(model, s3)).collect();
+    }
+    std::thread::scope(|s| {
+        let handles: Vec<_> = packings
+            .iter()
+            .map(|e| s.spawn(move || e.evaluate(model, s3)))
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().expect("a packing's evaluation panicked"))
+            .collect()
+    })
+}
+
 /// Run `model` on every packing.
 pub fn replicate(
     model: &RunConfig,
@@ -290,8 +312,7 @@ pub fn replicate(
     let mut per_packing = Vec::new();
     let mut feats: Vec<Vec<(&'static str, f64)>> = Vec::new();
     let mut terms = 0;
-    for eval in packings {
-        let tests = eval.evaluate(model, &s3)?;
+    for tests in evaluate_on_all(model, &s3, packings)? {
         let m = misfit(measured, &tests);
         per_packing.push(m.total);
         terms = m.terms;
@@ -376,9 +397,18 @@ pub fn fit_parameters(
         Ok(m)
     };
     let run = |x: &[f64]| packings[0].evaluate(&build(x)?, &s3);
-    let mut trials = cma::minimize(&specs, &start, evaluations, INITIAL_STEP, seed, |x| {
-        Ok(misfit(measured, &run(x)?).total)
-    })?;
+    let at_once = packings[0]
+        .executor()
+        .concurrency(cma::population(specs.len()));
+    let mut trials = cma::minimize(
+        &specs,
+        &start,
+        evaluations,
+        INITIAL_STEP,
+        seed,
+        at_once,
+        |x| Ok(misfit(measured, &run(x)?).total),
+    )?;
     let ranges: Vec<(f64, f64, bool)> = specs.iter().map(|p| (p.lower, p.upper, false)).collect();
     for _ in 0..polish {
         let b = cma::best(&trials).values.clone();

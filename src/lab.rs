@@ -85,6 +85,9 @@ pub struct LabArgs {
     /// Do not append to the model's history file.
     #[arg(long)]
     pub no_history: bool,
+    /// Where the runs go (this machine or a Slurm cluster).
+    #[command(flatten)]
+    pub executor: crate::exec::args::ExecutorArgs,
 }
 
 /// `rockdem diagnose` arguments.
@@ -155,6 +158,17 @@ struct Setup {
     measured: Measurements,
     eval: Evaluator,
     out: PathBuf,
+    executor: std::sync::Arc<crate::exec::Executor>,
+}
+
+impl Setup {
+    /// One evaluator per packing, on the command's executor and cache.
+    fn packings(&self, count: usize, jobs: usize) -> Result<Vec<Evaluator>> {
+        crate::model::packings(&self.model, count, jobs, Some(self.out.join("cache")))?
+            .into_iter()
+            .map(|e| e.with_executor(self.executor.clone()))
+            .collect()
+    }
 }
 
 fn setup(a: &LabArgs, command: &str) -> Result<Setup> {
@@ -165,6 +179,7 @@ fn setup(a: &LabArgs, command: &str) -> Result<Setup> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("results").join(format!("{}-{command}", model.name)));
+    let executor = a.executor.build(&out)?;
     crate::run_dir::claim_folder(&out, command, &model.name)?;
     for w in &measured.warnings {
         eprintln!("WARNING (measurements): {w}");
@@ -177,12 +192,14 @@ fn setup(a: &LabArgs, command: &str) -> Result<Setup> {
         model.specimen.scale,
         model.test.axial_strain_rate_per_s
     );
-    let eval = Evaluator::new(&model, a.jobs, Some(out.join("cache")))?;
+    let eval =
+        Evaluator::new(&model, a.jobs, Some(out.join("cache")))?.with_executor(executor.clone())?;
     Ok(Setup {
         model,
         measured,
         eval,
         out,
+        executor,
     })
 }
 
@@ -264,8 +281,7 @@ fn diagnose_options(a: &DiagnoseArgs) -> DiagnoseOptions {
 pub fn diagnose_command(a: &DiagnoseArgs) -> Result<()> {
     check_diagnose_args(a)?;
     let s = setup(&a.lab, "diagnose")?;
-    let packings =
-        crate::model::packings(&s.model, a.packings, a.lab.jobs, Some(s.out.join("cache")))?;
+    let packings = s.packings(a.packings, a.lab.jobs)?;
     let d = diagnose(&s.model, &s.measured, &packings, &diagnose_options(a))?;
     let text = format_diagnosis(&d);
     println!("{text}");
@@ -283,8 +299,7 @@ pub fn walk_command(a: &WalkArgs) -> Result<()> {
     let d = &a.diagnose;
     check_diagnose_args(d)?;
     let s = setup(&d.lab, "walk")?;
-    let packings =
-        crate::model::packings(&s.model, d.packings, d.lab.jobs, Some(s.out.join("cache")))?;
+    let packings = s.packings(d.packings, d.lab.jobs)?;
     let opts = crate::walk::WalkOptions {
         evaluations: a.calibration_evaluations,
         diagnose: diagnose_options(d),

@@ -15,6 +15,7 @@ pub mod diagnose;
 pub mod effects;
 pub mod engine;
 pub mod error;
+pub mod exec;
 pub mod fit;
 pub mod genesis;
 pub mod history;

@@ -49,9 +49,12 @@ enum Command {
         /// Write job files + manifest.json into this folder instead of running.
         #[arg(long)]
         jobs: Option<PathBuf>,
-        /// Output folder for a local run [default: results/<name>-sweep].
+        /// Output folder for a run [default: results/<name>-sweep].
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Where the studies go (this machine, one after another, or one Slurm job array).
+        #[command(flatten)]
+        executor: rockdem::exec::args::ExecutorArgs,
     },
     /// Collect the results of a written-out sweep (its manifest.json) into one table.
     Gather {
@@ -86,6 +89,12 @@ enum Command {
     /// Write synthetic measurements from a model (its curves plus Gaussian noise), e.g. to check
     /// that `diagnose` finds an effect hidden in them.
     Synthesize(rockdem::lab::SynthesizeArgs),
+    /// Run one task file of a job array (what `--executor slurm` submits).
+    #[command(hide = true)]
+    Worker {
+        /// Task file (JSON).
+        task: PathBuf,
+    },
 }
 
 fn main() -> std::process::ExitCode {
@@ -171,13 +180,25 @@ fn dispatch(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Command::Sweep { config, jobs, out } => {
+        Command::Worker { task } => rockdem::exec::task::run_task_file(&task),
+        Command::Sweep {
+            config,
+            jobs,
+            out,
+            executor,
+        } => {
             let text = std::fs::read_to_string(&config)
                 .with_context(|| format!("reading {}", config.display()))?;
             let origin = config.display().to_string();
             let (base, spec) = rockdem::sweep::parse(&text, &origin)?;
             let list = rockdem::sweep::expand(&base, &spec, &origin)?;
             match jobs {
+                Some(_) if executor.kind() != rockdem::exec::ExecutorKind::Local => {
+                    anyhow::bail!(
+                        "--jobs writes job files for you to submit; --executor slurm submits \
+                         them itself: give one of the two"
+                    )
+                }
                 Some(dir) => {
                     let m = rockdem::sweep::write_jobs(&dir, &spec, &list)?;
                     println!(
@@ -202,7 +223,16 @@ fn dispatch(cli: Cli) -> Result<()> {
                         .unwrap_or_default();
                     let dir = out
                         .unwrap_or_else(|| PathBuf::from("results").join(format!("{name}-sweep")));
+                    let exec = executor.build(&dir)?;
                     let m = rockdem::sweep::write_jobs(&dir, &spec, &list)?;
+                    let studies: Vec<(PathBuf, PathBuf)> = m
+                        .jobs
+                        .iter()
+                        .map(|j| (dir.join(&j.config), dir.join(&j.results)))
+                        .collect();
+                    if exec.run_studies(&studies)? {
+                        return print_gathered(&dir.join("manifest.json"));
+                    }
                     for (j, job) in m.jobs.iter().zip(&list) {
                         eprintln!(
                             "sweep {} = {} ({} of {})",

@@ -19,6 +19,7 @@
 //!   terms and tests (dimensionless; 0.05 ≈ "5 % off on average").
 
 use crate::effects::Effect;
+use crate::exec::Executor;
 use crate::genesis::Specimen;
 use crate::measure::{CurvePoint, curve_properties};
 use crate::measured::{MeasuredSummary, Measurements};
@@ -28,8 +29,8 @@ use anyhow::{Context, Result, anyhow, bail};
 use serde::Serialize;
 use std::collections::HashMap;
 use std::path::PathBuf;
-use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 
 /// One simulated test.
 #[derive(Debug, Clone, Serialize, serde::Deserialize)]
@@ -340,6 +341,7 @@ pub struct Evaluator {
     memory: Mutex<HashMap<u64, ModelTest>>,
     runs: AtomicUsize,
     cache_hits: AtomicUsize,
+    executor: Arc<Executor>,
 }
 
 /// One evaluator per packing: genesis seeds `model.specimen.seed`, +1, … (`count` of them), all
@@ -455,7 +457,26 @@ impl Evaluator {
             memory: Mutex::new(HashMap::new()),
             runs: AtomicUsize::new(0),
             cache_hits: AtomicUsize::new(0),
+            executor: Executor::local(),
         }
+    }
+
+    /// Run the tests through `executor` (a remote one needs a cache folder: the results come
+    /// back through it).
+    pub fn with_executor(mut self, executor: Arc<Executor>) -> Result<Self> {
+        if !executor.is_local() && self.cache_dir.is_none() {
+            bail!(
+                "the {} executor needs a cache folder for its results",
+                executor.name()
+            );
+        }
+        self.executor = executor;
+        Ok(self)
+    }
+
+    /// The executor the tests run on.
+    pub fn executor(&self) -> &Executor {
+        &self.executor
     }
 
     /// The specimen every run uses.
@@ -497,7 +518,12 @@ impl Evaluator {
         let next = AtomicUsize::new(0);
         let results: Mutex<HashMap<(usize, usize), Result<ModelTest, String>>> =
             Mutex::new(HashMap::new());
-        let workers = self.jobs.min(jobs.len()).max(1);
+        // A remote executor gets every run at once (one batch); here, one worker per core.
+        let workers = if self.executor.is_local() {
+            self.jobs.min(jobs.len()).max(1)
+        } else {
+            jobs.len().max(1)
+        };
         // One core per worker; idle cores (and those of workers that run out of jobs) go to the
         // runs still going, so a model at 3 confinements on 2 cores does not end on one core.
         let spare = SpareCores::new(self.jobs.saturating_sub(workers));
@@ -569,6 +595,17 @@ impl Evaluator {
             self.memory.lock().unwrap().insert(key, t.clone());
             return Ok(t);
         }
+        if let Some(f) = &file
+            && self.executor.run_test(&self.specimen, model, sigma3, f)?
+        {
+            let text = std::fs::read_to_string(f)
+                .with_context(|| format!("reading the result {} of a remote run", f.display()))?;
+            let t: ModelTest = serde_json::from_str(&text)
+                .with_context(|| format!("the result {} of a remote run", f.display()))?;
+            self.runs.fetch_add(1, Ordering::Relaxed);
+            self.memory.lock().unwrap().insert(key, t.clone());
+            return Ok(t);
+        }
         let t = self.simulate(model, sigma3, cores)?;
         self.runs.fetch_add(1, Ordering::Relaxed);
         if let Some(f) = &file {
@@ -598,6 +635,16 @@ impl Evaluator {
 /// One test of `model` on `specimen` at σ3 (UCS at σ3 = 0) on one thread.
 pub fn simulate_test(specimen: &Specimen, model: &RunConfig, sigma3: f64) -> Result<ModelTest> {
     simulate_with(specimen, model, sigma3, 1, |_| Ok(()))
+}
+
+/// [`simulate_test`] on `threads` threads (the same bits for any thread count).
+pub fn simulate_test_on(
+    specimen: &Specimen,
+    model: &RunConfig,
+    sigma3: f64,
+    threads: usize,
+) -> Result<ModelTest> {
+    simulate_with(specimen, model, sigma3, threads.max(1), |_| Ok(()))
 }
 
 /// One test, calling `between` after every chunk of steps (e.g. to add idle cores).

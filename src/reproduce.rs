@@ -126,6 +126,11 @@ pub struct ReproduceArgs {
     /// Replace an existing report folder (only once the new one is complete).
     #[arg(long)]
     pub overwrite: bool,
+    /// Where the runs go. With `slurm`, the runs are written as with --jobs into `<out>.jobs`,
+    /// submitted as one job array, waited for, and gathered into the report (as --gather: the
+    /// c̄ calibration is the fixed grid of --jobs).
+    #[command(flatten)]
+    pub executor: crate::exec::args::ExecutorArgs,
     /// No progress display.
     #[arg(long)]
     pub quiet: bool,
@@ -229,6 +234,16 @@ pub fn run(args: &ReproduceArgs) -> anyhow::Result<()> {
     plan.apply_overrides(&args.overrides)?;
     if let Some(n) = args.points {
         plan.set_points(n)?;
+    }
+    if args.executor.kind() != crate::exec::ExecutorKind::Local {
+        if args.jobs.is_some() {
+            anyhow::bail!(
+                "--jobs writes job files for you to submit; --executor slurm submits them itself: \
+                 give one of the two"
+            );
+        }
+        let out = args.out.clone().unwrap_or_else(default_out);
+        return run_on_executor(&plan, &out, &opts, &args.executor);
     }
     if let Some(dir) = &args.jobs {
         let m = export_jobs(&plan, dir, &opts)?;
@@ -4586,6 +4601,41 @@ fn find_curve(results: &Path) -> Option<Vec<CurvePoint>> {
         .collect();
     dirs.sort();
     read_curve(&dirs.first()?.join("curve.csv")).ok()
+}
+
+/// Write the plan's runs into `<out>.jobs`, run them on the executor (one array), and gather
+/// them into the report in `out`.
+fn run_on_executor(
+    plan: &Plan,
+    out: &Path,
+    opts: &RunOptions,
+    executor: &crate::exec::args::ExecutorArgs,
+) -> anyhow::Result<()> {
+    let dir = out.with_extension("jobs");
+    if dir.exists() && !dir.join("manifest.json").is_file() {
+        anyhow::bail!(
+            "{} exists but holds no job manifest: it was not written by rockdem reproduce, so it \
+             is left alone; give another --out",
+            dir.display()
+        );
+    }
+    let exec = executor.build(&dir)?;
+    let m = export_jobs(plan, &dir, opts)?;
+    let studies: Vec<(PathBuf, PathBuf)> = m
+        .jobs
+        .iter()
+        .map(|j| (dir.join(&j.config), dir.join(&j.results)))
+        .collect();
+    exec.run_studies(&studies)?;
+    let r = gather(&dir, out, opts)?;
+    println!(
+        "report: {} ({} of {} jobs had results, run on {})",
+        r.report.display(),
+        r.runs_with_results,
+        r.runs_planned,
+        exec.name()
+    );
+    Ok(())
 }
 
 /// Build the report from the results of a `--jobs` folder (missing results are reported as such).

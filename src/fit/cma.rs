@@ -5,17 +5,19 @@
 //! Parameter k lives in u_k ∈ [0, 1] ([`ParameterSpec::to_unit`], log scale where the bounds span
 //! more than a factor 4); the optimiser's free coordinate is folded into [0, 1] by reflection
 //! ([`super::search::fold`]). The start point is evaluated first; then whole generations of λ
-//! candidates (λ = 4 + ⌊3 ln n⌋, Hansen 2016) while they fit in the evaluation budget. Candidates
-//! are evaluated one after another: each evaluation is itself parallel (one run per confinement,
-//! [`crate::model::Evaluator`]), so the sequence, and with it the result, does not depend on the
-//! core count.
+//! candidates (λ = 4 + ⌊3 ln n⌋, Hansen 2016) while they fit in the evaluation budget. With
+//! `concurrency` = 1 the candidates are evaluated one after another: each evaluation is itself
+//! parallel (one run per confinement, [`crate::model::Evaluator`]). With more, a generation's
+//! candidates are evaluated at once (so a remote executor gets them as one batch,
+//! [`crate::exec`]) and recorded in the order of their parameter values. Either way the draws
+//! and the misfits, and so the result, do not depend on the core count or the executor.
 
 use super::plan::ParameterSpec;
 use super::search::fold;
 use anyhow::{Result, anyhow};
 use cmaes::{CMAESOptions, DVector};
 use serde::Serialize;
-use std::cell::RefCell;
+use std::sync::Mutex;
 
 /// One evaluated point.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -32,14 +34,16 @@ pub fn population(dim: usize) -> usize {
 }
 
 /// Minimise `f` over `params` from `start`, within `budget` evaluations (the start point
-/// included); σ₀ = `initial_step` in unit coordinates. Returns every trial in evaluation order.
+/// included); σ₀ = `initial_step` in unit coordinates; up to `concurrency` evaluations at once.
+/// Returns every trial, generation by generation.
 pub fn minimize(
     params: &[ParameterSpec],
     start: &[f64],
     budget: usize,
     initial_step: f64,
     seed: u64,
-    mut f: impl FnMut(&[f64]) -> Result<f64>,
+    concurrency: usize,
+    f: impl Fn(&[f64]) -> Result<f64> + Sync,
 ) -> Result<Vec<Trial>> {
     let mut trials = vec![Trial {
         values: start.to_vec(),
@@ -61,14 +65,15 @@ pub fn minimize(
         .zip(start)
         .map(|(p, &v)| p.to_unit(v.clamp(p.lower, p.upper)))
         .collect();
-    let log: RefCell<(Vec<Trial>, Option<anyhow::Error>)> = RefCell::new((Vec::new(), None));
+    let log: Mutex<(Vec<Trial>, Option<anyhow::Error>)> = Mutex::new((Vec::new(), None));
     let objective = |y: &DVector<f64>| -> f64 {
         let x = to_x(y);
-        let mut l = log.borrow_mut();
-        if l.1.is_some() {
+        if log.lock().unwrap().1.is_some() {
             return f64::MAX;
         }
-        match f(&x) {
+        let r = f(&x);
+        let mut l = log.lock().unwrap();
+        match r {
             Ok(m) => {
                 let m = finite(m);
                 l.0.push(Trial {
@@ -78,7 +83,7 @@ pub fn minimize(
                 m
             }
             Err(e) => {
-                l.1 = Some(e);
+                l.1.get_or_insert(e);
                 f64::MAX
             }
         }
@@ -88,11 +93,29 @@ pub fn minimize(
         .seed(seed)
         .build(objective)
         .map_err(|e| anyhow!("CMA-ES options: {e:?}"))?;
+    let pool = match concurrency {
+        0 | 1 => None,
+        n => Some(
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(n.min(lambda))
+                .build()
+                .map_err(|e| anyhow!("threads for a CMA-ES generation: {e}"))?,
+        ),
+    };
     while trials.len() + lambda <= budget {
-        let end = cma.next();
-        let mut l = log.borrow_mut();
+        let end = match &pool {
+            None => cma.next(),
+            Some(p) => p.install(|| cma.next_parallel()),
+        };
+        let mut l = log.lock().unwrap();
         if let Some(e) = l.1.take() {
             return Err(e);
+        }
+        if pool.is_some() {
+            l.0.sort_by(|a, b| {
+                let key = |t: &Trial| t.values.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                key(a).cmp(&key(b))
+            });
         }
         trials.append(&mut l.0);
         if end.is_some() {
@@ -133,7 +156,7 @@ mod tests {
     #[test]
     fn finds_the_minimum_of_a_bowl_within_bounds_and_budget() {
         let p = [spec("a", 0.0, 10.0), spec("b", 0.1, 100.0)];
-        let t = minimize(&p, &[9.0, 50.0], 200, 0.3, 7, |x| {
+        let t = minimize(&p, &[9.0, 50.0], 200, 0.3, 7, 1, |x| {
             Ok((x[0] - 3.0).powi(2) + (x[1].ln() - 2.0f64.ln()).powi(2))
         })
         .unwrap();
@@ -151,9 +174,9 @@ mod tests {
     #[test]
     fn same_seed_same_trials_and_errors_stop_the_search() {
         let p = [spec("a", -1.0, 1.0)];
-        let run = || minimize(&p, &[0.5], 30, 0.2, 3, |x| Ok(x[0].abs())).unwrap();
+        let run = || minimize(&p, &[0.5], 30, 0.2, 3, 1, |x| Ok(x[0].abs())).unwrap();
         assert_eq!(run(), run());
-        let e = minimize(&p, &[0.5], 30, 0.2, 3, |x| {
+        let e = minimize(&p, &[0.5], 30, 0.2, 3, 1, |x| {
             if x[0] < 0.4 {
                 anyhow::bail!("no run")
             } else {
@@ -163,8 +186,31 @@ mod tests {
         assert!(e.is_err());
         // A budget below one generation evaluates the start point only.
         assert_eq!(
-            minimize(&p, &[0.5], 3, 0.2, 3, |x| Ok(x[0])).unwrap().len(),
+            minimize(&p, &[0.5], 3, 0.2, 3, 1, |x| Ok(x[0]))
+                .unwrap()
+                .len(),
             1
         );
+    }
+
+    /// A generation evaluated at once (as a remote executor gets it) draws the same candidates,
+    /// gets the same misfits and ends at the same best point as one evaluated in sequence; only
+    /// the order inside a generation is by parameter values.
+    #[test]
+    fn concurrent_generations_give_the_same_search() {
+        let p = [spec("a", 0.0, 10.0), spec("b", 0.1, 100.0)];
+        let f = |x: &[f64]| Ok((x[0] - 3.0).powi(2) + (x[1] - 7.0).powi(2));
+        let one = minimize(&p, &[9.0, 50.0], 60, 0.3, 11, 1, f).unwrap();
+        let many = minimize(&p, &[9.0, 50.0], 60, 0.3, 11, 4, f).unwrap();
+        assert_eq!(one.len(), many.len());
+        assert_eq!(best(&one), best(&many));
+        let lambda = population(p.len());
+        let key = |t: &Trial| t.values.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert_eq!(one[0], many[0]);
+        for (a, b) in one[1..].chunks(lambda).zip(many[1..].chunks(lambda)) {
+            let mut a = a.to_vec();
+            a.sort_by_key(key);
+            assert_eq!(a, b.to_vec());
+        }
     }
 }

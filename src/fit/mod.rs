@@ -58,6 +58,9 @@ pub struct FitArgs {
     /// No progress display.
     #[arg(long)]
     pub quiet: bool,
+    /// Where the runs go (this machine or a Slurm cluster).
+    #[command(flatten)]
+    pub executor: crate::exec::args::ExecutorArgs,
 }
 
 /// The winner re-run at another scale.
@@ -159,7 +162,7 @@ impl Progress for Silent {
     fn generation(&self, _: &str, _: usize, _: usize, _: usize, _: f64) {}
 }
 
-/// Run a resolved plan into `out` (the caller has claimed the folder).
+/// Run a resolved plan into `out` (the caller has claimed the folder), on this machine.
 pub fn run_fit(
     plan: &Resolved,
     out: &std::path::Path,
@@ -167,26 +170,66 @@ pub fn run_fit(
     check: Option<(f64, &[String])>,
     quiet: bool,
 ) -> Result<FitResult> {
+    run_fit_on(
+        plan,
+        out,
+        jobs,
+        check,
+        quiet,
+        crate::exec::Executor::local(),
+    )
+}
+
+/// Threads that wait for a remote executor's runs: a generation's every run at once.
+const REMOTE_WAITERS: usize = 256;
+
+/// [`run_fit`] with the runs on `executor`.
+pub fn run_fit_on(
+    plan: &Resolved,
+    out: &std::path::Path,
+    jobs: usize,
+    check: Option<(f64, &[String])>,
+    quiet: bool,
+    executor: std::sync::Arc<crate::exec::Executor>,
+) -> Result<FitResult> {
     let t0 = Instant::now();
     let jobs = if jobs == 0 {
         crate::args::cores()
     } else {
         jobs
     };
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs)
-        .build()
-        .context("starting the worker threads")?;
-    let packs = pool.install(|| packings(plan, &out.join("specimens"), quiet))?;
-    let obj = Objective::new(plan, packs, out.join("cache"));
+    let threads = |n: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .context("starting the worker threads")
+    };
+    let work = threads(jobs)?;
+    // Remote runs only wait here: enough threads that a generation's runs form one batch.
+    let waiters = if executor.is_local() {
+        None
+    } else {
+        Some(threads(REMOTE_WAITERS)?)
+    };
+    let pool = waiters.as_ref().unwrap_or(&work);
+    let packs = work.install(|| packings(plan, &out.join("specimens"), quiet))?;
+    let obj = Objective::new(plan, packs, out.join("cache")).with_executor(executor.clone());
     let display = Display::new(plan.plan.search.evaluations, quiet);
     let progress: &dyn Progress = if quiet { &Silent } else { &display };
-    let result = search::search(&obj, &pool, progress)?;
+    let result = search::search(&obj, pool, progress)?;
     if let Some(b) = &display.bar {
         b.finish_and_clear();
     }
     let check = match check {
-        Some((s, ids)) => Some(fidelity_check(plan, &result, s, ids, out, &pool, quiet)?),
+        Some((s, ids)) => Some(fidelity_check(
+            plan,
+            &result,
+            (s, ids),
+            out,
+            [&work, pool],
+            &executor,
+            quiet,
+        )?),
         None => None,
     };
     Ok(FitResult {
@@ -205,10 +248,10 @@ pub fn run_fit(
 fn fidelity_check(
     plan: &Resolved,
     result: &SearchResult,
-    scale: f64,
-    ids: &[String],
+    (scale, ids): (f64, &[String]),
     out: &std::path::Path,
-    pool: &rayon::ThreadPool,
+    [work, pool]: [&rayon::ThreadPool; 2],
+    executor: &std::sync::Arc<crate::exec::Executor>,
     quiet: bool,
 ) -> Result<FidelityCheck> {
     let targets = &plan.plan.targets;
@@ -231,8 +274,8 @@ fn fidelity_check(
         m.specimen.scale = scale;
     }
     let dir = out.join(format!("specimens-scale{scale}"));
-    let packs = pool.install(|| packings(&at, &dir, quiet))?;
-    let obj = Objective::new(&at, packs, out.join("cache"));
+    let packs = work.install(|| packings(&at, &dir, quiet))?;
+    let obj = Objective::new(&at, packs, out.join("cache")).with_executor(executor.clone());
     let best = result.best();
     let e = pool.install(|| obj.evaluate_targets(&best.values, &at.plan.seeds, &active))?;
     let corrected = if plan.plan.corrections.is_empty() {
@@ -317,7 +360,8 @@ pub fn fit_command(a: &FitArgs) -> Result<()> {
         anyhow::bail!("--check-targets needs --check-scale");
     }
     let check = a.check_scale.map(|s| (s, a.check_targets.as_slice()));
-    let r = run_fit(&plan, &out, a.jobs, check, a.quiet)?;
+    let executor = a.executor.build(&out)?;
+    let r = run_fit_on(&plan, &out, a.jobs, check, a.quiet, executor)?;
     let command = format!(
         "rockdem fit {}{}{}{}",
         a.plan.display(),

@@ -97,6 +97,7 @@ pub struct Objective<'a> {
     /// (kind, seed) → packing.
     packings: BTreeMap<(SpecimenKind, u64), Specimen>,
     cache_dir: PathBuf,
+    executor: std::sync::Arc<crate::exec::Executor>,
     memory: Mutex<HashMap<u64, ModelTest>>,
     runs: AtomicUsize,
     hits: AtomicUsize,
@@ -174,10 +175,17 @@ impl<'a> Objective<'a> {
             cases: cases_of(plan),
             packings,
             cache_dir,
+            executor: crate::exec::Executor::local(),
             memory: Mutex::new(HashMap::new()),
             runs: AtomicUsize::new(0),
             hits: AtomicUsize::new(0),
         }
+    }
+
+    /// Run the cases through `executor` (their results come back through the cache folder).
+    pub fn with_executor(mut self, executor: std::sync::Arc<crate::exec::Executor>) -> Self {
+        self.executor = executor;
+        self
     }
 
     /// The distinct runs per packing of one evaluation.
@@ -269,12 +277,25 @@ impl<'a> Objective<'a> {
             self.memory.lock().unwrap().insert(key, t.clone());
             return Ok(t);
         }
-        let t = simulate_test(specimen, &model, case.confining_mpa)
+        let remote = self
+            .executor
+            .run_test(specimen, &model, case.confining_mpa, &file)
             .with_context(|| format!("{} (seed {seed})", case.label()))?;
+        let t = if remote {
+            let text = std::fs::read_to_string(&file).with_context(|| {
+                format!("reading the result {} of a remote run", file.display())
+            })?;
+            serde_json::from_str(&text)
+                .with_context(|| format!("the result {} of a remote run", file.display()))?
+        } else {
+            let t = simulate_test(specimen, &model, case.confining_mpa)
+                .with_context(|| format!("{} (seed {seed})", case.label()))?;
+            std::fs::create_dir_all(&self.cache_dir)
+                .with_context(|| format!("creating {}", self.cache_dir.display()))?;
+            crate::specimen::write_atomic(&file, serde_json::to_string(&t)?.as_bytes())?;
+            t
+        };
         self.runs.fetch_add(1, Ordering::Relaxed);
-        std::fs::create_dir_all(&self.cache_dir)
-            .with_context(|| format!("creating {}", self.cache_dir.display()))?;
-        crate::specimen::write_atomic(&file, serde_json::to_string(&t)?.as_bytes())?;
         self.memory.lock().unwrap().insert(key, t.clone());
         Ok(t)
     }

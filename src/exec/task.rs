@@ -1,0 +1,168 @@
+//! One unit of remote work, as a JSON file, and the worker that runs it
+//! (`rockdem worker TASK.json`, run by every task of a Slurm array).
+//!
+//! - **`test`**: one triaxial (or UCS) test of a model on a specimen folder, exactly as
+//!   [`crate::model::simulate_test`] runs it here, on `SLURM_CPUS_PER_TASK` threads (the engine
+//!   gives the same bits for any thread count). The result (a [`crate::model::ModelTest`]) is
+//!   written atomically to the task's `result` path, a file of the shared run cache.
+//! - **`study`**: `rockdem run CONFIG --out OUT --resume`: a finished results folder is kept, an
+//!   interrupted one (a timed-out task leaves checkpoints) continues.
+//!
+//! A task's file name is the hash of its text, so the same task is written once.
+
+use crate::run::RunConfig;
+use anyhow::{Context, Result, bail};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// A unit of work for `rockdem worker`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Task {
+    /// One test of `model` on the specimen folder at σ3.
+    Test {
+        /// Specimen folder ([`crate::genesis::Specimen::write`]).
+        specimen: PathBuf,
+        /// Its hash ([`crate::model::specimen_key`], hex): the worker checks it after reading.
+        specimen_key: String,
+        /// The model.
+        model: Box<RunConfig>,
+        /// σ3 [MPa] (0 = UCS).
+        confining_mpa: f64,
+        /// Where the result goes.
+        result: PathBuf,
+    },
+    /// One `rockdem run` study.
+    Study {
+        /// Study config (TOML).
+        config: PathBuf,
+        /// Results folder.
+        out: PathBuf,
+    },
+}
+
+impl Task {
+    /// The file whose existence says the task is done.
+    pub fn done_marker(&self) -> PathBuf {
+        match self {
+            Task::Test { result, .. } => result.clone(),
+            Task::Study { out, .. } => out.join("summary.json"),
+        }
+    }
+
+    /// A short name for messages.
+    pub fn label(&self) -> String {
+        match self {
+            Task::Test {
+                model,
+                confining_mpa,
+                ..
+            } => format!("{} at sigma3 = {confining_mpa} MPa", model.name),
+            Task::Study { config, .. } => format!("study {}", config.display()),
+        }
+    }
+
+    /// Write the task into `dir` (named by the hash of its text); returns the file.
+    pub fn write_into(&self, dir: &Path) -> Result<PathBuf> {
+        let text = serde_json::to_string_pretty(self)?;
+        let file = dir.join(format!("{:016x}.json", crate::run::fnv1a(text.as_bytes())));
+        if !file.is_file() {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+            crate::specimen::write_atomic(&file, text.as_bytes())?;
+        }
+        Ok(file)
+    }
+
+    /// Read a task file.
+    pub fn read(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("reading task {}", path.display()))?;
+        serde_json::from_str(&text).with_context(|| format!("task {}", path.display()))
+    }
+}
+
+/// Threads a worker uses: `SLURM_CPUS_PER_TASK`, else 1.
+fn worker_threads() -> usize {
+    std::env::var("SLURM_CPUS_PER_TASK")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .filter(|&n: &usize| n >= 1)
+        .unwrap_or(1)
+}
+
+/// Run the task in `path` (the body of `rockdem worker`).
+pub fn run_task_file(path: &Path) -> Result<()> {
+    let task = Task::read(path)?;
+    eprintln!(
+        "rockdem worker: {} ({} thread(s))",
+        task.label(),
+        worker_threads()
+    );
+    match &task {
+        Task::Test {
+            specimen,
+            specimen_key,
+            model,
+            confining_mpa,
+            result,
+        } => {
+            let sp = crate::genesis::Specimen::read(specimen)?;
+            let key = format!("{:016x}", crate::model::specimen_key(&sp));
+            if &key != specimen_key {
+                bail!(
+                    "the specimen in {} hashes to {key}, the task expects {specimen_key}: the \
+                     folder changed after the task was written",
+                    specimen.display()
+                );
+            }
+            let t = crate::model::simulate_test_on(&sp, model, *confining_mpa, worker_threads())?;
+            if let Some(d) = result.parent() {
+                std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
+            }
+            crate::specimen::write_atomic(result, serde_json::to_string(&t)?.as_bytes())?;
+        }
+        Task::Study { config, out } => {
+            let mut cfg =
+                RunConfig::read(config).with_context(|| format!("reading {}", config.display()))?;
+            cfg.engine.threads = worker_threads();
+            crate::run::run_study(&cfg, out, false, true, true)?;
+        }
+    }
+    eprintln!("rockdem worker: done: {}", task.done_marker().display());
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_task_survives_its_file_and_is_named_by_its_text() {
+        let dir = tempfile::tempdir().unwrap();
+        let t = Task::Test {
+            specimen: "/shared/specimens/00ff".into(),
+            specimen_key: "00ff".into(),
+            model: Box::new(RunConfig::default()),
+            confining_mpa: 0.1 + 0.2,
+            result: "/shared/cache/1.json".into(),
+        };
+        let f = t.write_into(dir.path()).unwrap();
+        assert_eq!(Task::read(&f).unwrap(), t);
+        assert_eq!(t.write_into(dir.path()).unwrap(), f);
+        let other = Task::Study {
+            config: "a.toml".into(),
+            out: "out".into(),
+        };
+        assert_ne!(other.write_into(dir.path()).unwrap(), f);
+        assert_eq!(other.done_marker(), PathBuf::from("out/summary.json"));
+    }
+
+    #[test]
+    fn unknown_task_fields_are_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let f = dir.path().join("t.json");
+        std::fs::write(&f, r#"{"kind":"study","config":"a","out":"b","extra":1}"#).unwrap();
+        let e = format!("{:#}", Task::read(&f).unwrap_err());
+        assert!(e.contains("extra"), "{e}");
+    }
+}
