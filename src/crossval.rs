@@ -559,6 +559,7 @@ struct Prepared<'a> {
     bonded: (Material, EngineParams, f64, f64),
     unbonded: (Material, EngineParams, f64, f64),
     out: &'a Path,
+    executor: &'a crate::exec::Executor,
 }
 
 fn material_and_engine(cfg: &RunConfig, bonded: bool) -> Result<(Material, EngineParams)> {
@@ -671,6 +672,36 @@ fn run_deck_process(deck: &Deck, dir: &Path, timeout: Duration) -> RunStatus {
                 };
             }
         }
+    }
+}
+
+/// [`run_deck_process`] as a task of a remote executor (the worker enforces the timeout).
+fn run_deck_remotely(
+    deck: &Deck,
+    dir: &Path,
+    timeout: Duration,
+    executor: &crate::exec::Executor,
+) -> RunStatus {
+    let log_path = dir.join(&deck.log);
+    let failed = |message: String| RunStatus::Failed { message };
+    match executor.run_command(&deck.command, dir, &log_path, timeout.as_secs_f64()) {
+        Ok(Some(c)) if c == "0" => RunStatus::Ok,
+        Ok(Some(c)) if c == "timeout" => failed(format!(
+            "timed out after {:.0} s (crossval.timeout_s) on {}; last lines of {}:\n{}",
+            timeout.as_secs_f64(),
+            executor.name(),
+            log_path.display(),
+            last_lines(&log_path, 6)
+        )),
+        Ok(Some(c)) => failed(format!(
+            "`{}` exited with {c} on {}; last lines of {}:\n{}",
+            deck.command.join(" "),
+            executor.name(),
+            log_path.display(),
+            last_lines(&log_path, 12)
+        )),
+        Ok(None) => run_deck_process(deck, dir, timeout),
+        Err(e) => failed(format!("{} task failed: {e:#}", executor.name())),
     }
 }
 
@@ -907,7 +938,12 @@ fn run_external(p: &Prepared<'_>, job: Job) -> EngineOutcome {
             return o;
         }
     };
-    let status = run_deck_process(&deck, &dir, Duration::from_secs_f64(p.xv.timeout_s));
+    let timeout = Duration::from_secs_f64(p.xv.timeout_s);
+    let status = if p.executor.is_local() {
+        run_deck_process(&deck, &dir, timeout)
+    } else {
+        run_deck_remotely(&deck, &dir, timeout, p.executor)
+    };
     o.wall_clock_s = t0.elapsed().as_secs_f64();
     if status != RunStatus::Ok {
         o.status = status;
@@ -1171,6 +1207,19 @@ pub fn run_crossval(
     out: &Path,
     quiet: bool,
 ) -> Result<CrossvalReport> {
+    run_crossval_on(cfg, xv, engines, out, quiet, &crate::exec::Executor::Local)
+}
+
+/// [`run_crossval`] with the external engines (YADE, LIGGGHTS) run on `executor`; rockdem's own
+/// reference runs stay in this process.
+pub fn run_crossval_on(
+    cfg: &RunConfig,
+    xv: &CrossvalConfig,
+    engines: &[EngineName],
+    out: &Path,
+    quiet: bool,
+    executor: &crate::exec::Executor,
+) -> Result<CrossvalReport> {
     let t0 = Instant::now();
     xv.validate()?;
     let sigma3 = xv.sigma3(cfg)?;
@@ -1231,6 +1280,7 @@ pub fn run_crossval(
         bonded: reference(true, needs_bonded)?,
         unbonded: reference(false, needs_unbonded)?,
         out,
+        executor,
     };
     let cores = std::thread::available_parallelism()
         .map(|n| n.get())
@@ -1667,6 +1717,9 @@ pub struct CrossvalArgs {
     /// No progress lines.
     #[arg(long)]
     pub quiet: bool,
+    /// Where YADE and LIGGGHTS run (this machine, or Slurm tasks); rockdem's own runs stay here.
+    #[command(flatten)]
+    pub executor: crate::exec::args::ExecutorArgs,
 }
 
 /// `rockdem crossval`.
@@ -1687,7 +1740,8 @@ pub fn run(args: &CrossvalArgs) -> Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("results").join(format!("{}-crossval", cfg.name)));
-    let report = run_crossval(&cfg, &xv, &engines, &out, args.quiet)?;
+    let executor = args.executor.build(&out)?;
+    let report = run_crossval_on(&cfg, &xv, &engines, &out, args.quiet, &executor)?;
     print!("{}", format_report(&report));
     if args.strict {
         let failed: Vec<&str> = report

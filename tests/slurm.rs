@@ -343,3 +343,69 @@ fn an_interrupt_cancels_the_submitted_array() {
     }
     assert!(gone, "job {job} still queued after the interrupt");
 }
+
+#[test]
+fn a_crossval_engine_run_through_slurm_gives_the_local_numbers() {
+    if !cluster_up() {
+        return;
+    }
+    if Command::new("liggghts").arg("-h").output().is_err() {
+        let msg = "`liggghts` is not installed (scripts/setup.sh installs it)";
+        assert!(
+            std::env::var("CI").as_deref() != Ok("true"),
+            "CI=true and {msg}"
+        );
+        eprintln!("SKIPPED: {msg}");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = repo().join("src/decks/configs/crossval-gpm.toml");
+    let args = |out: &'static str| {
+        vec![
+            "crossval".to_string(),
+            cfg.display().to_string(),
+            "--engines".into(),
+            "liggghts".into(),
+            "--scale".into(),
+            "0.35".into(),
+            "--sigma3".into(),
+            "3".into(),
+            "--quiet".into(),
+            "--out".into(),
+            out.into(),
+        ]
+    };
+    let a = args("local");
+    ok(rockdem(
+        &a.iter().map(String::as_str).collect::<Vec<_>>(),
+        dir.path(),
+    ));
+    let mut b = args("slurm");
+    b.extend(["--executor".into(), "slurm".into()]);
+    let err = ok(rockdem(
+        &b.iter().map(String::as_str).collect::<Vec<_>>(),
+        dir.path(),
+    ));
+    assert!(err.contains("submitted job array"), "{err}");
+    let strip = |p: &Path| {
+        let mut v = json(p);
+        let m = v.as_object_mut().unwrap();
+        m.remove("out_dir");
+        for o in m["outcomes"].as_array_mut().unwrap() {
+            o.as_object_mut().unwrap().remove("dir");
+        }
+        v
+    };
+    let (l, s) = (
+        strip(&dir.path().join("local/crossval.json")),
+        strip(&dir.path().join("slurm/crossval.json")),
+    );
+    let liggghts = l["outcomes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|o| o["key"] == "liggghts")
+        .expect("a LIGGGHTS outcome");
+    assert_eq!(liggghts["status"]["state"], "ok", "{liggghts}");
+    assert_eq!(l, s);
+}

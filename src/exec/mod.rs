@@ -105,6 +105,30 @@ impl Executor {
         }
     }
 
+    /// Run an external program remotely (see [`Task::Command`]); `None` for the local executor.
+    /// Returns its exit code as text, or `timeout`.
+    pub fn run_command(
+        &self,
+        argv: &[String],
+        dir: &Path,
+        log: &Path,
+        timeout_s: f64,
+    ) -> Result<Option<String>> {
+        let Self::Slurm(s) = self else {
+            return Ok(None);
+        };
+        let exit_code = absolute(&dir.join("exit_code"))?;
+        s.run(Task::Command {
+            argv: argv.to_vec(),
+            dir: absolute(dir)?,
+            log: absolute(log)?,
+            exit_code: exit_code.clone(),
+            timeout_s,
+        })?;
+        let code = std::fs::read_to_string(&exit_code)?;
+        Ok(Some(code.trim().to_string()))
+    }
+
     /// Run `rockdem run CONFIG --out OUT --resume` for every (config, out) pair remotely and
     /// wait for all of them (one job array). The local executor returns `false`.
     pub fn run_studies(&self, studies: &[(PathBuf, PathBuf)]) -> Result<bool> {

@@ -7,6 +7,9 @@
 //!   written atomically to the task's `result` path, a file of the shared run cache.
 //! - **`study`**: `rockdem run CONFIG --out OUT --resume`: a finished results folder is kept, an
 //!   interrupted one (a timed-out task leaves checkpoints) continues.
+//! - **`command`**: an external program (YADE, LIGGGHTS on a deck) in its folder, stdout and
+//!   stderr to its log, killed after `timeout_s`; its exit code (or `timeout`) is written to
+//!   `exit_code`, whatever it was, so a failing engine is a result, not a lost task.
 //!
 //! A task's file name is the hash of its text, so the same task is written once.
 
@@ -39,6 +42,19 @@ pub enum Task {
         /// Results folder.
         out: PathBuf,
     },
+    /// An external program.
+    Command {
+        /// Program and arguments.
+        argv: Vec<String>,
+        /// Working folder.
+        dir: PathBuf,
+        /// Log file (stdout and stderr).
+        log: PathBuf,
+        /// File the exit code (or `timeout`) is written to.
+        exit_code: PathBuf,
+        /// Seconds before the program is killed.
+        timeout_s: f64,
+    },
 }
 
 impl Task {
@@ -47,6 +63,7 @@ impl Task {
         match self {
             Task::Test { result, .. } => result.clone(),
             Task::Study { out, .. } => out.join("summary.json"),
+            Task::Command { exit_code, .. } => exit_code.clone(),
         }
     }
 
@@ -59,6 +76,9 @@ impl Task {
                 ..
             } => format!("{} at sigma3 = {confining_mpa} MPa", model.name),
             Task::Study { config, .. } => format!("study {}", config.display()),
+            Task::Command { argv, dir, .. } => {
+                format!("`{}` in {}", argv.join(" "), dir.display())
+            }
         }
     }
 
@@ -127,9 +147,49 @@ pub fn run_task_file(path: &Path) -> Result<()> {
             cfg.engine.threads = worker_threads();
             crate::run::run_study(&cfg, out, false, true, true)?;
         }
+        Task::Command {
+            argv,
+            dir,
+            log,
+            exit_code,
+            timeout_s,
+        } => {
+            let code = run_command(argv, dir, log, *timeout_s)?;
+            crate::specimen::write_atomic(exit_code, code.as_bytes())?;
+        }
     }
     eprintln!("rockdem worker: done: {}", task.done_marker().display());
     Ok(())
+}
+
+/// Run `argv` in `dir`, output to `log`, killed after `timeout_s`: the exit code as text, or
+/// `timeout`.
+fn run_command(argv: &[String], dir: &Path, log: &Path, timeout_s: f64) -> Result<String> {
+    let Some((exe, args)) = argv.split_first() else {
+        bail!("a command task has no program");
+    };
+    let out = std::fs::File::create(log).with_context(|| format!("creating {}", log.display()))?;
+    let err = out.try_clone()?;
+    let mut child = std::process::Command::new(exe)
+        .args(args)
+        .current_dir(dir)
+        .stdin(std::process::Stdio::null())
+        .stdout(out)
+        .stderr(err)
+        .spawn()
+        .with_context(|| format!("starting `{}`", argv.join(" ")))?;
+    let t0 = std::time::Instant::now();
+    loop {
+        if let Some(status) = child.try_wait()? {
+            return Ok(status.code().map_or("signal".into(), |c| c.to_string()));
+        }
+        if t0.elapsed().as_secs_f64() > timeout_s {
+            let _ = child.kill();
+            let _ = child.wait();
+            return Ok("timeout".into());
+        }
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
 }
 
 #[cfg(test)]
@@ -155,6 +215,31 @@ mod tests {
         };
         assert_ne!(other.write_into(dir.path()).unwrap(), f);
         assert_eq!(other.done_marker(), PathBuf::from("out/summary.json"));
+    }
+
+    #[test]
+    fn a_command_task_records_its_exit_code_its_output_and_a_timeout() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        let task = |argv: &[&str], timeout_s: f64| Task::Command {
+            argv: argv.iter().map(|s| s.to_string()).collect(),
+            dir: d.to_path_buf(),
+            log: d.join("log.txt"),
+            exit_code: d.join("exit_code"),
+            timeout_s,
+        };
+        let run = |t: &Task| {
+            let f = t.write_into(&d.join("tasks")).unwrap();
+            run_task_file(&f).unwrap();
+            std::fs::read_to_string(d.join("exit_code")).unwrap()
+        };
+        assert_eq!(
+            run(&task(&["sh", "-c", "echo engine says hi; exit 7"], 30.0)),
+            "7"
+        );
+        let log = std::fs::read_to_string(d.join("log.txt")).unwrap();
+        assert!(log.contains("engine says hi"), "{log}");
+        assert_eq!(run(&task(&["sleep", "5"], 0.3)), "timeout");
     }
 
     #[test]
