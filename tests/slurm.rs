@@ -72,11 +72,13 @@ values = [10.0, 30.0]
 also = ["material.bond_tensile_strength_mpa"]
 "#;
 
-/// JSON with the fields that say how and where a run went (wall clock, thread counts) removed.
+/// JSON with the fields that say how and where a run went (wall clocks, thread counts) removed.
 fn physics_of(v: &mut serde_json::Value) {
     match v {
         serde_json::Value::Object(m) => {
-            m.retain(|k, _| !(k.starts_with("wall_clock") || k.starts_with("threads")));
+            m.retain(|k, _| {
+                !(k.starts_with("wall_clock") || k.starts_with("threads") || k == "search_s")
+            });
             m.values_mut().for_each(physics_of);
         }
         serde_json::Value::Array(a) => a.iter_mut().for_each(physics_of),
@@ -408,4 +410,74 @@ fn a_crossval_engine_run_through_slurm_gives_the_local_numbers() {
         .expect("a LIGGGHTS outcome");
     assert_eq!(liggghts["status"]["state"], "ok", "{liggghts}");
     assert_eq!(l, s);
+}
+
+const FIT_PLAN: &str = r#"
+name = "tiny"
+scale = 0.3
+seeds = [1, 2]
+[models]
+gpm = "MODEL"
+[loading]
+axial_strain_rate_per_s = 10.0
+max_axial_strain = 0.02
+post_peak_drop = 0.1
+[search]
+evaluations = 13
+search_packings = 1
+finalists = 1
+[[parameter]]
+name = "material.modulus_gpa"
+lower = 0.5
+upper = 4.0
+start = 1.0
+[[parameter]]
+name = "material.bond_cohesion_mpa"
+lower = 5.0
+upper = 40.0
+start = 10.0
+[[target]]
+id = "q3"
+quantity = "peak_deviatoric_stress_mpa"
+confining_mpa = [3.0]
+value = 12.0
+[[target]]
+id = "e3"
+quantity = "youngs_modulus_gpa"
+confining_mpa = [3.0]
+value = 1.5
+"#;
+
+#[test]
+fn a_cma_es_fit_through_slurm_gives_the_local_search() {
+    if !cluster_up() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let model = repo().join("configs/gpm-text-implied.toml");
+    let plan = FIT_PLAN.replace("MODEL", model.to_str().unwrap());
+    std::fs::write(dir.path().join("plan.toml"), plan).unwrap();
+    ok(rockdem(
+        &["fit", "plan.toml", "--out", "local", "--quiet"],
+        dir.path(),
+    ));
+    let err = ok(rockdem(
+        &[
+            "fit",
+            "plan.toml",
+            "--out",
+            "slurm",
+            "--quiet",
+            "--executor",
+            "slurm",
+        ],
+        dir.path(),
+    ));
+    // One array per generation: the start point, two generations of six, the finalist packings.
+    let arrays = err.matches("submitted job array").count();
+    assert!((3..=5).contains(&arrays), "{arrays} arrays:\n{err}");
+    assert_eq!(
+        json(&dir.path().join("local/fit.json")),
+        json(&dir.path().join("slurm/fit.json"))
+    );
 }

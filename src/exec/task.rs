@@ -113,6 +113,7 @@ fn worker_threads() -> usize {
 /// Run the task in `path` (the body of `rockdem worker`).
 pub fn run_task_file(path: &Path) -> Result<()> {
     let task = Task::read(path)?;
+    let t0 = std::time::Instant::now();
     eprintln!(
         "rockdem worker: {} ({} thread(s))",
         task.label(),
@@ -158,7 +159,11 @@ pub fn run_task_file(path: &Path) -> Result<()> {
             crate::specimen::write_atomic(exit_code, code.as_bytes())?;
         }
     }
-    eprintln!("rockdem worker: done: {}", task.done_marker().display());
+    eprintln!(
+        "rockdem worker: done in {:.2} s: {}",
+        t0.elapsed().as_secs_f64(),
+        task.done_marker().display()
+    );
     Ok(())
 }
 
