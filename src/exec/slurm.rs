@@ -8,7 +8,9 @@
 //!   --cpus-per-task c [--partition p] [--time t] [extra args] array.sh`.
 //! - **Waiting.** `squeue -h -r -j <id>` every `poll_seconds`; a line says how many tasks are done,
 //!   running and pending (with Slurm's reason) when the counts change and at least every
-//!   `report_seconds`. An interruption (Ctrl-C, SIGTERM) cancels the array (`scancel <id>`).
+//!   `report_seconds`. An interruption (Ctrl-C, SIGTERM) cancels the array (`scancel <id>`). A
+//!   failing `squeue` (a busy or restarting controller) is reported and asked again, up to
+//!   [`SQUEUE_TRIES`] times in a row.
 //! - **Failure.** A task is done when its result file exists. The others (failed, killed at the
 //!   time limit, lost with a node) are listed with the tail of their logs and submitted once more;
 //!   what fails twice is an error that names the task and shows its log.
@@ -414,6 +416,7 @@ impl Slurm {
     fn wait(&self, job: &str, dir: &Path, tasks: &[Task], idx: &[usize]) -> Result<()> {
         let t0 = Instant::now();
         let mut last: Option<(String, Instant)> = None;
+        let mut failures = 0;
         loop {
             if crate::interrupt::requested() {
                 let _ = Command::new("scancel").arg(job).status();
@@ -422,8 +425,20 @@ impl Slurm {
                      are kept in the cache, so the same command continues where this stopped"
                 );
             }
-            let Some(states) = queue_states(job)? else {
-                return Ok(());
+            let states = match queue_states(job) {
+                Ok(None) => return Ok(()),
+                Ok(Some(s)) => {
+                    failures = 0;
+                    s
+                }
+                // A controller that is busy or restarting: say so, and try again.
+                Err(e) if failures < SQUEUE_TRIES => {
+                    failures += 1;
+                    eprintln!("slurm: {e:#}; asking again ({failures} of {SQUEUE_TRIES})");
+                    std::thread::sleep(Duration::from_secs_f64(self.opts.poll_seconds));
+                    continue;
+                }
+                Err(e) => return Err(e),
             };
             let done = idx
                 .iter()
@@ -452,6 +467,22 @@ impl Slurm {
         }
     }
 }
+
+/// Consecutive `squeue` failures tolerated before the wait gives up.
+const SQUEUE_TRIES: usize = 5;
+
+/// Slurm job states after which a task runs no more.
+const ENDED: &[&str] = &[
+    "COMPLETED",
+    "FAILED",
+    "CANCELLED",
+    "TIMEOUT",
+    "OUT_OF_MEMORY",
+    "NODE_FAIL",
+    "PREEMPTED",
+    "BOOT_FAIL",
+    "DEADLINE",
+];
 
 /// `0-3,7,9-10` for the indices (sorted, distinct).
 pub fn array_spec(idx: &[usize]) -> String {
@@ -496,7 +527,7 @@ fn queue_states(job: &str) -> Result<Option<Vec<(String, String)>>> {
             let (s, r) = l.split_once('|').unwrap_or((l, ""));
             (s.trim().to_string(), r.trim().to_string())
         })
-        .filter(|(s, _)| !matches!(s.as_str(), "COMPLETED" | "FAILED" | "CANCELLED" | "TIMEOUT"))
+        .filter(|(s, _)| !ENDED.contains(&s.as_str()))
         .collect();
     Ok(if states.is_empty() {
         None
