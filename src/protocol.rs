@@ -288,7 +288,7 @@ struct TestRunState {
 }
 
 /// Layout of the simulation state inside a checkpoint, raised when its fields change (2: contact
-/// history split into pairs, hot history and effect history, session 9).
+/// history split into pairs, hot history and effect history).
 const CHECKPOINT_LAYOUT: u32 = 2;
 
 /// `rockdem-v{results version}-ckpt{layout}`: a checkpoint is resumed only by an engine with the
@@ -753,7 +753,7 @@ mod tests {
         );
     }
 
-    /// Regression (session 9, contact history split): a checkpoint of the previous layout, whose
+    /// Regression (contact history split): a checkpoint of the previous layout, whose
     /// slots held (i, j) and the rolling moment, is refused with the version message instead of
     /// being decoded as the new layout.
     #[test]

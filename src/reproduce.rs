@@ -145,7 +145,7 @@ fn rate_provenance(rate_per_s: f64) -> String {
         " as configured".into()
     } else {
         format!(
-            " (set with `--rate`; the shipped configs load at {} /s, and README \"Loading-rate study\" gives the rate effect)",
+            " (set with `--rate`; the shipped configs load at {} /s, and docs/benchmarks.md, \"Loading rate\", gives the rate effect)",
             sig(shipped)
         )
     }

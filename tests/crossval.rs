@@ -173,8 +173,8 @@ fn pfc_bond_moment_stiffness_is_what_jcfpm_lacks() {
 }
 
 /// One ~900-sphere granular specimen is too small for a ±10 % judgement of a modulus. Over ten
-/// specimens (seeds 1–5, each built by the engine before and after the block-wise force sums of
-/// session 6, which changed the rounding and so the packings) the rockdem − LIGGGHTS difference
+/// specimens (seeds 1–5, each built by the engine before and after the block-wise force sums,
+/// which changed the rounding and so the packings) the rockdem − LIGGGHTS difference
 /// had a mean of +5 % and a standard deviation of 6 % for the tangent E50 and 4.5 % for the
 /// secant E50: a single specimen misses ±10 % about one time in five with neither engine in
 /// error. So the judged metrics are compared on the mean over three specimens (seeds 1, 2, 3;

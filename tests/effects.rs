@@ -232,7 +232,7 @@ fn rolling_moment_is_kr_times_rotation_until_mu_r_r_fn() {
     assert!(total.norm() < 1e-9 * limit.max(1e-30), "{total:?}");
 }
 
-/// Regression (session 9: the rolling moment moved out of the contact's hot history into its own
+/// Regression (the rolling moment moved out of the contact's hot history into its own
 /// store): when the spheres separate the moment is cleared, and a new contact of the same pair
 /// starts from zero, so its first step's moment is exactly −k_r·ω·Δt again.
 #[test]
@@ -545,15 +545,15 @@ fn bond_stiffness_scatter_keeps_the_mean_and_has_the_stated_spread() {
     assert_relative_eq!(sd, cov, max_relative = 0.06);
 }
 
-/// The README walkthrough cannot rot: each of its code blocks is in the shipped files.
+/// The walkthrough in docs/engine.md cannot rot: each of its code blocks is in the shipped files.
 #[test]
-fn readme_walkthrough_code_is_the_shipped_code() {
+fn walkthrough_code_is_the_shipped_code() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
-    let start = readme
-        .find("### Adding a physical effect (walkthrough)")
+    let doc = std::fs::read_to_string(root.join("docs/engine.md")).unwrap();
+    let start = doc
+        .find("## Adding a physical effect (walkthrough)")
         .expect("walkthrough section");
-    let section = &readme[start..];
+    let section = &doc[start..];
     let end = section[4..]
         .find("\n## ")
         .map(|k| k + 4)
@@ -574,11 +574,11 @@ fn readme_walkthrough_code_is_the_shipped_code() {
             "rust" => {
                 assert!(
                     effect.contains(body) || registry.contains(body),
-                    "README block not in the sources:\n{body}"
+                    "walkthrough block not in the sources:\n{body}"
                 );
             }
             "toml" => {
-                let cfg = RunConfig::from_toml(body, "README").unwrap();
+                let cfg = RunConfig::from_toml(body, "docs/engine.md").unwrap();
                 assert_eq!(cfg.effects[0].kind(), "bond_stiffness_scatter");
             }
             other => panic!("unexpected block language {other:?}"),

@@ -40,7 +40,7 @@ pub mod warm;
 /// (summation order, block layout, law arithmetic). It keys the run caches and matches the
 /// checkpoint magic `rockdem-v3-ckpt2` (with the state layout), so neither is reused across
 /// such a change.
-/// 3: equal blocks in even number (session 7); 2: block-wise sums; 1: per-pair force array.
+/// 3: equal blocks in even number; 2: block-wise sums; 1: per-pair force array.
 pub const RESULTS_VERSION: u32 = 3;
 
 /// 3-vector of f64 used everywhere in the engine (SI units).
