@@ -438,6 +438,24 @@ fn run_one(
     Ok(summary)
 }
 
+/// Seconds between two progress lines when stderr is a log file, not a terminal: 60, or
+/// `ROCKDEM_PROGRESS_EVERY_S` (0.5 to 86,400) when set.
+fn log_every_s() -> f64 {
+    let Ok(v) = std::env::var("ROCKDEM_PROGRESS_EVERY_S") else {
+        return 60.0;
+    };
+    match v.trim().parse::<f64>() {
+        Ok(s) if (0.5..=86_400.0).contains(&s) => s,
+        _ => {
+            eprintln!(
+                "WARNING: ROCKDEM_PROGRESS_EVERY_S = {v:?} is out of range (a number of seconds \
+                 from 0.5 to 86400); progress lines come every 60 s"
+            );
+            60.0
+        }
+    }
+}
+
 fn draw_progress(p: &[Progress], max_strain: f64) -> String {
     let parts: Vec<String> = p
         .iter()
@@ -685,14 +703,26 @@ fn study_in(
         Mutex::new((0..sigmas.len()).map(|_| None).collect());
     let finished = std::sync::atomic::AtomicBool::new(false);
     std::thread::scope(|scope| {
-        if show {
+        if !quiet {
+            // A terminal gets one line redrawn twice a second; a log (stderr not a terminal)
+            // gets one line every log_every_s(), so a long run always says where it is.
             scope.spawn(|| {
+                let every = log_every_s();
+                let mut last_log = Instant::now();
                 while !finished.load(std::sync::atomic::Ordering::Relaxed) {
                     std::thread::sleep(std::time::Duration::from_millis(500));
-                    let line = draw_progress(&progress.lock().unwrap(), cfg.test.max_axial_strain);
-                    eprint!("\r\x1b[2K{line}");
+                    let line =
+                        || draw_progress(&progress.lock().unwrap(), cfg.test.max_axial_strain);
+                    if show {
+                        eprint!("\r\x1b[2K{}", line());
+                    } else if last_log.elapsed().as_secs_f64() >= every {
+                        last_log = Instant::now();
+                        eprintln!("progress {:.0} s: {}", t0.elapsed().as_secs_f64(), line());
+                    }
                 }
-                eprintln!();
+                if show {
+                    eprintln!();
+                }
             });
         }
         let workers: Vec<_> = (0..concurrent)

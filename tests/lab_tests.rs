@@ -409,3 +409,30 @@ fn a_non_finite_summary_value_is_refused_by_name() {
             .contains("specimen.porosity")
     );
 }
+
+/// Regression: with stderr not a terminal (a log file, a batch job), `rockdem run` printed
+/// nothing between the specimen line and the report. It must say where each test is.
+#[test]
+fn a_run_logged_to_a_file_reports_its_progress() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut cfg = short_study(&[1.0]);
+    cfg.test.max_axial_strain = 0.01;
+    let path = tmp.path().join("study.toml");
+    std::fs::write(&path, toml::to_string(&cfg).unwrap()).unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_rockdem"))
+        .args(["run", path.to_str().unwrap(), "--out"])
+        .arg(tmp.path().join("out"))
+        .env("ROCKDEM_PROGRESS_EVERY_S", "0.5")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    let line = err
+        .lines()
+        .find(|l| l.starts_with("progress ") && l.contains("σ3 1 MPa"))
+        .unwrap_or_else(|| panic!("no progress line in the log:\n{err}"));
+    assert!(
+        !line.contains('\x1b'),
+        "no terminal control codes in a log: {line:?}"
+    );
+}
