@@ -230,7 +230,15 @@ fn dispatch(cli: Cli) -> Result<()> {
                         .iter()
                         .map(|j| (dir.join(&j.config), dir.join(&j.results)))
                         .collect();
-                    if exec.run_studies(&studies)? {
+                    if let Some(failed) = exec.run_studies(&studies)? {
+                        if !failed.is_empty() {
+                            anyhow::bail!(
+                                "{} of {} sweep run(s) failed twice:\n{}",
+                                failed.len(),
+                                studies.len(),
+                                failed.join("\n")
+                            );
+                        }
                         return print_gathered(&dir.join("manifest.json"));
                     }
                     for (j, job) in m.jobs.iter().zip(&list) {

@@ -4626,7 +4626,19 @@ fn run_on_executor(
         .iter()
         .map(|j| (dir.join(&j.config), dir.join(&j.results)))
         .collect();
-    exec.run_studies(&studies)?;
+    let failed = exec.run_studies(&studies)?.unwrap_or_default();
+    if failed.len() == studies.len() && !studies.is_empty() {
+        anyhow::bail!("every run failed twice:\n{}", failed.join("\n"));
+    }
+    if !failed.is_empty() {
+        // As in a local reproduction, a failed run is a missing result in the report.
+        eprintln!(
+            "WARNING: {} of {} run(s) failed twice; the report lists them as missing:\n{}",
+            failed.len(),
+            studies.len(),
+            failed.join("\n")
+        );
+    }
     let r = gather(&dir, out, opts)?;
     println!(
         "report: {} ({} of {} jobs had results, run on {})",

@@ -130,10 +130,11 @@ impl Executor {
     }
 
     /// Run `rockdem run CONFIG --out OUT --resume` for every (config, out) pair remotely and
-    /// wait for all of them (one job array). The local executor returns `false`.
-    pub fn run_studies(&self, studies: &[(PathBuf, PathBuf)]) -> Result<bool> {
+    /// wait for all of them (one job array). Returns `None` for the local executor (the caller
+    /// runs them), else the studies that failed twice, each with its log.
+    pub fn run_studies(&self, studies: &[(PathBuf, PathBuf)]) -> Result<Option<Vec<String>>> {
         match self {
-            Self::Local => Ok(false),
+            Self::Local => Ok(None),
             Self::Slurm(s) => {
                 let tasks = studies
                     .iter()
@@ -144,8 +145,7 @@ impl Executor {
                         })
                     })
                     .collect::<Result<Vec<_>>>()?;
-                s.run_all(tasks)?;
-                Ok(true)
+                Ok(Some(s.run_all(tasks)?))
             }
         }
     }

@@ -269,35 +269,24 @@ impl Slurm {
         }
     }
 
-    /// Run these tasks as one array and wait; an error names every task that failed twice.
-    pub fn run_all(&self, tasks: Vec<Task>) -> Result<()> {
+    /// Run these tasks as one array and wait; returns the tasks that failed twice, each with its
+    /// log (sorted). Errors are the submission's or an interruption.
+    pub fn run_all(&self, tasks: Vec<Task>) -> Result<Vec<String>> {
         let todo: Vec<Task> = tasks
             .into_iter()
             .filter(|t| !t.done_marker().is_file())
             .collect();
         if todo.is_empty() {
-            return Ok(());
+            return Ok(Vec::new());
         }
         let id = {
             let mut q = self.queue.lock().unwrap();
             q.next_id += 1;
             q.next_id - 1
         };
-        let failures = self.run_batch(id, &todo)?;
-        if failures.is_empty() {
-            return Ok(());
-        }
-        let mut text: Vec<&String> = failures.values().collect();
-        text.sort();
-        bail!(
-            "{} of {} task(s) failed twice:\n{}",
-            failures.len(),
-            todo.len(),
-            text.iter()
-                .map(|s| s.as_str())
-                .collect::<Vec<_>>()
-                .join("\n")
-        )
+        let mut failed: Vec<String> = self.run_batch(id, &todo)?.into_values().collect();
+        failed.sort();
+        Ok(failed)
     }
 
     /// Submit `tasks` as an array, wait, retry what failed once; returns the failures (by done
@@ -559,24 +548,30 @@ fn summarize(states: &[(String, String)]) -> String {
         .join(", ")
 }
 
-/// The last `n` lines of a log file (or why there are none).
+/// What a log says of its end: from rockdem's last `Error:` line up to its backtrace, else the
+/// last `n` lines (or why there are none).
 fn log_tail(path: &Path, n: usize) -> String {
-    match std::fs::read_to_string(path) {
-        Ok(t) => {
-            let lines: Vec<&str> = t.lines().collect();
-            let from = lines.len().saturating_sub(n);
-            if lines.is_empty() {
-                "    (the log is empty)".into()
-            } else {
-                lines[from..]
-                    .iter()
-                    .map(|l| format!("    | {l}"))
-                    .collect::<Vec<_>>()
-                    .join("\n")
-            }
-        }
-        Err(_) => "    (no log: the task never started, or its node lost it)".into(),
+    let Ok(t) = std::fs::read_to_string(path) else {
+        return "    (no log: the task never started, or its node lost it)".into();
+    };
+    let lines: Vec<&str> = t.lines().collect();
+    if lines.is_empty() {
+        return "    (the log is empty)".into();
     }
+    let shown: Vec<&str> = match lines.iter().rposition(|l| l.starts_with("Error:")) {
+        Some(k) => lines[k..]
+            .iter()
+            .take_while(|l| l.trim() != "Stack backtrace:")
+            .take(n)
+            .copied()
+            .collect(),
+        None => lines[lines.len().saturating_sub(n)..].to_vec(),
+    };
+    shown
+        .iter()
+        .map(|l| format!("    | {l}"))
+        .collect::<Vec<_>>()
+        .join("\n")
 }
 
 #[cfg(test)]
@@ -631,6 +626,24 @@ mod tests {
         assert_eq!(o.partition.as_deref(), Some("rock"));
         assert_eq!(o.time_limit_min, Some(30));
         assert_eq!(o.cpus_per_task, 1);
+    }
+
+    #[test]
+    fn a_log_tail_shows_the_error_and_not_the_backtrace_behind_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let f = dir.path().join("0.log");
+        let mut text =
+            String::from("rockdem worker: study a.toml\nError: the test failed: NaN\n\n");
+        text.push_str("Stack backtrace:\n   0: main\n   1: start\n");
+        std::fs::write(&f, text).unwrap();
+        let t = log_tail(&f, 15);
+        assert!(
+            t.contains("the test failed: NaN") && !t.contains("main"),
+            "{t}"
+        );
+        std::fs::write(&f, "one\ntwo\nthree\n").unwrap();
+        assert_eq!(log_tail(&f, 2), "    | two\n    | three");
+        assert!(log_tail(&dir.path().join("none.log"), 2).contains("no log"));
     }
 
     #[test]
