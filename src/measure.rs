@@ -9,8 +9,8 @@
 //!   before). It is the small-strain (elastic-range) stiffness: in the bonded specimens here less
 //!   than 1 % of the bonds break between the start of loading and 0.1 % strain, whereas at
 //!   σ3 = 6–9 MPa the 50 %-of-peak point falls where bonds break in bursts and the curve is nearly
-//!   flat, so E50 there changes by several per cent with any perturbation (the loading-rate study
-//!   in the README).
+//!   flat, so E50 there changes by several per cent with any perturbation (the loading rate in
+//!   docs/benchmarks.md).
 //! - Poisson's ratio ν = −dε_lat/dε_ax over the same window (ε_lat negative when the specimen
 //!   bulges).
 //! - Mohr–Coulomb fit to peaks: σ1 = a + b·σ3 by least squares, then

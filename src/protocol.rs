@@ -43,8 +43,8 @@ pub struct TestConfig {
     pub kind: TestKind,
     /// Confining stresses σ3 [MPa], one test each (ignored for UCS). Paper: 3, 6, 9.
     pub confining_mpa: Vec<f64>,
-    /// Axial strain rate ε̇ [1/s] (platen closing speed ε̇·H₀). Must be shown quasi-static: see the
-    /// README for the rate study.
+    /// Axial strain rate ε̇ [1/s] (platen closing speed ε̇·H₀). Must be shown quasi-static: see
+    /// "Loading rate" in docs/benchmarks.md.
     pub axial_strain_rate_per_s: f64,
     /// Stop at this axial strain [-].
     pub max_axial_strain: f64,

@@ -4,7 +4,7 @@
 //! Why scale 0.5: on the 309-sphere specimen of scale 0.35 the same comparison gave E50 −5.1 %
 //! (tolerance ±5 %), peak −1.8 %; on scale 0.5, E50 −4.3 %, peak −8.2 %: the sample-to-sample
 //! scatter of a few hundred spheres is of the order of the tolerance, so the larger reduced
-//! specimen is used (both numbers are in the README; the full-size comparison is there too).
+//! specimen is used (both numbers and the full-size comparison are in docs/guide.md).
 //!
 //! The engines run once (shared by the tests below, in parallel on the available cores; about a
 //! minute on 2 cores). Tests that need YADE or LIGGGHTS **fail** when `CI=true` and the engine is

@@ -3,7 +3,7 @@
 //! E[X] = 1 and CoV[X] = `cov` (Z standard normal per pair, [`super::pair_normal`]).
 //! Signature: a softer, more gradual pre-peak curve at the same mean stiffness, earlier cracking.
 //! Decks: exact in YADE (per-contact kn, ks from rockdem's installed bonds); LIGGGHTS has no bonds.
-//! (This is the worked example of README "Adding a physical effect".)
+//! (This is the worked example of "Adding a physical effect" in docs/engine.md.)
 
 use super::{BondSite, DeckSupport, FitParameter, PhysicalEffect, pair_normal, unknown_parameter};
 use crate::engine::assign::BondParams;

@@ -148,7 +148,7 @@ effects! {
     RollingResistance(rolling_resistance::RollingResistance),
     /// Weak bonds across print-layer planes ([`layer_anisotropy`]).
     LayerAnisotropy(layer_anisotropy::LayerAnisotropy),
-    /// Seeded log-normal bond-stiffness scatter ([`bond_stiffness_scatter`]; README walkthrough).
+    /// Seeded log-normal bond-stiffness scatter ([`bond_stiffness_scatter`]; walkthrough in docs/engine.md).
     BondStiffnessScatter(bond_stiffness_scatter::BondStiffnessScatter),
     /// Contacts soft until an initial overlap has closed ([`crack_closure`]).
     CrackClosure(crack_closure::CrackClosure),

@@ -6,8 +6,8 @@
 //! the paper's numbers were produced; it is deterministic, costs one distance per boundary particle,
 //! and its radial stress is measured exactly as the sum of contact forces over 2πR·H. Its known
 //! limitation: it imposes a uniform radial displacement (no bulging or localised shear band through
-//! the sleeve), so post-peak softening is stiffer than with a flexible membrane. Documented in the
-//! README; a particle-membrane can be added as another [`WallShape`] later.
+//! the sleeve), so post-peak softening is stiffer than with a flexible membrane. Documented in
+//! docs/engine.md; a particle-membrane can be added as another [`WallShape`] later.
 //!
 //! Particle–wall contacts use the linear law with r = R_ball and L = R_ball
 //! ([`crate::engine::assign::wall_contact`]). Geometry: plane with point p and unit normal m into the
