@@ -73,7 +73,7 @@ pub struct BenchArgs {
     /// AVX-512), `per_pair`, `portable` (eight-pair batches without explicit SIMD instructions;
     /// both update particles one at a time) or `avx512`. All give bit-identical results (the
     /// report's state hashes show it); this option exists to time them.
-    #[arg(long, value_enum, default_value_t = ContactKernel::Auto, value_name = "KERNEL")]
+    #[arg(long, default_value = "auto", value_parser = str::parse::<ContactKernel>, value_name = "KERNEL")]
     pub contact_kernel: ContactKernel,
 }
 

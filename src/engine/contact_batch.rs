@@ -49,9 +49,8 @@ use std::f64::consts::PI;
 /// kernel for its one law, [`crate::engine::bond_batch`], used with the same lanes), and the
 /// particle update of the integrate stage (eight particles at a time with AVX-512 lanes,
 /// [`crate::engine::integrate`]; the scalar code otherwise).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
-#[value(rename_all = "snake_case")]
 pub enum ContactKernel {
     /// The fastest available for the plain linear law: AVX-512 lanes when the CPU has them, else
     /// portable lanes (both faster than the per-pair code); other laws run per pair.
@@ -63,6 +62,32 @@ pub enum ContactKernel {
     Portable,
     /// Eight-lane batches in AVX-512 registers (plain linear law and AVX-512F CPUs only).
     Avx512,
+}
+
+impl ContactKernel {
+    /// Every choice with its name (`auto`, `per_pair`, `portable`, `avx512`).
+    pub const ALL: [(ContactKernel, &'static str); 4] = [
+        (ContactKernel::Auto, "auto"),
+        (ContactKernel::PerPair, "per_pair"),
+        (ContactKernel::Portable, "portable"),
+        (ContactKernel::Avx512, "avx512"),
+    ];
+}
+
+impl std::str::FromStr for ContactKernel {
+    type Err = String;
+
+    /// Parse a name of [`ContactKernel::ALL`]; the error lists the valid names.
+    fn from_str(s: &str) -> Result<Self, String> {
+        Self::ALL
+            .iter()
+            .find(|(_, name)| *name == s)
+            .map(|(k, _)| *k)
+            .ok_or_else(|| {
+                let names: Vec<&str> = Self::ALL.iter().map(|(_, n)| *n).collect();
+                format!("`{s}` is not a contact kernel: one of {}", names.join(", "))
+            })
+    }
 }
 
 impl ContactKernel {
@@ -1118,6 +1143,20 @@ pub(crate) mod tests {
     use crate::engine::laws::{ContactLaw, ContactState};
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
+
+    /// Every kernel name parses back to its choice, as serde names it; a wrong one lists them.
+    #[test]
+    fn kernel_names_round_trip_and_a_wrong_one_lists_the_valid_ones() {
+        for (k, name) in ContactKernel::ALL {
+            assert_eq!(name.parse::<ContactKernel>(), Ok(k));
+            assert_eq!(serde_json::to_string(&k).unwrap(), format!("\"{name}\""));
+        }
+        let e = "sse".parse::<ContactKernel>().unwrap_err();
+        assert!(
+            e.contains("sse") && e.contains("per_pair") && e.contains("avx512"),
+            "{e}"
+        );
+    }
 
     /// Independent pairs (2m, 2m+1) covering every branch of the scalar law.
     #[derive(Clone)]
