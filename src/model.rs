@@ -598,12 +598,8 @@ impl Evaluator {
             return Ok(t);
         }
         if let Some(f) = &file
-            && self.executor.run_test(&self.specimen, model, sigma3, f)?
+            && let Some(t) = self.executor.run_test(&self.specimen, model, sigma3, f)?
         {
-            let text = std::fs::read_to_string(f)
-                .with_context(|| format!("reading the result {} of a remote run", f.display()))?;
-            let t: ModelTest = serde_json::from_str(&text)
-                .with_context(|| format!("the result {} of a remote run", f.display()))?;
             self.runs.fetch_add(1, Ordering::Relaxed);
             self.memory.lock().unwrap().insert(key, t.clone());
             return Ok(t);

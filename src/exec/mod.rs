@@ -25,7 +25,7 @@ pub mod task;
 
 use crate::genesis::Specimen;
 use crate::run::RunConfig;
-use anyhow::Result;
+use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -78,31 +78,32 @@ impl Executor {
         if self.is_local() { 1 } else { wanted.max(1) }
     }
 
-    /// Run one test of `model` on `specimen` at σ3 = `sigma3_mpa` remotely, its result written
-    /// to `result` (a cache file). Returns `false` (and does nothing) for the local executor:
-    /// the caller then runs the test itself.
+    /// Run one test of `model` on `specimen` at σ3 = `sigma3_mpa` remotely; its result is written
+    /// to `result` (a cache file) and read back. Returns `None` (and does nothing) for the local
+    /// executor: the caller then runs the test itself.
     pub fn run_test(
         &self,
         specimen: &Specimen,
         model: &RunConfig,
         sigma3_mpa: f64,
         result: &Path,
-    ) -> Result<bool> {
-        match self {
-            Self::Local => Ok(false),
-            Self::Slurm(s) => {
-                let dir = s.specimen_dir(specimen)?;
-                let task = Task::Test {
-                    specimen: dir,
-                    specimen_key: format!("{:016x}", crate::model::specimen_key(specimen)),
-                    model: Box::new(model.clone()),
-                    confining_mpa: sigma3_mpa,
-                    result: absolute(result)?,
-                };
-                s.run(task)?;
-                Ok(true)
-            }
-        }
+    ) -> Result<Option<crate::model::ModelTest>> {
+        let Self::Slurm(s) = self else {
+            return Ok(None);
+        };
+        let dir = s.specimen_dir(specimen)?;
+        s.run(Task::Test {
+            specimen: dir,
+            specimen_key: format!("{:016x}", crate::model::specimen_key(specimen)),
+            model: Box::new(model.clone()),
+            confining_mpa: sigma3_mpa,
+            result: absolute(result)?,
+        })?;
+        let text = std::fs::read_to_string(result)
+            .with_context(|| format!("reading the result {} of a remote run", result.display()))?;
+        let t = serde_json::from_str(&text)
+            .with_context(|| format!("the result {} of a remote run", result.display()))?;
+        Ok(Some(t))
     }
 
     /// Run an external program remotely (see [`Task::Command`]); `None` for the local executor.

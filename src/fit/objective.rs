@@ -281,12 +281,8 @@ impl<'a> Objective<'a> {
             .executor
             .run_test(specimen, &model, case.confining_mpa, &file)
             .with_context(|| format!("{} (seed {seed})", case.label()))?;
-        let t = if remote {
-            let text = std::fs::read_to_string(&file).with_context(|| {
-                format!("reading the result {} of a remote run", file.display())
-            })?;
-            serde_json::from_str(&text)
-                .with_context(|| format!("the result {} of a remote run", file.display()))?
+        let t = if let Some(t) = remote {
+            t
         } else {
             let t = simulate_test(specimen, &model, case.confining_mpa)
                 .with_context(|| format!("{} (seed {seed})", case.label()))?;
