@@ -3,38 +3,34 @@
 //!
 //! SI units inside the engine; units are spelt out in every config and output name.
 #![warn(missing_docs)]
+//!
+//! # Layers
+//!
+//! Dependencies point down only:
+//!
+//! ```text
+//!   cli      clap and anyhow: commands, arguments, terminal output
+//!    │
+//!   fit      misfit, evaluator, compare, calibrate, diagnose, walk, `rockdem fit`
+//!    │
+//!   report   plots, cross-validation, the paper reproduction
+//!    │
+//!   decks    YADE and LIGGGHTS input decks of a specimen and protocol
+//!    │
+//!   exec     where independent runs go: this machine or a Slurm cluster
+//!    │
+//!   lab      configs, specimens, protocols, effects, curves, measurements, studies
+//!    │
+//!   engine   particles, contacts, bonds, walls, laws, the step pipeline (no I/O)
+//! ```
 
-pub mod args;
-pub mod bench;
-pub mod calibrate;
-pub mod compare;
-pub mod config;
-pub mod crossval;
+pub mod cli;
 pub mod decks;
-pub mod diagnose;
-pub mod effects;
 pub mod engine;
 pub mod error;
 pub mod exec;
 pub mod fit;
-pub mod genesis;
-pub mod history;
-pub mod interrupt;
 pub mod lab;
-pub mod measure;
-pub mod measured;
-pub mod model;
-pub mod output;
-pub mod protocol;
-pub mod reference;
-pub mod reproduce;
-pub mod run;
-pub mod run_dir;
-pub mod specimen;
-pub mod specimen_check;
-pub mod stats;
-pub mod svg;
-pub mod sweep;
-pub mod walk;
+pub mod report;
 
 pub use error::{Error, Result};

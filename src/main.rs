@@ -2,7 +2,7 @@
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
-use rockdem::run::{RunConfig, format_report, run_study};
+use rockdem::lab::study::{RunConfig, format_report, run_study};
 use std::path::PathBuf;
 
 /// rockdem: bonded-particle DEM for rock specimens (PFC-style linear parallel bond).
@@ -30,10 +30,10 @@ enum Command {
         #[arg(long)]
         resume: bool,
         /// Geometric scale of the specimen (overrides `specimen.scale`; e.g. 0.4 for a quick look).
-        #[arg(long, value_parser = rockdem::args::scale)]
+        #[arg(long, value_parser = rockdem::cli::args::scale)]
         scale: Option<f64>,
         /// Threads (overrides `engine.threads`; 0 = all cores).
-        #[arg(long, value_parser = rockdem::args::workers)]
+        #[arg(long, value_parser = rockdem::cli::args::workers)]
         threads: Option<usize>,
         /// No progress or report on the terminal.
         #[arg(long)]
@@ -62,33 +62,33 @@ enum Command {
         manifest: PathBuf,
     },
     /// Time the engine on a specimen file: µs per particle-step and per-stage times.
-    Bench(rockdem::bench::BenchArgs),
+    Bench(rockdem::cli::bench::BenchArgs),
     /// Re-run the paper's study (baseline, five sweeps, cracks, cyclic saturation) and write a
     /// Markdown report with SVG figures comparing every paper number with rockdem's.
-    Reproduce(rockdem::reproduce::ReproduceArgs),
+    Reproduce(rockdem::report::reproduce::ReproduceArgs),
     /// Write a YADE or LIGGGHTS input deck for a config and its specimen.
     Deck(rockdem::decks::DeckArgs),
     /// Run the same specimen in rockdem, YADE and LIGGGHTS and compare metric by metric.
-    Crossval(rockdem::crossval::CrossvalArgs),
+    Crossval(rockdem::report::crossval::CrossvalArgs),
     /// Run a model at the measured confinements and report where it fails (per test, per curve
     /// phase, per property, in words), with overlay plots.
-    Compare(rockdem::lab::LabArgs),
+    Compare(rockdem::cli::lab::LabArgs),
     /// Switch on each physical effect the model lacks, fit it together with the base parameters it
     /// competes with, and say whether it explains what re-calibration cannot (several packings).
-    Diagnose(rockdem::lab::DiagnoseArgs),
+    Diagnose(rockdem::cli::lab::DiagnoseArgs),
     /// The loop as one report: as given → calibrated → diagnose → effect added and re-calibrated
     /// → diagnose again; misfit, q, E, ν, c and φ at every step over several packings.
-    Walk(rockdem::lab::WalkArgs),
+    Walk(rockdem::cli::lab::WalkArgs),
     /// Fit micro-parameters (and effect parameters) to measurements; writes the calibrated model.
-    Calibrate(rockdem::lab::CalibrateArgs),
+    Calibrate(rockdem::cli::lab::CalibrateArgs),
     /// Calibrate any numeric parameters (CMA-ES, several packings, cached and resumable) to the
     /// targets of a plan file: measured or published values, also "the model at parameter X".
-    Fit(rockdem::fit::FitArgs),
+    Fit(rockdem::fit::plan::FitArgs),
     /// Print a model's compare/calibrate history and plot its error across versions.
-    History(rockdem::lab::HistoryArgs),
+    History(rockdem::cli::lab::HistoryArgs),
     /// Write synthetic measurements from a model (its curves plus Gaussian noise), e.g. to check
     /// that `diagnose` finds an effect hidden in them.
-    Synthesize(rockdem::lab::SynthesizeArgs),
+    Synthesize(rockdem::cli::lab::SynthesizeArgs),
     /// Run one task file of a job array (what `--executor slurm` submits).
     #[command(hide = true)]
     Worker {
@@ -102,7 +102,7 @@ fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     match dispatch(cli) {
         Ok(()) => std::process::ExitCode::SUCCESS,
-        Err(e) if rockdem::interrupt::requested() => {
+        Err(e) if rockdem::lab::interrupt::requested() => {
             eprintln!("rockdem: {e:#}");
             std::process::ExitCode::from(130)
         }
@@ -117,14 +117,14 @@ fn main() -> std::process::ExitCode {
 /// writes a checkpoint of each test first); a second signal ends the process at once.
 fn install_interrupt_handler() {
     let result = ctrlc::set_handler(|| {
-        if rockdem::interrupt::requested() {
+        if rockdem::lab::interrupt::requested() {
             eprintln!("\nrockdem: second interrupt, stopping now");
             std::process::exit(130);
         }
         eprintln!(
             "\nrockdem: interrupted; stopping at the next checkpoint (interrupt again to quit at once)"
         );
-        rockdem::interrupt::request();
+        rockdem::lab::interrupt::request();
     });
     if let Err(e) = result {
         eprintln!(
@@ -150,7 +150,7 @@ fn dispatch(cli: Cli) -> Result<()> {
                 }
                 None => RunConfig::embedded_default(),
             };
-            rockdem::lab::refuse_scale_of_loaded_specimen(scale, &cfg)?;
+            rockdem::cli::lab::refuse_scale_of_loaded_specimen(scale, &cfg)?;
             if let Some(s) = scale {
                 cfg.specimen.scale = s;
             }
@@ -160,7 +160,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             let out = out.unwrap_or_else(|| PathBuf::from("results").join(&cfg.name));
             let res = run_study(&cfg, &out, overwrite, resume, quiet).map_err(|e| {
                 let anyhow_err = anyhow::Error::from(e);
-                if rockdem::interrupt::requested() {
+                if rockdem::lab::interrupt::requested() {
                     let cmd = match &config {
                         Some(p) => format!(
                             "rockdem run {} --out {} --resume",
@@ -190,8 +190,8 @@ fn dispatch(cli: Cli) -> Result<()> {
             let text = std::fs::read_to_string(&config)
                 .with_context(|| format!("reading {}", config.display()))?;
             let origin = config.display().to_string();
-            let (base, spec) = rockdem::sweep::parse(&text, &origin)?;
-            let list = rockdem::sweep::expand(&base, &spec, &origin)?;
+            let (base, spec) = rockdem::lab::sweep::parse(&text, &origin)?;
+            let list = rockdem::lab::sweep::expand(&base, &spec, &origin)?;
             match jobs {
                 Some(_) if executor.kind() != rockdem::exec::ExecutorKind::Local => {
                     anyhow::bail!(
@@ -200,7 +200,7 @@ fn dispatch(cli: Cli) -> Result<()> {
                     )
                 }
                 Some(dir) => {
-                    let m = rockdem::sweep::write_jobs(&dir, &spec, &list)?;
+                    let m = rockdem::lab::sweep::write_jobs(&dir, &spec, &list)?;
                     println!(
                         "wrote {} job files and {}",
                         m.jobs.len(),
@@ -224,7 +224,7 @@ fn dispatch(cli: Cli) -> Result<()> {
                     let dir = out
                         .unwrap_or_else(|| PathBuf::from("results").join(format!("{name}-sweep")));
                     let exec = executor.build(&dir)?;
-                    let m = rockdem::sweep::write_jobs(&dir, &spec, &list)?;
+                    let m = rockdem::lab::sweep::write_jobs(&dir, &spec, &list)?;
                     let studies: Vec<(PathBuf, PathBuf)> = m
                         .jobs
                         .iter()
@@ -258,25 +258,25 @@ fn dispatch(cli: Cli) -> Result<()> {
         }
         Command::Gather { manifest } => print_gathered(&manifest),
         Command::DefaultConfig => {
-            print!("{}", rockdem::run::DEFAULT_CONFIG);
+            print!("{}", rockdem::lab::study::DEFAULT_CONFIG);
             Ok(())
         }
-        Command::Bench(args) => rockdem::bench::run(&args),
-        Command::Reproduce(args) => rockdem::reproduce::run(&args),
+        Command::Bench(args) => rockdem::cli::bench::run(&args),
+        Command::Reproduce(args) => rockdem::report::reproduce::run(&args),
         Command::Deck(args) => rockdem::decks::deck_command(&args),
-        Command::Crossval(args) => rockdem::crossval::run(&args),
-        Command::Compare(args) => rockdem::lab::compare_command(&args),
-        Command::Diagnose(args) => rockdem::lab::diagnose_command(&args),
-        Command::Walk(args) => rockdem::lab::walk_command(&args),
-        Command::Calibrate(args) => rockdem::lab::calibrate_command(&args),
-        Command::Fit(args) => rockdem::fit::fit_command(&args),
-        Command::History(args) => rockdem::lab::history_command(&args),
-        Command::Synthesize(args) => rockdem::lab::synthesize_command(&args),
+        Command::Crossval(args) => rockdem::report::crossval::run(&args),
+        Command::Compare(args) => rockdem::cli::lab::compare_command(&args),
+        Command::Diagnose(args) => rockdem::cli::lab::diagnose_command(&args),
+        Command::Walk(args) => rockdem::cli::lab::walk_command(&args),
+        Command::Calibrate(args) => rockdem::cli::lab::calibrate_command(&args),
+        Command::Fit(args) => rockdem::fit::plan::fit_command(&args),
+        Command::History(args) => rockdem::cli::lab::history_command(&args),
+        Command::Synthesize(args) => rockdem::cli::lab::synthesize_command(&args),
     }
 }
 
 fn print_gathered(manifest: &std::path::Path) -> Result<()> {
-    let (m, rows) = rockdem::sweep::gather(manifest)?;
+    let (m, rows) = rockdem::lab::sweep::gather(manifest)?;
     println!(
         "{:>12} {:>8} {:>12} {:>10} {:>9} {:>8} {:>8}",
         m.sweep.parameter.rsplit('.').next().unwrap_or(""),

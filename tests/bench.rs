@@ -3,7 +3,7 @@
 
 mod common;
 
-use rockdem::specimen::Spheres;
+use rockdem::lab::specimen::Spheres;
 use std::path::Path;
 use std::process::Command;
 

@@ -2,11 +2,12 @@
 //! model equal to the data, the phase errors and the ranked discrepancies point at the phase and
 //! the property that differ, and the history round-trips and reports a damaged line by number.
 
-use rockdem::compare::compare;
-use rockdem::measure::CurvePoint;
-use rockdem::measured::Measurements;
-use rockdem::model::{ModelTest, misfit};
-use rockdem::run::RunConfig;
+use rockdem::fit::compare::compare;
+use rockdem::fit::misfit::misfit;
+use rockdem::lab::curve::CurvePoint;
+use rockdem::lab::measured::Measurements;
+use rockdem::lab::simulate::ModelTest;
+use rockdem::lab::study::RunConfig;
 
 /// (axial strain, q [MPa], lateral strain) points.
 type Points = Vec<(f64, f64, f64)>;
@@ -129,19 +130,19 @@ fn history_round_trips_and_names_a_damaged_line() {
     let lab = curve(2.0, 0.01, 0.2);
     let m = measured(dir.path(), &[(3.0, lab.clone())]);
     let f = misfit(&m, &[model_test(3.0, &curve(2.2, 0.01, 0.2))]);
-    let e = rockdem::history::entry("compare", &model_file, &cfg, "lab", &f, &[("x", 0.1)], 3);
-    let path = rockdem::history::append(&model_file, &e).unwrap();
-    rockdem::history::append(&model_file, &e).unwrap();
+    let e = rockdem::fit::history::entry("compare", &model_file, &cfg, "lab", &f, &[("x", 0.1)], 3);
+    let path = rockdem::fit::history::append(&model_file, &e).unwrap();
+    rockdem::fit::history::append(&model_file, &e).unwrap();
     assert_eq!(path, dir.path().join("model.history.jsonl"));
-    let back = rockdem::history::read(&path).unwrap();
+    let back = rockdem::fit::history::read(&path).unwrap();
     assert_eq!(back, vec![e.clone(), e]);
-    assert!(rockdem::history::format_table(&back).contains("compare"));
-    let svg = rockdem::history::plot(&back).render();
+    assert!(rockdem::fit::history::format_table(&back).contains("compare"));
+    let svg = rockdem::fit::history::plot(&back).render();
     assert!(svg.starts_with("<svg"));
     // An interrupted append leaves a partial last line: named, not silently dropped.
     let mut text = std::fs::read_to_string(&path).unwrap();
     text.push_str("{\"unix_time_s\": 1, \"comm");
     std::fs::write(&path, text).unwrap();
-    let err = rockdem::history::read(&path).unwrap_err().to_string();
+    let err = rockdem::fit::history::read(&path).unwrap_err().to_string();
     assert!(err.contains(":3:"), "{err}");
 }

@@ -1,6 +1,6 @@
 //! Bad input is rejected before a run with the field name, the value and the allowed range.
 
-use rockdem::config::{EngineConfig, MaterialConfig};
+use rockdem::lab::config::{EngineConfig, MaterialConfig};
 
 fn material_err(f: impl FnOnce(&mut MaterialConfig)) -> String {
     let mut m = MaterialConfig::default();

@@ -1,6 +1,6 @@
 //! The shipped configs parse and validate (so `rockdem run configs/….toml` cannot fail on input).
 
-use rockdem::run::RunConfig;
+use rockdem::lab::study::RunConfig;
 
 #[test]
 fn shipped_configs_are_valid() {
@@ -33,7 +33,8 @@ fn repo_file(p: &str) -> std::path::PathBuf {
 
 #[test]
 fn the_table1_plan_is_valid_and_holds_what_the_text_states() {
-    let plan = rockdem::fit::plan::Plan::read(&repo_file("reference/table1-fit.toml")).unwrap();
+    let plan =
+        rockdem::fit::plan::schema::Plan::read(&repo_file("reference/table1-fit.toml")).unwrap();
     let fitted: Vec<&str> = plan
         .plan
         .parameters
@@ -65,7 +66,7 @@ fn the_reconstructed_configs_record_their_fit_and_keep_the_stated_values() {
     ] {
         let text = std::fs::read_to_string(repo_file(f)).unwrap();
         assert!(
-            text.starts_with(rockdem::fit::report::FIT_HEADER),
+            text.starts_with(rockdem::fit::plan::report::FIT_HEADER),
             "{f} does not start with the fit header"
         );
         for must in [

@@ -10,14 +10,14 @@
 //! minute on 2 cores). Tests that need YADE or LIGGGHTS **fail** when `CI=true` and the engine is
 //! missing, and are skipped locally with the install command printed.
 //!
-//! The tolerances are the crossval defaults (src/crossval.rs): YADE E50 ±5 %, peak ±10 %,
+//! The tolerances are the crossval defaults (src/report/crossval.rs): YADE E50 ±5 %, peak ±10 %,
 //! tensile-crack fraction ±0.10; LIGGGHTS peak and E50 ±10 %. They are asserted as they are: a
 //! comparison that does not agree fails with the measured table and the documented reason.
 
-use rockdem::crossval::{
+use rockdem::lab::study::RunConfig;
+use rockdem::report::crossval::{
     self, CrossvalConfig, CrossvalReport, EngineName, RunStatus, Verdict, find_executable,
 };
-use rockdem::run::RunConfig;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 

@@ -4,16 +4,16 @@
 //!
 //! Review snapshot changes with `cargo insta review` (or accept with `INSTA_UPDATE=always`).
 
-use rockdem::config::{Material, MaterialConfig};
 use rockdem::decks::{
     self, DeckSetup, LiggghtsOptions, SpecimenView, YadeOptions, liggghts::size_classes,
     yade::TEMPLATE,
 };
 use rockdem::engine::V3;
 use rockdem::engine::assign;
-use rockdem::genesis::SpecimenKind;
-use rockdem::protocol::{TestConfig, TestKind};
-use rockdem::specimen::Spheres;
+use rockdem::lab::config::{Material, MaterialConfig};
+use rockdem::lab::genesis::SpecimenKind;
+use rockdem::lab::protocol::{TestConfig, TestKind};
+use rockdem::lab::specimen::Spheres;
 
 /// 12 spheres on a jitter-free 2 x 2 x 3 arrangement inside a 4.6 mm x 6.2 mm cylinder, radii
 /// 0.9-1.1 mm, and 10 bond pairs (touching, overlapping and gapped ones).
@@ -234,7 +234,7 @@ fn yade_script_is_valid_python() {
 }
 
 fn which_python() -> Result<std::path::PathBuf, ()> {
-    rockdem::crossval::find_executable("python3").ok_or(())
+    rockdem::report::crossval::find_executable("python3").ok_or(())
 }
 
 #[test]
@@ -312,7 +312,7 @@ poisson_abs = 0.05
 crack_count_rel = nan
 "#;
     let (cfg, xv) =
-        rockdem::crossval::parse_config(text, "<test>", std::path::Path::new(".")).unwrap();
+        rockdem::report::crossval::parse_config(text, "<test>", std::path::Path::new(".")).unwrap();
     assert_eq!(cfg.name, "x");
     assert_eq!(xv.sigma3(&cfg).unwrap(), 2.5);
     assert_eq!(xv.yade.sleeve_segments, 48);
@@ -328,15 +328,16 @@ crack_count_rel = nan
         "metrics left out keep the engine default"
     );
     assert_eq!(xv.tolerance.liggghts.peak_rel, Some(0.10));
-    let e = rockdem::crossval::parse_config(
+    let e = rockdem::report::crossval::parse_config(
         "[crossval]\nsigma3 = 2\n",
         "<test>",
         std::path::Path::new("."),
     )
     .unwrap_err();
     assert!(format!("{e:#}").contains("sigma3"), "{e:#}");
-    let e = rockdem::crossval::parse_config("[tset]\n", "<test>", std::path::Path::new("."))
-        .unwrap_err();
+    let e =
+        rockdem::report::crossval::parse_config("[tset]\n", "<test>", std::path::Path::new("."))
+            .unwrap_err();
     assert!(format!("{e:#}").contains("tset"), "{e:#}");
 }
 
@@ -345,11 +346,11 @@ crack_count_rel = nan
 /// states each effect's mapping.
 #[test]
 fn yade_deck_carries_rockdems_bond_effects() {
-    use rockdem::effects::Effect;
-    use rockdem::effects::partial_bonding::PartialBonding;
-    use rockdem::effects::strength_scatter::StrengthScatter;
     use rockdem::engine::SimulationBuilder;
     use rockdem::engine::step::BondRule;
+    use rockdem::lab::effects::Effect;
+    use rockdem::lab::effects::partial_bonding::PartialBonding;
+    use rockdem::lab::effects::strength_scatter::StrengthScatter;
     let (spheres, bonds) = tiny_spheres();
     let sp = view(&spheres, &bonds);
     let m = material(true);
@@ -373,7 +374,9 @@ fn yade_deck_carries_rockdems_bond_effects() {
         .collect();
     let sim = SimulationBuilder::new(
         m,
-        rockdem::config::EngineConfig::default().validate().unwrap(),
+        rockdem::lab::config::EngineConfig::default()
+            .validate()
+            .unwrap(),
         spheres.positions.clone(),
         spheres.radii.clone(),
     )

@@ -23,14 +23,16 @@
 //! Scale 0.35, 10/s, 3 packings, one CMA-ES generation plus two sensitivity steps per fit, every
 //! candidate a finalist (replicated).
 
-use rockdem::diagnose::{DiagnoseOptions, Diagnosis, Outcome, diagnose, format_diagnosis};
-use rockdem::effects::Effect;
-use rockdem::effects::hertz_stiffness::HertzStiffness;
-use rockdem::effects::partial_bonding::PartialBonding;
-use rockdem::effects::rolling_resistance::RollingResistance;
-use rockdem::measured::Measurements;
-use rockdem::model::{Evaluator, packings, set_parameter, write_synthetic_curves};
-use rockdem::run::RunConfig;
+use rockdem::fit::diagnose::{DiagnoseOptions, Diagnosis, Outcome, diagnose, format_diagnosis};
+use rockdem::fit::evaluator::{Evaluator, packings};
+use rockdem::lab::effects::Effect;
+use rockdem::lab::effects::hertz_stiffness::HertzStiffness;
+use rockdem::lab::effects::partial_bonding::PartialBonding;
+use rockdem::lab::effects::rolling_resistance::RollingResistance;
+use rockdem::lab::measured::Measurements;
+use rockdem::lab::params::set_parameter;
+use rockdem::lab::simulate::write_synthetic_curves;
+use rockdem::lab::study::RunConfig;
 use std::sync::OnceLock;
 
 /// Allowed ratio of the calibrated misfit to the measured noise level (see the module docs).
@@ -77,7 +79,7 @@ fn lab_data(truth: &RunConfig, seed: u64) -> Case {
     let file = dir.path().join("lab.csv");
     write_synthetic_curves(&file, &tests, 0.01, seed, 60).unwrap();
     let measured = Measurements::read(&file).unwrap();
-    let noise_level = rockdem::diagnose::replicate(truth, &measured, evals)
+    let noise_level = rockdem::fit::diagnose::replicate(truth, &measured, evals)
         .unwrap()
         .mean;
     Case {

@@ -1,4 +1,4 @@
-//! The physical effects of `src/effects/`, each against a closed form or an invariant:
+//! The physical effects of `src/lab/effects/`, each against a closed form or an invariant:
 //! Hertz–Mindlin force law and elastic rebound, the crack-closure force law, rolling-resistance stiffness and limit (and no
 //! moment for equal spins), the unbonded fraction of partial bonding, the mean and spread of the
 //! strength scatter, the weakened break load of a bond across a print layer, and config handling.
@@ -6,18 +6,18 @@
 mod common;
 
 use approx::assert_relative_eq;
-use rockdem::effects::Effect;
-use rockdem::effects::crack_closure::CrackClosure;
-use rockdem::effects::hertz_stiffness::HertzStiffness;
-use rockdem::effects::layer_anisotropy::LayerAnisotropy;
-use rockdem::effects::partial_bonding::PartialBonding;
-use rockdem::effects::rolling_resistance::RollingResistance;
-use rockdem::effects::strength_scatter::{StrengthDistribution, StrengthScatter, gamma};
 use rockdem::engine::laws::BreakMode;
 use rockdem::engine::particles::{FIX_SPIN, FIX_VELOCITY};
 use rockdem::engine::step::BondRule;
 use rockdem::engine::{Simulation, SimulationBuilder, V3};
-use rockdem::run::RunConfig;
+use rockdem::lab::effects::Effect;
+use rockdem::lab::effects::crack_closure::CrackClosure;
+use rockdem::lab::effects::hertz_stiffness::HertzStiffness;
+use rockdem::lab::effects::layer_anisotropy::LayerAnisotropy;
+use rockdem::lab::effects::partial_bonding::PartialBonding;
+use rockdem::lab::effects::rolling_resistance::RollingResistance;
+use rockdem::lab::effects::strength_scatter::{StrengthDistribution, StrengthScatter, gamma};
+use rockdem::lab::study::RunConfig;
 use std::f64::consts::PI;
 
 const R: f64 = 1e-3;
@@ -501,7 +501,7 @@ fn every_catalogued_effect_validates_describes_itself_and_has_a_fit_parameter() 
 
 #[test]
 fn bond_stiffness_scatter_keeps_the_mean_and_has_the_stated_spread() {
-    use rockdem::effects::bond_stiffness_scatter::BondStiffnessScatter;
+    use rockdem::lab::effects::bond_stiffness_scatter::BondStiffnessScatter;
     let cov = 0.4;
     let plain = {
         let (pos, rad) = common::jittered_block(18, R, 5);
@@ -560,8 +560,8 @@ fn walkthrough_code_is_the_shipped_code() {
         .unwrap_or(section.len());
     let section = &section[..end];
     let effect =
-        std::fs::read_to_string(root.join("src/effects/bond_stiffness_scatter.rs")).unwrap();
-    let registry = std::fs::read_to_string(root.join("src/effects/mod.rs")).unwrap();
+        std::fs::read_to_string(root.join("src/lab/effects/bond_stiffness_scatter.rs")).unwrap();
+    let registry = std::fs::read_to_string(root.join("src/lab/effects/mod.rs")).unwrap();
     let mut blocks = 0;
     let mut rest = section;
     while let Some(k) = rest.find("```") {

@@ -1,9 +1,9 @@
 //! `rockdem fit` on tiny specimens: recovery of known parameters from data the engine made,
 //! bounds and budget, resume from the cache, and refusal of bad plans before any simulation.
 
-use rockdem::fit::objective::{Objective, packings};
-use rockdem::fit::plan::Plan;
-use rockdem::fit::run_fit;
+use rockdem::fit::plan::objective::{Objective, packings};
+use rockdem::fit::plan::run_fit;
+use rockdem::fit::plan::schema::Plan;
 use std::path::{Path, PathBuf};
 
 fn repo(p: &str) -> PathBuf {
@@ -71,7 +71,7 @@ fn targets_from(values: &[(&str, &str, f64, f64)]) -> String {
         .join("\n")
 }
 
-fn parse(text: &str) -> anyhow::Result<rockdem::fit::plan::Resolved> {
+fn parse(text: &str) -> anyhow::Result<rockdem::fit::plan::schema::Resolved> {
     Plan::parse(text, "<test>", Path::new("/"))
 }
 
@@ -266,7 +266,7 @@ fn a_repeated_fit_reads_every_run_from_the_cache_and_gives_identical_results() {
     assert!(a.runs > 0);
     let b = run_fit(&plan, &out, 1, None, true).unwrap();
     assert_eq!(b.runs, 0, "the second fit ran simulations");
-    let same = |r: &rockdem::fit::FitResult| {
+    let same = |r: &rockdem::fit::plan::FitResult| {
         serde_json::to_string(&(&r.search.steps, &r.search.finalists, &r.search.start)).unwrap()
     };
     assert_eq!(same(&a), same(&b));

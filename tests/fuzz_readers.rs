@@ -8,10 +8,10 @@ use std::sync::LazyLock;
 
 use proptest::prelude::*;
 use proptest::sample::Index;
-use rockdem::effects::Effect;
-use rockdem::measured::{MANIFEST_NAME, MeasuredError, Measurements};
-use rockdem::run::RunConfig;
-use rockdem::specimen::Spheres;
+use rockdem::lab::effects::Effect;
+use rockdem::lab::measured::{MANIFEST_NAME, MeasuredError, Measurements};
+use rockdem::lab::specimen::Spheres;
+use rockdem::lab::study::RunConfig;
 
 /// Cases per property; the whole file runs in a few seconds with this.
 const CASES: u32 = 256;
@@ -760,10 +760,10 @@ fn check_config_file(bytes: &[u8]) {
 fn check_sweep(bytes: &[u8]) {
     let text = String::from_utf8_lossy(bytes);
     let origin = "fuzz/sweep.toml";
-    match rockdem::sweep::parse(&text, origin) {
+    match rockdem::lab::sweep::parse(&text, origin) {
         Ok((base, spec)) => {
             if spec.values.len() <= 64 {
-                match rockdem::sweep::expand(&base, &spec, origin) {
+                match rockdem::lab::sweep::expand(&base, &spec, origin) {
                     Ok(jobs) => assert_eq!(jobs.len(), spec.values.len()),
                     Err(e) => check_error(&e),
                 }
@@ -1009,9 +1009,10 @@ fn seeds_are_valid_inputs() {
         cfg.validate()
             .unwrap_or_else(|e| panic!("config seed {k}: {e}"));
     }
-    let (base, spec) = rockdem::sweep::parse(std::str::from_utf8(&SWEEP_SEEDS[0]).unwrap(), "seed")
-        .expect("sweep seed parses");
-    rockdem::sweep::expand(&base, &spec, "seed").expect("sweep seed expands");
+    let (base, spec) =
+        rockdem::lab::sweep::parse(std::str::from_utf8(&SWEEP_SEEDS[0]).unwrap(), "seed")
+            .expect("sweep seed parses");
+    rockdem::lab::sweep::expand(&base, &spec, "seed").expect("sweep seed expands");
     for k in [0, 1, 2, 5, 6] {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("seed.csv");

@@ -1,4 +1,4 @@
-//! Specimen genesis (`rockdem::genesis`) on reduced specimens (scale 0.4: 10 mm × 20 mm, ~450 GPM
+//! Specimen genesis (`rockdem::lab::genesis`) on reduced specimens (scale 0.4: 10 mm × 20 mm, ~450 GPM
 //! or ~530 HPM particles), each generated once per test binary.
 //!
 //! Stated tolerances:
@@ -11,11 +11,11 @@
 //! - particles inside the vessel and pair overlaps below 0.5 % of the smaller radius (at 0.1 MPa
 //!   overlaps are ~10⁻⁴ R).
 
-use rockdem::config::{EngineConfig, EngineParams, Material, MaterialConfig};
 use rockdem::engine::SimulationBuilder;
 use rockdem::engine::step::BondRule;
 use rockdem::error::Error;
-use rockdem::genesis::*;
+use rockdem::lab::config::{EngineConfig, EngineParams, Material, MaterialConfig};
+use rockdem::lab::genesis::*;
 use std::sync::OnceLock;
 
 const SCALE: f64 = 0.4;

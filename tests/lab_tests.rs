@@ -2,11 +2,11 @@
 //! independence of the modulus, thread-count and save/reload invariance, checkpoint/resume, UCS,
 //! and bad input.
 
-use rockdem::config::{EngineConfig, EngineParams, Material, MaterialConfig};
-use rockdem::genesis::{Specimen, SpecimenConfig, generate};
-use rockdem::model::Evaluator;
-use rockdem::protocol::{TestConfig, TestKind, TestRun};
-use rockdem::run::{RunConfig, run_study};
+use rockdem::fit::evaluator::Evaluator;
+use rockdem::lab::config::{EngineConfig, EngineParams, Material, MaterialConfig};
+use rockdem::lab::genesis::{Specimen, SpecimenConfig, generate};
+use rockdem::lab::protocol::{TestConfig, TestKind, TestRun};
+use rockdem::lab::study::{RunConfig, run_study};
 use std::sync::OnceLock;
 
 fn material() -> Material {
@@ -177,7 +177,7 @@ fn ucs_runs_without_a_sleeve_and_reaches_a_peak() {
     let mut run = TestRun::new(specimen(), &material(), &engine(2), &cfg, 0.0).unwrap();
     assert_eq!(run.sim.walls.len(), 2, "UCS has no lateral boundary");
     run_to_end(&mut run);
-    let p = rockdem::measure::curve_properties(&run.curve).unwrap();
+    let p = rockdem::lab::curve::curve_properties(&run.curve).unwrap();
     assert!(
         p.peak_deviatoric_stress_mpa > 0.5,
         "UCS peak {} MPa",
@@ -347,7 +347,7 @@ fn a_plain_sphere_csv_loads_as_a_specimen_with_the_same_bonds() {
     let csv = dir.path().join("spheres.csv");
     specimen().spheres.write_csv(&csv).unwrap();
     let back = Specimen::from_spheres(
-        rockdem::specimen::Spheres::read_csv(&csv).unwrap(),
+        rockdem::lab::specimen::Spheres::read_csv(&csv).unwrap(),
         &specimen().config,
     )
     .unwrap();

@@ -2,7 +2,7 @@
 //! experimental peaks (which must give back the paper's c and φ).
 
 use approx::assert_relative_eq;
-use rockdem::measure::{CurvePoint, curve_properties, mohr_coulomb};
+use rockdem::lab::curve::{CurvePoint, curve_properties, mohr_coulomb};
 
 fn point(eps: f64, q: f64, lat: f64) -> CurvePoint {
     CurvePoint {

@@ -1,9 +1,9 @@
-//! The measured-data format (`rockdem::measured`): examples and templates parse, every bad-data
+//! The measured-data format (`rockdem::lab::measured`): examples and templates parse, every bad-data
 //! case names file, line and column, and values derived from curves are exact on known curves.
 
 use std::path::{Path, PathBuf};
 
-use rockdem::measured::{
+use rockdem::lab::measured::{
     MAX_CONFINING_MPA, MODULUS_RATIO_WARN, Manifest, MeasuredCurve, MeasuredErrorKind,
     MeasuredPoint, Measurements, WARN_CONFINING_MPA,
 };
@@ -65,7 +65,7 @@ fn paper_example_matches_reference() {
         assert_eq!(m.sources.len(), 2);
         for (s3, tag) in [(3.0, "s3_3"), (6.0, "s3_6"), (9.0, "s3_9")] {
             let s = m.summary_at(s3).unwrap();
-            let r = |q: &str| rockdem::reference::value(&format!("exp.{q}.{tag}")).unwrap();
+            let r = |q: &str| rockdem::lab::reference::value(&format!("exp.{q}.{tag}")).unwrap();
             assert_eq!(s.peak_deviatoric_stress_mpa, Some(r("peak")));
             assert_eq!(s.youngs_modulus_gpa, Some(r("youngs")));
             assert_eq!(s.poisson_ratio, Some(r("poisson")));
@@ -1394,7 +1394,7 @@ fn real_data_and_templates_pass_without_warnings() {
         }
     }
     let tmp = tempfile::tempdir().unwrap();
-    let ratio = |s: &rockdem::measured::MeasuredSummary| {
+    let ratio = |s: &rockdem::lab::measured::MeasuredSummary| {
         s.youngs_modulus_gpa.unwrap() * 1e3 * s.axial_strain_at_peak.unwrap()
             / s.peak_deviatoric_stress_mpa.unwrap()
     };

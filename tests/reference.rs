@@ -1,6 +1,6 @@
 //! The paper's numbers file parses, has unique ids, and holds the values the reports rely on.
 
-use rockdem::reference::{get, paper, value};
+use rockdem::lab::reference::{get, paper, value};
 use std::collections::BTreeSet;
 
 #[test]

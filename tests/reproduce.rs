@@ -1,14 +1,14 @@
 //! `rockdem reproduce`: the analysis pieces (trend fits, verdicts, sensitivity ranking, cohesion
 //! calibration), the SVG helper, the job-file export and gather, and one tiny end-to-end run.
 
-use rockdem::reference;
-use rockdem::reproduce::{
+use rockdem::lab::reference;
+use rockdem::lab::study::RunConfig;
+use rockdem::report::plot::{Plot, Series};
+use rockdem::report::reproduce::{
     self, Finding, Form, Ours, Param, Plan, RunOptions, SearchStatus, SweepPlan, Verdict, best_fit,
     calibrate, fit_trend, judge_trend, parse_ranking, ranking, ranking_agreement, sensitivity,
     summary_rows, value_verdict,
 };
-use rockdem::run::RunConfig;
-use rockdem::svg::{Plot, Series};
 use std::collections::BTreeMap;
 
 fn close(a: f64, b: f64, tol: f64) -> bool {

@@ -1,7 +1,7 @@
 //! Sweep configs expand into independent, valid job files with a manifest; bad sweeps are named.
 
-use rockdem::run::RunConfig;
-use rockdem::sweep::{expand, gather, parse, write_jobs};
+use rockdem::lab::study::RunConfig;
+use rockdem::lab::sweep::{expand, gather, parse, write_jobs};
 
 const BASE: &str = r#"
 name = "coh"

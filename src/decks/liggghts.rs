@@ -711,7 +711,7 @@ pub fn deck(s: &DeckSetup<'_>, o: &LiggghtsOptions) -> Result<Deck> {
     let _ = writeln!(
         w,
         "print \"{}\" file curve.csv screen no",
-        crate::output::CURVE_HEADER
+        crate::lab::output::CURVE_HEADER
     );
     let line = "${stp},${tt},${ea},${el},${ev},${q},${s1},${s3},0,0,nan";
     let _ = writeln!(w, "print \"{line}\" append curve.csv screen no");

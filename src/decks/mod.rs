@@ -2,20 +2,20 @@
 //! (JCFpm, bonded) or LIGGGHTS-PUBLIC (granular, unbonded) input deck.
 //!
 //! `rockdem deck --engine yade|liggghts CONFIG --out DIR` reads a study config (a [`RunConfig`]
-//! plus an optional `[crossval]` table, see [`crate::crossval`]), prepares its specimen exactly as
-//! `rockdem run` does ([`crate::run::prepare_specimen`]) and writes into DIR:
+//! plus an optional `[crossval]` table, see [`crate::report::crossval`]), prepares its specimen exactly as
+//! `rockdem run` does ([`crate::lab::study::prepare_specimen`]) and writes into DIR:
 //! - the engine's script (`triax.py` for YADE, `triax.in` for LIGGGHTS) with every number it uses
 //!   written out at its top, and a header that documents the mapping and what differs;
 //! - the sphere set (and, for YADE, rockdem's bond list with rockdem's own per-pair constants from
 //!   [`crate::engine::assign`]); LIGGGHTS also gets the STL meshes of its platens and sleeve staves;
 //! - `deck.json`: what was generated, from what, and how to run it.
 //!
-//! Both decks run rockdem's protocol ([`crate::protocol`]): stress servo on both platens and the
+//! Both decks run rockdem's protocol ([`crate::lab::protocol`]): stress servo on both platens and the
 //! lateral boundary to σ3 (rockdem's servo law, checked every 100 steps, 5 consecutive converged
 //! checks), then both platens close at ½·ε̇·H₀ each with σ3 held by the lateral servo; the same
 //! fixed time step (rockdem's Δt for this specimen, [`rockdem_reference`]); a curve point every
 //! `record_every_strain`; the same stop rule. They write `curve.csv` with rockdem's columns
-//! ([`crate::output::CURVE_HEADER`]), so [`crate::measure::curve_properties`] applies unchanged.
+//! ([`crate::lab::output::CURVE_HEADER`]), so [`crate::lab::curve::curve_properties`] applies unchanged.
 //!
 //! Engine-specific choices and their limits are documented in [`yade`] and [`liggghts`] and repeated
 //! in every deck header.
@@ -23,11 +23,11 @@
 pub mod liggghts;
 pub mod yade;
 
-use crate::config::{EngineParams, Material};
-use crate::genesis::{Specimen, SpecimenKind};
-use crate::protocol::{TestConfig, TestKind, TestRun};
-use crate::run::{RunConfig, prepare_specimen};
-use crate::specimen::{Spheres, write_atomic};
+use crate::lab::config::{EngineParams, Material};
+use crate::lab::genesis::{Specimen, SpecimenKind};
+use crate::lab::protocol::{TestConfig, TestKind, TestRun};
+use crate::lab::specimen::{Spheres, write_atomic};
+use crate::lab::study::{RunConfig, prepare_specimen};
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
@@ -138,7 +138,7 @@ pub struct DeckSetup<'a> {
     pub skin_m: f64,
     /// The model's physical effects (bond effects enter the YADE bond list; each effect's mapping
     /// is stated in the deck header).
-    pub effects: &'a [crate::effects::Effect],
+    pub effects: &'a [crate::lab::effects::Effect],
 }
 
 /// One file of a deck.
@@ -419,7 +419,7 @@ pub(crate) fn meta_file(
 /// Returns the deck and the specimen it was built on.
 pub fn deck_for_config(
     cfg: &RunConfig,
-    xv: &crate::crossval::CrossvalConfig,
+    xv: &crate::report::crossval::CrossvalConfig,
     engine: DeckEngine,
     name: &str,
 ) -> Result<(Deck, Specimen)> {
@@ -488,7 +488,7 @@ pub struct DeckArgs {
 
 /// `rockdem deck`.
 pub fn deck_command(args: &DeckArgs) -> Result<()> {
-    let (mut cfg, mut xv) = crate::crossval::read_config(&args.config)?;
+    let (mut cfg, mut xv) = crate::report::crossval::read_config(&args.config)?;
     if let Some(s) = args.scale {
         cfg.specimen.scale = s;
     }

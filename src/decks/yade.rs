@@ -296,7 +296,7 @@ pub fn spheres_file(s: &DeckSetup<'_>) -> String {
 
 /// `bonds.txt`: i j kn_bond ks_bond kn_linear ks_linear area tensile_strength cohesion, rockdem's
 /// constants ([`assign::parallel_bond`] after the model's physical effects,
-/// [`crate::effects::assign_bond_with`]; [`assign::sphere_contact`]) for every bond rockdem installs.
+/// [`crate::lab::effects::assign_bond_with`]; [`assign::sphere_contact`]) for every bond rockdem installs.
 pub fn bonds_file(s: &DeckSetup<'_>) -> String {
     let sp = s.specimen;
     let r = &sp.spheres.radii;
@@ -309,7 +309,7 @@ pub fn bonds_file(s: &DeckSetup<'_>) -> String {
     for &(i, j) in sp.bonds {
         let (iu, ju) = (i as usize, j as usize);
         let (ri, rj) = (r[iu], r[ju]);
-        let site = crate::effects::BondSite {
+        let site = crate::lab::effects::BondSite {
             i,
             j,
             position_i: x[iu],
@@ -318,7 +318,7 @@ pub fn bonds_file(s: &DeckSetup<'_>) -> String {
             radius_j: rj,
         };
         let base = assign::parallel_bond(s.material, ri, rj);
-        let Some(b) = crate::effects::assign_bond_with(s.effects, &site, base) else {
+        let Some(b) = crate::lab::effects::assign_bond_with(s.effects, &site, base) else {
             continue;
         };
         let c = assign::sphere_contact(s.material, ri, rj);

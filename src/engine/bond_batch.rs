@@ -272,13 +272,13 @@ fn run_chunk_in<L: Lanes + ChunkSetup>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::MaterialConfig;
     use crate::engine::V3;
     use crate::engine::assign;
     use crate::engine::bonds::update_bond;
     use crate::engine::contact_batch::tests::unit;
     use crate::engine::contact_batch::{ChunkScratch, with_chunk_scratch};
     use crate::engine::laws::{BondState, parallel_bond};
+    use crate::lab::config::MaterialConfig;
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 

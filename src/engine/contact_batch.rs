@@ -41,7 +41,7 @@ use super::lanes::{LANES, Lanes, Portable, V3Lanes, avx512_available};
 use super::laws::ContactAuxState;
 use super::particles::Particles;
 use super::{PairForce, V3};
-use crate::config::Material;
+use crate::lab::config::Material;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
@@ -1138,9 +1138,9 @@ fn run_chunk_in<L: Lanes + ChunkSetup>(
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use crate::config::MaterialConfig;
     use crate::engine::contacts::update_contact_pair;
     use crate::engine::laws::{ContactLaw, ContactState};
+    use crate::lab::config::MaterialConfig;
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 

@@ -34,9 +34,9 @@ use super::wall_stage;
 use super::walls::{Wall, WallArea, WallMotion, WallShape, WallSlot};
 use super::warm;
 use super::{PairForce, V3};
-use crate::config::{EngineParams, Material};
-use crate::effects::{BondSite, Effect};
 use crate::error::{Error, Result};
+use crate::lab::config::{EngineParams, Material};
+use crate::lab::effects::{BondSite, Effect};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -163,7 +163,7 @@ impl SimulationBuilder {
         self
     }
 
-    /// Switch on physical effects ([`crate::effects`]): their material, contact-law and bond hooks
+    /// Switch on physical effects ([`crate::lab::effects`]): their material, contact-law and bond hooks
     /// are applied in [`SimulationBuilder::build`].
     pub fn effects(mut self, effects: &[Effect]) -> Self {
         self.effects = effects.to_vec();
@@ -172,9 +172,9 @@ impl SimulationBuilder {
 
     /// Build: install bonds (stress-free), find contacts, choose the time step.
     pub fn build(mut self) -> Result<Simulation> {
-        crate::effects::validate_all(&self.effects)?;
-        self.material = crate::effects::material_with(&self.effects, &self.material);
-        self.contact_law = crate::effects::contact_law_with(&self.effects, self.contact_law);
+        crate::lab::effects::validate_all(&self.effects)?;
+        self.material = crate::lab::effects::material_with(&self.effects, &self.material);
+        self.contact_law = crate::lab::effects::contact_law_with(&self.effects, self.contact_law);
         let n = self.positions.len();
         if self.radii.len() != n {
             return Err(Error::Setup(format!(
@@ -283,7 +283,8 @@ impl SimulationBuilder {
                 radius_j: self.radii[ju],
             };
             let base = assign::parallel_bond(&self.material, self.radii[iu], self.radii[ju]);
-            let Some(params) = crate::effects::assign_bond_with(&self.effects, &site, base) else {
+            let Some(params) = crate::lab::effects::assign_bond_with(&self.effects, &site, base)
+            else {
                 continue;
             };
             bonds.push(Bond {
@@ -1073,7 +1074,7 @@ fn new_pool(threads: usize) -> Result<Arc<rayon::ThreadPool>> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::{EngineConfig, MaterialConfig};
+    use crate::lab::config::{EngineConfig, MaterialConfig};
 
     /// A checkpoint whose contact arrays differ in length (a damaged or hand-edited file) is
     /// refused with a message, not a panic inside the contact store.

@@ -23,7 +23,7 @@ use super::contacts::ContactStore;
 use super::laws::ContactLaw;
 use super::particles::Particles;
 use super::walls::Wall;
-use crate::config::Material;
+use crate::lab::config::Material;
 
 /// Per-particle stiffness sums (k_t, k_r).
 pub fn stiffness_sums(

@@ -20,7 +20,7 @@ use super::geom::PairGeom;
 use super::laws::ContactLaw;
 use super::particles::Particles;
 use super::walls::{Wall, WallGeometry, WallSlot, WallSlotOutput};
-use crate::config::Material;
+use crate::lab::config::Material;
 
 /// Most walls a simulation may have: the per-range wall slices live in fixed arrays, so the
 /// fork–join allocates nothing.
@@ -209,8 +209,8 @@ fn wall_contact(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::MaterialConfig;
     use crate::engine::walls::WallShape;
+    use crate::lab::config::MaterialConfig;
 
     /// 12³ spheres of 1 mm radius on a 2 mm grid in the corner of three slightly tilted planes;
     /// the spheres of the first layer overlap a plane by 0.1–0.6 mm (those along the edges touch

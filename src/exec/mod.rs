@@ -1,7 +1,7 @@
 //! Executors: where the independent simulations of a command run.
 //!
 //! - **`local`** (the default): in this process, one thread per run, idle cores lent to the runs
-//!   still going ([`crate::model::Evaluator`]); `sweep` runs its studies one after another.
+//!   still going ([`crate::fit::evaluator::Evaluator`]); `sweep` runs its studies one after another.
 //! - **`slurm`**: each batch of independent runs becomes one Slurm job array (`sbatch --array`,
 //!   [`slurm`]). Every array task runs `rockdem worker TASK.json` ([`task`]) on a compute node
 //!   and writes its result into the shared folder; the command waits for the array (polling
@@ -14,17 +14,17 @@
 //!
 //! **Identity.** Both executors run the same function on the same inputs: a test task carries
 //! the model config and the specimen folder (written with shortest round-trip floats, checked on
-//! read by its hash, [`crate::model::specimen_key`]); the engine gives the same bits for any
+//! read by its hash, [`crate::lab::simulate::specimen_key`]); the engine gives the same bits for any
 //! thread count. So a result does not depend on where it ran, and the results land in the same
-//! content-addressed cache (`<key>.json`, keyed by [`crate::model::run_key`]): a command run
+//! content-addressed cache (`<key>.json`, keyed by [`crate::lab::simulate::run_key`]): a command run
 //! again, locally or through Slurm, reuses every finished run.
 
 pub mod args;
 pub mod slurm;
 pub mod task;
 
-use crate::genesis::Specimen;
-use crate::run::RunConfig;
+use crate::lab::genesis::Specimen;
+use crate::lab::study::RunConfig;
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -87,14 +87,14 @@ impl Executor {
         model: &RunConfig,
         sigma3_mpa: f64,
         result: &Path,
-    ) -> Result<Option<crate::model::ModelTest>> {
+    ) -> Result<Option<crate::lab::simulate::ModelTest>> {
         let Self::Slurm(s) = self else {
             return Ok(None);
         };
         let dir = s.specimen_dir(specimen)?;
         s.run(Task::Test {
             specimen: dir,
-            specimen_key: format!("{:016x}", crate::model::specimen_key(specimen)),
+            specimen_key: format!("{:016x}", crate::lab::simulate::specimen_key(specimen)),
             model: Box::new(model.clone()),
             confining_mpa: sigma3_mpa,
             result: absolute(result)?,

@@ -16,7 +16,7 @@
 //!   what fails twice is an error that names the task and shows its log.
 
 use super::task::Task;
-use crate::genesis::Specimen;
+use crate::lab::genesis::Specimen;
 use anyhow::{Context, Result, anyhow, bail};
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
@@ -192,14 +192,14 @@ impl Slurm {
 
     /// The folder of `specimen` below the work folder, written on first use.
     pub fn specimen_dir(&self, specimen: &Specimen) -> Result<PathBuf> {
-        let key = crate::model::specimen_key(specimen);
+        let key = crate::lab::simulate::specimen_key(specimen);
         let mut known = self.specimens.lock().unwrap();
         if let Some(d) = known.get(&key) {
             return Ok(d.clone());
         }
         let dir = self.work_dir.join("specimens").join(format!("{key:016x}"));
-        let fresh = crate::genesis::Specimen::read(&dir)
-            .map(|s| crate::model::specimen_key(&s) == key)
+        let fresh = crate::lab::genesis::Specimen::read(&dir)
+            .map(|s| crate::lab::simulate::specimen_key(&s) == key)
             .unwrap_or(false);
         if !fresh {
             specimen.write(&dir)?;
@@ -303,7 +303,7 @@ impl Slurm {
             lines.push_str(&t.write_into(&task_dir)?.display().to_string());
             lines.push('\n');
         }
-        crate::specimen::write_atomic(&dir.join("tasks.txt"), lines.as_bytes())?;
+        crate::lab::specimen::write_atomic(&dir.join("tasks.txt"), lines.as_bytes())?;
         let script = format!(
             "#!/bin/sh\n# rockdem job array: task i runs line i + 1 of tasks.txt.\n\
              task=$(sed -n \"$((SLURM_ARRAY_TASK_ID + 1))p\" '{tasks}')\n\
@@ -311,7 +311,7 @@ impl Slurm {
             tasks = dir.join("tasks.txt").display(),
             rockdem = self.rockdem.display()
         );
-        crate::specimen::write_atomic(&dir.join("array.sh"), script.as_bytes())?;
+        crate::lab::specimen::write_atomic(&dir.join("array.sh"), script.as_bytes())?;
         let all: Vec<usize> = (0..tasks.len()).collect();
         let failed = self.attempt(&dir, tasks, &all, "log")?;
         if failed.is_empty() {
@@ -407,7 +407,7 @@ impl Slurm {
         let mut last: Option<(String, Instant)> = None;
         let mut failures = 0;
         loop {
-            if crate::interrupt::requested() {
+            if crate::lab::interrupt::requested() {
                 let _ = Command::new("scancel").arg(job).status();
                 bail!(
                     "interrupted: job array {job} was cancelled (scancel {job}); finished runs \

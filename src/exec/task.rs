@@ -2,8 +2,8 @@
 //! (`rockdem worker TASK.json`, run by every task of a Slurm array).
 //!
 //! - **`test`**: one triaxial (or UCS) test of a model on a specimen folder, exactly as
-//!   [`crate::model::simulate_test`] runs it here, on `SLURM_CPUS_PER_TASK` threads (the engine
-//!   gives the same bits for any thread count). The result (a [`crate::model::ModelTest`]) is
+//!   [`crate::lab::simulate::simulate_test`] runs it here, on `SLURM_CPUS_PER_TASK` threads (the engine
+//!   gives the same bits for any thread count). The result (a [`crate::lab::simulate::ModelTest`]) is
 //!   written atomically to the task's `result` path, a file of the shared run cache.
 //! - **`study`**: `rockdem run CONFIG --out OUT --resume`: a finished results folder is kept, an
 //!   interrupted one (a timed-out task leaves checkpoints) continues.
@@ -13,7 +13,7 @@
 //!
 //! A task's file name is the hash of its text, so the same task is written once.
 
-use crate::run::RunConfig;
+use crate::lab::study::RunConfig;
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -24,9 +24,9 @@ use std::path::{Path, PathBuf};
 pub enum Task {
     /// One test of `model` on the specimen folder at σ3.
     Test {
-        /// Specimen folder ([`crate::genesis::Specimen::write`]).
+        /// Specimen folder ([`crate::lab::genesis::Specimen::write`]).
         specimen: PathBuf,
-        /// Its hash ([`crate::model::specimen_key`], hex): the worker checks it after reading.
+        /// Its hash ([`crate::lab::simulate::specimen_key`], hex): the worker checks it after reading.
         specimen_key: String,
         /// The model.
         model: Box<RunConfig>,
@@ -85,10 +85,13 @@ impl Task {
     /// Write the task into `dir` (named by the hash of its text); returns the file.
     pub fn write_into(&self, dir: &Path) -> Result<PathBuf> {
         let text = serde_json::to_string_pretty(self)?;
-        let file = dir.join(format!("{:016x}.json", crate::run::fnv1a(text.as_bytes())));
+        let file = dir.join(format!(
+            "{:016x}.json",
+            crate::lab::study::fnv1a(text.as_bytes())
+        ));
         if !file.is_file() {
             std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-            crate::specimen::write_atomic(&file, text.as_bytes())?;
+            crate::lab::specimen::write_atomic(&file, text.as_bytes())?;
         }
         Ok(file)
     }
@@ -127,8 +130,8 @@ pub fn run_task_file(path: &Path) -> Result<()> {
             confining_mpa,
             result,
         } => {
-            let sp = crate::genesis::Specimen::read(specimen)?;
-            let key = format!("{:016x}", crate::model::specimen_key(&sp));
+            let sp = crate::lab::genesis::Specimen::read(specimen)?;
+            let key = format!("{:016x}", crate::lab::simulate::specimen_key(&sp));
             if &key != specimen_key {
                 bail!(
                     "the specimen in {} hashes to {key}, the task expects {specimen_key}: the \
@@ -136,17 +139,22 @@ pub fn run_task_file(path: &Path) -> Result<()> {
                     specimen.display()
                 );
             }
-            let t = crate::model::simulate_test_on(&sp, model, *confining_mpa, worker_threads())?;
+            let t = crate::lab::simulate::simulate_test_on(
+                &sp,
+                model,
+                *confining_mpa,
+                worker_threads(),
+            )?;
             if let Some(d) = result.parent() {
                 std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
             }
-            crate::specimen::write_atomic(result, serde_json::to_string(&t)?.as_bytes())?;
+            crate::lab::specimen::write_atomic(result, serde_json::to_string(&t)?.as_bytes())?;
         }
         Task::Study { config, out } => {
             let mut cfg =
                 RunConfig::read(config).with_context(|| format!("reading {}", config.display()))?;
             cfg.engine.threads = worker_threads();
-            crate::run::run_study(&cfg, out, false, true, true)?;
+            crate::lab::study::run_study(&cfg, out, false, true, true)?;
         }
         Task::Command {
             argv,
@@ -156,7 +164,7 @@ pub fn run_task_file(path: &Path) -> Result<()> {
             timeout_s,
         } => {
             let code = run_command(argv, dir, log, *timeout_s)?;
-            crate::specimen::write_atomic(exit_code, code.as_bytes())?;
+            crate::lab::specimen::write_atomic(exit_code, code.as_bytes())?;
         }
     }
     eprintln!(

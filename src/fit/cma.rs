@@ -4,16 +4,16 @@
 //!
 //! Parameter k lives in u_k ∈ [0, 1] ([`ParameterSpec::to_unit`], log scale where the bounds span
 //! more than a factor 4); the optimiser's free coordinate is folded into [0, 1] by reflection
-//! ([`super::search::fold`]). The start point is evaluated first; then whole generations of λ
+//! ([`super::plan::search::fold`]). The start point is evaluated first; then whole generations of λ
 //! candidates (λ = 4 + ⌊3 ln n⌋, Hansen 2016) while they fit in the evaluation budget. With
 //! `concurrency` = 1 the candidates are evaluated one after another: each evaluation is itself
-//! parallel (one run per confinement, [`crate::model::Evaluator`]). With more, a generation's
+//! parallel (one run per confinement, [`crate::fit::evaluator::Evaluator`]). With more, a generation's
 //! candidates are evaluated at once (so a remote executor gets them as one batch,
 //! [`crate::exec`]) and recorded in the order of their parameter values. Either way the draws
 //! and the misfits, and so the result, do not depend on the core count or the executor.
 
-use super::plan::ParameterSpec;
-use super::search::fold;
+use super::plan::schema::ParameterSpec;
+use super::plan::search::fold;
 use anyhow::{Result, anyhow};
 use cmaes::{CMAESOptions, DVector};
 use serde::Serialize;

@@ -3,8 +3,8 @@
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rockdem::config::{EngineConfig, EngineParams, Material, MaterialConfig};
 use rockdem::engine::V3;
+use rockdem::lab::config::{EngineConfig, EngineParams, Material, MaterialConfig};
 
 /// Material with the given overrides applied to the defaults.
 pub fn material(f: impl FnOnce(&mut MaterialConfig)) -> Material {

@@ -15,7 +15,7 @@
 //! here with a `force` method of the shape of [`linear::LinearContact::force`] (the shared
 //! [`linear::normal_and_shear_update`] does the shear history), add one variant to
 //! [`ContactStiffness`] and its arms below, and expose it to configs as a physical effect
-//! (`src/effects/`). History beyond [`ContactState`] (as the rolling moment) goes in
+//! (`src/lab/effects/`). History beyond [`ContactState`] (as the rolling moment) goes in
 //! [`ContactAuxState`], which the stores carry and reset for every law. The step loop, stores and
 //! CLI do not change. A new law runs in the per-pair contact stage; the eight-pair batched stage
 //! ([`crate::engine::contact_batch`]) is a speed-up for the plain linear law only and is not needed

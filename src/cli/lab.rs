@@ -1,0 +1,468 @@
+//! The measurement commands: `compare`, `diagnose`, `calibrate`, `history` (argument structs and
+//! their glue; the work is in [`crate::fit::compare`], [`crate::fit::diagnose`], [`crate::fit::history`]).
+//!
+//! Run cost: every command runs the model at the measured confinements, on one specimen, one
+//! thread per run, runs in parallel (`--jobs`), cached in `<out>/cache` (a repeated command with an
+//! unchanged model simulates nothing). `--scale` and `--rate` override the model's specimen scale
+//! and loading rate for cheap exploratory runs (a diagnosis at scale 0.35 and 10/s takes minutes;
+//! say so when reporting numbers from it).
+
+use crate::fit::calibrate::{CalibrateOptions, calibrate, default_parameters, format_calibration};
+use crate::fit::diagnose::{DiagnoseOptions, diagnose, features, format_diagnosis};
+use crate::fit::evaluator::Evaluator;
+use crate::fit::misfit::misfit;
+use crate::lab::measured::Measurements;
+use crate::lab::study::RunConfig;
+use anyhow::{Context, Result};
+use clap::Args;
+use std::path::{Path, PathBuf};
+
+/// Overrides that make a model's runs cheap (shared by every measurement command).
+#[derive(Debug, Clone, Default, Args)]
+pub struct RunOverrides {
+    /// Specimen scale (overrides `specimen.scale`).
+    #[arg(long, value_parser = crate::cli::args::scale)]
+    pub scale: Option<f64>,
+    /// Axial strain rate [1/s] (overrides `test.axial_strain_rate_per_s`).
+    #[arg(long, value_parser = crate::cli::args::rate)]
+    pub rate: Option<f64>,
+}
+
+impl RunOverrides {
+    /// Apply the overrides to `model` and validate it (a bad value names the config field).
+    pub fn apply(&self, model: &mut RunConfig) -> crate::error::Result<()> {
+        refuse_scale_of_loaded_specimen(self.scale, model)?;
+        if let Some(s) = self.scale {
+            model.specimen.scale = s;
+        }
+        if let Some(r) = self.rate {
+            model.test.axial_strain_rate_per_s = r;
+        }
+        model.validate().map(|_| ())
+    }
+
+    /// Read the model file and apply the overrides (validated).
+    pub fn read_model(&self, path: &Path) -> Result<RunConfig> {
+        let mut model =
+            RunConfig::read(path).with_context(|| format!("reading {}", path.display()))?;
+        self.apply(&mut model)?;
+        Ok(model)
+    }
+}
+
+/// `--scale` cannot apply to a specimen loaded from `specimen_path` (its size is fixed by the
+/// file), so it is refused rather than recorded as applied.
+pub fn refuse_scale_of_loaded_specimen(
+    scale: Option<f64>,
+    model: &RunConfig,
+) -> crate::error::Result<()> {
+    match (scale, &model.specimen_path) {
+        (Some(s), Some(p)) => Err(crate::error::Error::Setup(format!(
+            "--scale {s} does not apply: the config loads its specimen from {} \
+             (`specimen_path`), whose size the file fixes; remove --scale, or remove \
+             `specimen_path` to generate a specimen at that scale",
+            p.display()
+        ))),
+        _ => Ok(()),
+    }
+}
+
+/// Arguments shared by compare, diagnose and calibrate.
+#[derive(Debug, Clone, Args)]
+pub struct LabArgs {
+    /// Model config (a `rockdem run` TOML, with optional `[[effects]]`).
+    pub model: PathBuf,
+    /// Measurements: a CSV file, a folder of CSVs or a measured.toml manifest (measurements/README.md).
+    pub measured: PathBuf,
+    /// Output folder [default: results/<model name>-<command>].
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Cheap-run overrides of the model.
+    #[command(flatten)]
+    pub overrides: RunOverrides,
+    /// Runs at once (0 = all cores).
+    #[arg(long, default_value_t = 0, value_parser = crate::cli::args::workers)]
+    pub jobs: usize,
+    /// Do not append to the model's history file.
+    #[arg(long)]
+    pub no_history: bool,
+    /// Where the runs go (this machine or a Slurm cluster).
+    #[command(flatten)]
+    pub executor: crate::exec::args::ExecutorArgs,
+}
+
+/// `rockdem diagnose` arguments.
+#[derive(Debug, Clone, Args)]
+pub struct DiagnoseArgs {
+    /// Model, measurements and run settings.
+    #[command(flatten)]
+    pub lab: LabArgs,
+    /// Base parameters re-fitted alone and with every candidate, comma separated.
+    #[arg(long, value_delimiter = ',', default_values_t = crate::fit::diagnose::DEFAULT_REFIT.map(String::from))]
+    pub refit: Vec<String>,
+    /// CMA-ES evaluations per fit (each = one run per confinement).
+    #[arg(long, default_value_t = 25, value_parser = crate::cli::args::budget)]
+    pub evaluations: usize,
+    /// Candidates fitted with the whole budget after one screening generation each.
+    #[arg(long, default_value_t = 2, value_parser = crate::cli::args::at_least_one_usize)]
+    pub finalists: usize,
+    /// Packings (genesis seeds from the model's seed up) every fitted model is replicated on.
+    #[arg(long, default_value_t = 3, value_parser = crate::cli::args::at_least_one_usize)]
+    pub packings: usize,
+    /// Candidate effects, comma separated [default: the whole catalogue].
+    #[arg(long, value_delimiter = ',')]
+    pub effects: Vec<String>,
+}
+
+/// `rockdem walk` arguments.
+#[derive(Debug, Clone, Args)]
+pub struct WalkArgs {
+    /// Diagnosis settings (also: model, measurements and run settings).
+    #[command(flatten)]
+    pub diagnose: DiagnoseArgs,
+    /// CMA-ES evaluations of every calibration of the micro-parameters.
+    #[arg(long, default_value_t = 40, value_parser = crate::cli::args::budget)]
+    pub calibration_evaluations: usize,
+    /// Most effects added.
+    #[arg(long, default_value_t = 2)]
+    pub max_effects: usize,
+}
+
+/// `rockdem calibrate` arguments.
+#[derive(Debug, Clone, Args)]
+pub struct CalibrateArgs {
+    /// Model, measurements and run settings.
+    #[command(flatten)]
+    pub lab: LabArgs,
+    /// Parameters to fit, comma separated (default: material.modulus_gpa, bond_cohesion_mpa,
+    /// bond_tensile_strength_mpa, stiffness_ratio, friction, bond_friction_angle_deg and the first
+    /// parameter of each enabled effect).
+    #[arg(long, value_delimiter = ',')]
+    pub params: Vec<String>,
+    /// Maximum model evaluations (each = one run per confinement).
+    #[arg(long, default_value_t = 40, value_parser = crate::cli::args::budget)]
+    pub budget: usize,
+    /// Calibrated model file [default: <model>-calibrated.toml next to the model].
+    #[arg(long)]
+    pub write: Option<PathBuf>,
+}
+
+/// `rockdem history` arguments.
+#[derive(Debug, Clone, Args)]
+pub struct HistoryArgs {
+    /// Model config whose history to show.
+    pub model: PathBuf,
+}
+
+struct Setup {
+    model: RunConfig,
+    measured: Measurements,
+    eval: Evaluator,
+    out: PathBuf,
+    executor: std::sync::Arc<crate::exec::Executor>,
+}
+
+impl Setup {
+    /// One evaluator per packing, on the command's executor and cache.
+    fn packings(&self, count: usize, jobs: usize) -> Result<Vec<Evaluator>> {
+        crate::fit::evaluator::packings(&self.model, count, jobs, Some(self.out.join("cache")))?
+            .into_iter()
+            .map(|e| e.with_executor(self.executor.clone()))
+            .collect()
+    }
+}
+
+fn setup(a: &LabArgs, command: &str) -> Result<Setup> {
+    let model = a.overrides.read_model(&a.model)?;
+    let measured = Measurements::read(&a.measured)
+        .with_context(|| format!("reading measurements {}", a.measured.display()))?;
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("results").join(format!("{}-{command}", model.name)));
+    let executor = a.executor.build(&out)?;
+    crate::lab::run_dir::claim_folder(&out, command, &model.name)?;
+    for w in &measured.warnings {
+        eprintln!("WARNING (measurements): {w}");
+    }
+    eprintln!(
+        "rockdem {command}: {} vs {} at sigma3 = {:?} MPa (specimen scale {}, rate {}/s)",
+        model.name,
+        measured.name,
+        measured.confinements_mpa(),
+        model.specimen.scale,
+        model.test.axial_strain_rate_per_s
+    );
+    let eval =
+        Evaluator::new(&model, a.jobs, Some(out.join("cache")))?.with_executor(executor.clone())?;
+    Ok(Setup {
+        model,
+        measured,
+        eval,
+        out,
+        executor,
+    })
+}
+
+/// Append an entry for `model` (stored in `model_file`) to the history of the model file given
+/// on the command line (`a.model`): a calibrated model is the next version of that model.
+fn record(
+    a: &LabArgs,
+    command: &str,
+    model_file: &Path,
+    model: &RunConfig,
+    s: &Setup,
+    runs: usize,
+) -> Result<()> {
+    if a.no_history {
+        return Ok(());
+    }
+    let s3 = s.measured.confinements_mpa();
+    let tests = s.eval.evaluate(model, &s3)?;
+    let m = misfit(&s.measured, &tests);
+    let f = features(&s.measured, &tests, &m);
+    let e = crate::fit::history::entry(command, model_file, model, &s.measured.name, &m, &f, runs);
+    let p = crate::fit::history::append(&a.model, &e)?;
+    eprintln!("history: {}", p.display());
+    Ok(())
+}
+
+/// `rockdem compare`.
+pub fn compare_command(a: &LabArgs) -> Result<()> {
+    let s = setup(a, "compare")?;
+    let tests = s.eval.evaluate(&s.model, &s.measured.confinements_mpa())?;
+    let c = crate::fit::compare::compare(&s.measured, &s.model.name, &tests);
+    let md = crate::fit::compare::write_outputs(
+        &s.out,
+        &c,
+        &s.measured,
+        &tests,
+        s.eval.runs(),
+        s.eval.cache_hits(),
+    )?;
+    println!(
+        "{}",
+        crate::fit::compare::format_markdown(&c, s.eval.runs(), s.eval.cache_hits())
+    );
+    println!("report: {}", md.display());
+    record(a, "compare", &a.model, &s.model, &s, s.eval.runs())
+}
+
+fn check_diagnose_args(a: &DiagnoseArgs) -> Result<RunConfig> {
+    let model = a.lab.overrides.read_model(&a.lab.model)?;
+    for p in &a.refit {
+        crate::lab::params::get_parameter(&model, p).with_context(|| format!("--refit {p}"))?;
+    }
+    let kinds: Vec<String> = crate::lab::effects::Effect::catalogue()
+        .iter()
+        .map(|e| e.kind())
+        .collect();
+    for k in &a.effects {
+        if !kinds.contains(k) {
+            anyhow::bail!(
+                "--effects {k}: not a catalogued effect (one of: {})",
+                kinds.join(", ")
+            );
+        }
+    }
+    Ok(model)
+}
+
+fn diagnose_options(a: &DiagnoseArgs) -> DiagnoseOptions {
+    DiagnoseOptions {
+        refit: a.refit.clone(),
+        evaluations: a.evaluations,
+        finalists: a.finalists,
+        candidates: a.effects.clone(),
+        seed: 1,
+    }
+}
+
+/// `rockdem diagnose`.
+pub fn diagnose_command(a: &DiagnoseArgs) -> Result<()> {
+    check_diagnose_args(a)?;
+    let s = setup(&a.lab, "diagnose")?;
+    let packings = s.packings(a.packings, a.lab.jobs)?;
+    let d = diagnose(&s.model, &s.measured, &packings, &diagnose_options(a))?;
+    let text = format_diagnosis(&d);
+    println!("{text}");
+    crate::lab::specimen::write_atomic(&s.out.join("diagnosis.txt"), text.as_bytes())?;
+    crate::lab::specimen::write_atomic(
+        &s.out.join("diagnosis.json"),
+        serde_json::to_string_pretty(&d)?.as_bytes(),
+    )?;
+    println!("report: {}", s.out.join("diagnosis.txt").display());
+    Ok(())
+}
+
+/// `rockdem walk`.
+pub fn walk_command(a: &WalkArgs) -> Result<()> {
+    let d = &a.diagnose;
+    check_diagnose_args(d)?;
+    let s = setup(&d.lab, "walk")?;
+    let packings = s.packings(d.packings, d.lab.jobs)?;
+    let opts = crate::fit::walk::WalkOptions {
+        evaluations: a.calibration_evaluations,
+        diagnose: diagnose_options(d),
+        max_effects: a.max_effects,
+    };
+    let w = crate::fit::walk::walk(&s.model, &s.measured, &packings, &opts, &|st| {
+        eprintln!(
+            "walk: {}: misfit {:.4} +- {:.4}",
+            st.name, st.misfit.mean, st.misfit.sd
+        )
+    })?;
+    crate::fit::walk::write(&w, &s.out)?;
+    println!("{}", crate::fit::walk::report(&w));
+    println!("report: {}", s.out.join("report.md").display());
+    Ok(())
+}
+
+/// First line of a model written by `rockdem calibrate`.
+const CALIBRATED_HEADER: &str = "# Calibrated by `rockdem calibrate`";
+/// First line of measurements written by `rockdem synthesize`.
+const SYNTHETIC_HEADER: &str = "# synthetic measurements written by rockdem";
+
+/// `path` may be (re)written only when it is absent or a file that starts with `header` (one
+/// that rockdem wrote); checked before any work.
+fn check_replaceable_file(path: &Path, header: &str, option: &str) -> Result<()> {
+    if !path.exists() {
+        return Ok(());
+    }
+    if path.is_dir() {
+        anyhow::bail!(
+            "{option} {} is a folder; give the path of a file to write",
+            path.display()
+        );
+    }
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    if !text.starts_with(header) {
+        anyhow::bail!(
+            "{option} {} exists and was not written by rockdem (its first line is not `{header}…`); \
+             rockdem never replaces a file it did not create: give another {option}",
+            path.display()
+        );
+    }
+    Ok(())
+}
+
+/// The file a calibrated model is written to: `--write`, or `<model>-calibrated.toml`.
+fn calibrated_target(a: &CalibrateArgs) -> PathBuf {
+    a.write.clone().unwrap_or_else(|| {
+        let stem = a
+            .lab
+            .model
+            .file_stem()
+            .map(|s| s.to_string_lossy().to_string())
+            .unwrap_or_else(|| "model".into());
+        a.lab
+            .model
+            .with_file_name(format!("{stem}-calibrated.toml"))
+    })
+}
+
+/// `rockdem calibrate`.
+pub fn calibrate_command(a: &CalibrateArgs) -> Result<()> {
+    let target = calibrated_target(a);
+    check_replaceable_file(&target, CALIBRATED_HEADER, "--write")?;
+    let model = a.lab.overrides.read_model(&a.lab.model)?;
+    let params = if a.params.is_empty() {
+        default_parameters(&model)
+    } else {
+        a.params.clone()
+    };
+    for p in &params {
+        crate::lab::params::get_parameter(&model, p).with_context(|| format!("--params {p}"))?;
+    }
+    if a.budget < params.len() + 1 {
+        anyhow::bail!(
+            "--budget {} is too small for {} parameter(s): a calibration needs at least {} \
+             evaluations (the start and one step per parameter); raise --budget",
+            a.budget,
+            params.len(),
+            params.len() + 1
+        );
+    }
+    let s = setup(&a.lab, "calibrate")?;
+    let c = calibrate(
+        &s.model,
+        &s.measured,
+        &s.eval,
+        &CalibrateOptions {
+            parameters: params,
+            budget: a.budget,
+        },
+    )?;
+    let text = format_calibration(&c);
+    println!("{text}");
+    let mut model = c.model.clone();
+    model.name = format!("{}-calibrated", model.name);
+    let body = format!(
+        "{CALIBRATED_HEADER} against {} (misfit {:.4} -> {:.4}, {} simulations).\n{}",
+        s.measured.name,
+        c.start_misfit,
+        c.misfit,
+        c.runs,
+        toml::to_string(&model)?
+    );
+    crate::lab::specimen::write_atomic(&target, body.as_bytes())?;
+    crate::lab::specimen::write_atomic(
+        &s.out.join("calibration.json"),
+        serde_json::to_string_pretty(&c)?.as_bytes(),
+    )?;
+    println!("calibrated model: {}", target.display());
+    record(&a.lab, "calibrate", &target, &model, &s, c.runs)
+}
+
+/// `rockdem history`.
+pub fn history_command(a: &HistoryArgs) -> Result<()> {
+    let path = crate::fit::history::path_for(&a.model);
+    let entries = crate::fit::history::read(&path)?;
+    print!("{}", crate::fit::history::format_table(&entries));
+    let svg = path.with_extension("svg");
+    crate::fit::history::plot(&entries).write(&svg)?;
+    println!("plot: {}", svg.display());
+    Ok(())
+}
+
+/// `rockdem synthesize` arguments.
+#[derive(Debug, Clone, Args)]
+pub struct SynthesizeArgs {
+    /// Model config that plays the laboratory (e.g. with an effect the model under test lacks).
+    pub model: PathBuf,
+    /// Confining stresses [MPa], comma separated.
+    #[arg(long, value_delimiter = ',', default_values_t = vec![3.0, 6.0, 9.0], value_parser = crate::cli::args::sigma3)]
+    pub sigma3: Vec<f64>,
+    /// Noise standard deviation as a fraction of each test's peak.
+    #[arg(long, default_value_t = 0.01, value_parser = crate::cli::args::noise)]
+    pub noise: f64,
+    /// Noise seed.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Points per curve.
+    #[arg(long, default_value_t = 60, value_parser = crate::cli::args::curve_points)]
+    pub points: usize,
+    /// Cheap-run overrides of the model.
+    #[command(flatten)]
+    pub overrides: RunOverrides,
+    /// Curves CSV to write.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// `rockdem synthesize`: synthetic measurements from a model (curves + Gaussian noise).
+pub fn synthesize_command(a: &SynthesizeArgs) -> Result<()> {
+    check_replaceable_file(&a.out, SYNTHETIC_HEADER, "--out")?;
+    let model = a.overrides.read_model(&a.model)?;
+    let eval = Evaluator::new(&model, 0, None)?;
+    let tests = eval.evaluate(&model, &a.sigma3)?;
+    crate::lab::simulate::write_synthetic_curves(&a.out, &tests, a.noise, a.seed, a.points)?;
+    println!(
+        "{} curve(s), {} points each, noise {} x peak: {}",
+        tests.len(),
+        a.points,
+        a.noise,
+        a.out.display()
+    );
+    Ok(())
+}

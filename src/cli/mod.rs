@@ -1,0 +1,6 @@
+//! The command line: argument structs (clap) and the glue that turns them into library calls.
+//! Only this layer uses clap and anyhow.
+
+pub mod args;
+pub mod bench;
+pub mod lab;

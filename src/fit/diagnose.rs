@@ -1,0 +1,818 @@
+//! `rockdem diagnose`: which missing physical effect explains the misfit that re-calibration
+//! cannot?
+//!
+//! 1. **Re-calibration alone.** The base parameters an effect competes with (`refit`; default
+//!    E* and Ē* together, κ*, c̄ and σ̄c) are fitted by CMA-ES ([`crate::fit::cma`]) within
+//!    `evaluations` evaluations on the first packing, then polished by [`POLISH_ROUNDS`] steps of
+//!    the nearly linear E ∝ E*, q ∝ c̄, σ̄c relations.
+//! 2. **Each candidate** (every effect of [`Effect::catalogue`] not yet in the model and
+//!    compatible with it, [`crate::lab::effects::validate_all`]) is switched
+//!    on and its first fit parameter is fitted *together with the same base parameters*, from the
+//!    same start, with the same budget, polish and seed. A fitted effect parameter can always land
+//!    on a lucky realisation, and base parameters can absorb much of what an effect does: only
+//!    error that the re-calibrated base keeps counts. Successive halving keeps this affordable:
+//!    every candidate gets one CMA-ES generation (screening); the `finalists` best go on with the
+//!    whole budget (their first generation is the screening one, read back from the cache).
+//! 3. **Replicates.** The re-calibrated base and every finalist run on every packing (genesis
+//!    seeds); misfits are reported as mean ± sd.
+//! 4. **Judgement** of a candidate against the re-calibrated base, with m̄ the mean misfit:
+//!    - the base is the better (lower mean misfit) of the re-fitted and the given model: a re-fit
+//!      on one packing can fit that packing's quirks;
+//!    - *gain* g = mean over packings of (m_base,k − m_effect,k) (paired: the same packings), with
+//!      standard error se = max(sd(m_base,k − m_effect,k), √(sd_base² + sd_effect²))/√P (the
+//!      paired and the unpaired one; three paired differences can agree by chance); beyond the
+//!      noise when g/se exceeds the
+//!      one-sided Student-t quantile with P − 1 degrees of freedom at α = 0.05/m, m the number of
+//!      candidates judged (Bonferroni: with seven candidates one of them clears a loose threshold
+//!      by chance; P ≥ 2, one packing cannot measure the noise);
+//!    - *pays for its parameter*: ΔAICc = AICc(effect) − AICc(base) < 0, with
+//!      AICc = n·ln(m̄²) + 2k + 2k(k+1)/(n−k−1), n the number of misfit terms (data points) and
+//!      k the number of fitted parameters (Hurvich & Tsai 1989; the misfit is a root-mean-square
+//!      of relative errors, so n·ln(m̄²) is −2 ln L up to a constant for equal Gaussian errors).
+//!    - *verdict*: an effect *explains* the data when both hold; when a candidate gains more than
+//!      one standard error but fails either test, the question is *undecidable* at this noise
+//!      level; otherwise the data are *explained by re-calibration alone*.
+//! 5. **Words.** A verdict states what the winning effect measurably changed: the error features
+//!    ([`features`]) it lowered and raised, relative to the re-calibrated base, never a catalogue
+//!    description.
+//!
+//! Runs, per confinement: (1 + finalists) × (`evaluations` + polish) + candidates × (1 + λ) on the
+//! first packing, plus (1 + finalists) × (P − 1) replicate runs, fewer with cache hits.
+
+use crate::fit::cma;
+use crate::fit::evaluator::Evaluator;
+use crate::fit::misfit::{Misfit, misfit};
+use crate::fit::plan::schema::ParameterSpec;
+use crate::lab::effects::Effect;
+use crate::lab::measured::Measurements;
+use crate::lab::params::{get_parameter, set_parameter};
+use crate::lab::simulate::ModelTest;
+use crate::lab::stats::{mean_sd, student_t_quantile};
+use crate::lab::study::RunConfig;
+use anyhow::{Result, bail};
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::time::Instant;
+
+/// Diagnosis settings.
+#[derive(Debug, Clone)]
+pub struct DiagnoseOptions {
+    /// Base parameters re-fitted with every candidate (and alone).
+    pub refit: Vec<String>,
+    /// CMA-ES evaluations per fit (the start point included).
+    pub evaluations: usize,
+    /// Candidates fitted with the whole budget and replicated after the screening generation.
+    pub finalists: usize,
+    /// Candidate effect kinds (empty: the whole catalogue).
+    pub candidates: Vec<String>,
+    /// CMA-ES seed.
+    pub seed: u64,
+}
+
+/// The base parameters re-fitted by default: E* and Ē* together, κ*, c̄ and σ̄c.
+pub const DEFAULT_REFIT: [&str; 4] = [
+    "material.modulus_gpa",
+    "material.stiffness_ratio",
+    "material.bond_cohesion_mpa",
+    "material.bond_tensile_strength_mpa",
+];
+
+impl Default for DiagnoseOptions {
+    fn default() -> Self {
+        Self {
+            refit: DEFAULT_REFIT.iter().map(|s| s.to_string()).collect(),
+            evaluations: 25,
+            finalists: 2,
+            candidates: Vec::new(),
+            seed: 1,
+        }
+    }
+}
+
+/// One error feature before and after a change.
+#[derive(Debug, Clone, Serialize)]
+pub struct FeatureChange {
+    /// Feature name.
+    pub feature: &'static str,
+    /// RMS error before (mean over packings).
+    pub before: f64,
+    /// RMS error after (mean over packings).
+    pub after: f64,
+}
+
+impl FeatureChange {
+    /// Fraction of the error removed (negative: made worse).
+    pub fn removed(&self) -> f64 {
+        if self.before > 0.0 {
+            1.0 - self.after / self.before
+        } else {
+            0.0
+        }
+    }
+}
+
+/// A model run on every packing.
+#[derive(Debug, Clone, Serialize)]
+pub struct Replicated {
+    /// Misfit per packing.
+    pub per_packing: Vec<f64>,
+    /// Mean misfit.
+    pub mean: f64,
+    /// Sample standard deviation (0 with one packing).
+    pub sd: f64,
+    /// Misfit terms (data points) per packing.
+    pub terms: usize,
+    /// Error features, means over the packings.
+    pub features: Vec<(&'static str, f64)>,
+}
+
+/// A fitted model (the re-calibrated base or a candidate).
+#[derive(Debug, Clone, Serialize)]
+pub struct Fitted {
+    /// The model with its fitted values.
+    pub model: RunConfig,
+    /// Fitted parameters and their values.
+    pub parameters: Vec<(String, f64)>,
+    /// Misfit on the search packing.
+    pub search_misfit: f64,
+    /// Evaluations used.
+    pub evaluations: usize,
+    /// On every packing (for a screening fit: on the search packing only).
+    pub replicated: Replicated,
+}
+
+/// What a candidate did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    /// Removes error beyond the noise and pays for its parameter.
+    Explains,
+    /// Gains more than one standard error, but not beyond the noise or not enough to pay.
+    Undecidable,
+    /// No gain beyond one standard error.
+    NoGain,
+}
+
+/// A candidate effect after fitting.
+#[derive(Debug, Clone, Serialize)]
+pub struct Candidate {
+    /// Effect kind.
+    pub kind: String,
+    /// The effect with its fitted parameter.
+    pub effect: Effect,
+    /// The fit (effect parameter last).
+    pub fitted: Fitted,
+    /// Paired misfit gain over the re-calibrated base (mean over packings).
+    pub gain: f64,
+    /// Standard error of the gain (NaN with one packing).
+    pub gain_se: f64,
+    /// AICc(effect) − AICc(re-calibrated base).
+    pub delta_aicc: f64,
+    /// Judgement.
+    pub status: Status,
+    /// Gain ÷ standard error needed to count as beyond the noise.
+    pub t_critical: f64,
+    /// Error features: re-calibrated base → with the effect.
+    pub features: Vec<FeatureChange>,
+}
+
+/// A candidate after the screening generation (search packing only).
+#[derive(Debug, Clone, Serialize)]
+pub struct Screened {
+    /// Effect kind.
+    pub kind: String,
+    /// Best misfit of the generation.
+    pub misfit: f64,
+    /// Its parameter values.
+    pub parameters: Vec<(String, f64)>,
+}
+
+/// The conclusion.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case", tag = "outcome", content = "effect")]
+pub enum Outcome {
+    /// This effect explains what re-calibration cannot.
+    Effect(String),
+    /// The data are explained by re-calibration alone.
+    Recalibration,
+    /// An effect may help, but not beyond the noise or the cost of its parameter.
+    Undecidable(String),
+    /// Every catalogued effect is already in the model.
+    NoCandidate,
+}
+
+/// Result of a diagnosis.
+#[derive(Debug, Clone, Serialize)]
+pub struct Diagnosis {
+    /// Packings (genesis seeds) of the replicates.
+    pub packings: usize,
+    /// The model as given.
+    pub given: Replicated,
+    /// The base model re-fitted alone.
+    pub recalibrated: Fitted,
+    /// Every candidate after its screening generation, lowest misfit first.
+    pub screened: Vec<Screened>,
+    /// The finalists of the screening, fitted with the whole budget: lowest mean misfit first.
+    pub candidates: Vec<Candidate>,
+    /// The conclusion.
+    pub outcome: Outcome,
+    /// Summary sentence.
+    pub verdict: String,
+    /// Simulations run.
+    pub runs: usize,
+    /// Results from the cache.
+    pub cache_hits: usize,
+    /// Wall-clock time [s].
+    pub wall_clock_s: f64,
+}
+
+impl Diagnosis {
+    /// True when an effect explains the data.
+    pub fn found(&self) -> bool {
+        matches!(self.outcome, Outcome::Effect(_))
+    }
+}
+
+fn e_slope(measured: &Measurements, model: &[ModelTest]) -> Option<f64> {
+    let rows: Vec<(f64, f64, f64)> = model
+        .iter()
+        .filter_map(|t| {
+            let (m, s) = crate::fit::misfit::summaries_at(measured, t)?;
+            let (m, s) = (m.youngs_modulus_gpa?, s.youngs_modulus_gpa?);
+            s.is_finite().then_some((t.confining_mpa, m, s))
+        })
+        .collect();
+    if rows.len() < 2 {
+        return None;
+    }
+    let x: Vec<f64> = rows.iter().map(|r| r.0).collect();
+    let ym: Vec<f64> = rows.iter().map(|r| r.1).collect();
+    let ys: Vec<f64> = rows.iter().map(|r| r.2).collect();
+    let (a, _) = crate::lab::curve::linear_fit(&x, &ym)?;
+    let (b, _) = crate::lab::curve::linear_fit(&x, &ys)?;
+    // Slope difference × σ3 span ÷ mean measured E: the change of E over the tested range that the
+    // model gets wrong, relative to E.
+    let span = x.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
+        - x.iter().cloned().fold(f64::INFINITY, f64::min);
+    let mean = ym.iter().sum::<f64>() / ym.len() as f64;
+    Some((b - a).abs() * span / mean.abs().max(1e-12))
+}
+
+/// Error features of a model: RMS over tests of each kind of term, plus the E–σ3 trend error
+/// (difference of the E-vs-σ3 slopes × the σ3 span ÷ the mean measured E).
+pub fn features(
+    measured: &Measurements,
+    model: &[ModelTest],
+    m: &Misfit,
+) -> Vec<(&'static str, f64)> {
+    let mut v = Vec::new();
+    let mut add = |name, x: Option<f64>| {
+        if let Some(x) = x {
+            v.push((name, x));
+        }
+    };
+    add("Young's modulus", m.rms(|t| t.modulus_rel));
+    add("peak strength", m.rms(|t| t.peak_rel));
+    add("strain at peak", m.rms(|t| t.strain_at_peak_rel));
+    add(
+        "Poisson's ratio",
+        m.rms(|t| t.poisson_abs.map(|d| d / crate::fit::misfit::POISSON_SCALE)),
+    );
+    add("curve shape (RMSE)", m.rms(|t| t.curve_rmse_rel));
+    add("E rising with sigma3", e_slope(measured, model));
+    v
+}
+
+/// The tests of `model` on every packing, in their order: one packing after another here, all
+/// at once (one batch) on a remote executor.
+fn evaluate_on_all(
+    model: &RunConfig,
+    s3: &[f64],
+    packings: &[Evaluator],
+) -> Result<Vec<Vec<ModelTest>>> {
+    if packings.first().is_none_or(|p| p.executor().is_local()) {
+        return packings.iter().map(|e| e.evaluate(model, s3)).collect();
+    }
+    std::thread::scope(|s| {
+        let handles: Vec<_> = packings
+            .iter()
+            .map(|e| s.spawn(move || e.evaluate(model, s3)))
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().expect("a packing's evaluation panicked"))
+            .collect()
+    })
+}
+
+/// Run `model` on every packing.
+pub fn replicate(
+    model: &RunConfig,
+    measured: &Measurements,
+    packings: &[Evaluator],
+) -> Result<Replicated> {
+    let s3 = measured.confinements_mpa();
+    let mut per_packing = Vec::new();
+    let mut feats: Vec<Vec<(&'static str, f64)>> = Vec::new();
+    let mut terms = 0;
+    for tests in evaluate_on_all(model, &s3, packings)? {
+        let m = misfit(measured, &tests);
+        per_packing.push(m.total);
+        terms = m.terms;
+        feats.push(features(measured, &tests, &m));
+    }
+    let (mean, sd) = mean_sd(&per_packing);
+    let features = feats[0]
+        .iter()
+        .map(|(name, _)| {
+            let v: Vec<f64> = feats
+                .iter()
+                .filter_map(|f| f.iter().find(|(n, _)| n == name).map(|x| x.1))
+                .collect();
+            (*name, mean_sd(&v).0)
+        })
+        .collect();
+    Ok(Replicated {
+        per_packing,
+        mean,
+        sd,
+        terms,
+        features,
+    })
+}
+
+/// Bounds of a re-fitted base parameter: its calibration range ([`crate::fit::calibrate::range_of`]),
+/// narrowed to a factor [`REFIT_SPAN`] either side of the start for positive log-scale
+/// parameters (a first guess is off by tens of percent, not by decades).
+pub fn parameter_spec(model: &RunConfig, name: &str) -> Result<ParameterSpec> {
+    let v = get_parameter(model, name)?;
+    let (mut lower, mut upper, log) = crate::fit::calibrate::range_of(model, name, v);
+    if log && v > 0.0 && !name.starts_with("effects.") {
+        lower = lower.max(v / REFIT_SPAN);
+        upper = upper.min(v * REFIT_SPAN);
+    }
+    Ok(ParameterSpec {
+        name: name.to_string(),
+        lower,
+        upper,
+        log: Some(log),
+        start: Some(v),
+    })
+}
+
+/// Factor either side of the start that a re-fitted modulus or strength may move.
+pub const REFIT_SPAN: f64 = 3.0;
+
+/// Polishing rounds after the CMA-ES generations of a full fit (one evaluation each).
+pub const POLISH_ROUNDS: usize = 2;
+
+/// CMA-ES σ₀ in unit coordinates: a factor 1.4 on a re-fitted modulus or strength.
+pub const INITIAL_STEP: f64 = 0.15;
+
+/// Fit the parameters `names` of `model` on the first packing: CMA-ES within `evaluations`, then
+/// [`POLISH_ROUNDS`] sensitivity steps of E*, c̄ and σ̄c from the best point
+/// ([`crate::fit::calibrate::sensitivity_step`]; the known, nearly linear E ∝ E*, q ∝ c̄, σ̄c relations
+/// that hold with or without an effect); then, with `polish` > 0, replicate the best on every
+/// packing (a screening fit, `polish` = 0, is not polished and stays on the search packing).
+pub fn fit_parameters(
+    model: &RunConfig,
+    names: &[String],
+    measured: &Measurements,
+    packings: &[Evaluator],
+    evaluations: usize,
+    seed: u64,
+    polish: usize,
+) -> Result<Fitted> {
+    let specs: Vec<ParameterSpec> = names
+        .iter()
+        .map(|n| parameter_spec(model, n))
+        .collect::<Result<_>>()?;
+    let start: Vec<f64> = specs
+        .iter()
+        .map(|p| p.start.unwrap().clamp(p.lower, p.upper))
+        .collect();
+    let s3 = measured.confinements_mpa();
+    let build = |x: &[f64]| -> Result<RunConfig> {
+        let mut m = model.clone();
+        for (p, &v) in specs.iter().zip(x) {
+            set_parameter(&mut m, &p.name, v)?;
+        }
+        Ok(m)
+    };
+    let run = |x: &[f64]| packings[0].evaluate(&build(x)?, &s3);
+    let at_once = packings[0]
+        .executor()
+        .concurrency(cma::population(specs.len()));
+    let mut trials = cma::minimize(
+        &specs,
+        &start,
+        evaluations,
+        INITIAL_STEP,
+        seed,
+        at_once,
+        |x| Ok(misfit(measured, &run(x)?).total),
+    )?;
+    let ranges: Vec<(f64, f64, bool)> = specs.iter().map(|p| (p.lower, p.upper, false)).collect();
+    for _ in 0..polish {
+        let b = cma::best(&trials).values.clone();
+        let Some(x) =
+            crate::fit::calibrate::sensitivity_step(names, &b, &ranges, &run(&b)?, measured)
+        else {
+            break;
+        };
+        let m = misfit(measured, &run(&x)?).total;
+        trials.push(cma::Trial {
+            values: x,
+            misfit: if m.is_finite() { m } else { f64::MAX },
+        });
+    }
+    let best = cma::best(&trials);
+    let fitted = build(&best.values)?;
+    let on = if polish > 0 { packings } else { &packings[..1] };
+    Ok(Fitted {
+        replicated: replicate(&fitted, measured, on)?,
+        parameters: names.iter().cloned().zip(best.values.clone()).collect(),
+        search_misfit: best.misfit,
+        evaluations: trials.len(),
+        model: fitted,
+    })
+}
+
+fn aicc(r: &Replicated, k: usize) -> f64 {
+    crate::lab::stats::aicc(r.terms, k, r.mean)
+}
+
+fn changes(before: &Replicated, after: &Replicated) -> Vec<FeatureChange> {
+    before
+        .features
+        .iter()
+        .filter_map(|(f, b)| {
+            let a = after.features.iter().find(|(g, _)| g == f)?.1;
+            Some(FeatureChange {
+                feature: f,
+                before: *b,
+                after: a,
+            })
+        })
+        .collect()
+}
+
+/// Judge a fitted candidate against the re-calibrated base.
+fn judge(
+    kind: String,
+    effect: Effect,
+    fitted: Fitted,
+    base: &Fitted,
+    t_critical: f64,
+) -> Candidate {
+    let (b, e) = (&base.replicated, &fitted.replicated);
+    let d: Vec<f64> = b
+        .per_packing
+        .iter()
+        .zip(&e.per_packing)
+        .map(|(x, y)| x - y)
+        .collect();
+    let (gain, sd) = mean_sd(&d);
+    // The larger of the paired and the unpaired standard error: three paired differences can
+    // agree by chance, and the sd of three values is itself uncertain.
+    let p = d.len() as f64;
+    let gain_se = if d.len() > 1 {
+        (sd / p.sqrt()).max(((b.sd * b.sd + e.sd * e.sd) / p).sqrt())
+    } else {
+        f64::NAN
+    };
+    let delta_aicc = aicc(e, fitted.parameters.len()) - aicc(b, base.parameters.len());
+    let status = if gain_se.is_finite() && gain > t_critical * gain_se && delta_aicc < 0.0 {
+        Status::Explains
+    } else if gain > 0.0 && (gain > gain_se || gain_se.is_nan()) {
+        Status::Undecidable
+    } else {
+        Status::NoGain
+    };
+    Candidate {
+        kind,
+        effect,
+        features: changes(b, e),
+        fitted,
+        gain,
+        gain_se,
+        delta_aicc,
+        status,
+        t_critical,
+    }
+}
+
+/// Run the diagnosis of `model` against `measured` on `packings` (one evaluator per genesis seed,
+/// the first one searched on).
+pub fn diagnose(
+    model: &RunConfig,
+    measured: &Measurements,
+    packings: &[Evaluator],
+    opts: &DiagnoseOptions,
+) -> Result<Diagnosis> {
+    let t0 = Instant::now();
+    if packings.is_empty() {
+        bail!("diagnose needs at least one packing");
+    }
+    let count = |f: fn(&Evaluator) -> usize| packings.iter().map(f).sum::<usize>();
+    let (runs0, hits0) = (count(Evaluator::runs), count(Evaluator::cache_hits));
+    if measured.confinements_mpa().is_empty() {
+        bail!("the measurements contain no test");
+    }
+    for k in &opts.candidates {
+        if !Effect::catalogue().iter().any(|e| &e.kind() == k) {
+            bail!("candidate effect `{k}` is not in the catalogue");
+        }
+    }
+    let given = replicate(model, measured, packings)?;
+    let fit = |m: &RunConfig, names: &[String], evaluations: usize, polish: usize| {
+        fit_parameters(m, names, measured, packings, evaluations, opts.seed, polish)
+    };
+    let mut recalibrated = fit(model, &opts.refit, opts.evaluations, POLISH_ROUNDS)?;
+    let refit_helped = recalibrated.replicated.mean < given.mean;
+    if !refit_helped {
+        // The re-fit won on the search packing only: the model as given is the better base.
+        recalibrated = Fitted {
+            model: model.clone(),
+            parameters: opts
+                .refit
+                .iter()
+                .map(|n| Ok((n.clone(), get_parameter(model, n)?)))
+                .collect::<Result<_>>()?,
+            search_misfit: given.per_packing[0],
+            evaluations: recalibrated.evaluations,
+            replicated: given.clone(),
+        };
+    }
+    // Screening: one CMA-ES generation per candidate (the same draws as the first generation of
+    // its full fit, so the full fit reuses these runs from the cache).
+    let mut screened: Vec<Screened> = Vec::new();
+    let mut setups = Vec::new();
+    for proto in Effect::catalogue() {
+        let kind = proto.kind();
+        let wanted = opts.candidates.is_empty() || opts.candidates.contains(&kind);
+        if !wanted || model.effects.iter().any(|e| e.kind() == kind) {
+            continue;
+        }
+        let Some(fp) = proto.get().parameters().into_iter().next() else {
+            continue;
+        };
+        let mut with = model.clone();
+        with.effects.push(proto.clone());
+        if crate::lab::effects::validate_all(&with.effects).is_err() {
+            // An alternative to an effect already in the model (e.g. a second contact stiffness
+            // model), not an addition.
+            continue;
+        }
+        let mut names = opts.refit.clone();
+        names.push(format!("effects.{kind}.{}", fp.name));
+        let first = (1 + cma::population(names.len())).min(opts.evaluations);
+        let f = fit(&with, &names, first, 0)?;
+        screened.push(Screened {
+            kind: kind.clone(),
+            misfit: f.search_misfit,
+            parameters: f.parameters,
+        });
+        setups.push((kind, with, names));
+    }
+    let mut order: Vec<usize> = (0..screened.len()).collect();
+    order.sort_by(|&a, &b| screened[a].misfit.total_cmp(&screened[b].misfit));
+    let finalists = opts.finalists.clamp(1, order.len().max(1));
+    let dof = packings.len().saturating_sub(1);
+    let t_critical = student_t_quantile(1.0 - 0.05 / finalists as f64, dof);
+    let mut candidates = Vec::new();
+    for &k in order.iter().take(finalists) {
+        let (kind, with, names) = &setups[k];
+        let fitted = fit(with, names, opts.evaluations, POLISH_ROUNDS)?;
+        let effect = crate::lab::params::find_effect(&fitted.model.effects, kind)
+            .cloned()
+            .expect("effect just added");
+        candidates.push(judge(
+            kind.clone(),
+            effect,
+            fitted,
+            &recalibrated,
+            t_critical,
+        ));
+    }
+    screened.sort_by(|a, b| a.misfit.total_cmp(&b.misfit));
+    candidates.sort_by(|a, b| {
+        a.fitted
+            .replicated
+            .mean
+            .total_cmp(&b.fitted.replicated.mean)
+    });
+    let outcome = outcome(&candidates);
+    let verdict = verdict(
+        &outcome,
+        &given,
+        &recalibrated,
+        refit_helped,
+        &candidates,
+        packings.len(),
+    );
+    Ok(Diagnosis {
+        packings: packings.len(),
+        given,
+        recalibrated,
+        screened,
+        candidates,
+        outcome,
+        verdict,
+        runs: count(Evaluator::runs) - runs0,
+        cache_hits: count(Evaluator::cache_hits) - hits0,
+        wall_clock_s: t0.elapsed().as_secs_f64(),
+    })
+}
+
+/// Gain in standard errors (the gain itself with one packing).
+fn z(c: &Candidate) -> f64 {
+    if c.gain_se > 0.0 {
+        c.gain / c.gain_se
+    } else {
+        c.gain
+    }
+}
+
+fn most_significant<'a>(candidates: impl Iterator<Item = &'a Candidate>) -> Option<&'a Candidate> {
+    candidates.max_by(|a, b| z(a).total_cmp(&z(b)))
+}
+
+fn outcome(candidates: &[Candidate]) -> Outcome {
+    if candidates.is_empty() {
+        return Outcome::NoCandidate;
+    }
+    if let Some(c) = candidates.iter().find(|c| c.status == Status::Explains) {
+        return Outcome::Effect(c.kind.clone());
+    }
+    let undecided = candidates
+        .iter()
+        .filter(|c| c.status == Status::Undecidable);
+    match most_significant(undecided) {
+        Some(c) => Outcome::Undecidable(c.kind.clone()),
+        None => Outcome::Recalibration,
+    }
+}
+
+fn names(p: &[(String, f64)]) -> String {
+    p.iter()
+        .map(|(n, v)| format!("{} = {v:.4}", n.rsplit('.').next().unwrap_or(n)))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// What an effect measurably changed: the features it lowered and raised by more than 10 %.
+fn changed(features: &[FeatureChange]) -> String {
+    let list = |lowered: bool| {
+        features
+            .iter()
+            .filter(|f| f.before.max(f.after) > 0.005)
+            .filter(|f| {
+                if lowered {
+                    f.removed() > 0.1
+                } else {
+                    f.removed() < -0.1
+                }
+            })
+            .map(|f| format!("{} {:.3} -> {:.3}", f.feature, f.before, f.after))
+            .collect::<Vec<_>>()
+    };
+    let (down, up) = (list(true), list(false));
+    let mut s = String::new();
+    if !down.is_empty() {
+        let _ = write!(s, "it lowered the {} error", down.join(", the "));
+    }
+    if !up.is_empty() {
+        let sep = if s.is_empty() { "it" } else { "; it" };
+        let _ = write!(s, "{sep} raised the {} error", up.join(", the "));
+    }
+    if s.is_empty() {
+        s = "no error feature moved by more than 10 %".into();
+    }
+    s
+}
+
+fn verdict(
+    outcome: &Outcome,
+    given: &Replicated,
+    base: &Fitted,
+    refit_helped: bool,
+    candidates: &[Candidate],
+    packings: usize,
+) -> String {
+    let b = &base.replicated;
+    let recal = if refit_helped {
+        format!(
+            "re-calibrating {} takes the misfit from {:.4} ± {:.4} to {:.4} ± {:.4} ({packings} packing(s))",
+            names(&base.parameters),
+            given.mean,
+            given.sd,
+            b.mean,
+            b.sd
+        )
+    } else {
+        format!(
+            "the model as given, {:.4} ± {:.4} ({packings} packing(s)), is not improved by \
+             re-fitting {} on the search packing",
+            given.mean,
+            given.sd,
+            base.parameters
+                .iter()
+                .map(|(n, _)| n.rsplit('.').next().unwrap_or(n))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+    };
+    let find = |k: &str| {
+        candidates
+            .iter()
+            .find(|c| c.kind == k)
+            .expect("a candidate")
+    };
+    match outcome {
+        Outcome::Effect(k) => {
+            let c = find(k);
+            format!(
+                "{k} explains what re-calibration cannot: with {} the misfit is {:.4} ± {:.4} against \
+                 {:.4} ± {:.4} for the re-calibrated base ({:.1} standard errors, ΔAICc {:.1}); {}",
+                names(&c.fitted.parameters),
+                c.fitted.replicated.mean,
+                c.fitted.replicated.sd,
+                b.mean,
+                b.sd,
+                z(c),
+                c.delta_aicc,
+                changed(&c.features)
+            )
+        }
+        Outcome::Undecidable(k) => {
+            let c = find(k);
+            let t_needed = c.t_critical;
+            format!(
+                "undecidable at this noise level: {recal}; the best effect, {k}, lowers it by \
+                 {:.4} ± {:.4} (standard error over packings; {:.1} needed), ΔAICc {:.1} (< 0 needed); {}",
+                c.gain,
+                c.gain_se,
+                t_needed,
+                c.delta_aicc,
+                changed(&c.features)
+            )
+        }
+        Outcome::Recalibration => {
+            let tail = most_significant(candidates.iter())
+                .map(|c| {
+                    format!(
+                        "; no effect removes more than one standard error of the packing scatter \
+                         (best {}: {:.4} ± {:.4})",
+                        c.kind, c.gain, c.gain_se
+                    )
+                })
+                .unwrap_or_default();
+            let lead = if refit_helped {
+                "explained by re-calibration alone"
+            } else {
+                "no effect is indicated"
+            };
+            format!("{lead}: {recal}{tail}")
+        }
+        Outcome::NoCandidate => format!("every catalogued effect is already in the model; {recal}"),
+    }
+}
+
+/// Plain-text report of a diagnosis.
+pub fn format_diagnosis(d: &Diagnosis) -> String {
+    let mut s = String::new();
+    let r = |x: &Replicated| format!("{:.4} ± {:.4}", x.mean, x.sd);
+    let _ = writeln!(s, "as given        {}", r(&d.given));
+    let _ = writeln!(
+        s,
+        "re-calibrated   {}  ({})",
+        r(&d.recalibrated.replicated),
+        names(&d.recalibrated.parameters)
+    );
+    let _ = writeln!(
+        s,
+        "{:<24} {:>17} {:>17} {:>8} {:<12} fitted",
+        "effect", "misfit", "gain ± se", "dAICc", "status"
+    );
+    for c in &d.candidates {
+        let _ = writeln!(
+            s,
+            "{:<24} {:>17} {:>8.4} ± {:<6.4} {:>8.1} {:<12} {}",
+            c.kind,
+            r(&c.fitted.replicated),
+            c.gain,
+            c.gain_se,
+            c.delta_aicc,
+            format!("{:?}", c.status),
+            names(&c.fitted.parameters)
+        );
+    }
+    let _ = writeln!(s, "\n{}", d.verdict);
+    let _ = writeln!(
+        s,
+        "{} simulation(s) run, {} from cache, {:.0} s",
+        d.runs, d.cache_hits, d.wall_clock_s
+    );
+    s
+}

@@ -1,0 +1,265 @@
+//! The misfit of simulated tests against measurements (`compare`, `diagnose`, `calibrate`).
+//!
+//! - **One specimen per study.** The specimen is generated once from the starting model (or loaded)
+//!   and reused for every candidate model, as a PFC calibration reuses one packing: differences
+//!   between candidates are then the micro-parameters and effects, not packing scatter.
+//! - **Runs** are triaxial (or UCS at σ3 = 0) tests at the measured confinements, spread over the
+//!   cores (one thread each; results are bit-identical for any thread count), and cached by a hash
+//!   of (model, specimen, σ3) — in memory, and on disk when a cache folder is given — so repeated
+//!   evaluations cost nothing and [`Evaluator::runs`] counts only real simulations. With a remote
+//!   executor ([`Evaluator::with_executor`], [`crate::exec`]) the runs missing from the cache go
+//!   to the cluster as one batch and come back through the cache folder.
+//! - **Misfit.** Per test, with measured (m) and model values: curve RMSE of the deviatoric stress
+//!   over the measured points up to the measured peak (model curve interpolated; beyond the model's
+//!   last point its last value is held) divided by the measured peak; relative errors of peak,
+//!   axial strain at peak (× [`STRAIN_AT_PEAK_WEIGHT`]) and
+//!   E; absolute error of ν divided by [`POISSON_SCALE`]. Where a curve is measured, peak, secant
+//!   E30 and ν30 of measurement and model are derived by the same procedure ([`curve_summary`]) from
+//!   the measured curve and from the model curve sampled at the measured strains, so a model equal
+//!   to the truth differs only by the measurement noise ([`summaries_at`]). Each available term is squared; the misfit is the root of their mean over
+//!   terms and tests (dimensionless; 0.05 ≈ "5 % off on average").
+
+use crate::lab::measured::{MeasuredSummary, Measurements};
+use crate::lab::simulate::ModelTest;
+use serde::Serialize;
+
+/// Weight of the strain-at-peak term: a flat-topped peak makes its arg-max move by 10–20 % between
+/// runs that differ by 0.1 % in one stiffness, so it counts half.
+pub const STRAIN_AT_PEAK_WEIGHT: f64 = 0.5;
+
+/// A Poisson's-ratio difference of this size counts like a 100 % relative error in the misfit (ν is
+/// a small ratio of small strains, the least certain of the derived properties).
+pub const POISSON_SCALE: f64 = 0.25;
+
+/// Errors of one test (None where the measurement lacks the quantity).
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct TestErrors {
+    /// σ3 [MPa].
+    pub confining_mpa: f64,
+    /// Curve RMSE [MPa].
+    pub curve_rmse_mpa: Option<f64>,
+    /// Curve RMSE ÷ measured peak [-].
+    pub curve_rmse_rel: Option<f64>,
+    /// (model − measured)/measured peak [-].
+    pub peak_rel: Option<f64>,
+    /// (model − measured)/measured strain at peak [-].
+    pub strain_at_peak_rel: Option<f64>,
+    /// (model − measured)/measured E [-].
+    pub modulus_rel: Option<f64>,
+    /// model − measured ν [-].
+    pub poisson_abs: Option<f64>,
+}
+
+impl TestErrors {
+    /// The squared misfit terms of this test.
+    fn terms(&self) -> Vec<f64> {
+        [
+            self.curve_rmse_rel,
+            self.peak_rel,
+            self.strain_at_peak_rel.map(|x| x * STRAIN_AT_PEAK_WEIGHT),
+            self.modulus_rel,
+            self.poisson_abs.map(|d| d / POISSON_SCALE),
+        ]
+        .into_iter()
+        .flatten()
+        .filter(|x| x.is_finite())
+        .map(|x| x * x)
+        .collect()
+    }
+}
+
+/// Errors of a model against a set of measurements.
+#[derive(Debug, Clone, Serialize)]
+pub struct Misfit {
+    /// Root-mean-square of all terms [-].
+    pub total: f64,
+    /// Number of terms (data points) in the total.
+    pub terms: usize,
+    /// Per test.
+    pub tests: Vec<TestErrors>,
+}
+
+impl Misfit {
+    /// RMS of one kind of term over the tests (None when no test has it).
+    pub fn rms(&self, f: impl Fn(&TestErrors) -> Option<f64>) -> Option<f64> {
+        let v: Vec<f64> = self
+            .tests
+            .iter()
+            .filter_map(&f)
+            .filter(|x| x.is_finite())
+            .collect();
+        (!v.is_empty()).then(|| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt())
+    }
+}
+
+fn rel(model: f64, measured: Option<f64>) -> Option<f64> {
+    let m = measured?;
+    (m != 0.0 && model.is_finite()).then(|| (model - m) / m.abs())
+}
+
+/// The model's test seen through the measurement: its curve sampled at the measured axial
+/// strains (deviatoric stress and, where measured, lateral strain), so that peak, E and ν are
+/// derived from model and measurement by the same procedure
+/// ([`crate::lab::measured::MeasuredCurve::derived_summary`]) at the same resolution.
+pub fn as_measured(
+    model: &ModelTest,
+    like: &crate::lab::measured::MeasuredCurve,
+) -> crate::lab::measured::MeasuredCurve {
+    let points = like
+        .points
+        .iter()
+        .map(|p| crate::lab::measured::MeasuredPoint {
+            axial_strain: p.axial_strain,
+            deviatoric_stress_mpa: model.stress_at(p.axial_strain),
+            lateral_strain: p.lateral_strain.map(|_| model.lateral_at(p.axial_strain)),
+            volumetric_strain: None,
+            cracks: None,
+        })
+        .collect();
+    crate::lab::measured::MeasuredCurve {
+        test_id: format!("model {}", like.test_id),
+        confining_mpa: like.confining_mpa,
+        points,
+        source: like.source.clone(),
+    }
+}
+
+/// Fraction of the peak at which [`curve_summary`] takes its secant modulus and Poisson's ratio.
+pub const SECANT_LEVEL: f64 = 0.3;
+
+/// Robust summary of a curve for the misfit: peak (largest q) and its strain; **secant** modulus
+/// E30 = (q30 − q0)/(ε30 − ε0) at the first crossing of [`SECANT_LEVEL`] × peak on the rising
+/// branch (interpolated; 0 = first point); secant ν30 = −(ε_lat(ε30) − ε_lat,0)/(ε30 − ε0) when the
+/// lateral strain is known. Why not the tangent at 50 %: bonded specimens under 9 MPa yield near
+/// half their peak (a bond-breakage plateau, then frictional hardening), so the 50 % point sits on
+/// the plateau and its tangent (and even its secant) jumped by 50 % between two runs differing by
+/// 15 % in one stiffness; at 30 % of peak the curve is still on its first, elastic branch.
+pub fn curve_summary(c: &crate::lab::measured::MeasuredCurve) -> MeasuredSummary {
+    let mut out = MeasuredSummary {
+        test_id: Some(c.test_id.clone()),
+        confining_mpa: c.confining_mpa,
+        peak_deviatoric_stress_mpa: None,
+        youngs_modulus_gpa: None,
+        poisson_ratio: None,
+        axial_strain_at_peak: None,
+    };
+    let pts = &c.points;
+    let Some((ip, peak)) = pts
+        .iter()
+        .enumerate()
+        .map(|(k, p)| (k, p.deviatoric_stress_mpa))
+        .fold(None, |a: Option<(usize, f64)>, b| match a {
+            Some(a) if a.1 >= b.1 => Some(a),
+            _ => Some(b),
+        })
+    else {
+        return out;
+    };
+    out.peak_deviatoric_stress_mpa = Some(peak);
+    out.axial_strain_at_peak = Some(pts[ip].axial_strain);
+    let p0 = &pts[0];
+    let half = p0.deviatoric_stress_mpa.min(SECANT_LEVEL * peak) * (1.0 - SECANT_LEVEL)
+        + SECANT_LEVEL * peak;
+    let Some(k) = (1..=ip).find(|&k| pts[k].deviatoric_stress_mpa >= half) else {
+        return out;
+    };
+    let (a, b) = (&pts[k - 1], &pts[k]);
+    let dq = b.deviatoric_stress_mpa - a.deviatoric_stress_mpa;
+    let t = if dq > 0.0 {
+        ((half - a.deviatoric_stress_mpa) / dq).clamp(0.0, 1.0)
+    } else {
+        1.0
+    };
+    let e50 = a.axial_strain + t * (b.axial_strain - a.axial_strain);
+    let de = e50 - p0.axial_strain;
+    if de > 0.0 {
+        out.youngs_modulus_gpa = Some((half - p0.deviatoric_stress_mpa) / de * 1e-3);
+        if let (Some(la), Some(lb), Some(l0)) =
+            (a.lateral_strain, b.lateral_strain, p0.lateral_strain)
+        {
+            let lat = la + t * (lb - la);
+            out.poisson_ratio = Some(-(lat - l0) / de);
+        }
+    }
+    out
+}
+
+/// The measured and the model summary compared at σ3: with a measured curve, [`curve_summary`] of
+/// the measured curve and of the model curve sampled at the measured strains ([`as_measured`]);
+/// otherwise the summary table's values and the model's own curve properties (tangent E50, as in
+/// `rockdem run` reports).
+pub fn summaries_at(
+    measured: &Measurements,
+    t: &ModelTest,
+) -> Option<(MeasuredSummary, MeasuredSummary)> {
+    match measured.curve_at(t.confining_mpa) {
+        Some(c) => Some((curve_summary(c), curve_summary(&as_measured(t, c)))),
+        None => Some((measured.summary_at(t.confining_mpa)?, t.summary())),
+    }
+}
+
+/// Errors of simulated tests against the measurements (matched by σ3).
+pub fn misfit(measured: &Measurements, model: &[ModelTest]) -> Misfit {
+    let mut tests = Vec::new();
+    let mut terms = Vec::new();
+    for t in model {
+        let s3 = t.confining_mpa;
+        let pair = summaries_at(measured, t);
+        let mut e = TestErrors {
+            confining_mpa: s3,
+            ..Default::default()
+        };
+        if let Some(c) = measured.curve_at(s3) {
+            let peak = c
+                .points
+                .iter()
+                .map(|p| p.deviatoric_stress_mpa)
+                .fold(f64::NEG_INFINITY, f64::max);
+            // Up to the measured peak: the post-peak branch of a small bonded specimen is chaotic
+            // (it follows the order in which bonds break), so it is reported by `compare` per
+            // phase but kept out of the misfit that diagnosis and calibration minimise.
+            let kpeak = c
+                .points
+                .iter()
+                .position(|p| p.deviatoric_stress_mpa == peak)
+                .unwrap_or(c.points.len() - 1);
+            let pre = &c.points[..=kpeak];
+            let rmse = (pre
+                .iter()
+                .map(|p| (t.stress_at(p.axial_strain) - p.deviatoric_stress_mpa).powi(2))
+                .sum::<f64>()
+                / pre.len() as f64)
+                .sqrt();
+            e.curve_rmse_mpa = Some(rmse);
+            e.curve_rmse_rel = (peak > 0.0).then(|| rmse / peak);
+        }
+        if let Some((s, ms)) = pair {
+            let nan = f64::NAN;
+            e.peak_rel = rel(
+                ms.peak_deviatoric_stress_mpa.unwrap_or(nan),
+                s.peak_deviatoric_stress_mpa,
+            );
+            e.strain_at_peak_rel = rel(
+                ms.axial_strain_at_peak.unwrap_or(nan),
+                s.axial_strain_at_peak,
+            );
+            e.modulus_rel = rel(ms.youngs_modulus_gpa.unwrap_or(nan), s.youngs_modulus_gpa);
+            e.poisson_abs = match (s.poisson_ratio, ms.poisson_ratio) {
+                (Some(m), Some(v)) if v.is_finite() => Some(v - m),
+                _ => None,
+            };
+        }
+        terms.extend(e.terms());
+        tests.push(e);
+    }
+    let total = if terms.is_empty() {
+        f64::NAN
+    } else {
+        (terms.iter().sum::<f64>() / terms.len() as f64).sqrt()
+    };
+    Misfit {
+        total,
+        terms: terms.len(),
+        tests,
+    }
+}

@@ -1,0 +1,518 @@
+//! `rockdem walk`: the measurement → diagnosis loop as one report command. From a model a user
+//! wrote, against measurements:
+//!
+//! 1. **as given**: the model on every packing;
+//! 2. **calibrated**: the micro-parameters ([`crate::fit::calibrate::default_parameters`]: E* and Ē*
+//!    together, c̄, σ̄c, κ*, μ, φ̄) fitted by CMA-ES and polished
+//!    ([`crate::fit::diagnose::fit_parameters`]);
+//! 3. **diagnose** the calibrated model ([`crate::fit::diagnose::diagnose`]); when an effect explains
+//!    what re-calibration cannot, add it with its fitted values and **re-calibrate** every
+//!    micro-parameter together with the effect's parameter; then diagnose again, up to
+//!    `max_effects` effects. An effect whose re-calibrated model does not lower the mean misfit is
+//!    reported as not helping and is not kept. When no effect is diagnosed, the diagnosis's own
+//!    re-fit of the base is the last step if it lowered the misfit.
+//!
+//! Every step is run on the same packings (genesis seeds) and reported as mean ± sd: the misfit,
+//! q_peak, E and ν at each σ3 with their errors, and the Mohr–Coulomb c and φ of each packing's
+//! peaks ([`crate::lab::curve::mohr_coulomb`]). Outputs: `walk.json`, `report.md`, `misfit.svg` (the
+//! error history), `overlay-<quantity>.svg` (model and lab values against σ3) and one
+//! `step-<n>.toml` per step. Runs are cached in `<out>/cache`: the same command again resumes.
+//!
+//! The packings are made once, from the starting model, and every step is tested on them (common
+//! random numbers: steps differ by their parameters only). Genesis depends on the material (the
+//! servo walls bring the packing to its locked-in stress through the contact stiffness), so a
+//! `step-<n>.toml` run on its own regenerates its packings and gives results that differ by the
+//! packing scatter (for the reconstructed step 2 at scale 0.35: misfit 0.457 on its own packing
+//! against 0.467 on the walk's).
+
+use crate::fit::diagnose::{
+    DiagnoseOptions, Outcome, POLISH_ROUNDS, Replicated, diagnose, fit_parameters,
+    format_diagnosis, replicate,
+};
+use crate::fit::evaluator::Evaluator;
+use crate::lab::curve::mohr_coulomb;
+use crate::lab::measured::Measurements;
+use crate::lab::study::RunConfig;
+use crate::report::plot::{Plot, Series};
+use anyhow::Result;
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// Walk settings.
+#[derive(Debug, Clone)]
+pub struct WalkOptions {
+    /// CMA-ES evaluations of every calibration.
+    pub evaluations: usize,
+    /// Settings of every diagnosis.
+    pub diagnose: DiagnoseOptions,
+    /// Most effects added.
+    pub max_effects: usize,
+}
+
+/// Mean ± sd over packings.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Spread {
+    /// Mean.
+    pub mean: f64,
+    /// Sample standard deviation (0 with one value).
+    pub sd: f64,
+}
+
+fn spread(v: &[f64]) -> Spread {
+    let (mean, sd) = crate::lab::stats::mean_sd(v);
+    Spread { mean, sd }
+}
+
+/// Model values at one confinement, with the measured ones.
+#[derive(Debug, Clone, Serialize)]
+pub struct AtSigma3 {
+    /// σ3 [MPa].
+    pub confining_mpa: f64,
+    /// Model peak deviatoric stress [MPa].
+    pub peak_deviatoric_stress_mpa: Spread,
+    /// Measured peak [MPa].
+    pub measured_peak_mpa: Option<f64>,
+    /// Model Young's modulus [GPa].
+    pub youngs_modulus_gpa: Spread,
+    /// Measured E [GPa].
+    pub measured_youngs_gpa: Option<f64>,
+    /// Model Poisson's ratio [-].
+    pub poisson_ratio: Spread,
+    /// Measured ν [-].
+    pub measured_poisson: Option<f64>,
+}
+
+/// One step of the walk.
+#[derive(Debug, Clone, Serialize)]
+pub struct WalkStep {
+    /// What was done.
+    pub name: String,
+    /// The model of this step.
+    pub model: RunConfig,
+    /// Misfit on every packing.
+    pub misfit: Replicated,
+    /// Per confinement.
+    pub at: Vec<AtSigma3>,
+    /// Mohr–Coulomb cohesion [MPa] over packings.
+    pub cohesion_mpa: Spread,
+    /// Mohr–Coulomb friction angle [°] over packings.
+    pub friction_angle_deg: Spread,
+    /// The verdict of the diagnosis of this step's model (when one was run).
+    pub diagnosis: Option<String>,
+    /// The diagnosis table ([`crate::fit::diagnose::format_diagnosis`]).
+    pub diagnosis_table: Option<String>,
+    /// False for an effect that did not lower the misfit (not kept).
+    pub kept: bool,
+}
+
+/// The whole walk.
+#[derive(Debug, Clone, Serialize)]
+pub struct Walk {
+    /// Measurement set name.
+    pub measured: String,
+    /// Measured Mohr–Coulomb c [MPa] and φ [°].
+    pub measured_cohesion_mpa: Option<f64>,
+    /// Measured φ [°].
+    pub measured_friction_angle_deg: Option<f64>,
+    /// Packings per step.
+    pub packings: usize,
+    /// Steps in order.
+    pub steps: Vec<WalkStep>,
+}
+
+fn step(
+    name: &str,
+    model: &RunConfig,
+    measured: &Measurements,
+    packings: &[Evaluator],
+) -> Result<WalkStep> {
+    let s3 = measured.confinements_mpa();
+    let runs: Vec<Vec<crate::lab::simulate::ModelTest>> = packings
+        .iter()
+        .map(|e| e.evaluate(model, &s3))
+        .collect::<Result<_>>()?;
+    let col = |k: usize, f: fn(&crate::lab::simulate::ModelTest) -> f64| {
+        spread(&runs.iter().map(|r| f(&r[k])).collect::<Vec<_>>())
+    };
+    let at = s3
+        .iter()
+        .enumerate()
+        .map(|(k, &s)| {
+            let m = measured.summary_at(s);
+            AtSigma3 {
+                confining_mpa: s,
+                peak_deviatoric_stress_mpa: col(k, |t| t.peak_deviatoric_stress_mpa),
+                measured_peak_mpa: m.as_ref().and_then(|m| m.peak_deviatoric_stress_mpa),
+                youngs_modulus_gpa: col(k, |t| t.youngs_modulus_gpa),
+                measured_youngs_gpa: m.as_ref().and_then(|m| m.youngs_modulus_gpa),
+                poisson_ratio: col(k, |t| t.poisson_ratio),
+                measured_poisson: m.as_ref().and_then(|m| m.poisson_ratio),
+            }
+        })
+        .collect();
+    let mc: Vec<_> = runs
+        .iter()
+        .filter_map(|r| {
+            let s1: Vec<f64> = r
+                .iter()
+                .map(|t| t.confining_mpa + t.peak_deviatoric_stress_mpa)
+                .collect();
+            mohr_coulomb(&s3, &s1)
+        })
+        .collect();
+    Ok(WalkStep {
+        name: name.to_string(),
+        model: model.clone(),
+        misfit: replicate(model, measured, packings)?,
+        at,
+        cohesion_mpa: spread(&mc.iter().map(|m| m.cohesion_mpa).collect::<Vec<_>>()),
+        friction_angle_deg: spread(&mc.iter().map(|m| m.friction_angle_deg).collect::<Vec<_>>()),
+        diagnosis: None,
+        diagnosis_table: None,
+        kept: true,
+    })
+}
+
+/// Run the walk from `model` against `measured` on `packings`.
+pub fn walk(
+    model: &RunConfig,
+    measured: &Measurements,
+    packings: &[Evaluator],
+    opts: &WalkOptions,
+    progress: &dyn Fn(&WalkStep),
+) -> Result<Walk> {
+    let mut steps = Vec::new();
+    let push = |steps: &mut Vec<WalkStep>, s: WalkStep| {
+        progress(&s);
+        steps.push(s);
+    };
+    push(&mut steps, step("as given", model, measured, packings)?);
+    let calibrate = |m: &RunConfig| {
+        let names = crate::fit::calibrate::default_parameters(m);
+        fit_parameters(
+            m,
+            &names,
+            measured,
+            packings,
+            opts.evaluations,
+            opts.diagnose.seed,
+            POLISH_ROUNDS,
+        )
+    };
+    let mut current = calibrate(model)?.model;
+    push(
+        &mut steps,
+        step("calibrated", &current, measured, packings)?,
+    );
+    let mut added = 0;
+    loop {
+        let d = diagnose(&current, measured, packings, &opts.diagnose)?;
+        let last = steps.len() - 1;
+        steps[last].diagnosis = Some(d.verdict.clone());
+        steps[last].diagnosis_table = Some(format_diagnosis(&d));
+        match &d.outcome {
+            Outcome::Effect(kind) if added < opts.max_effects => {
+                let c = d
+                    .candidates
+                    .iter()
+                    .find(|c| &c.kind == kind)
+                    .expect("winner");
+                let recal = calibrate(&c.fitted.model)?.model;
+                let mut s = step(
+                    &format!("+ {kind}, re-calibrated"),
+                    &recal,
+                    measured,
+                    packings,
+                )?;
+                s.kept = s.misfit.mean < steps[last].misfit.mean;
+                let kept = s.kept;
+                push(&mut steps, s);
+                if !kept {
+                    break;
+                }
+                current = recal;
+                added += 1;
+            }
+            _ => {
+                // No effect: the diagnosis's own re-fit of the base is the next model when it is
+                // better than this step's.
+                let r = &d.recalibrated;
+                if r.replicated.mean < steps[last].misfit.mean {
+                    let s = step(
+                        "re-calibrated by the diagnosis",
+                        &r.model,
+                        measured,
+                        packings,
+                    )?;
+                    push(&mut steps, s);
+                }
+                break;
+            }
+        }
+    }
+    let peaks: Vec<(f64, f64)> = measured
+        .confinements_mpa()
+        .iter()
+        .filter_map(|&s| {
+            let q = measured.summary_at(s)?.peak_deviatoric_stress_mpa?;
+            Some((s, s + q))
+        })
+        .collect();
+    let (x, y): (Vec<f64>, Vec<f64>) = peaks.into_iter().unzip();
+    let mc = mohr_coulomb(&x, &y);
+    Ok(Walk {
+        measured: measured.name.clone(),
+        measured_cohesion_mpa: mc.as_ref().map(|m| m.cohesion_mpa),
+        measured_friction_angle_deg: mc.as_ref().map(|m| m.friction_angle_deg),
+        packings: packings.len(),
+        steps,
+    })
+}
+
+fn pct(model: f64, measured: Option<f64>) -> String {
+    match measured {
+        Some(m) if m != 0.0 && model.is_finite() => format!("{:+.1} %", 100.0 * (model - m) / m),
+        _ => "–".into(),
+    }
+}
+
+/// Mean ± sd, or "–" where no packing gave a value (no NaN in a report).
+fn pm(s: Spread, digits: usize) -> String {
+    if s.mean.is_finite() && s.sd.is_finite() {
+        format!("{:.*} ± {:.*}", digits, s.mean, digits, s.sd)
+    } else {
+        "–".into()
+    }
+}
+
+/// The report in Markdown.
+pub fn report(w: &Walk) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "# The walk against {}\n", w.measured);
+    let (scale, rate) = w.steps.first().map_or((f64::NAN, f64::NAN), |st| {
+        (
+            st.model.specimen.scale,
+            st.model.test.axial_strain_rate_per_s,
+        )
+    });
+    let _ = writeln!(
+        s,
+        "Specimen scale {scale}, axial strain rate {rate}/s. Means ± sd over {} packings. Lab \
+         Mohr–Coulomb: c = {} MPa, φ = {}°.\n",
+        w.packings,
+        w.measured_cohesion_mpa
+            .map_or("–".into(), |c| format!("{c:.2}")),
+        w.measured_friction_angle_deg
+            .map_or("–".into(), |c| format!("{c:.1}"))
+    );
+    let _ = writeln!(s, "| step | misfit | c [MPa] | φ [°] | kept |");
+    let _ = writeln!(s, "|---|---|---|---|---|");
+    for st in &w.steps {
+        let _ = writeln!(
+            s,
+            "| {} | {:.4} ± {:.4} | {} | {} | {} |",
+            st.name,
+            st.misfit.mean,
+            st.misfit.sd,
+            pm(st.cohesion_mpa, 2),
+            pm(st.friction_angle_deg, 1),
+            if st.kept { "yes" } else { "no (did not help)" }
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\n| step | σ3 [MPa] | q_peak [MPa] | error | E [GPa] | error | ν | error |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
+    for st in &w.steps {
+        for a in &st.at {
+            let nu_err = match a.measured_poisson {
+                Some(m) if a.poisson_ratio.mean.is_finite() => {
+                    format!("{:+.3}", a.poisson_ratio.mean - m)
+                }
+                _ => "–".into(),
+            };
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} | {} | {} | {} |",
+                st.name,
+                a.confining_mpa,
+                pm(a.peak_deviatoric_stress_mpa, 2),
+                pct(a.peak_deviatoric_stress_mpa.mean, a.measured_peak_mpa),
+                pm(a.youngs_modulus_gpa, 2),
+                pct(a.youngs_modulus_gpa.mean, a.measured_youngs_gpa),
+                pm(a.poisson_ratio, 3),
+                nu_err
+            );
+        }
+    }
+    let _ = writeln!(s, "\n## The diagnosis at each step\n");
+    for st in &w.steps {
+        if let Some(d) = &st.diagnosis {
+            let _ = writeln!(s, "- **{}**: {d}", st.name);
+        }
+    }
+    for st in &w.steps {
+        if let Some(t) = &st.diagnosis_table {
+            let _ = writeln!(s, "\n### Diagnosis of `{}`\n\n```text\n{t}```", st.name);
+        }
+    }
+    let _ = writeln!(
+        s,
+        "\nPlots: `misfit.svg` (error history), `overlay-peak.svg`, `overlay-youngs.svg`, \
+         `overlay-poisson.svg` (model and lab against σ3); models: `step-<n>.toml`."
+    );
+    s
+}
+
+/// Write `walk.json`, `report.md`, the plots and the step models into `out`.
+pub fn write(w: &Walk, out: &Path) -> Result<()> {
+    let put = |name: &str, text: &str| {
+        crate::lab::specimen::write_atomic(&out.join(name), text.as_bytes())
+    };
+    put("walk.json", &serde_json::to_string_pretty(w)?)?;
+    put("report.md", &report(w))?;
+    for (k, st) in w.steps.iter().enumerate() {
+        put(&format!("step-{k}.toml"), &toml::to_string(&st.model)?)?;
+    }
+    let history: Vec<(f64, f64)> = w
+        .steps
+        .iter()
+        .enumerate()
+        .map(|(k, st)| (k as f64, st.misfit.mean))
+        .collect();
+    let band = |sign: f64| -> Vec<(f64, f64)> {
+        w.steps
+            .iter()
+            .enumerate()
+            .map(|(k, st)| (k as f64, st.misfit.mean + sign * st.misfit.sd))
+            .collect()
+    };
+    Plot::new(
+        "Misfit at each step of the walk",
+        "step",
+        "misfit (mean over packings)",
+    )
+    .with(Series::line_markers("mean", history))
+    .with(Series::line("mean + sd", band(1.0)).dashed())
+    .with(Series::line("mean - sd", band(-1.0)).dashed())
+    .from_zero()
+    .note(
+        w.steps
+            .iter()
+            .enumerate()
+            .map(|(k, s)| format!("{k}: {}", s.name))
+            .collect::<Vec<_>>()
+            .join("; "),
+    )
+    .write(&out.join("misfit.svg"))?;
+    type Pick = fn(&AtSigma3) -> (Spread, Option<f64>);
+    let quantities: [(&str, &str, Pick); 3] = [
+        ("peak", "peak deviatoric stress [MPa]", |a| {
+            (a.peak_deviatoric_stress_mpa, a.measured_peak_mpa)
+        }),
+        ("youngs", "Young's modulus [GPa]", |a| {
+            (a.youngs_modulus_gpa, a.measured_youngs_gpa)
+        }),
+        ("poisson", "Poisson's ratio [-]", |a| {
+            (a.poisson_ratio, a.measured_poisson)
+        }),
+    ];
+    for (file, label, pick) in quantities {
+        let Some(first) = w.steps.first() else { break };
+        let lab: Vec<(f64, f64)> = first
+            .at
+            .iter()
+            .filter_map(|a| Some((a.confining_mpa, pick(a).1?)))
+            .collect();
+        let mut plot = Plot::new(
+            format!("{label}: model steps and lab"),
+            "sigma3 [MPa]",
+            label,
+        )
+        .with(Series::scatter("lab", lab).color("black"));
+        for st in &w.steps {
+            let pts = st
+                .at
+                .iter()
+                .map(|a| (a.confining_mpa, pick(a).0.mean))
+                .collect();
+            plot = plot.with(Series::line_markers(st.name.clone(), pts));
+        }
+        plot.from_zero()
+            .write(&out.join(format!("overlay-{file}.svg")))?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn replicated(mean: f64) -> Replicated {
+        Replicated {
+            per_packing: vec![mean],
+            mean,
+            sd: 0.0,
+            terms: 9,
+            features: Vec::new(),
+        }
+    }
+
+    /// Every step is a row, a step without a value prints "–" (never NaN), and an effect that did
+    /// not help says so.
+    #[test]
+    fn report_lists_every_step_and_prints_no_nan() {
+        let none = spread(&[]);
+        assert!(none.mean.is_nan());
+        let at = AtSigma3 {
+            confining_mpa: 3.0,
+            peak_deviatoric_stress_mpa: spread(&[20.0, 22.0]),
+            measured_peak_mpa: Some(22.39),
+            youngs_modulus_gpa: none,
+            measured_youngs_gpa: Some(2.93),
+            poisson_ratio: none,
+            measured_poisson: Some(0.234),
+        };
+        let mk = |name: &str, m: f64, kept: bool| WalkStep {
+            name: name.into(),
+            model: RunConfig::default(),
+            misfit: replicated(m),
+            at: vec![at.clone()],
+            cohesion_mpa: none,
+            friction_angle_deg: spread(&[30.0]),
+            diagnosis: Some("no effect is indicated".into()),
+            diagnosis_table: None,
+            kept,
+        };
+        let w = Walk {
+            measured: "lab".into(),
+            measured_cohesion_mpa: Some(2.3),
+            measured_friction_angle_deg: None,
+            packings: 2,
+            steps: vec![
+                mk("as given", 0.9, true),
+                mk("+ x, re-calibrated", 0.95, false),
+            ],
+        };
+        let r = report(&w);
+        assert!(!r.to_lowercase().contains("nan"), "{r}");
+        assert!(r.contains("| as given | 0.9000 ± 0.0000 |"), "{r}");
+        assert!(r.contains("no (did not help)"));
+        assert!(r.contains("21.00 ± 1.41 | -6.2 %"), "{r}");
+        let dir = tempfile::tempdir().unwrap();
+        write(&w, dir.path()).unwrap();
+        for f in [
+            "walk.json",
+            "report.md",
+            "misfit.svg",
+            "overlay-peak.svg",
+            "step-1.toml",
+        ] {
+            assert!(dir.path().join(f).is_file(), "{f}");
+        }
+        let json = std::fs::read_to_string(dir.path().join("walk.json")).unwrap();
+        assert!(!json.contains("NaN"));
+    }
+}

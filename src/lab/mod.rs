@@ -1,0 +1,36 @@
+//! The virtual laboratory: configs become validated SI types, specimens are made and checked,
+//! tests are run by protocols, and curves and measurements are reduced to rock properties.
+//!
+//! | module | what it holds |
+//! |---|---|
+//! | [`config`] | the TOML schema (units in every name) and its validation to SI types |
+//! | [`genesis`], [`specimen`], [`specimen_check`] | packings: generated, read and written, checked |
+//! | [`protocol`] | triaxial and UCS tests: servo-controlled confinement, then axial loading |
+//! | [`effects`] | the catalogue of optional physical effects (one file each) |
+//! | [`curve`] | properties of a stress–strain curve (peak, E50, ν, cracks) |
+//! | [`measured`] | laboratory data: format, reader, plausibility checks |
+//! | [`simulate`], [`params`] | one test of a model, its cache keys; parameters addressed by name |
+//! | [`study`], [`sweep`] | `rockdem run`: a study from one config; parameter sweeps |
+//! | [`output`], [`run_dir`], [`interrupt`] | result files, output folders, resumable interruption |
+//! | [`reference`], [`stats`] | the seed paper's numbers; small statistics |
+//!
+//! Depends on [`crate::engine`] only (and on [`crate::exec`] nowhere): everything above the lab
+//! builds on it.
+
+pub mod config;
+pub mod curve;
+pub mod effects;
+pub mod genesis;
+pub mod interrupt;
+pub mod measured;
+pub mod output;
+pub mod params;
+pub mod protocol;
+pub mod reference;
+pub mod run_dir;
+pub mod simulate;
+pub mod specimen;
+pub mod specimen_check;
+pub mod stats;
+pub mod study;
+pub mod sweep;
