@@ -1,4 +1,10 @@
-//! Library error type. Every variant says what is wrong *and* what to change.
+//! The library's one error type. Every variant says what is wrong *and* what to change.
+//!
+//! Work that fails deep inside is wrapped with what was being done ([`Context::context`], as
+//! `reading models/m.toml`), so the message a user sees reads outside-in: `{e}` is the outermost
+//! line alone, `{e:#}` the whole chain joined by `: `, and [`std::error::Error::source`] walks it
+//! (the command line prints it as "Caused by"). [`crate::bail!`] and [`crate::err!`] build a
+//! [`Error::Message`] from a format string.
 
 use thiserror::Error;
 
@@ -77,6 +83,48 @@ pub enum Error {
         resume: String,
     },
 
+    /// A failure described in words (a rule that the input breaks, a step that went wrong).
+    #[error("{0}")]
+    Message(String),
+
+    /// A failure, with what was being done when it happened.
+    #[error(fmt = fmt_context)]
+    Context {
+        /// What was being done (`reading models/m.toml`).
+        context: String,
+        /// What went wrong.
+        #[source]
+        source: Box<Error>,
+    },
+
+    /// An operating-system I/O failure whose path is given by a surrounding [`Error::Context`].
+    #[error(transparent)]
+    Os(#[from] std::io::Error),
+
+    /// A JSON document could not be read or written.
+    #[error(transparent)]
+    Json(#[from] serde_json::Error),
+
+    /// A TOML document could not be parsed.
+    #[error(transparent)]
+    Toml(#[from] toml::de::Error),
+
+    /// A value could not be written as TOML.
+    #[error(transparent)]
+    TomlWrite(#[from] toml::ser::Error),
+
+    /// A CSV file could not be read or written.
+    #[error(transparent)]
+    Csv(#[from] csv::Error),
+
+    /// A binary checkpoint could not be read or written.
+    #[error(transparent)]
+    Bincode(#[from] bincode::Error),
+
+    /// The worker threads could not be started.
+    #[error(transparent)]
+    Threads(#[from] rayon::ThreadPoolBuildError),
+
     /// I/O failure.
     #[error("I/O error on {path}: {source}")]
     Io {
@@ -85,6 +133,89 @@ pub enum Error {
         /// Underlying error.
         source: std::io::Error,
     },
+}
+
+fn fmt_context(context: &str, source: &Error, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+    if f.alternate() {
+        write!(f, "{context}: {source:#}")
+    } else {
+        f.write_str(context)
+    }
+}
+
+/// What was being done when a failure happened, added to any fallible result (as anyhow's
+/// `Context` does, but into [`Error::Context`]).
+pub trait Context<T> {
+    /// Wrap the error with `context`.
+    fn context<C: std::fmt::Display>(self, context: C) -> Result<T>;
+    /// Wrap the error with the context `f` builds (only on failure).
+    fn with_context<C: std::fmt::Display, F: FnOnce() -> C>(self, f: F) -> Result<T>;
+}
+
+impl<T, E: Into<Error>> Context<T> for std::result::Result<T, E> {
+    fn context<C: std::fmt::Display>(self, context: C) -> Result<T> {
+        self.map_err(|e| Error::Context {
+            context: context.to_string(),
+            source: Box::new(e.into()),
+        })
+    }
+    fn with_context<C: std::fmt::Display, F: FnOnce() -> C>(self, f: F) -> Result<T> {
+        self.map_err(|e| Error::Context {
+            context: f().to_string(),
+            source: Box::new(e.into()),
+        })
+    }
+}
+
+impl<T> Context<T> for Option<T> {
+    fn context<C: std::fmt::Display>(self, context: C) -> Result<T> {
+        self.ok_or_else(|| Error::Message(context.to_string()))
+    }
+    fn with_context<C: std::fmt::Display, F: FnOnce() -> C>(self, f: F) -> Result<T> {
+        self.ok_or_else(|| Error::Message(f().to_string()))
+    }
+}
+
+impl Error {
+    /// A [`Error::Message`] from any displayable text.
+    pub fn msg(text: impl std::fmt::Display) -> Self {
+        Error::Message(text.to_string())
+    }
+
+    /// Whether this error, or one it wraps, is [`Error::Interrupted`].
+    pub fn is_interrupted(&self) -> bool {
+        match self {
+            Error::Interrupted { .. } => true,
+            Error::Context { source, .. } => source.is_interrupted(),
+            _ => false,
+        }
+    }
+}
+
+/// Return early with an [`Error::Message`] built like `format!`.
+#[macro_export]
+macro_rules! bail {
+    ($($arg:tt)*) => {
+        return Err($crate::error::Error::Message(format!($($arg)*)).into())
+    };
+}
+
+/// An [`Error::Message`] built like `format!`.
+#[macro_export]
+macro_rules! err {
+    ($($arg:tt)*) => {
+        $crate::error::Error::Message(format!($($arg)*))
+    };
+}
+
+/// Return early with an [`Error::Message`] unless the condition holds.
+#[macro_export]
+macro_rules! ensure {
+    ($cond:expr, $($arg:tt)*) => {
+        if !$cond {
+            $crate::bail!($($arg)*);
+        }
+    };
 }
 
 /// Result alias for the library.

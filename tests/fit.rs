@@ -71,7 +71,7 @@ fn targets_from(values: &[(&str, &str, f64, f64)]) -> String {
         .join("\n")
 }
 
-fn parse(text: &str) -> anyhow::Result<rockdem::fit::plan::schema::Resolved> {
+fn parse(text: &str) -> rockdem::Result<rockdem::fit::plan::schema::Resolved> {
     Plan::parse(text, "<test>", Path::new("/"))
 }
 

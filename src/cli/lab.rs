@@ -165,10 +165,17 @@ struct Setup {
 impl Setup {
     /// One evaluator per packing, on the command's executor and cache.
     fn packings(&self, count: usize, jobs: usize) -> Result<Vec<Evaluator>> {
-        crate::fit::evaluator::packings(&self.model, count, jobs, Some(self.out.join("cache")))?
+        Ok(
+            crate::fit::evaluator::packings(
+                &self.model,
+                count,
+                jobs,
+                Some(self.out.join("cache")),
+            )?
             .into_iter()
             .map(|e| e.with_executor(self.executor.clone()))
-            .collect()
+            .collect::<crate::Result<Vec<_>>>()?,
+        )
     }
 }
 

@@ -3,4 +3,7 @@
 
 pub mod args;
 pub mod bench;
+pub mod commands;
 pub mod lab;
+
+pub use commands::main;

@@ -32,8 +32,9 @@
 //! force; the sleeve is a polygon.
 
 use super::{Deck, DeckEngine, DeckFile, DeckSetup, comment_block, header_common, meta_file, num};
+use crate::bail;
 use crate::engine::assign;
-use anyhow::{Result, bail};
+use crate::error::Result;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 use std::fmt::Write as _;

@@ -23,12 +23,13 @@
 pub mod liggghts;
 pub mod yade;
 
+use crate::bail;
+use crate::error::{Context, Result};
 use crate::lab::config::{EngineParams, Material};
 use crate::lab::genesis::{Specimen, SpecimenKind};
 use crate::lab::protocol::{TestConfig, TestKind, TestRun};
 use crate::lab::specimen::{Spheres, write_atomic};
 use crate::lab::study::{RunConfig, prepare_specimen};
-use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};

@@ -39,8 +39,9 @@
 //! 6. YADE's `unbalancedForce()` averages over all interactions including walls.
 
 use super::{Deck, DeckEngine, DeckFile, DeckSetup, comment_block, header_common, meta_file, num};
+use crate::bail;
 use crate::engine::assign;
-use anyhow::{Result, bail};
+use crate::error::Result;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 

@@ -2,7 +2,8 @@
 //! settings, from flags or from the `[slurm]` table of `--executor-config FILE` (flags win).
 
 use super::{Executor, ExecutorKind, Slurm, SlurmOptions};
-use anyhow::{Result, bail};
+use crate::bail;
+use crate::error::Result;
 use clap::Args;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;

@@ -23,9 +23,9 @@ pub mod args;
 pub mod slurm;
 pub mod task;
 
+use crate::error::{Context, Result};
 use crate::lab::genesis::Specimen;
 use crate::lab::study::RunConfig;
-use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;

@@ -16,8 +16,9 @@
 //!   what fails twice is an error that names the task and shows its log.
 
 use super::task::Task;
+use crate::error::{Context, Result};
 use crate::lab::genesis::Specimen;
-use anyhow::{Context, Result, anyhow, bail};
+use crate::{bail, err};
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -79,8 +80,7 @@ impl SlurmOptions {
     pub fn read(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("reading executor config {}", path.display()))?;
-        let f: ExecutorFile =
-            toml::from_str(&text).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+        let f: ExecutorFile = toml::from_str(&text).map_err(|e| err!("{}: {e}", path.display()))?;
         Ok(f.slurm)
     }
 
@@ -265,7 +265,7 @@ impl Slurm {
     fn outcome_of(q: &Queue, id: u64, marker: &Path) -> Result<()> {
         match q.finished[&id].get(marker) {
             None => Ok(()),
-            Some(e) => Err(anyhow!("{e}")),
+            Some(e) => Err(err!("{e}")),
         }
     }
 

@@ -13,8 +13,9 @@
 //!
 //! A task's file name is the hash of its text, so the same task is written once.
 
+use crate::bail;
+use crate::error::{Context, Result};
 use crate::lab::study::RunConfig;
-use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 

@@ -7,13 +7,14 @@
 //! parameters in normalised coordinates (log of positive parameters), clamped to their ranges,
 //! until the run budget is spent or the simplex collapses below 0.2 % in every coordinate.
 
+use crate::bail;
+use crate::error::Result;
 use crate::fit::evaluator::Evaluator;
 use crate::fit::misfit::misfit;
 use crate::lab::measured::Measurements;
 use crate::lab::params::{get_parameter, set_parameter};
 use crate::lab::simulate::ModelTest;
 use crate::lab::study::RunConfig;
-use anyhow::{Result, bail};
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::time::Instant;

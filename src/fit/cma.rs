@@ -14,7 +14,8 @@
 
 use super::plan::schema::ParameterSpec;
 use super::plan::search::fold;
-use anyhow::{Result, anyhow};
+use crate::err;
+use crate::error::Result;
 use cmaes::{CMAESOptions, DVector};
 use serde::Serialize;
 use std::sync::Mutex;
@@ -65,7 +66,7 @@ pub fn minimize(
         .zip(start)
         .map(|(p, &v)| p.to_unit(v.clamp(p.lower, p.upper)))
         .collect();
-    let log: Mutex<(Vec<Trial>, Option<anyhow::Error>)> = Mutex::new((Vec::new(), None));
+    let log: Mutex<(Vec<Trial>, Option<crate::Error>)> = Mutex::new((Vec::new(), None));
     let objective = |y: &DVector<f64>| -> f64 {
         let x = to_x(y);
         if log.lock().unwrap().1.is_some() {
@@ -92,14 +93,14 @@ pub fn minimize(
         .population_size(lambda)
         .seed(seed)
         .build(objective)
-        .map_err(|e| anyhow!("CMA-ES options: {e:?}"))?;
+        .map_err(|e| err!("CMA-ES options: {e:?}"))?;
     let pool = match concurrency {
         0 | 1 => None,
         n => Some(
             rayon::ThreadPoolBuilder::new()
                 .num_threads(n.min(lambda))
                 .build()
-                .map_err(|e| anyhow!("threads for a CMA-ES generation: {e}"))?,
+                .map_err(|e| err!("threads for a CMA-ES generation: {e}"))?,
         ),
     };
     while trials.len() + lambda <= budget {
@@ -178,7 +179,7 @@ mod tests {
         assert_eq!(run(), run());
         let e = minimize(&p, &[0.5], 30, 0.2, 3, 1, |x| {
             if x[0] < 0.4 {
-                anyhow::bail!("no run")
+                crate::bail!("no run")
             } else {
                 Ok(x[0])
             }

@@ -17,12 +17,12 @@
 //! Outputs: `compare.md` (the report), `compare.json` (every number), the SVGs; each written via a
 //! temporary file and rename.
 
+use crate::error::Result;
 use crate::fit::misfit::{Misfit, misfit};
 use crate::lab::curve::{linear_fit, mohr_coulomb};
 use crate::lab::measured::{MeasuredCurve, Measurements};
 use crate::lab::simulate::ModelTest;
 use crate::report::plot::{Plot, Series};
-use anyhow::Result;
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};

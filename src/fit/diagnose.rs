@@ -39,6 +39,8 @@
 //! Runs, per confinement: (1 + finalists) × (`evaluations` + polish) + candidates × (1 + λ) on the
 //! first packing, plus (1 + finalists) × (P − 1) replicate runs, fewer with cache hits.
 
+use crate::bail;
+use crate::error::Result;
 use crate::fit::cma;
 use crate::fit::evaluator::Evaluator;
 use crate::fit::misfit::{Misfit, misfit};
@@ -49,7 +51,6 @@ use crate::lab::params::{get_parameter, set_parameter};
 use crate::lab::simulate::ModelTest;
 use crate::lab::stats::{mean_sd, student_t_quantile};
 use crate::lab::study::RunConfig;
-use anyhow::{Result, bail};
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::time::Instant;

@@ -11,11 +11,12 @@
 //!   executor ([`Evaluator::with_executor`], [`crate::exec`]) the runs missing from the cache go
 //!   to the cluster as one batch and come back through the cache folder.
 
+use crate::error::{Context, Result};
 use crate::exec::Executor;
 use crate::lab::genesis::Specimen;
 use crate::lab::simulate::{ModelTest, run_key, simulate_with, specimen_key};
 use crate::lab::study::{RunConfig, SpareCores, prepare_specimen};
-use anyhow::{Context, Result, anyhow, bail};
+use crate::{bail, err};
 use std::collections::HashMap;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -138,7 +139,7 @@ impl Evaluator {
             })
             .collect();
         let next = AtomicUsize::new(0);
-        let results: Mutex<HashMap<(usize, usize), Result<ModelTest, String>>> =
+        let results: Mutex<HashMap<(usize, usize), std::result::Result<ModelTest, String>>> =
             Mutex::new(HashMap::new());
         // A remote executor gets every run at once (one batch); here, one worker per core.
         let workers = if self.executor.is_local() {
@@ -179,7 +180,7 @@ impl Evaluator {
             for (si, s3) in sigma3_mpa.iter().enumerate() {
                 let r = results.remove(&(mi, si)).expect("every job ran");
                 row.push(
-                    r.map_err(|e| anyhow!("model `{}` at sigma3 = {s3} MPa failed: {e}", m.name))?,
+                    r.map_err(|e| err!("model `{}` at sigma3 = {s3} MPa failed: {e}", m.name))?,
                 );
             }
             out.push(row);

@@ -6,11 +6,12 @@
 //! One line per entry (JSON Lines) so an interrupted append can at worst leave one incomplete last
 //! line, which [`read`] reports with its line number instead of losing the rest.
 
+use crate::bail;
+use crate::error::{Context, Result};
 use crate::fit::misfit::Misfit;
 use crate::lab::params::model_hash;
 use crate::lab::study::RunConfig;
 use crate::report::plot::{Plot, Series};
-use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;

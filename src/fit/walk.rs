@@ -25,6 +25,7 @@
 //! packing scatter (for the reconstructed step 2 at scale 0.35: misfit 0.457 on its own packing
 //! against 0.467 on the walk's).
 
+use crate::error::Result;
 use crate::fit::diagnose::{
     DiagnoseOptions, Outcome, POLISH_ROUNDS, Replicated, diagnose, fit_parameters,
     format_diagnosis, replicate,
@@ -34,7 +35,6 @@ use crate::lab::curve::mohr_coulomb;
 use crate::lab::measured::Measurements;
 use crate::lab::study::RunConfig;
 use crate::report::plot::{Plot, Series};
-use anyhow::Result;
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::Path;

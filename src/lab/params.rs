@@ -2,9 +2,10 @@
 //! tied parameters ([`TIED_PARAMETERS`]) and `effects.<kind>.<parameter>`; read, set, and the
 //! modulus twins used to scale stiffness without re-running.
 
+use crate::error::Result;
 use crate::lab::effects::Effect;
 use crate::lab::study::RunConfig;
-use anyhow::{Result, anyhow, bail};
+use crate::{bail, err};
 
 /// Names of the model parameters that can be set by [`set_parameter`] besides every numeric
 /// `material.*` key: tied moduli and stiffness ratios as the paper sweeps them.
@@ -33,19 +34,19 @@ pub fn get_parameter(model: &RunConfig, name: &str) -> Result<f64> {
         return v
             .get(key)
             .and_then(|x| x.as_f64())
-            .ok_or_else(|| anyhow!("unknown model parameter `{name}`: no numeric material.{key}"));
+            .ok_or_else(|| err!("unknown model parameter `{name}`: no numeric material.{key}"));
     }
     if let Some(rest) = name.strip_prefix("effects.") {
         let (kind, p) = rest
             .split_once('.')
-            .ok_or_else(|| anyhow!("`{name}`: expected effects.<kind>.<parameter>"))?;
+            .ok_or_else(|| err!("`{name}`: expected effects.<kind>.<parameter>"))?;
         let e = find_effect(&model.effects, kind)
-            .ok_or_else(|| anyhow!("`{name}`: the model has no effect `{kind}`"))?;
+            .ok_or_else(|| err!("`{name}`: the model has no effect `{kind}`"))?;
         let v = serde_json::to_value(e)?;
         return v
             .get(p)
             .and_then(|x| x.as_f64())
-            .ok_or_else(|| anyhow!("`{name}`: effect `{kind}` has no numeric parameter `{p}`"));
+            .ok_or_else(|| err!("`{name}`: effect `{kind}` has no numeric parameter `{p}`"));
     }
     bail!(
         "unknown model parameter `{name}` (use material.<key>, material.modulus_gpa, material.stiffness_ratio, specimen.bond_gap_mm or effects.<kind>.<parameter>)"
@@ -95,12 +96,12 @@ pub fn set_parameter(model: &mut RunConfig, name: &str, value: f64) -> Result<()
             } else if let Some(rest) = name.strip_prefix("effects.") {
                 let (kind, p) = rest
                     .split_once('.')
-                    .ok_or_else(|| anyhow!("`{name}`: expected effects.<kind>.<parameter>"))?;
+                    .ok_or_else(|| err!("`{name}`: expected effects.<kind>.<parameter>"))?;
                 let e = model
                     .effects
                     .iter_mut()
                     .find(|e| e.kind() == kind)
-                    .ok_or_else(|| anyhow!("`{name}`: the model has no effect `{kind}`"))?;
+                    .ok_or_else(|| err!("`{name}`: the model has no effect `{kind}`"))?;
                 e.get_mut().set_parameter(p, value)?;
             } else {
                 bail!("unknown model parameter `{name}`");

@@ -5,12 +5,13 @@
 //! count; specimen key; σ3 bits; package and engine results version), so a cached result is reused
 //! only where the engine would give the same bits.
 
+use crate::bail;
+use crate::error::Result;
 use crate::lab::curve::{CurvePoint, curve_properties};
 use crate::lab::genesis::Specimen;
 use crate::lab::measured::MeasuredSummary;
 use crate::lab::protocol::{TestKind, TestRun};
 use crate::lab::study::RunConfig;
-use anyhow::{Result, bail};
 use serde::Serialize;
 
 /// One simulated test.

@@ -40,6 +40,7 @@
 //! YADE comparison, so that the share of the difference due to bond moments is measured, not guessed.
 
 use crate::decks::{self, Deck, DeckEngine, DeckSetup, LiggghtsOptions, YadeOptions};
+use crate::error::{Context, Result};
 use crate::lab::config::{EngineParams, Material};
 use crate::lab::curve::{CurvePoint, curve_properties};
 use crate::lab::genesis::Specimen;
@@ -47,7 +48,7 @@ use crate::lab::output::write_curve;
 use crate::lab::protocol::TestRun;
 use crate::lab::specimen::write_atomic;
 use crate::lab::study::{RunConfig, prepare_specimen};
-use anyhow::{Context, Result, anyhow, bail};
+use crate::{bail, err};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -173,7 +174,7 @@ struct RawTolerances {
 }
 
 impl Tolerance {
-    fn merged_over(&self, base: &Tolerance) -> Result<Tolerance, String> {
+    fn merged_over(&self, base: &Tolerance) -> std::result::Result<Tolerance, String> {
         let pick = |name: &str, given: Option<f64>, default: Option<f64>| match given {
             None => Ok(default),
             Some(v) if v.is_nan() => Ok(None),
@@ -212,7 +213,7 @@ impl Tolerance {
 
 impl TryFrom<RawTolerances> for Tolerances {
     type Error = String;
-    fn try_from(r: RawTolerances) -> Result<Self, String> {
+    fn try_from(r: RawTolerances) -> std::result::Result<Self, String> {
         let d = Tolerances::default();
         Ok(Tolerances {
             yade: match r.yade {
@@ -310,7 +311,7 @@ pub fn parse_config(text: &str, origin: &str, dir: &Path) -> Result<(RunConfig, 
     let xv = match table.remove("crossval") {
         Some(v) => v
             .try_into::<CrossvalConfig>()
-            .map_err(|e| anyhow!("config {origin}: [crossval]: {e}"))?,
+            .map_err(|e| err!("config {origin}: [crossval]: {e}"))?,
         None => CrossvalConfig::default(),
     };
     let rest = toml::to_string(&table).context("re-serialising the config")?;
@@ -740,7 +741,7 @@ pub fn parse_yade_cracks(path: &Path, from_iter: u64) -> Result<(u64, u64)> {
             continue;
         }
         let bad = || {
-            anyhow!(
+            err!(
                 "{}: line {} is not a crack record: {line:?}",
                 path.display(),
                 k + 1
@@ -774,8 +775,8 @@ pub fn parse_status_txt(path: &Path) -> Result<std::collections::BTreeMap<String
 }
 
 fn metrics_of(curve: &[CurvePoint], cracks: Option<(u64, u64)>) -> Result<Metrics> {
-    let p = curve_properties(curve)
-        .ok_or_else(|| anyhow!("the curve has no positive deviatoric peak"))?;
+    let p =
+        curve_properties(curve).ok_or_else(|| err!("the curve has no positive deviatoric peak"))?;
     let (ct, cs, tf) = match cracks {
         Some((t, s)) => (
             Some(t),

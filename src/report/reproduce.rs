@@ -178,7 +178,7 @@ fn command_flags(plan: &Plan) -> String {
 }
 
 /// Run `rockdem reproduce`.
-pub fn run(args: &ReproduceArgs) -> anyhow::Result<()> {
+pub fn run(args: &ReproduceArgs) -> crate::Result<()> {
     let default_out = || {
         PathBuf::from(if args.quick {
             "results/reproduce-quick"
@@ -237,7 +237,7 @@ pub fn run(args: &ReproduceArgs) -> anyhow::Result<()> {
     }
     if args.executor.kind() != crate::exec::ExecutorKind::Local {
         if args.jobs.is_some() {
-            anyhow::bail!(
+            crate::bail!(
                 "--jobs writes job files for you to submit; --executor slurm submits them itself: \
                  give one of the two"
             );
@@ -4610,10 +4610,10 @@ fn run_on_executor(
     out: &Path,
     opts: &RunOptions,
     executor: &crate::exec::args::ExecutorArgs,
-) -> anyhow::Result<()> {
+) -> crate::Result<()> {
     let dir = out.with_extension("jobs");
     if dir.exists() && !dir.join("manifest.json").is_file() {
-        anyhow::bail!(
+        crate::bail!(
             "{} exists but holds no job manifest: it was not written by rockdem reproduce, so it \
              is left alone; give another --out",
             dir.display()
@@ -4628,7 +4628,7 @@ fn run_on_executor(
         .collect();
     let failed = exec.run_studies(&studies)?.unwrap_or_default();
     if failed.len() == studies.len() && !studies.is_empty() {
-        anyhow::bail!("every run failed twice:\n{}", failed.join("\n"));
+        crate::bail!("every run failed twice:\n{}", failed.join("\n"));
     }
     if !failed.is_empty() {
         // As in a local reproduction, a failed run is a missing result in the report.

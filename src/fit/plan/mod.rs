@@ -20,7 +20,7 @@ pub mod report;
 pub mod schema;
 pub mod search;
 
-use anyhow::{Context, Result};
+use crate::error::{Context, Result};
 use clap::Args;
 use objective::{Evaluation, Objective, packings};
 use schema::{Plan, Resolved};
@@ -262,7 +262,7 @@ fn fidelity_check(
                 targets
                     .iter()
                     .position(|t| &t.id == id)
-                    .ok_or_else(|| anyhow::anyhow!("--check-targets: `{id}` is not a target id"))
+                    .ok_or_else(|| crate::err!("--check-targets: `{id}` is not a target id"))
             })
             .collect::<Result<_>>()?
     };
@@ -309,12 +309,10 @@ fn corrected_values(plan: &Resolved, x: &[f64], e: &Evaluation) -> Result<Vec<f6
             .iter()
             .map(|id| {
                 let t = e.targets.iter().find(|t| &t.id == id).ok_or_else(|| {
-                    anyhow::anyhow!(
-                        "[[correction]]: target `{id}` is not among the checked targets"
-                    )
+                    crate::err!("[[correction]]: target `{id}` is not among the checked targets")
                 })?;
                 let m = t.mean.ok_or_else(|| {
-                    anyhow::anyhow!("[[correction]]: the check gave no value for `{id}`")
+                    crate::err!("[[correction]]: the check gave no value for `{id}`")
                 })?;
                 Ok(t.target / m)
             })
@@ -342,7 +340,7 @@ pub fn fit_command(a: &FitArgs) -> Result<()> {
     }
     if let Some(m) = a.minutes {
         if !(m > 0.0 && m <= 100_000.0) {
-            anyhow::bail!("--minutes {m}: allowed (0, 100000]");
+            crate::bail!("--minutes {m}: allowed (0, 100000]");
         }
         plan.plan.search.minutes = m;
     }
@@ -356,7 +354,7 @@ pub fn fit_command(a: &FitArgs) -> Result<()> {
         .unwrap_or_else(|| PathBuf::from("results").join(format!("{}-fit", plan.plan.name)));
     crate::lab::run_dir::claim_folder(&out, "fit", &plan.plan.name)?;
     if a.check_scale.is_none() && !a.check_targets.is_empty() {
-        anyhow::bail!("--check-targets needs --check-scale");
+        crate::bail!("--check-targets needs --check-scale");
     }
     let check = a.check_scale.map(|s| (s, a.check_targets.as_slice()));
     let executor = a.executor.build(&out)?;

@@ -15,12 +15,13 @@
 //!   runs cannot give (no peak, no envelope) counts as e_i = [`MISSING_ERROR`].
 
 use super::schema::{Quantity, Resolved, Target, kind_name};
+use crate::err;
+use crate::error::{Context, Result};
 use crate::fit::misfit::POISSON_SCALE;
 use crate::lab::genesis::{Specimen, SpecimenKind};
 use crate::lab::params::set_parameter;
 use crate::lab::simulate::{ModelTest, run_key, simulate_test, specimen_key};
 use crate::lab::study::RunConfig;
-use anyhow::{Context, Result, anyhow};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, HashMap};
@@ -257,7 +258,7 @@ impl<'a> Objective<'a> {
         let base = self
             .packings
             .get(&(case.kind, seed))
-            .ok_or_else(|| anyhow!("no packing for {} seed {seed}", kind_name(case.kind)))?;
+            .ok_or_else(|| err!("no packing for {} seed {seed}", kind_name(case.kind)))?;
         let gap = model.specimen.bond_gap_mm * 1e-3;
         let rebonded;
         let specimen = if gap.to_bits() == base.bond_gap_m.to_bits() {

@@ -6,10 +6,10 @@
 use super::FitResult;
 use super::objective::Evaluation;
 use super::schema::{Resolved, kind_name};
+use crate::error::Result;
 use crate::lab::params::set_parameter;
 use crate::lab::study::RunConfig;
 use crate::report::plot::{Plot, Series};
-use anyhow::Result;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 

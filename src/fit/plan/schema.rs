@@ -6,10 +6,11 @@
 //! parameters are named, every bound is checked against the parameter's physical range, and every
 //! target must resolve to a number the calibrator can use.
 
+use crate::error::{Context, Result};
 use crate::lab::genesis::SpecimenKind;
 use crate::lab::params::{get_parameter, set_parameter};
 use crate::lab::study::RunConfig;
-use anyhow::{Context, Result, anyhow, bail};
+use crate::{bail, err};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -340,13 +341,13 @@ impl Plan {
 
     /// Parse and validate plan text; `origin` names it in errors, `dir` anchors model paths.
     pub fn parse(text: &str, origin: &str, dir: &Path) -> Result<Resolved> {
-        let plan: Plan = toml::from_str(text).map_err(|e| anyhow!("plan {origin}: {e}"))?;
+        let plan: Plan = toml::from_str(text).map_err(|e| err!("plan {origin}: {e}"))?;
         plan.resolve(dir).with_context(|| format!("plan {origin}"))
     }
 
     /// Validate everything and read the models (relative to `dir`).
     pub fn resolve(self, dir: &Path) -> Result<Resolved> {
-        crate::lab::study::validate_name(&self.name).map_err(|e| anyhow!("name: {e}"))?;
+        crate::lab::study::validate_name(&self.name).map_err(|e| err!("name: {e}"))?;
         if self.models.is_empty() {
             bail!("[models] is empty: give at least one base config, e.g. gpm = \"gpm.toml\"");
         }
@@ -650,7 +651,7 @@ fn check_parameter(p: &ParameterSpec, models: &BTreeMap<SpecimenKind, RunConfig>
             set_parameter(&mut t, &p.name, v)
                 .and_then(|_| check_specimen(&t))
                 .map_err(|e| {
-                    anyhow!(
+                    err!(
                         "parameter `{}`: {which} bound {v} is outside its physical range: {e:#}",
                         p.name
                     )
@@ -662,7 +663,7 @@ fn check_parameter(p: &ParameterSpec, models: &BTreeMap<SpecimenKind, RunConfig>
 
 /// Specimen settings that a fit may change (the bond gap) must stay valid.
 fn check_specimen(m: &RunConfig) -> Result<()> {
-    m.specimen.validate().map_err(|e| anyhow!("{e}"))
+    m.specimen.validate().map_err(|e| err!("{e}"))
 }
 
 fn check_target(t: &Target, models: &BTreeMap<SpecimenKind, RunConfig>) -> Result<f64> {
@@ -694,15 +695,14 @@ fn check_target(t: &Target, models: &BTreeMap<SpecimenKind, RunConfig>) -> Resul
     }
     let mut m = base.clone();
     for (name, &v) in &t.at {
-        set_parameter(&mut m, name, v).map_err(|e| anyhow!("at.\"{name}\" = {v}: {e:#}"))?;
+        set_parameter(&mut m, name, v).map_err(|e| err!("at.\"{name}\" = {v}: {e:#}"))?;
     }
     let value = match (t.value, &t.reference) {
         (Some(_), Some(_)) => bail!("give `value` or `reference`, not both"),
         (Some(v), None) => v,
         (None, Some(id)) => {
-            let e = crate::lab::reference::get(id).ok_or_else(|| {
-                anyhow!("reference `{id}` is not an entry of reference/paper.toml")
-            })?;
+            let e = crate::lab::reference::get(id)
+                .ok_or_else(|| err!("reference `{id}` is not an entry of reference/paper.toml"))?;
             match (t.end, e.value, e.from, e.to) {
                 (None, Some(v), _, _) => v,
                 (Some(End::From), _, Some(v), _) => v,

@@ -21,7 +21,8 @@
 
 use super::objective::{Evaluation, Objective};
 use super::schema::Resolved;
-use anyhow::{Result, anyhow, bail};
+use crate::err;
+use crate::error::{Context, Result};
 use cmaes::{CMAESOptions, DVector};
 use serde::{Deserialize, Serialize};
 use std::sync::Mutex;
@@ -202,7 +203,7 @@ pub fn search(
             }
             x
         };
-        let failure: Mutex<Option<anyhow::Error>> = Mutex::new(None);
+        let failure: Mutex<Option<crate::Error>> = Mutex::new(None);
         let records: Mutex<Vec<Evaluation>> = Mutex::new(Vec::new());
         let f = |y: &DVector<f64>| -> f64 {
             match obj.evaluate_targets(&to_x(y), &seeds, &st.active) {
@@ -221,7 +222,7 @@ pub fn search(
             .population_size(lambda)
             .seed(s.seed)
             .build(&f)
-            .map_err(|e| anyhow!("CMA-ES options: {e:?}"))?;
+            .map_err(|e| err!("CMA-ES options: {e:?}"))?;
         let mut stage_used = 1usize;
         for generation in 1.. {
             if used + lambda > total || stage_used + lambda > st.evaluations {
@@ -237,7 +238,7 @@ pub fn search(
             }
             let end = pool.install(|| cma.next_parallel());
             if crate::lab::interrupt::requested() {
-                bail!(crate::error::Error::Interrupted {
+                return Err(crate::error::Error::Interrupted {
                     resume:
                         "run the same `rockdem fit` command again: finished runs are read back \
                              from the cache and the search continues where it stopped"
@@ -245,7 +246,7 @@ pub fn search(
                 });
             }
             if let Some(e) = failure.lock().unwrap().take() {
-                return Err(e.context(format!("stage `{}`, generation {generation}", st.name)));
+                return Err(e).context(format!("stage `{}`, generation {generation}", st.name));
             }
             let mut gen_evals = std::mem::take(&mut *records.lock().unwrap());
             gen_evals.sort_by(|a, b| {
