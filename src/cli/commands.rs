@@ -54,7 +54,7 @@ enum Command {
         out: Option<PathBuf>,
         /// Where the studies go (this machine, one after another, or one Slurm job array).
         #[command(flatten)]
-        executor: crate::exec::args::ExecutorArgs,
+        executor: crate::cli::executor::ExecutorArgs,
     },
     /// Collect the results of a written-out sweep (its manifest.json) into one table.
     Gather {

@@ -29,16 +29,17 @@ pub struct RunOverrides {
 }
 
 impl RunOverrides {
+    /// The overrides as the library takes them.
+    pub fn values(&self) -> crate::lab::overrides::Overrides {
+        crate::lab::overrides::Overrides {
+            scale: self.scale,
+            rate: self.rate,
+        }
+    }
+
     /// Apply the overrides to `model` and validate it (a bad value names the config field).
     pub fn apply(&self, model: &mut RunConfig) -> crate::error::Result<()> {
-        refuse_scale_of_loaded_specimen(self.scale, model)?;
-        if let Some(s) = self.scale {
-            model.specimen.scale = s;
-        }
-        if let Some(r) = self.rate {
-            model.test.axial_strain_rate_per_s = r;
-        }
-        model.validate().map(|_| ())
+        self.values().apply(model)
     }
 
     /// Read the model file and apply the overrides (validated).
@@ -50,22 +51,7 @@ impl RunOverrides {
     }
 }
 
-/// `--scale` cannot apply to a specimen loaded from `specimen_path` (its size is fixed by the
-/// file), so it is refused rather than recorded as applied.
-pub fn refuse_scale_of_loaded_specimen(
-    scale: Option<f64>,
-    model: &RunConfig,
-) -> crate::error::Result<()> {
-    match (scale, &model.specimen_path) {
-        (Some(s), Some(p)) => Err(crate::error::Error::Setup(format!(
-            "--scale {s} does not apply: the config loads its specimen from {} \
-             (`specimen_path`), whose size the file fixes; remove --scale, or remove \
-             `specimen_path` to generate a specimen at that scale",
-            p.display()
-        ))),
-        _ => Ok(()),
-    }
-}
+pub use crate::lab::overrides::refuse_scale_of_loaded_specimen;
 
 /// Arguments shared by compare, diagnose and calibrate.
 #[derive(Debug, Clone, Args)]
@@ -88,7 +74,7 @@ pub struct LabArgs {
     pub no_history: bool,
     /// Where the runs go (this machine or a Slurm cluster).
     #[command(flatten)]
-    pub executor: crate::exec::args::ExecutorArgs,
+    pub executor: crate::cli::executor::ExecutorArgs,
 }
 
 /// `rockdem diagnose` arguments.

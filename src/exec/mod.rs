@@ -19,7 +19,6 @@
 //! content-addressed cache (`<key>.json`, keyed by [`crate::lab::simulate::run_key`]): a command run
 //! again, locally or through Slurm, reuses every finished run.
 
-pub mod args;
 pub mod slurm;
 pub mod task;
 

@@ -24,6 +24,7 @@ pub mod genesis;
 pub mod interrupt;
 pub mod measured;
 pub mod output;
+pub mod overrides;
 pub mod params;
 pub mod protocol;
 pub mod reference;

@@ -1720,13 +1720,13 @@ pub struct CrossvalArgs {
     pub quiet: bool,
     /// Where YADE and LIGGGHTS run (this machine, or Slurm tasks); rockdem's own runs stay here.
     #[command(flatten)]
-    pub executor: crate::exec::args::ExecutorArgs,
+    pub executor: crate::cli::executor::ExecutorArgs,
 }
 
 /// `rockdem crossval`.
 pub fn run(args: &CrossvalArgs) -> Result<()> {
     let (mut cfg, mut xv) = read_config(&args.config)?;
-    crate::cli::lab::refuse_scale_of_loaded_specimen(args.scale, &cfg)?;
+    crate::lab::overrides::refuse_scale_of_loaded_specimen(args.scale, &cfg)?;
     if let Some(s) = args.scale {
         cfg.specimen.scale = s;
     }

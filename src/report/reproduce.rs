@@ -130,7 +130,7 @@ pub struct ReproduceArgs {
     /// submitted as one job array, waited for, and gathered into the report (as --gather: the
     /// c̄ calibration is the fixed grid of --jobs).
     #[command(flatten)]
-    pub executor: crate::exec::args::ExecutorArgs,
+    pub executor: crate::cli::executor::ExecutorArgs,
     /// No progress display.
     #[arg(long)]
     pub quiet: bool,
@@ -231,7 +231,7 @@ pub fn run(args: &ReproduceArgs) -> crate::Result<()> {
     } else {
         Plan::full()
     };
-    plan.apply_overrides(&args.overrides)?;
+    plan.apply_overrides(&args.overrides.values())?;
     if let Some(n) = args.points {
         plan.set_points(n)?;
     }
@@ -621,7 +621,7 @@ impl Plan {
     }
 
     /// Apply `--scale` / `--rate` to both models (validated like config values).
-    pub fn apply_overrides(&mut self, o: &crate::cli::lab::RunOverrides) -> Result<()> {
+    pub fn apply_overrides(&mut self, o: &crate::lab::overrides::Overrides) -> Result<()> {
         o.apply(&mut self.gpm)?;
         if let Some(h) = &mut self.hpm {
             o.apply(h)?;
@@ -4609,7 +4609,7 @@ fn run_on_executor(
     plan: &Plan,
     out: &Path,
     opts: &RunOptions,
-    executor: &crate::exec::args::ExecutorArgs,
+    executor: &crate::cli::executor::ExecutorArgs,
 ) -> crate::Result<()> {
     let dir = out.with_extension("jobs");
     if dir.exists() && !dir.join("manifest.json").is_file() {
@@ -4816,7 +4816,7 @@ mod tests {
         assert_eq!(command_flags(&Plan::full()), "");
         assert_eq!(command_flags(&Plan::quick()), " --quick");
         let mut p = Plan::full();
-        let rate_10 = crate::cli::lab::RunOverrides {
+        let rate_10 = crate::lab::overrides::Overrides {
             scale: None,
             rate: Some(10.0),
         };
@@ -4833,7 +4833,7 @@ mod tests {
     /// `--rate` is validated like the config field it overrides.
     #[test]
     fn bad_rate_is_rejected_by_name() {
-        let bad = crate::cli::lab::RunOverrides {
+        let bad = crate::lab::overrides::Overrides {
             scale: None,
             rate: Some(-1.0),
         };

@@ -59,7 +59,7 @@ pub struct FitArgs {
     pub quiet: bool,
     /// Where the runs go (this machine or a Slurm cluster).
     #[command(flatten)]
-    pub executor: crate::exec::args::ExecutorArgs,
+    pub executor: crate::cli::executor::ExecutorArgs,
 }
 
 /// The winner re-run at another scale.

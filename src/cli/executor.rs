@@ -1,9 +1,9 @@
 //! The executor options of every command that runs many simulations: `--executor` and the Slurm
 //! settings, from flags or from the `[slurm]` table of `--executor-config FILE` (flags win).
 
-use super::{Executor, ExecutorKind, Slurm, SlurmOptions};
 use crate::bail;
 use crate::error::Result;
+use crate::exec::{Executor, ExecutorKind, Slurm, SlurmOptions};
 use clap::Args;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
