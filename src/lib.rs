@@ -31,6 +31,7 @@ pub mod error;
 pub mod exec;
 pub mod fit;
 pub mod lab;
+pub mod progress;
 pub mod report;
 
 pub use error::{Error, Result};

@@ -5,6 +5,7 @@
 use rockdem::fit::evaluator::Evaluator;
 use rockdem::lab::config::{EngineConfig, EngineParams, Material, MaterialConfig};
 use rockdem::lab::genesis::{Specimen, SpecimenConfig, generate};
+use rockdem::lab::observe::{Observer, Phase, Silent, TestProgress};
 use rockdem::lab::protocol::{TestConfig, TestKind, TestRun};
 use rockdem::lab::study::{RunConfig, run_study};
 use std::sync::OnceLock;
@@ -230,7 +231,7 @@ fn study_handing_cores_to_the_last_test_matches_the_serial_study() {
     for threads in [1, 2] {
         cfg.engine.threads = threads;
         let out = tmp.path().join(format!("t{threads}"));
-        let r = run_study(&cfg, &out, false, false, true).unwrap();
+        let r = run_study(&cfg, &out, false, false, &Silent).unwrap();
         studies.push((out, r.summary));
     }
     let (serial, parallel) = (&studies[0], &studies[1]);
@@ -293,7 +294,7 @@ fn unreachable_confinement_fails_clearly_and_leaves_no_partial_results() {
     };
     cfg.test.confining_mpa = vec![3.0];
     cfg.test.consolidation_max_steps = 300; // far too few to reach 3 MPa
-    let err = run_study(&cfg, &out, false, false, true)
+    let err = run_study(&cfg, &out, false, false, &Silent)
         .unwrap_err()
         .to_string();
     assert!(
@@ -316,7 +317,7 @@ fn unreadable_specimen_file_is_reported_with_its_path() {
         ..RunConfig::default()
     };
     let tmp = tempfile::tempdir().unwrap();
-    let err = run_study(&cfg, &tmp.path().join("o"), false, false, true)
+    let err = run_study(&cfg, &tmp.path().join("o"), false, false, &Silent)
         .unwrap_err()
         .to_string();
     assert!(err.contains("/nonexistent/specimen"), "{err}");
@@ -378,12 +379,94 @@ fn a_plain_sphere_csv_loads_as_a_specimen_with_the_same_bonds() {
     assert_eq!(run.sim.bonds.bonds.len(), specimen().bonds.len());
 }
 
+/// Everything an observer was told by a study.
+#[derive(Default)]
+struct Recorder {
+    events: std::sync::Mutex<Recorded>,
+}
+
+#[derive(Default)]
+struct Recorded {
+    points: Vec<(f64, rockdem::lab::curve::CurvePoint)>,
+    cracks: Vec<(f64, u64, u64)>,
+    phases: Vec<Phase>,
+    done: Vec<f64>,
+    notices: usize,
+}
+
+impl Observer for Recorder {
+    fn notice(&self, _: &str) {
+        self.events.lock().unwrap().notices += 1;
+    }
+    fn progress(&self, tests: &[TestProgress]) {
+        let mut e = self.events.lock().unwrap();
+        e.phases.extend(tests.iter().map(|t| t.phase));
+    }
+    fn curve_point(&self, sigma3_mpa: f64, point: &rockdem::lab::curve::CurvePoint) {
+        let p = (sigma3_mpa, *point);
+        self.events.lock().unwrap().points.push(p);
+    }
+    fn cracks(&self, sigma3_mpa: f64, tensile: u64, shear: u64) {
+        let c = (sigma3_mpa, tensile, shear);
+        self.events.lock().unwrap().cracks.push(c);
+    }
+    fn test_done(&self, s: &rockdem::lab::study::TestSummary) {
+        self.events.lock().unwrap().done.push(s.confining_mpa);
+    }
+}
+
+/// The library facade prints nothing and tells an observer everything: every point of each
+/// written curve in order, crack counts that only grow and end at the summary's, one finished
+/// event per test. The observed run gives the same results as an unobserved one.
+#[test]
+fn a_study_tells_its_observer_the_curves_cracks_and_finished_tests() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = short_study(&[1.0, 2.0]);
+    let rec = Recorder::default();
+    let r = run_study(&cfg, &tmp.path().join("o"), false, false, &rec).unwrap();
+    let quiet = run_study(&cfg, &tmp.path().join("q"), false, false, &Silent).unwrap();
+    let e = rec.events.into_inner().unwrap();
+    let mut done = e.done.clone();
+    done.sort_by(f64::total_cmp);
+    assert_eq!(done, vec![1.0, 2.0]);
+    assert!(e.notices >= 2, "preparing and specimen notices");
+    for (t, q) in r.summary.tests.iter().zip(&quiet.summary.tests) {
+        let s3 = t.confining_mpa;
+        assert_eq!(t.peak_deviatoric_stress_mpa, q.peak_deviatoric_stress_mpa);
+        let dir = r.out_dir.join(format!("sigma3_{}mpa", s3));
+        let curve = std::fs::read_to_string(dir.join("curve.csv")).unwrap();
+        let written: Vec<u64> = curve
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').next().unwrap().parse().unwrap())
+            .collect();
+        let seen: Vec<u64> = e
+            .points
+            .iter()
+            .filter(|p| p.0 == s3)
+            .map(|p| p.1.step)
+            .collect();
+        assert!(!seen.is_empty());
+        assert_eq!(
+            seen, written,
+            "observed points are the written curve, in order"
+        );
+        let c: Vec<_> = e.cracks.iter().filter(|c| c.0 == s3).collect();
+        assert!(c.windows(2).all(|w| w[1].1 >= w[0].1 && w[1].2 >= w[0].2));
+        if let Some(last) = c.last() {
+            assert_eq!((last.1, last.2), (t.cracks_tensile, t.cracks_shear));
+        } else {
+            assert_eq!(t.cracks_tensile + t.cracks_shear, 0);
+        }
+    }
+}
+
 /// No NaN or infinity reaches a summary: the guard names the quantity and the test.
 #[test]
 fn a_non_finite_summary_value_is_refused_by_name() {
     let tmp = tempfile::tempdir().unwrap();
     let cfg = short_study(&[1.0]);
-    let r = run_study(&cfg, &tmp.path().join("o"), false, false, true).unwrap();
+    let r = run_study(&cfg, &tmp.path().join("o"), false, false, &Silent).unwrap();
     r.summary.check_finite().unwrap();
     let mut s = r.summary.clone();
     s.tests[0].youngs_modulus_tangent50_gpa = f64::NAN;

@@ -6,12 +6,7 @@
 //! physical values use the same ranges as the config fields they override (`specimen.scale`,
 //! `test.axial_strain_rate_per_s`, `test.confining_mpa`).
 
-/// Cores of this machine (at least 1).
-pub fn cores() -> usize {
-    std::thread::available_parallelism()
-        .map(|n| n.get())
-        .unwrap_or(1)
-}
+pub use crate::exec::cores;
 
 fn number(s: &str) -> Result<f64, String> {
     let v: f64 = s

@@ -83,7 +83,7 @@ enum Command {
     Calibrate(crate::cli::lab::CalibrateArgs),
     /// Calibrate any numeric parameters (CMA-ES, several packings, cached and resumable) to the
     /// targets of a plan file: measured or published values, also "the model at parameter X".
-    Fit(crate::fit::plan::FitArgs),
+    Fit(crate::cli::fit::FitArgs),
     /// Print a model's compare/calibrate history and plot its error across versions.
     History(crate::cli::lab::HistoryArgs),
     /// Write synthetic measurements from a model (its curves plus Gaussian noise), e.g. to check
@@ -160,7 +160,10 @@ fn dispatch(cli: Cli) -> Result<()> {
                 cfg.engine.threads = t;
             }
             let out = out.unwrap_or_else(|| PathBuf::from("results").join(&cfg.name));
-            let res = run_study(&cfg, &out, overwrite, resume, quiet).map_err(|e| {
+            let display = crate::progress::StudyDisplay::new(quiet);
+            let res = run_study(&cfg, &out, overwrite, resume, &display);
+            display.finish();
+            let res = res.map_err(|e| {
                 let anyhow_err = anyhow::Error::from(e);
                 if crate::lab::interrupt::requested() {
                     let cmd = match &config {
@@ -251,7 +254,13 @@ fn dispatch(cli: Cli) -> Result<()> {
                             j.index + 1,
                             list.len()
                         );
-                        run_study(&job.config, &dir.join(&j.results), true, false, true)?;
+                        run_study(
+                            &job.config,
+                            &dir.join(&j.results),
+                            true,
+                            false,
+                            &crate::progress::StudyDisplay::new(true),
+                        )?;
                     }
                     print_gathered(&dir.join("manifest.json"))?;
                 }
@@ -271,7 +280,7 @@ fn dispatch(cli: Cli) -> Result<()> {
         Command::Diagnose(args) => crate::cli::lab::diagnose_command(&args),
         Command::Walk(args) => crate::cli::lab::walk_command(&args),
         Command::Calibrate(args) => crate::cli::lab::calibrate_command(&args),
-        Command::Fit(args) => Ok(crate::fit::plan::fit_command(&args)?),
+        Command::Fit(args) => crate::cli::fit::fit_command(&args),
         Command::History(args) => crate::cli::lab::history_command(&args),
         Command::Synthesize(args) => crate::cli::lab::synthesize_command(&args),
     }

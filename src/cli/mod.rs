@@ -5,6 +5,7 @@ pub mod args;
 pub mod bench;
 pub mod commands;
 pub mod executor;
+pub mod fit;
 pub mod lab;
 
 pub use commands::main;

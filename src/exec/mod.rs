@@ -159,3 +159,10 @@ pub fn absolute(p: &Path) -> Result<PathBuf> {
         std::env::current_dir()?.join(p)
     })
 }
+
+/// Cores of this machine (at least 1).
+pub fn cores() -> usize {
+    std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1)
+}

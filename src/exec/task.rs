@@ -155,7 +155,7 @@ pub fn run_task_file(path: &Path) -> Result<()> {
             let mut cfg =
                 RunConfig::read(config).with_context(|| format!("reading {}", config.display()))?;
             cfg.engine.threads = worker_threads();
-            crate::lab::study::run_study(&cfg, out, false, true, true)?;
+            crate::lab::study::run_study(&cfg, out, false, true, &crate::lab::observe::Silent)?;
         }
         Task::Command {
             argv,

@@ -69,7 +69,7 @@ impl Evaluator {
     /// Use this specimen for every run.
     pub fn with_specimen(specimen: Specimen, jobs: usize, cache_dir: Option<PathBuf>) -> Self {
         let jobs = if jobs == 0 {
-            crate::cli::args::cores()
+            crate::exec::cores()
         } else {
             jobs
         };

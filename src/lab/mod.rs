@@ -23,6 +23,7 @@ pub mod effects;
 pub mod genesis;
 pub mod interrupt;
 pub mod measured;
+pub mod observe;
 pub mod output;
 pub mod overrides;
 pub mod params;

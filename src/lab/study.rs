@@ -1,6 +1,7 @@
 //! `rockdem run`: a whole lab study from one config file: specimen (generated or loaded), one test
 //! per confining stress (run in parallel across cores), macro properties, Mohr–Coulomb fit, result
-//! files and a printed report.
+//! files and a report. [`run_study`] is the library's entry point for a whole study: it prints
+//! nothing and tells an [`Observer`] what happens (progress, curve points, cracks, finished tests).
 //!
 //! The embedded default config ([`DEFAULT_CONFIG`], `configs/gpm-paper.toml`) is the paper's GPM
 //! specimen at σ3 = 3, 6, 9 MPa with its Table 1 reconstructed by `rockdem fit
@@ -11,12 +12,12 @@ use crate::error::{Error, Result, check_range};
 use crate::lab::config::{EngineConfig, EngineParams, Material, MaterialConfig};
 use crate::lab::curve::{CurveProperties, curve_properties, mohr_coulomb};
 use crate::lab::genesis::{Specimen, SpecimenConfig, generate};
+use crate::lab::observe::{Observer, TestProgress};
 use crate::lab::output::{write_cracks, write_curve, write_vtk};
 use crate::lab::protocol::{Phase, TestConfig, TestKind, TestRun};
 use crate::lab::run_dir::{Opened, RunDir};
 use crate::lab::specimen::write_atomic;
 use serde::{Deserialize, Serialize};
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::Instant;
@@ -191,11 +192,22 @@ pub fn validate_name(name: &str) -> Result<()> {
 
 /// Obtain the specimen: load it, or generate it. Either way the packing is checked for
 /// plausibility first ([`crate::lab::specimen_check`]): an implausible one is refused with the lines
-/// of the file at fault, and warnings are printed.
+/// of the file at fault, and warnings go to standard error ([`prepare_specimen_with`] gives them to
+/// an observer instead).
 pub fn prepare_specimen(
     cfg: &RunConfig,
     material: &Material,
     engine: &EngineParams,
+) -> Result<Specimen> {
+    prepare_specimen_with(cfg, material, engine, &crate::lab::observe::Stderr)
+}
+
+/// [`prepare_specimen`], with its warnings given to `observer` as notices.
+pub fn prepare_specimen_with(
+    cfg: &RunConfig,
+    material: &Material,
+    engine: &EngineParams,
+    observer: &dyn Observer,
 ) -> Result<Specimen> {
     use crate::lab::specimen_check::validate_spheres;
     let gap = cfg.specimen.bond_gap_mm * 1e-3;
@@ -222,7 +234,7 @@ pub fn prepare_specimen(
         }
     };
     for w in warnings {
-        eprintln!("WARNING (specimen): {w}");
+        observer.notice(&format!("WARNING (specimen): {w}"));
     }
     Ok(specimen)
 }
@@ -289,16 +301,26 @@ pub fn summarize_test(run: &TestRun, specimen: &Specimen, wall_clock_s: f64) -> 
     }
 }
 
-/// Live progress of one test, shared with the display thread.
+/// Live progress of one test, shared with the thread that reports it.
 #[derive(Debug, Clone, Copy, Default)]
-struct Progress {
-    sigma3_mpa: f64,
-    axial_strain: f64,
-    q_mpa: f64,
-    cracks: u64,
-    consolidating: bool,
-    done: bool,
+struct Live {
+    now: TestProgress,
     started: Option<Instant>,
+}
+
+impl Live {
+    fn snapshot(&self, max_strain: f64) -> TestProgress {
+        use crate::lab::observe::Phase;
+        let mut p = self.now;
+        if let Some(t0) = self.started {
+            p.elapsed_s = t0.elapsed().as_secs_f64();
+            if p.phase == Phase::Loading {
+                let frac = (p.axial_strain / max_strain).clamp(1e-6, 1.0);
+                p.eta_s = Some(p.elapsed_s * (1.0 - frac) / frac);
+            }
+        }
+        p
+    }
 }
 
 fn test_dir_name(kind: TestKind, sigma3: f64) -> String {
@@ -350,17 +372,18 @@ fn run_one(
     cfg: &RunConfig,
     sigma3: f64,
     dir: &Path,
-    progress: &Mutex<Vec<Progress>>,
-    slot: usize,
+    (progress, slot, observer): (&Mutex<Vec<Live>>, usize, &dyn Observer),
     ckpt: &Checkpoints,
     (spare, cores_held): (&SpareCores, &mut usize),
 ) -> Result<TestSummary> {
+    use crate::lab::observe::Phase;
     let t0 = Instant::now();
     let done_file = dir.join("summary.json");
     if done_file.is_file() {
         // Finished before an interruption: its files are complete; keep them.
         let summary: TestSummary = read_summary(&done_file)?;
-        progress.lock().unwrap()[slot].done = true;
+        progress.lock().unwrap()[slot].now.phase = Phase::Done;
+        observer.test_done(&summary);
         return Ok(summary);
     }
     std::fs::create_dir_all(dir.join("vtk")).map_err(|e| Error::Io {
@@ -385,7 +408,13 @@ fn run_one(
         vtk_targets.iter().filter(|&&t| ea >= t).count()
     });
     let mut next_vtk = passed;
-    progress.lock().unwrap()[slot].started = Some(t0);
+    {
+        let mut p = progress.lock().unwrap();
+        p[slot].started = Some(t0);
+        p[slot].now.phase = Phase::Consolidating;
+    }
+    let mut points_seen = run.curve.len();
+    let mut cracks_seen = (0, 0);
     while !run.is_done() {
         match run.advance(500) {
             Err(Error::Interrupted { .. }) => {
@@ -417,12 +446,24 @@ fn run_one(
             ckpt.save(&name, &run)?;
             last_ckpt = Instant::now();
         }
+        for point in &run.curve[points_seen..] {
+            observer.curve_point(sigma3, point);
+        }
+        points_seen = run.curve.len();
         let (t, s) = run.loading_cracks();
+        if run.load_start.is_some() && (t, s) != cracks_seen {
+            cracks_seen = (t, s);
+            observer.cracks(sigma3, t, s);
+        }
         let mut p = progress.lock().unwrap();
-        p[slot].axial_strain = ea;
-        p[slot].q_mpa = run.deviatoric_stress_mpa();
-        p[slot].cracks = if run.load_start.is_some() { t + s } else { 0 };
-        p[slot].consolidating = run.load_start.is_none();
+        p[slot].now.axial_strain = ea;
+        p[slot].now.q_mpa = run.deviatoric_stress_mpa();
+        p[slot].now.cracks = if run.load_start.is_some() { t + s } else { 0 };
+        p[slot].now.phase = if run.load_start.is_none() {
+            Phase::Consolidating
+        } else {
+            Phase::Loading
+        };
     }
     if cfg.output.vtk_at_peak_and_end {
         write_vtk(&dir.join("vtk"), "end", &run.sim)?;
@@ -434,54 +475,9 @@ fn run_one(
     summary.check_finite()?;
     let json = serde_json::to_string_pretty(&summary).map_err(|e| Error::Setup(e.to_string()))?;
     write_atomic(&dir.join("summary.json"), json.as_bytes())?;
-    progress.lock().unwrap()[slot].done = true;
+    progress.lock().unwrap()[slot].now.phase = Phase::Done;
+    observer.test_done(&summary);
     Ok(summary)
-}
-
-/// Seconds between two progress lines when stderr is a log file, not a terminal: 60, or
-/// `ROCKDEM_PROGRESS_EVERY_S` (0.5 to 86,400) when set.
-fn log_every_s() -> f64 {
-    let Ok(v) = std::env::var("ROCKDEM_PROGRESS_EVERY_S") else {
-        return 60.0;
-    };
-    match v.trim().parse::<f64>() {
-        Ok(s) if (0.5..=86_400.0).contains(&s) => s,
-        _ => {
-            eprintln!(
-                "WARNING: ROCKDEM_PROGRESS_EVERY_S = {v:?} is out of range (a number of seconds \
-                 from 0.5 to 86400); progress lines come every 60 s"
-            );
-            60.0
-        }
-    }
-}
-
-fn draw_progress(p: &[Progress], max_strain: f64) -> String {
-    let parts: Vec<String> = p
-        .iter()
-        .map(|t| {
-            let state = if t.done {
-                "done".to_string()
-            } else if t.started.is_none() {
-                "queued".to_string()
-            } else if t.consolidating {
-                "consolidating".to_string()
-            } else {
-                let frac = (t.axial_strain / max_strain).clamp(1e-6, 1.0);
-                let el = t.started.map(|s| s.elapsed().as_secs_f64()).unwrap_or(0.0);
-                let eta = el * (1.0 - frac) / frac;
-                format!(
-                    "ε {:.3}% q {:.2} MPa cracks {} ETA≤{:.0}s",
-                    100.0 * t.axial_strain,
-                    t.q_mpa,
-                    t.cracks,
-                    eta
-                )
-            };
-            format!("[σ3 {} MPa: {state}]", t.sigma3_mpa)
-        })
-        .collect();
-    parts.join(" ")
 }
 
 /// Everything a finished study produced.
@@ -591,12 +587,14 @@ pub fn config_key(cfg: &RunConfig) -> String {
 /// `resume` are in [`crate::lab::run_dir`]). With `resume`, an interrupted run of the same config
 /// continues from its checkpoints; finished tests are kept. An interruption
 /// ([`crate::lab::interrupt`]) checkpoints every running test and returns [`Error::Interrupted`].
+/// Nothing is printed: `observer` gets the notices, progress, curves, cracks and summaries
+/// ([`crate::lab::observe::Silent`] for none).
 pub fn run_study(
     cfg: &RunConfig,
     out_dir: &Path,
     overwrite: bool,
     resume: bool,
-    quiet: bool,
+    observer: &dyn Observer,
 ) -> Result<StudyResult> {
     let t0 = Instant::now();
     let (material, engine) = cfg.validate()?;
@@ -606,13 +604,13 @@ pub fn run_study(
         Opened::Fresh(d) => (d, false),
         Opened::Resumed(d) => (d, true),
     };
-    if resumed && !quiet {
-        eprintln!(
+    if resumed {
+        observer.notice(&format!(
             "resuming the interrupted run in {} (finished tests are kept, running ones continue from their checkpoints)",
             out_dir.display()
-        );
+        ));
     }
-    match study_in(cfg, &dir, (&material, &engine), resumed, quiet, t0) {
+    match study_in(cfg, &dir, (&material, &engine), resumed, observer, t0) {
         Ok(summary) => {
             let out_dir = dir.commit()?;
             Ok(StudyResult { summary, out_dir })
@@ -657,7 +655,7 @@ fn study_in(
     dir: &RunDir,
     (material, engine): (&Material, &EngineParams),
     resume: bool,
-    quiet: bool,
+    observer: &dyn Observer,
     t0: Instant,
 ) -> Result<StudySummary> {
     let staging = dir.staging();
@@ -668,33 +666,31 @@ fn study_in(
     let mut eng_test = *engine;
     eng_test.threads = per_test;
     let spare = SpareCores::new(cores - concurrent * per_test);
-    let show = !quiet && std::io::stderr().is_terminal();
-    if !quiet {
-        eprintln!(
-            "rockdem {}: {} — preparing the specimen…",
-            env!("CARGO_PKG_VERSION"),
-            cfg.name
-        );
-    }
-    let specimen = prepare_specimen(cfg, material, engine)?;
+    observer.notice(&format!(
+        "rockdem {}: {} — preparing the specimen…",
+        env!("CARGO_PKG_VERSION"),
+        cfg.name
+    ));
+    let specimen = prepare_specimen_with(cfg, material, engine, observer)?;
     specimen.write(&staging.join("specimen"))?;
     let ckpt = Checkpoints::new(&dir.checkpoints(), cfg, &specimen, resume);
-    if !quiet {
-        eprintln!(
-            "specimen: {} particles, {} bonds, porosity {:.3}; running {} test(s), {} at a time",
-            specimen.len(),
-            specimen.bonds.len(),
-            specimen.porosity,
-            sigmas.len(),
-            concurrent
-        );
-    }
+    observer.notice(&format!(
+        "specimen: {} particles, {} bonds, porosity {:.3}; running {} test(s), {} at a time",
+        specimen.len(),
+        specimen.bonds.len(),
+        specimen.porosity,
+        sigmas.len(),
+        concurrent
+    ));
     let progress = Mutex::new(
         sigmas
             .iter()
-            .map(|&s| Progress {
-                sigma3_mpa: s,
-                ..Default::default()
+            .map(|&s| Live {
+                now: TestProgress {
+                    sigma3_mpa: s,
+                    ..Default::default()
+                },
+                started: None,
             })
             .collect::<Vec<_>>(),
     );
@@ -703,28 +699,19 @@ fn study_in(
         Mutex::new((0..sigmas.len()).map(|_| None).collect());
     let finished = std::sync::atomic::AtomicBool::new(false);
     std::thread::scope(|scope| {
-        if !quiet {
-            // A terminal gets one line redrawn twice a second; a log (stderr not a terminal)
-            // gets one line every log_every_s(), so a long run always says where it is.
-            scope.spawn(|| {
-                let every = log_every_s();
-                let mut last_log = Instant::now();
-                while !finished.load(std::sync::atomic::Ordering::Relaxed) {
-                    std::thread::sleep(std::time::Duration::from_millis(500));
-                    let line =
-                        || draw_progress(&progress.lock().unwrap(), cfg.test.max_axial_strain);
-                    if show {
-                        eprint!("\r\x1b[2K{}", line());
-                    } else if last_log.elapsed().as_secs_f64() >= every {
-                        last_log = Instant::now();
-                        eprintln!("progress {:.0} s: {}", t0.elapsed().as_secs_f64(), line());
-                    }
-                }
-                if show {
-                    eprintln!();
-                }
-            });
-        }
+        scope.spawn(|| {
+            let max_strain = cfg.test.max_axial_strain;
+            while !finished.load(std::sync::atomic::Ordering::Relaxed) {
+                std::thread::sleep(std::time::Duration::from_millis(500));
+                let now: Vec<TestProgress> = progress
+                    .lock()
+                    .unwrap()
+                    .iter()
+                    .map(|l| l.snapshot(max_strain))
+                    .collect();
+                observer.progress(&now);
+            }
+        });
         let workers: Vec<_> = (0..concurrent)
             .map(|_| {
                 scope.spawn(|| {
@@ -747,8 +734,7 @@ fn study_in(
                             cfg,
                             sigmas[k],
                             &test_dir,
-                            &progress,
-                            k,
+                            (&progress, k, observer),
                             &ckpt,
                             (&spare, &mut cores_held),
                         );

@@ -21,46 +21,11 @@ pub mod schema;
 pub mod search;
 
 use crate::error::{Context, Result};
-use clap::Args;
 use objective::{Evaluation, Objective, packings};
 use schema::{Plan, Resolved};
 use search::{Progress, SearchResult};
 use serde::{Deserialize, Serialize};
-use std::path::PathBuf;
 use std::time::Instant;
-
-/// `rockdem fit` arguments.
-#[derive(Debug, Clone, Args)]
-pub struct FitArgs {
-    /// Calibration plan (TOML): models, parameters with bounds, targets, packings, budget.
-    pub plan: PathBuf,
-    /// Output folder [default: results/<plan name>-fit]. Re-running the same plan into the same
-    /// folder reads every finished run back from its cache (resume).
-    #[arg(long)]
-    pub out: Option<PathBuf>,
-    /// Override `search.evaluations`.
-    #[arg(long, value_parser = crate::cli::args::budget)]
-    pub evaluations: Option<usize>,
-    /// Override `search.minutes` (wall clock of the search).
-    #[arg(long)]
-    pub minutes: Option<f64>,
-    /// Parallel runs (0 = all cores).
-    #[arg(long, default_value_t = 0, value_parser = crate::cli::args::workers)]
-    pub jobs: usize,
-    /// After the search, re-run the winner on every packing at this scale (1 = full size) and
-    /// report the transfer error.
-    #[arg(long, value_parser = crate::cli::args::scale)]
-    pub check_scale: Option<f64>,
-    /// Target ids the check runs (comma separated; default: every target).
-    #[arg(long, value_delimiter = ',')]
-    pub check_targets: Vec<String>,
-    /// No progress display.
-    #[arg(long)]
-    pub quiet: bool,
-    /// Where the runs go (this machine or a Slurm cluster).
-    #[command(flatten)]
-    pub executor: crate::cli::executor::ExecutorArgs,
-}
 
 /// The winner re-run at another scale.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -111,48 +76,28 @@ pub struct FitResult {
     pub jobs: usize,
 }
 
-/// Progress on the terminal (indicatif) or, when stderr is not a terminal, one log line per
-/// generation.
-struct Display {
-    bar: Option<indicatif::ProgressBar>,
-    t0: Instant,
-}
+/// A search's progress on [`crate::progress::Display`]: a bar of evaluations on a terminal, one
+/// log line per generation otherwise.
+struct Display(crate::progress::Display);
 
 impl Display {
     fn new(total: usize, quiet: bool) -> Self {
-        use std::io::IsTerminal;
-        let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {
-            let b = indicatif::ProgressBar::new(total as u64);
-            b.set_style(
-                indicatif::ProgressStyle::with_template(
-                    "{elapsed_precise} [{bar:30}] {pos}/{len} evaluations  {msg}",
-                )
-                .expect("valid template")
-                .progress_chars("=> "),
-            );
-            b
-        });
-        Self {
-            bar,
-            t0: Instant::now(),
-        }
+        Self(crate::progress::Display::new(
+            "fit:",
+            Some((total as u64, "evaluations")),
+            quiet,
+        ))
     }
 }
 
 impl Progress for Display {
     fn generation(&self, stage: &str, generation: usize, used: usize, budget: usize, best: f64) {
-        match &self.bar {
-            Some(b) => {
-                b.set_position(used as u64);
-                b.set_message(format!(
-                    "stage {stage} gen {generation}  best misfit {best:.4}"
-                ));
-            }
-            None => eprintln!(
-                "fit: {:.0} s, stage {stage}, generation {generation}, {used}/{budget} evaluations, best misfit {best:.4}",
-                self.t0.elapsed().as_secs_f64()
+        self.0.event(
+            used as u64,
+            &format!(
+                "stage {stage}, generation {generation}, {used}/{budget} evaluations, best misfit {best:.4}"
             ),
-        }
+        );
     }
 }
 
@@ -193,7 +138,7 @@ pub fn run_fit_on(
 ) -> Result<FitResult> {
     let t0 = Instant::now();
     let jobs = if jobs == 0 {
-        crate::cli::args::cores()
+        crate::exec::cores()
     } else {
         jobs
     };
@@ -216,9 +161,7 @@ pub fn run_fit_on(
     let display = Display::new(plan.plan.search.evaluations, quiet);
     let progress: &dyn Progress = if quiet { &Silent } else { &display };
     let result = search::search(&obj, pool, progress)?;
-    if let Some(b) = &display.bar {
-        b.finish_and_clear();
-    }
+    display.0.clear();
     let check = match check {
         Some((s, ids)) => Some(fidelity_check(
             plan,
@@ -330,58 +273,4 @@ fn corrected_values(plan: &Resolved, x: &[f64], e: &Evaluation) -> Result<Vec<f6
         }
     }
     Ok(x)
-}
-
-/// `rockdem fit`.
-pub fn fit_command(a: &FitArgs) -> Result<()> {
-    let mut plan = Plan::read(&a.plan)?;
-    if let Some(n) = a.evaluations {
-        plan.plan.search.evaluations = n;
-    }
-    if let Some(m) = a.minutes {
-        if !(m > 0.0 && m <= 100_000.0) {
-            crate::bail!("--minutes {m}: allowed (0, 100000]");
-        }
-        plan.plan.search.minutes = m;
-    }
-    let plan = plan
-        .plan
-        .clone()
-        .resolve(a.plan.parent().unwrap_or(std::path::Path::new(".")))?;
-    let out = a
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("results").join(format!("{}-fit", plan.plan.name)));
-    crate::lab::run_dir::claim_folder(&out, "fit", &plan.plan.name)?;
-    if a.check_scale.is_none() && !a.check_targets.is_empty() {
-        crate::bail!("--check-targets needs --check-scale");
-    }
-    let check = a.check_scale.map(|s| (s, a.check_targets.as_slice()));
-    let executor = a.executor.build(&out)?;
-    let r = run_fit_on(&plan, &out, a.jobs, check, a.quiet, executor)?;
-    let command = format!(
-        "rockdem fit {}{}{}{}",
-        a.plan.display(),
-        a.evaluations
-            .map(|n| format!(" --evaluations {n}"))
-            .unwrap_or_default(),
-        a.minutes
-            .map(|m| format!(" --minutes {m}"))
-            .unwrap_or_default(),
-        a.check_scale
-            .map(|s| format!(" --check-scale {s}"))
-            .unwrap_or_default(),
-    ) + &if a.check_targets.is_empty() {
-        String::new()
-    } else {
-        format!(" --check-targets {}", a.check_targets.join(","))
-    };
-    let written = report::write(&plan, &r, &out, &command, &a.plan)?;
-    if !a.quiet {
-        print!("{}", report::summary_text(&plan, &r));
-        for w in written {
-            println!("wrote {}", w.display());
-        }
-    }
-    Ok(())
 }
