@@ -562,9 +562,20 @@ fn measured_cases() -> Vec<Case> {
 
 /// Command-line options out of range, or in combinations that cannot apply.
 fn cli_cases() -> Vec<Case> {
-    let lab = "confining_mpa,axial_strain,deviatoric_stress_mpa\n3,0.001,1\n3,0.002,2\n3,0.003,3\n";
-    let with_lab = |c: Case| c.file("model.toml", BASE).file("lab.csv", lab);
-    let mut cases = vec![
+    let mut cases = cli_flag_cases();
+    cases.extend(lab_command_cases());
+    cases.extend(loaded_specimen_cases());
+    for c in cases.iter_mut() {
+        if c.args[0] == "synthesize" {
+            c.files.push(("model.toml".into(), BASE.into()));
+        }
+    }
+    cases
+}
+
+/// Options of `run`, `reproduce`, `crossval` and the other commands that take no lab data.
+fn cli_flag_cases() -> Vec<Case> {
+    vec![
         case(
             "run --jobs-like threads 100000",
             &["run", "--threads", "100000", "--out", "o"],
@@ -696,7 +707,14 @@ fn cli_cases() -> Vec<Case> {
             ],
             &[&["--sigma3"], &["500"]],
         ),
-    ];
+    ]
+}
+
+/// Options of the commands that take a model and lab data.
+fn lab_command_cases() -> Vec<Case> {
+    let lab = "confining_mpa,axial_strain,deviatoric_stress_mpa\n3,0.001,1\n3,0.002,2\n3,0.003,3\n";
+    let with_lab = |c: Case| c.file("model.toml", BASE).file("lab.csv", lab);
+    let mut cases = Vec::new();
     for c in [
         case(
             "compare --jobs 1103",
@@ -775,8 +793,14 @@ fn cli_cases() -> Vec<Case> {
     ] {
         cases.push(with_lab(c));
     }
+    cases
+}
+
+/// `--scale` where the config loads its specimen from a file.
+fn loaded_specimen_cases() -> Vec<Case> {
+    let lab = "confining_mpa,axial_strain,deviatoric_stress_mpa\n3,0.001,1\n3,0.002,2\n3,0.003,3\n";
     let loaded = format!("specimen_path = \"spheres.csv\"\n{BASE}");
-    cases.push(
+    vec![
         case(
             "--scale with a loaded specimen",
             &["run", "cfg.toml", "--scale", "0.5", "--out", "o"],
@@ -784,8 +808,6 @@ fn cli_cases() -> Vec<Case> {
         )
         .file("cfg.toml", loaded.clone())
         .file("spheres.csv", spheres_file(&lattice(6))),
-    );
-    cases.push(
         case(
             "compare --scale with a loaded specimen",
             &[
@@ -796,17 +818,18 @@ fn cli_cases() -> Vec<Case> {
         .file("cfg.toml", loaded)
         .file("spheres.csv", spheres_file(&lattice(6)))
         .file("lab.csv", lab),
-    );
-    for c in cases.iter_mut() {
-        if c.args[0] == "synthesize" {
-            c.files.push(("model.toml".into(), BASE.into()));
-        }
-    }
-    cases
+    ]
 }
 
 /// Output paths that must never be written: files, foreign folders, results of other configs.
 fn output_cases() -> Vec<Case> {
+    let mut cases = run_output_cases();
+    cases.extend(lab_output_cases());
+    cases
+}
+
+/// Output paths of `run` and the other commands without lab data that must never be written.
+fn run_output_cases() -> Vec<Case> {
     let lab = "confining_mpa,axial_strain,deviatoric_stress_mpa\n3,0.001,1\n3,0.002,2\n3,0.003,3\n";
     let other = with_value("material", "friction", "0.5");
     let finished = |dir: &str, key: &str| {
@@ -900,6 +923,13 @@ fn output_cases() -> Vec<Case> {
         .file("model.toml", BASE)
         .file("lab.csv", lab)
         .file("mine/notes.txt", "x"),
+    ]
+}
+
+/// Output paths of the lab commands that must never be written.
+fn lab_output_cases() -> Vec<Case> {
+    let lab = "confining_mpa,axial_strain,deviatoric_stress_mpa\n3,0.001,1\n3,0.002,2\n3,0.003,3\n";
+    vec![
         case(
             "calibrate --write over a user file",
             &[

@@ -53,24 +53,10 @@ pub fn path_for(model_file: &Path) -> PathBuf {
 }
 
 fn flatten(model: &RunConfig) -> BTreeMap<String, f64> {
-    let mut out = BTreeMap::new();
-    if let Ok(serde_json::Value::Object(m)) = serde_json::to_value(&model.material) {
-        for (k, v) in m {
-            if let Some(x) = v.as_f64() {
-                out.insert(format!("material.{k}"), x);
-            }
-        }
-    }
-    for e in &model.effects {
-        if let Ok(serde_json::Value::Object(m)) = serde_json::to_value(e) {
-            for (k, v) in m {
-                if let Some(x) = v.as_f64() {
-                    out.insert(format!("effects.{}.{k}", e.kind()), x);
-                }
-            }
-        }
-    }
-    out
+    crate::lab::params::numeric_parameters(model)
+        .into_iter()
+        .filter(|(k, _)| k.starts_with("material.") || k.starts_with("effects."))
+        .collect()
 }
 
 /// Build an entry.

@@ -2,7 +2,7 @@
 //!
 //! ```toml
 //! [sweep]
-//! parameter = "material.bond_cohesion_mpa"   # dotted path into the study config
+//! parameter = "material.bond_cohesion_mpa"   # a parameter name (crate::lab::params)
 //! values = [10, 20, 30, 40, 50]
 //! also = ["material.bond_tensile_strength_mpa"]  # optional: set these to the same value
 //! ```
@@ -64,30 +64,8 @@ pub struct ManifestJob {
     pub results: PathBuf,
 }
 
-fn set_path(root: &mut toml::Value, path: &str, value: f64) -> Result<()> {
-    let mut node = root;
-    let parts: Vec<&str> = path.split('.').collect();
-    for (k, part) in parts.iter().enumerate() {
-        let table = node.as_table_mut().ok_or_else(|| {
-            invalid(
-                "sweep.parameter",
-                path,
-                "a dotted path of tables, e.g. material.friction",
-            )
-        })?;
-        if k + 1 == parts.len() {
-            table.insert(part.to_string(), toml::Value::Float(value));
-            return Ok(());
-        }
-        node = table
-            .entry(part.to_string())
-            .or_insert_with(|| toml::Value::Table(Default::default()));
-    }
-    Err(invalid("sweep.parameter", path, "a non-empty dotted path"))
-}
-
 /// Split a config text into the study config (without `[sweep]`) and its sweep.
-pub fn parse(text: &str, origin: &str) -> Result<(toml::Value, SweepSpec)> {
+pub fn parse(text: &str, origin: &str) -> Result<(RunConfig, SweepSpec)> {
     let mut root: toml::Value = toml::from_str(text).map_err(|e| Error::Config {
         path: origin.to_string(),
         message: e.to_string(),
@@ -110,34 +88,31 @@ pub fn parse(text: &str, origin: &str) -> Result<(toml::Value, SweepSpec)> {
     if spec.values.is_empty() {
         return Err(invalid("sweep.values", "[]", "at least one value"));
     }
-    Ok((root, spec))
+    let base: RunConfig = root
+        .try_into()
+        .map_err(|e: toml::de::Error| Error::Config {
+            path: origin.to_string(),
+            message: e.to_string(),
+        })?;
+    Ok((base, spec))
 }
 
 /// Expand a sweep into validated job configs (an invalid value is reported with its field).
-pub fn expand(base: &toml::Value, spec: &SweepSpec, origin: &str) -> Result<Vec<SweepJob>> {
-    let name = base
-        .get("name")
-        .and_then(|v| v.as_str())
-        .unwrap_or("sweep")
-        .to_string();
+pub fn expand(base: &RunConfig, spec: &SweepSpec, origin: &str) -> Result<Vec<SweepJob>> {
     spec.values
         .iter()
         .enumerate()
         .map(|(index, &value)| {
-            let mut v = base.clone();
-            for p in std::iter::once(&spec.parameter).chain(&spec.also) {
-                set_path(&mut v, p, value)?;
-            }
-            if let Some(t) = v.as_table_mut() {
-                t.insert(
-                    "name".into(),
-                    toml::Value::String(format!("{name}-{index:03}")),
-                );
-            }
-            let config: RunConfig = v.try_into().map_err(|e: toml::de::Error| Error::Config {
+            let mut config = base.clone();
+            let names: Vec<(&str, f64)> = std::iter::once(&spec.parameter)
+                .chain(&spec.also)
+                .map(|p| (p.as_str(), value))
+                .collect();
+            crate::lab::params::set_parameters(&mut config, &names).map_err(|e| Error::Config {
                 path: origin.to_string(),
                 message: format!("sweep value {value} of {}: {e}", spec.parameter),
             })?;
+            config.name = format!("{}-{index:03}", base.name);
             config.validate()?;
             Ok(SweepJob {
                 index,

@@ -724,9 +724,8 @@ impl Plan {
         ) else {
             return Ok(vec![]);
         };
-        let value = toml::Value::try_from(&base.config).map_err(|e| Error::Setup(e.to_string()))?;
         let spec = sweep.param.spec(sweep.values.clone());
-        let jobs = expand(&value, &spec, "reproduce")?;
+        let jobs = expand(&base.config, &spec, "reproduce")?;
         // The paper's E* is not PFC's (its macro E is ~5 GPa per GPa of E*): its sweep values are
         // read as multiples of its low end, the baseline, applied to the model's own E* and Ē*.
         let (ec, eb) = (

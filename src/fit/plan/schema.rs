@@ -587,16 +587,11 @@ pub fn kind_name(k: SpecimenKind) -> &'static str {
 
 /// Names a fit can address, for error messages.
 pub fn valid_names(model: &RunConfig) -> String {
-    let mut v: Vec<String> = serde_json::to_value(&model.material)
-        .ok()
-        .and_then(|m| m.as_object().cloned())
-        .map(|o| {
-            o.into_iter()
-                .filter(|(_, x)| x.is_number())
-                .map(|(k, _)| format!("material.{k}"))
-                .collect()
-        })
-        .unwrap_or_default();
+    let mut v: Vec<String> = crate::lab::params::numeric_parameters(model)
+        .into_iter()
+        .map(|(k, _)| k)
+        .filter(|k| k.starts_with("material."))
+        .collect();
     v.extend(
         crate::lab::params::TIED_PARAMETERS
             .iter()
