@@ -6,18 +6,20 @@
 //! - **Runs** are triaxial (or UCS at σ3 = 0) tests at the measured confinements, spread over the
 //!   cores (one thread each; results are bit-identical for any thread count), and cached by a hash
 //!   of (model, specimen, σ3) — in memory, and on disk when a cache folder is given — so repeated
-//!   evaluations cost nothing and [`Evaluator::runs`] counts only real simulations. With a remote
-//!   executor ([`Evaluator::with_executor`], [`crate::exec`]) the runs missing from the cache go
-//!   to the cluster as one batch and come back through the cache folder.
+//!   evaluations cost nothing and [`crate::fit::evaluator::Evaluator::runs`] counts only real
+//!   simulations. With a remote executor
+//!   ([`crate::fit::evaluator::Evaluator::with_executor`], [`crate::exec`]) the runs missing from
+//!   the cache go to the cluster as one batch and come back through the cache folder.
 //! - **Misfit.** Per test, with measured (m) and model values: curve RMSE of the deviatoric stress
 //!   over the measured points up to the measured peak (model curve interpolated; beyond the model's
 //!   last point its last value is held) divided by the measured peak; relative errors of peak,
-//!   axial strain at peak (× [`STRAIN_AT_PEAK_WEIGHT`]) and
-//!   E; absolute error of ν divided by [`POISSON_SCALE`]. Where a curve is measured, peak, secant
-//!   E30 and ν30 of measurement and model are derived by the same procedure ([`curve_summary`]) from
-//!   the measured curve and from the model curve sampled at the measured strains, so a model equal
-//!   to the truth differs only by the measurement noise ([`summaries_at`]). Each available term is squared; the misfit is the root of their mean over
-//!   terms and tests (dimensionless; 0.05 ≈ "5 % off on average").
+//!   axial strain at peak (× [`STRAIN_AT_PEAK_WEIGHT`]) and E; absolute error of ν divided by
+//!   [`POISSON_SCALE`]. Where a curve is measured, peak, secant E30 and ν30 of measurement and
+//!   model are derived by the same procedure ([`curve_summary`], [`crate::lab::curve::SECANT30`])
+//!   from the measured curve and from the model curve sampled at the measured strains, so a model
+//!   equal to the truth differs only by the measurement noise ([`summaries_at`]). Each available
+//!   term is squared; the misfit is the root of their mean over terms and tests (dimensionless;
+//!   0.05 ≈ "5 % off on average").
 
 use crate::lab::measured::{MeasuredSummary, Measurements};
 use crate::lab::simulate::ModelTest;
@@ -99,8 +101,8 @@ fn rel(model: f64, measured: Option<f64>) -> Option<f64> {
 
 /// The model's test seen through the measurement: its curve sampled at the measured axial
 /// strains (deviatoric stress and, where measured, lateral strain), so that peak, E and ν are
-/// derived from model and measurement by the same procedure
-/// ([`crate::lab::measured::MeasuredCurve::derived_summary`]) at the same resolution.
+/// derived from model and measurement by the same procedure ([`curve_summary`]) at the same
+/// resolution.
 pub fn as_measured(
     model: &ModelTest,
     like: &crate::lab::measured::MeasuredCurve,
@@ -124,64 +126,23 @@ pub fn as_measured(
     }
 }
 
-/// Fraction of the peak at which [`curve_summary`] takes its secant modulus and Poisson's ratio.
-pub const SECANT_LEVEL: f64 = 0.3;
+pub use crate::lab::curve::SECANT_LEVEL;
 
-/// Robust summary of a curve for the misfit: peak (largest q) and its strain; **secant** modulus
-/// E30 = (q30 − q0)/(ε30 − ε0) at the first crossing of [`SECANT_LEVEL`] × peak on the rising
-/// branch (interpolated; 0 = first point); secant ν30 = −(ε_lat(ε30) − ε_lat,0)/(ε30 − ε0) when the
-/// lateral strain is known. Why not the tangent at 50 %: bonded specimens under 9 MPa yield near
-/// half their peak (a bond-breakage plateau, then frictional hardening), so the 50 % point sits on
-/// the plateau and its tangent (and even its secant) jumped by 50 % between two runs differing by
-/// 15 % in one stiffness; at 30 % of peak the curve is still on its first, elastic branch.
+/// Robust summary of a curve for the misfit: peak (largest q) and its strain as written; secant
+/// modulus E30 and secant ν30 from the first point at [`SECANT_LEVEL`] of the rise to the peak
+/// ([`crate::lab::curve::SECANT30`], defined in [`crate::lab::curve`]). Why not the tangent at
+/// 50 %: bonded specimens under 9 MPa yield near half their peak, so the 50 % point sits on a
+/// bond-breakage plateau; at 30 % of peak the curve is still on its first, elastic branch.
 pub fn curve_summary(c: &crate::lab::measured::MeasuredCurve) -> MeasuredSummary {
-    let mut out = MeasuredSummary {
+    let d = crate::lab::curve::derive(&c.points, &crate::lab::curve::SECANT30);
+    MeasuredSummary {
         test_id: Some(c.test_id.clone()),
         confining_mpa: c.confining_mpa,
-        peak_deviatoric_stress_mpa: None,
-        youngs_modulus_gpa: None,
-        poisson_ratio: None,
-        axial_strain_at_peak: None,
-    };
-    let pts = &c.points;
-    let Some((ip, peak)) = pts
-        .iter()
-        .enumerate()
-        .map(|(k, p)| (k, p.deviatoric_stress_mpa))
-        .fold(None, |a: Option<(usize, f64)>, b| match a {
-            Some(a) if a.1 >= b.1 => Some(a),
-            _ => Some(b),
-        })
-    else {
-        return out;
-    };
-    out.peak_deviatoric_stress_mpa = Some(peak);
-    out.axial_strain_at_peak = Some(pts[ip].axial_strain);
-    let p0 = &pts[0];
-    let half = p0.deviatoric_stress_mpa.min(SECANT_LEVEL * peak) * (1.0 - SECANT_LEVEL)
-        + SECANT_LEVEL * peak;
-    let Some(k) = (1..=ip).find(|&k| pts[k].deviatoric_stress_mpa >= half) else {
-        return out;
-    };
-    let (a, b) = (&pts[k - 1], &pts[k]);
-    let dq = b.deviatoric_stress_mpa - a.deviatoric_stress_mpa;
-    let t = if dq > 0.0 {
-        ((half - a.deviatoric_stress_mpa) / dq).clamp(0.0, 1.0)
-    } else {
-        1.0
-    };
-    let e50 = a.axial_strain + t * (b.axial_strain - a.axial_strain);
-    let de = e50 - p0.axial_strain;
-    if de > 0.0 {
-        out.youngs_modulus_gpa = Some((half - p0.deviatoric_stress_mpa) / de * 1e-3);
-        if let (Some(la), Some(lb), Some(l0)) =
-            (a.lateral_strain, b.lateral_strain, p0.lateral_strain)
-        {
-            let lat = la + t * (lb - la);
-            out.poisson_ratio = Some(-(lat - l0) / de);
-        }
+        peak_deviatoric_stress_mpa: d.map(|d| d.peak_deviatoric_stress_mpa),
+        youngs_modulus_gpa: d.and_then(|d| d.elastic.youngs_modulus_gpa),
+        poisson_ratio: d.and_then(|d| d.elastic.poisson_ratio),
+        axial_strain_at_peak: d.map(|d| d.axial_strain_at_peak),
     }
-    out
 }
 
 /// The measured and the model summary compared at σ3: with a measured curve, [`curve_summary`] of

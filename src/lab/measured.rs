@@ -170,7 +170,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::lab::curve::linear_fit;
+use crate::lab::curve::{MEASURED_TANGENT50, PeakPick, derive, peak};
 
 /// Name of the manifest looked for inside a directory.
 pub const MANIFEST_NAME: &str = "measured.toml";
@@ -501,30 +501,32 @@ impl Measurements {
 }
 
 impl MeasuredCurve {
-    /// Peak, tangent modulus at 50 % of peak and Poisson's ratio of this curve (see the module
-    /// docs for the definitions). Values that cannot be derived are None.
+    /// Peak, tangent modulus at 50 % of peak and Poisson's ratio of this curve
+    /// ([`crate::lab::curve::MEASURED_TANGENT50`]; see the module docs for the definitions).
+    /// Values that cannot be derived, or are not finite, are None.
     pub fn derived_summary(&self) -> MeasuredSummary {
-        let mut out = MeasuredSummary {
+        let d = derive(&self.points, &MEASURED_TANGENT50);
+        let finite = |x: Option<f64>| x.filter(|x| x.is_finite());
+        MeasuredSummary {
             test_id: Some(self.test_id.clone()),
             confining_mpa: self.confining_mpa,
-            peak_deviatoric_stress_mpa: None,
-            youngs_modulus_gpa: None,
-            poisson_ratio: None,
-            axial_strain_at_peak: None,
-        };
-        let Some(ip) = peak_index(&self.points) else {
-            return out;
-        };
-        let peak = &self.points[ip];
-        out.peak_deviatoric_stress_mpa = Some(peak.deviatoric_stress_mpa);
-        out.axial_strain_at_peak = Some(peak.axial_strain);
-        let q_peak = peak.deviatoric_stress_mpa;
-        if q_peak > 0.0 {
-            let (e, nu) = tangent_window(&self.points[..=ip], 0.4 * q_peak, 0.6 * q_peak);
-            out.youngs_modulus_gpa = e;
-            out.poisson_ratio = nu;
+            peak_deviatoric_stress_mpa: d.map(|d| d.peak_deviatoric_stress_mpa),
+            youngs_modulus_gpa: finite(d.and_then(|d| d.elastic.youngs_modulus_gpa)),
+            poisson_ratio: finite(d.and_then(|d| d.elastic.poisson_ratio)),
+            axial_strain_at_peak: d.map(|d| d.axial_strain_at_peak),
         }
-        out
+    }
+}
+
+impl crate::lab::curve::CurveSample for MeasuredPoint {
+    fn axial_strain(&self) -> f64 {
+        self.axial_strain
+    }
+    fn deviatoric_stress_mpa(&self) -> f64 {
+        self.deviatoric_stress_mpa
+    }
+    fn lateral_strain(&self) -> Option<f64> {
+        self.lateral_strain
     }
 }
 
@@ -567,68 +569,7 @@ impl Manifest {
 
 /// Index of the first point of maximum deviatoric stress.
 fn peak_index(points: &[MeasuredPoint]) -> Option<usize> {
-    let mut ip = None::<usize>;
-    for (i, p) in points.iter().enumerate() {
-        if ip.is_none_or(|j| p.deviatoric_stress_mpa > points[j].deviatoric_stress_mpa) {
-            ip = Some(i);
-        }
-    }
-    ip
-}
-
-/// Modulus (GPa) and Poisson's ratio over the stress window [lo, hi] of a rising branch.
-fn tangent_window(rising: &[MeasuredPoint], lo: f64, hi: f64) -> (Option<f64>, Option<f64>) {
-    let window: Vec<&MeasuredPoint> = rising
-        .iter()
-        .filter(|p| p.deviatoric_stress_mpa >= lo && p.deviatoric_stress_mpa <= hi)
-        .collect();
-    if window.len() >= 2 {
-        let x: Vec<f64> = window.iter().map(|p| p.axial_strain).collect();
-        let q: Vec<f64> = window.iter().map(|p| p.deviatoric_stress_mpa).collect();
-        let e = linear_fit(&x, &q)
-            .map(|(slope, _)| slope / 1e3)
-            .filter(|e| e.is_finite());
-        let (lx, ly): (Vec<f64>, Vec<f64>) = window
-            .iter()
-            .filter_map(|p| p.lateral_strain.map(|l| (p.axial_strain, l)))
-            .unzip();
-        let nu = linear_fit(&lx, &ly)
-            .map(|(slope, _)| -slope)
-            .filter(|n| n.is_finite());
-        return (e, nu);
-    }
-    // Coarse curve: chord between the first crossings of the two levels.
-    let (Some(a), Some(b)) = (crossing(rising, lo), crossing(rising, hi)) else {
-        return (None, None);
-    };
-    let de = b.0 - a.0;
-    if de <= 0.0 {
-        return (None, None);
-    }
-    let e = Some((hi - lo) / de / 1e3).filter(|e| e.is_finite());
-    let nu = match (a.1, b.1) {
-        (Some(la), Some(lb)) => Some(-(lb - la) / de).filter(|n| n.is_finite()),
-        _ => None,
-    };
-    (e, nu)
-}
-
-/// (axial strain, lateral strain) where q first reaches `level`, interpolated between points.
-fn crossing(rising: &[MeasuredPoint], level: f64) -> Option<(f64, Option<f64>)> {
-    for w in rising.windows(2) {
-        let (a, b) = (&w[0], &w[1]);
-        if a.deviatoric_stress_mpa < level && b.deviatoric_stress_mpa >= level {
-            let t = (level - a.deviatoric_stress_mpa)
-                / (b.deviatoric_stress_mpa - a.deviatoric_stress_mpa);
-            let eps = a.axial_strain + t * (b.axial_strain - a.axial_strain);
-            let lat = match (a.lateral_strain, b.lateral_strain) {
-                (Some(la), Some(lb)) => Some(la + t * (lb - la)),
-                _ => None,
-            };
-            return Some((eps, lat));
-        }
-    }
-    None
+    peak(points, PeakPick::FirstOfEqual).map(|(i, _)| i)
 }
 
 fn same_sigma3(a: f64, b: f64) -> bool {

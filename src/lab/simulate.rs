@@ -25,7 +25,8 @@ pub struct ModelTest {
     pub peak_deviatoric_stress_mpa: f64,
     /// Axial strain at peak [-].
     pub axial_strain_at_peak: f64,
-    /// Tangent Young's modulus at 50 % of peak [GPa].
+    /// Tangent Young's modulus at 50 % of peak [GPa]
+    /// ([`crate::lab::curve::SIMULATED_TANGENT50`]).
     pub youngs_modulus_gpa: f64,
     /// Poisson's ratio [-].
     pub poisson_ratio: f64,
