@@ -1,16 +1,6 @@
 //! The misfit of simulated tests against measurements (`compare`, `diagnose`, `calibrate`).
 //!
-//! - **One specimen per study.** The specimen is generated once from the starting model (or loaded)
-//!   and reused for every candidate model, as a PFC calibration reuses one packing: differences
-//!   between candidates are then the micro-parameters and effects, not packing scatter.
-//! - **Runs** are triaxial (or UCS at σ3 = 0) tests at the measured confinements, spread over the
-//!   cores (one thread each; results are bit-identical for any thread count), and cached by a hash
-//!   of (model, specimen, σ3) — in memory, and on disk when a cache folder is given — so repeated
-//!   evaluations cost nothing and [`crate::fit::evaluator::Evaluator::runs`] counts only real
-//!   simulations. With a remote executor
-//!   ([`crate::fit::evaluator::Evaluator::with_executor`], [`crate::exec`]) the runs missing from
-//!   the cache go to the cluster as one batch and come back through the cache folder.
-//! - **Misfit.** Per test, with measured (m) and model values: curve RMSE of the deviatoric stress
+//! Per test, with measured (m) and model values: curve RMSE of the deviatoric stress
 //!   over the measured points up to the measured peak (model curve interpolated; beyond the model's
 //!   last point its last value is held) divided by the measured peak; relative errors of peak,
 //!   axial strain at peak (× [`STRAIN_AT_PEAK_WEIGHT`]) and E; absolute error of ν divided by
