@@ -1,15 +1,15 @@
 //! The misfit of simulated tests against measurements (`compare`, `diagnose`, `calibrate`).
 //!
 //! Per test, with measured (m) and model values: curve RMSE of the deviatoric stress
-//!   over the measured points up to the measured peak (model curve interpolated; beyond the model's
-//!   last point its last value is held) divided by the measured peak; relative errors of peak,
-//!   axial strain at peak (× [`STRAIN_AT_PEAK_WEIGHT`]) and E; absolute error of ν divided by
-//!   [`POISSON_SCALE`]. Where a curve is measured, peak, secant E30 and ν30 of measurement and
-//!   model are derived by the same procedure ([`curve_summary`], [`crate::lab::curve::SECANT30`])
-//!   from the measured curve and from the model curve sampled at the measured strains, so a model
-//!   equal to the truth differs only by the measurement noise ([`summaries_at`]). Each available
-//!   term is squared; the misfit is the root of their mean over terms and tests (dimensionless;
-//!   0.05 ≈ "5 % off on average").
+//! over the measured points up to the measured peak (model curve interpolated; beyond the model's
+//! last point its last value is held) divided by the measured peak; relative errors of peak,
+//! axial strain at peak (× [`STRAIN_AT_PEAK_WEIGHT`]) and E; absolute error of ν divided by
+//! [`POISSON_SCALE`]. Where a curve is measured, peak, secant E30 and ν30 of measurement and
+//! model are derived by the same procedure ([`curve_summary`], [`crate::lab::curve::SECANT30`])
+//! from the measured curve and from the model curve sampled at the measured strains, so a model
+//! equal to the truth differs only by the measurement noise ([`summaries_at`]). Each available
+//! term is squared; the misfit is the root of their mean over terms and tests (dimensionless;
+//! 0.05 ≈ "5 % off on average").
 
 use crate::lab::measured::{MeasuredSummary, Measurements};
 use crate::lab::simulate::ModelTest;
