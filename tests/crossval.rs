@@ -287,7 +287,7 @@ fn rockdem_reference_runs_use_one_fixed_time_step() {
         );
     }
     let svg = std::fs::read_to_string(s.report.out_dir.join("curves.svg")).unwrap();
-    assert!(svg.starts_with("<svg") && svg.contains("<polyline"));
+    assert!(svg.starts_with("<svg") && svg.contains("<path class=\"series\""));
     assert!(s.report.out_dir.join("crossval.json").exists());
 }
 

@@ -67,9 +67,9 @@ enum Command {
     /// Markdown report with SVG figures comparing every paper number with rockdem's.
     Reproduce(crate::report::reproduce::ReproduceArgs),
     /// Write a YADE or LIGGGHTS input deck for a config and its specimen.
-    Deck(crate::decks::DeckArgs),
+    Deck(crate::cli::deck::DeckArgs),
     /// Run the same specimen in rockdem, YADE and LIGGGHTS and compare metric by metric.
-    Crossval(crate::report::crossval::CrossvalArgs),
+    Crossval(crate::cli::crossval::CrossvalArgs),
     /// Run a model at the measured confinements and report where it fails (per test, per curve
     /// phase, per property, in words), with overlay plots.
     Compare(crate::cli::lab::LabArgs),
@@ -265,8 +265,8 @@ fn dispatch(cli: Cli) -> Result<()> {
         }
         Command::Bench(args) => crate::cli::bench::run(&args),
         Command::Reproduce(args) => Ok(crate::report::reproduce::run(&args)?),
-        Command::Deck(args) => Ok(crate::decks::deck_command(&args)?),
-        Command::Crossval(args) => Ok(crate::report::crossval::run(&args)?),
+        Command::Deck(args) => crate::cli::deck::run(&args),
+        Command::Crossval(args) => crate::cli::crossval::run(&args),
         Command::Compare(args) => crate::cli::lab::compare_command(&args),
         Command::Diagnose(args) => crate::cli::lab::diagnose_command(&args),
         Command::Walk(args) => crate::cli::lab::walk_command(&args),

@@ -4,6 +4,8 @@
 pub mod args;
 pub mod bench;
 pub mod commands;
+pub mod crossval;
+pub mod deck;
 pub mod executor;
 pub mod lab;
 

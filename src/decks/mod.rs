@@ -2,7 +2,7 @@
 //! (JCFpm, bonded) or LIGGGHTS-PUBLIC (granular, unbonded) input deck.
 //!
 //! `rockdem deck --engine yade|liggghts CONFIG --out DIR` reads a study config (a [`RunConfig`]
-//! plus an optional `[crossval]` table, see [`crate::report::crossval`]), prepares its specimen exactly as
+//! plus an optional `[crossval]` table, see [`config`]), prepares its specimen exactly as
 //! `rockdem run` does ([`crate::lab::study::prepare_specimen`]) and writes into DIR:
 //! - the engine's script (`triax.py` for YADE, `triax.in` for LIGGGHTS) with every number it uses
 //!   written out at its top, and a header that documents the mapping and what differs;
@@ -20,6 +20,7 @@
 //! Engine-specific choices and their limits are documented in [`yade`] and [`liggghts`] and repeated
 //! in every deck header.
 
+pub mod config;
 pub mod liggghts;
 pub mod yade;
 
@@ -34,11 +35,14 @@ use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+pub use config::{
+    CrossvalConfig, EngineName, ModulusDefinition, Tolerance, Tolerances, parse_config, read_config,
+};
 pub use liggghts::LiggghtsOptions;
 pub use yade::YadeOptions;
 
 /// Which external engine a deck is for.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum DeckEngine {
     /// YADE 2023.02a, JCFpm bonded model.
@@ -59,6 +63,19 @@ impl DeckEngine {
     /// Whether rockdem's side of the comparison is bonded (YADE) or unbonded (LIGGGHTS).
     pub fn bonded(self) -> bool {
         matches!(self, DeckEngine::Yade)
+    }
+}
+
+impl std::str::FromStr for DeckEngine {
+    type Err = crate::Error;
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "yade" => Ok(DeckEngine::Yade),
+            "liggghts" => Ok(DeckEngine::Liggghts),
+            _ => Err(crate::err!(
+                "unknown deck engine {s:?}: expected yade or liggghts"
+            )),
+        }
     }
 }
 
@@ -420,7 +437,7 @@ pub(crate) fn meta_file(
 /// Returns the deck and the specimen it was built on.
 pub fn deck_for_config(
     cfg: &RunConfig,
-    xv: &crate::report::crossval::CrossvalConfig,
+    xv: &CrossvalConfig,
     engine: DeckEngine,
     name: &str,
 ) -> Result<(Deck, Specimen)> {
@@ -457,63 +474,60 @@ pub fn deck_for_config(
     Ok((deck, specimen))
 }
 
-/// Arguments of `rockdem deck`.
-#[derive(Debug, clap::Args)]
-pub struct DeckArgs {
+/// What `rockdem deck` writes: the deck of `engine` for the study config `config`, with its
+/// overrides, into `out`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DeckOptions {
     /// Engine to write the deck for.
-    #[arg(long, value_enum)]
     pub engine: DeckEngine,
-    /// Study config (TOML): a `rockdem run` config, optionally with a `[crossval]` table whose
-    /// `[crossval.yade]` / `[crossval.liggghts]` sub-tables set the deck options.
+    /// Study config (TOML), optionally with a `[crossval]` table.
     pub config: PathBuf,
     /// Output folder (created; existing deck files in it are replaced).
-    #[arg(long)]
     pub out: PathBuf,
     /// Confining stress [MPa] (default: `crossval.sigma3_mpa`, else the first of `test.confining_mpa`).
-    #[arg(long)]
-    pub sigma3: Option<f64>,
+    pub sigma3_mpa: Option<f64>,
     /// Geometric scale of the specimen (overrides `specimen.scale`).
-    #[arg(long)]
     pub scale: Option<f64>,
     /// Deck name (default: the config's `name`).
-    #[arg(long)]
     pub name: Option<String>,
-    /// Load the specimen from this folder (spheres.csv + specimen.json, as written by
-    /// `--write-specimen` or `rockdem run`) instead of the config's specimen.
-    #[arg(long)]
+    /// Load the specimen from this folder instead of the config's specimen.
     pub specimen: Option<PathBuf>,
     /// Also write the rockdem specimen folder (spheres.csv + specimen.json) to this folder.
-    #[arg(long)]
     pub write_specimen: Option<PathBuf>,
 }
 
-/// `rockdem deck`.
-pub fn deck_command(args: &DeckArgs) -> Result<()> {
-    let (mut cfg, mut xv) = crate::report::crossval::read_config(&args.config)?;
-    if let Some(s) = args.scale {
+/// A deck written by [`write_deck`].
+#[derive(Debug, Clone)]
+pub struct WrittenDeck {
+    /// Deck name.
+    pub name: String,
+    /// The deck.
+    pub deck: Deck,
+    /// The specimen it was built on.
+    pub specimen: Specimen,
+}
+
+/// Build the deck of `o` and write it (and, if asked, the specimen folder).
+pub fn write_deck(o: &DeckOptions) -> Result<WrittenDeck> {
+    let (mut cfg, mut xv) = read_config(&o.config)?;
+    if let Some(s) = o.scale {
         cfg.specimen.scale = s;
     }
-    if let Some(s) = args.sigma3 {
+    if let Some(s) = o.sigma3_mpa {
         xv.sigma3_mpa = Some(s);
     }
-    if let Some(p) = &args.specimen {
+    if let Some(p) = &o.specimen {
         cfg.specimen_path = Some(p.clone());
     }
-    let name = args.name.clone().unwrap_or_else(|| cfg.name.clone());
-    let (deck, specimen) = deck_for_config(&cfg, &xv, args.engine, &name)?;
-    deck.write(&args.out)?;
-    if let Some(dir) = &args.write_specimen {
+    let name = o.name.clone().unwrap_or_else(|| cfg.name.clone());
+    let (deck, specimen) = deck_for_config(&cfg, &xv, o.engine, &name)?;
+    deck.write(&o.out)?;
+    if let Some(dir) = &o.write_specimen {
         specimen.write(dir)?;
     }
-    println!(
-        "wrote {} deck `{}` ({} spheres, {} files) to {}\nrun it with: cd {} && {}",
-        args.engine.name(),
+    Ok(WrittenDeck {
         name,
-        specimen.len(),
-        deck.files.len(),
-        args.out.display(),
-        args.out.display(),
-        deck.command_line()
-    );
-    Ok(())
+        deck,
+        specimen,
+    })
 }

@@ -19,6 +19,7 @@
 //! content-addressed cache (`<key>.json`, keyed by [`crate::lab::simulate::run_key`]): a command run
 //! again, locally or through Slurm, reuses every finished run.
 
+pub mod process;
 pub mod slurm;
 pub mod task;
 

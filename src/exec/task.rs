@@ -164,8 +164,14 @@ pub fn run_task_file(path: &Path) -> Result<()> {
             exit_code,
             timeout_s,
         } => {
-            let code = run_command(argv, dir, log, *timeout_s)?;
-            crate::lab::specimen::write_atomic(exit_code, code.as_bytes())?;
+            let timeout =
+                std::time::Duration::try_from_secs_f64(*timeout_s).unwrap_or(if *timeout_s > 0.0 {
+                    std::time::Duration::MAX
+                } else {
+                    std::time::Duration::ZERO
+                });
+            let exit = super::process::run_logged(argv, dir, log, timeout)?;
+            crate::lab::specimen::write_atomic(exit_code, exit.code_text().as_bytes())?;
         }
     }
     eprintln!(
@@ -174,36 +180,6 @@ pub fn run_task_file(path: &Path) -> Result<()> {
         task.done_marker().display()
     );
     Ok(())
-}
-
-/// Run `argv` in `dir`, output to `log`, killed after `timeout_s`: the exit code as text, or
-/// `timeout`.
-fn run_command(argv: &[String], dir: &Path, log: &Path, timeout_s: f64) -> Result<String> {
-    let Some((exe, args)) = argv.split_first() else {
-        bail!("a command task has no program");
-    };
-    let out = std::fs::File::create(log).with_context(|| format!("creating {}", log.display()))?;
-    let err = out.try_clone()?;
-    let mut child = std::process::Command::new(exe)
-        .args(args)
-        .current_dir(dir)
-        .stdin(std::process::Stdio::null())
-        .stdout(out)
-        .stderr(err)
-        .spawn()
-        .with_context(|| format!("starting `{}`", argv.join(" ")))?;
-    let t0 = std::time::Instant::now();
-    loop {
-        if let Some(status) = child.try_wait()? {
-            return Ok(status.code().map_or("signal".into(), |c| c.to_string()));
-        }
-        if t0.elapsed().as_secs_f64() > timeout_s {
-            let _ = child.kill();
-            let _ = child.wait();
-            return Ok("timeout".into());
-        }
-        std::thread::sleep(std::time::Duration::from_millis(100));
-    }
 }
 
 #[cfg(test)]
