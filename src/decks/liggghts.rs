@@ -263,15 +263,6 @@ fn stl(name: &str, tris: &[[[f64; 3]; 3]]) -> String {
     o
 }
 
-fn matrix(name: &str, prop: &str, t: usize, v: &[f64]) -> String {
-    let mut o = format!("fix {name} all property/global {prop} peratomtypepair {t}");
-    for row in v.chunks(t) {
-        o.push_str(" &\n   ");
-        o.push_str(&row.iter().map(|x| num(*x)).collect::<Vec<_>>().join(" "));
-    }
-    o
-}
-
 /// `spheres.data` (LIGGGHTS `read_data`, atom style granular: id type diameter density x y z).
 fn data_file(s: &DeckSetup<'_>, cls: &SizeClasses, types: usize) -> String {
     let sp = &s.specimen.spheres;
@@ -313,36 +304,79 @@ fn data_file(s: &DeckSetup<'_>, cls: &SizeClasses, types: usize) -> String {
     o
 }
 
-fn clamp_expr(v: &str, vmax: &str) -> String {
-    format!("{v}-({v}>{vmax})*({v}-{vmax})-({v}<-{vmax})*({v}+{vmax})")
+/// The deck script template, rendered with [`super::render`] from a [`ScriptContext`].
+pub const TEMPLATE: &str = include_str!("liggghts_triax.in");
+
+/// A mesh of the deck: fix id, STL file, reference point (formatted).
+#[derive(Serialize)]
+struct MeshRef {
+    id: String,
+    file: String,
+    x: String,
+    y: String,
+    z: String,
 }
 
-/// The LIGGGHTS deck for this setup (unbonded material).
-pub fn deck(s: &DeckSetup<'_>, o: &LiggghtsOptions) -> Result<Deck> {
-    o.validate()?;
-    super::check_protocol(s.test, s.sigma3_mpa)?;
-    if s.material.bonded {
-        bail!(
-            "LIGGGHTS-PUBLIC has no bond model: the LIGGGHTS deck is for the unbonded specimen (material.bonded = false)"
-        );
-    }
-    let t = s.test;
-    let sp = s.specimen;
-    let rc = 0.5 * sp.diameter_m;
-    let h = sp.height_m;
-    let zeta = o.damping_ratio.unwrap_or(s.local_damping / PI);
-    let cls = size_classes(&sp.spheres.radii, o.size_classes);
-    let tabs = pair_tables(s, &cls, zeta);
-    let ty = tabs.types;
-    let nst = o.staves;
-    let ntan = nst as f64 * (PI / nst as f64).tan();
-    let nrec = (t.record_every_strain / (t.axial_strain_rate_per_s * s.dt_s))
-        .ceil()
-        .max(1.0) as u64;
-    let max_checks = t.consolidation_max_steps.div_ceil(100);
+/// A lateral stave: two-digit index and outward normal (cos, sin), formatted.
+#[derive(Serialize)]
+struct Stave {
+    k: String,
+    c: String,
+    s: String,
+}
 
-    // ---- meshes
-    let mut files = Vec::new();
+/// Type-pair tables, one string of formatted numbers per row.
+#[derive(Serialize)]
+struct TableRows {
+    kn: Vec<String>,
+    kt: Vec<String>,
+    gn: Vec<String>,
+    gt: Vec<String>,
+    mu: Vec<String>,
+}
+
+/// Everything the script template uses; every number is formatted here.
+#[derive(Serialize)]
+struct ScriptContext {
+    header: String,
+    command: String,
+    types: usize,
+    zeta: String,
+    local_damping: String,
+    size_classes: Vec<String>,
+    dt: String,
+    sigma3: String,
+    rate: String,
+    maxstrain: String,
+    drop: String,
+    window: String,
+    tol: String,
+    alpha: String,
+    vmax: String,
+    nrec: u64,
+    skin: String,
+    tables: TableRows,
+    meshes: Vec<MeshRef>,
+    mesh_ids: String,
+    n_tan: String,
+    two_n_tan: String,
+    stave_force_sum: String,
+    wall_stiffness_by_type: String,
+    staves: Vec<Stave>,
+    max_checks: u64,
+    consolidation_max_steps: u64,
+    curve_header: &'static str,
+}
+
+fn rows(t: usize, v: &[f64]) -> Vec<String> {
+    v.chunks(t)
+        .map(|row| row.iter().map(|x| num(*x)).collect::<Vec<_>>().join(" "))
+        .collect()
+}
+
+/// The platen and stave meshes: STL files and their fix ids with reference points, and the
+/// staves' outward normals (cos θ, sin θ).
+fn meshes(rc: f64, h: f64, nst: usize) -> (Vec<DeckFile>, Vec<MeshRef>, Vec<(f64, f64)>) {
     let half = 1.4 * rc;
     let plate = |z: f64, up: bool| -> Vec<[[f64; 3]; 3]> {
         let (a, b, c, d) = (
@@ -357,19 +391,18 @@ pub fn deck(s: &DeckSetup<'_>, o: &LiggghtsOptions) -> Result<Deck> {
             vec![[a, c, b], [a, d, c]]
         }
     };
-    let mut mesh_files = vec![
-        (
-            "m_bot".to_string(),
-            "mesh_bottom.stl".to_string(),
-            [0.0, 0.0, 0.0],
-        ),
-        (
-            "m_top".to_string(),
-            "mesh_top.stl".to_string(),
-            [0.0, 0.0, h],
-        ),
+    let mesh = |id: String, file: String, p: [f64; 3]| MeshRef {
+        id,
+        file,
+        x: num(p[0]),
+        y: num(p[1]),
+        z: num(p[2]),
+    };
+    let mut refs = vec![
+        mesh("m_bot".into(), "mesh_bottom.stl".into(), [0.0, 0.0, 0.0]),
+        mesh("m_top".into(), "mesh_top.stl".into(), [0.0, 0.0, h]),
     ];
-    let mut stl_files = vec![
+    let mut files = vec![
         DeckFile {
             name: "mesh_bottom.stl".into(),
             text: stl("bottom", &plate(0.0, true)),
@@ -395,379 +428,104 @@ pub fn deck(s: &DeckSetup<'_>, o: &LiggghtsOptions) -> Result<Deck> {
             [p(-halfw, zlo), p(halfw, zhi), p(-halfw, zhi)],
         ];
         let name = format!("mesh_stave_{k:02}.stl");
-        stl_files.push(DeckFile {
+        files.push(DeckFile {
             name: name.clone(),
             text: stl(&format!("stave_{k:02}"), &tris),
             data: false,
         });
-        mesh_files.push((format!("m_s{k:02}"), name, [rc * c, rc * sn, 0.5 * h]));
+        refs.push(mesh(format!("m_s{k:02}"), name, [rc * c, rc * sn, 0.5 * h]));
     }
+    (files, refs, dirs)
+}
 
-    // ---- header
-    let mut header = header_common(s, DeckEngine::Liggghts);
-    header.extend([
-        String::new(),
-        "Model: LIGGGHTS-PUBLIC 3.8.0, pair_style gran model hooke/stiffness tangential history (no rolling, no cohesion).".into(),
-        format!(
-            "  {} atom types: {} size classes of equal count (radius ranges below) + type {} for the walls. kn per class pair",
-            ty,
-            ty - 1,
-            ty
-        ),
-        "  = mean of rockdem's pi r^2 E*/(R1+R2) over the specimen's near-contact pairs of that class pair (assign.rs);".into(),
-        "  wall pairs: class mean of pi R E*; kt = kn/kappa*; friction mu (particles), wall mu (walls). Masses exact.".into(),
-        format!(
-            "  Contact viscous damping with critical ratio zeta = {} (rockdem: Cundall local damping alpha = {}; zeta = alpha/pi gives",
-            num(zeta),
-            s.local_damping
-        ),
-        "  the same energy loss per cycle of a linear oscillator): gamma = 2 zeta sqrt(m* k), class-mean masses; wall".into(),
-        "  contacts undamped (as rockdem's; a viscous wall force ~ wall speed would enter the servo's measured stress).".into(),
-        format!(
-            "  Walls: 2 square platen meshes and {nst} planar staves (a polygon of apothem R), all moved with rockdem's servo law"
-        ),
-        "  (move/mesh linear/variable; one radial speed for every stave = rigid sleeve), stiffness sums of touching contacts".into(),
-        "  from the per-atom wall forces (store_force). Loading: both platens at 0.5 x rate x H0, sleeve servo on.".into(),
-        "What LIGGGHTS cannot check: bonds and bond breakage (LIGGGHTS-PUBLIC has no bond model), crack counts/types;".into(),
-        "  Cundall local damping (absent: viscous contact damping instead, so dynamics differ); the unbalanced-force part of".into(),
-        "  the consolidation criterion (stress criterion only); exact per-pair stiffness of a continuous size distribution".into(),
-        "  (class means); the Coulomb limit uses |Fn| including the damping force; the sleeve is a polygon.".into(),
-        "Size classes (type: radius range mm):".into(),
-    ]);
-    for (k, (lo, hi)) in cls.range.iter().enumerate() {
-        header.push(format!(
-            "  {}: {:.4}-{:.4} mm, wall kn {:.4e} N/m",
-            k + 1,
-            lo * 1e3,
-            hi * 1e3,
-            tabs.kn_wall[k]
-        ));
-    }
-
-    // ---- script
-    let mut sc = String::new();
-    let w = &mut sc;
-    let _ = writeln!(w, "{}", comment_block(&header, "# "));
-    let _ = writeln!(w, "#");
-    let _ = writeln!(
-        w,
-        "# Run (from this folder; do not use -screen none with mesh files: the Debian build crashes):"
-    );
-    let _ = writeln!(
-        w,
-        "#     {} -echo none -in triax.in -log log.liggghts > liggghts.log 2>&1",
-        o.command
-    );
-    let _ = writeln!(
-        w,
-        "# Writes curve.csv (rockdem's columns; no cracks, no unbalanced force: nan) and status.txt (key=value)."
-    );
-    let _ = writeln!(w);
-    let _ = writeln!(
-        w,
-        "# ---------------------------------------------------------------- parameters (written by rockdem)"
-    );
-    let params: Vec<(&str, String)> = vec![
-        ("dt", num(s.dt_s)),
-        ("sigma3", num(s.sigma3_mpa * 1e6)),
-        ("rate", num(t.axial_strain_rate_per_s)),
-        ("maxstrain", num(t.max_axial_strain)),
-        ("drop", num(t.post_peak_drop)),
-        ("window", num(t.post_peak_window_strain)),
-        ("tol", num(t.consolidation_tolerance)),
-        ("alpha", num(t.servo_relaxation)),
-        ("vmax", num(t.servo_max_speed_m_s)),
-    ];
-    for (k, v) in &params {
-        let _ = writeln!(w, "variable {k:<9} equal {v}");
-    }
-    let _ = writeln!(
-        w,
-        "variable nrec      equal {nrec}   # steps per curve point = record_every_strain / (rate dt)"
-    );
-    let _ = writeln!(w);
-    let _ = writeln!(w, "atom_style      granular");
-    let _ = writeln!(w, "atom_modify     map array");
-    let _ = writeln!(w, "boundary        f f f");
-    let _ = writeln!(w, "newton          off");
-    let _ = writeln!(w, "communicate     single vel yes");
-    let _ = writeln!(w, "units           si");
-    let _ = writeln!(w, "read_data       spheres.data");
-    let _ = writeln!(w, "neighbor        {} bin", num(s.skin_m));
-    let _ = writeln!(w, "neigh_modify    delay 0");
-    let _ = writeln!(w);
-    let _ = writeln!(w, "{}", matrix("m_kn", "kn", ty, &tabs.kn));
-    let _ = writeln!(w, "{}", matrix("m_kt", "kt", ty, &tabs.kt));
-    let _ = writeln!(w, "{}", matrix("m_gn", "gamman_abs", ty, &tabs.gn));
-    let _ = writeln!(w, "{}", matrix("m_gt", "gammat_abs", ty, &tabs.gt));
-    let _ = writeln!(w, "{}", matrix("m_mu", "coefficientFriction", ty, &tabs.mu));
-    let _ = writeln!(
-        w,
-        "pair_style      gran model hooke/stiffness tangential history absolute_damping on limitForce on"
-    );
-    let _ = writeln!(w, "pair_coeff      * *");
-    let _ = writeln!(w, "timestep        ${{dt}}");
-    let _ = writeln!(w);
-    for (id, file, p) in &mesh_files {
-        let _ = writeln!(
-            w,
-            "fix {id} all mesh/surface/stress file {file} type {ty} reference_point {} {} {}",
-            num(p[0]),
-            num(p[1]),
-            num(p[2])
+/// The LIGGGHTS deck for this setup (unbonded material).
+pub fn deck(s: &DeckSetup<'_>, o: &LiggghtsOptions) -> Result<Deck> {
+    o.validate()?;
+    super::check_protocol(s.test, s.sigma3_mpa)?;
+    if s.material.bonded {
+        bail!(
+            "LIGGGHTS-PUBLIC has no bond model: the LIGGGHTS deck is for the unbonded specimen (material.bonded = false)"
         );
     }
-    let ids: Vec<&str> = mesh_files.iter().map(|m| m.0.as_str()).collect();
-    let _ = writeln!(
-        w,
-        "fix walls all wall/gran model hooke/stiffness tangential history mesh n_meshes {} meshes {} store_force yes absolute_damping on limitForce on",
-        ids.len(),
-        ids.join(" ")
-    );
-    let _ = writeln!(w, "fix integr all nve/sphere");
-    let _ = writeln!(w);
-    let _ = writeln!(
-        w,
-        "# ---------------------------------------------------------------- measurement (compression positive)"
-    );
-    let _ = writeln!(w, "variable zb equal f_m_bot[9]");
-    let _ = writeln!(w, "variable zt equal f_m_top[9]");
-    let _ = writeln!(w, "variable hh equal v_zt-v_zb");
-    let _ = writeln!(
-        w,
-        "variable rc equal f_m_s00[7]     # apothem of the stave polygon (stave 0 faces +x)"
-    );
-    let _ = writeln!(
-        w,
-        "variable ap equal {}*v_rc*v_rc  # polygon area",
-        num(ntan)
-    );
-    let _ = writeln!(
-        w,
-        "variable al equal {}*v_rc*v_hh  # lateral area",
-        num(2.0 * ntan)
-    );
-    let _ = writeln!(w, "variable fb equal -f_m_bot[3]");
-    let _ = writeln!(w, "variable ft equal f_m_top[3]");
-    let terms: Vec<String> = (0..nst)
-        .map(|k| {
-            let (c, sn) = dirs[k];
-            format!("f_m_s{k:02}[1]*{}+f_m_s{k:02}[2]*{}", num(c), num(sn))
-        })
-        .collect();
-    let _ = writeln!(w, "variable fs equal {}", terms.join("+"));
-    let _ = writeln!(w, "variable sb equal v_fb/v_ap");
-    let _ = writeln!(w, "variable st equal v_ft/v_ap");
-    let _ = writeln!(w, "variable ss equal v_fs/v_al");
-    let _ = writeln!(w);
-    let _ = writeln!(
-        w,
-        "# ---------------------------------------------------------------- rockdem's servo (walls.rs)"
-    );
-    let _ = writeln!(
-        w,
-        "# inward speed = alpha A/(sum kn dt) (sigma3 - stress), |v| <= vmax; vmax when no contact."
-    );
-    let _ = writeln!(
-        w,
-        "# sum kn over touching contacts from the per-atom wall force (frictionless walls: bottom +z, top -z, sleeve radial)."
-    );
-    let kw: Vec<String> = tabs
-        .kn_wall
-        .iter()
-        .enumerate()
-        .map(|(k, v)| format!("(type=={})*{}", k + 1, num(*v)))
-        .collect();
-    let _ = writeln!(w, "variable kw  atom {}", kw.join("+"));
-    let _ = writeln!(w, "variable kwb atom (f_force_walls[3]>0)*v_kw");
-    let _ = writeln!(w, "variable kwt atom (f_force_walls[3]<0)*v_kw");
-    let _ = writeln!(
-        w,
-        "variable kws atom ((f_force_walls[1]*x+f_force_walls[2]*y)<0)*v_kw"
-    );
-    let _ = writeln!(w, "compute kb all reduce sum v_kwb");
-    let _ = writeln!(w, "compute kt all reduce sum v_kwt");
-    let _ = writeln!(w, "compute ks all reduce sum v_kws");
-    for (wname, area, stress) in [("b", "ap", "sb"), ("t", "ap", "st"), ("s", "al", "ss")] {
-        let _ = writeln!(
-            w,
-            "variable u{wname} equal (c_k{wname}>0)*${{alpha}}*v_{area}/(c_k{wname}+(c_k{wname}<=0))/${{dt}}*(${{sigma3}}-v_{stress})+(c_k{wname}<=0)*${{vmax}}"
-        );
-    }
-    let _ = writeln!(
-        w,
-        "fix srv all ave/time 1 1 1 v_ub v_ut v_us   # evaluated once per step, then capped"
-    );
-    for (k, wname) in ["b", "t", "s"].iter().enumerate() {
-        let _ = writeln!(
-            w,
-            "variable c{wname} equal {}",
-            clamp_expr(&format!("f_srv[{}]", k + 1), "${vmax}")
-        );
-    }
-    let _ = writeln!(
-        w,
-        "variable vbz equal v_cb     # bottom platen velocity (consolidation: servo)"
-    );
-    let _ = writeln!(w, "variable vtz equal -v_ct    # top platen velocity");
-    let _ = writeln!(
-        w,
-        "variable vr  equal -v_cs    # radial velocity of every stave (outward positive)"
-    );
-    let _ = writeln!(w, "fix vel all ave/time 1 1 1 v_vbz v_vtz v_vr");
-    let _ = writeln!(w, "variable zero equal 0");
-    let _ = writeln!(w, "variable mbz equal f_vel[1]");
-    let _ = writeln!(w, "variable mtz equal f_vel[2]");
-    let _ = writeln!(
-        w,
-        "fix mv_bot all move/mesh mesh m_bot linear/variable v_zero v_zero v_mbz"
-    );
-    let _ = writeln!(
-        w,
-        "fix mv_top all move/mesh mesh m_top linear/variable v_zero v_zero v_mtz"
-    );
-    for (k, (c, sn)) in dirs.iter().enumerate() {
-        let _ = writeln!(w, "variable mx{k:02} equal f_vel[3]*{}", num(*c));
-        let _ = writeln!(w, "variable my{k:02} equal f_vel[3]*{}", num(*sn));
-        let _ = writeln!(
-            w,
-            "fix mv_s{k:02} all move/mesh mesh m_s{k:02} linear/variable v_mx{k:02} v_my{k:02} v_zero"
-        );
-    }
-    let _ = writeln!(w);
-    let _ = writeln!(w, "variable stp equal step");
-    let _ = writeln!(w, "thermo_style custom step atoms ke v_sb v_st v_ss");
-    let _ = writeln!(w, "thermo_modify lost ignore norm no");
-    let _ = writeln!(w, "thermo 2000");
-    let _ = writeln!(w, "print \"state=consolidating\" file status.txt screen no");
-    let _ = writeln!(w, "run 0");
-    let _ = writeln!(w);
-    let _ = writeln!(
-        w,
-        "# ---------------------------------------------------------------- consolidation: 5 consecutive checks every 100 steps"
-    );
-    let _ = writeln!(w, "variable conv equal 0");
-    let _ = writeln!(w, "variable chk loop {max_checks}");
-    let _ = writeln!(w, "label consol");
-    let _ = writeln!(w, "run 100 pre no post no");
-    let ok: Vec<String> = ["sb", "st", "ss"]
-        .iter()
-        .map(|v| format!("(abs(${{{v}}}-${{sigma3}})<=${{tol}}*${{sigma3}})"))
-        .collect();
-    let _ = writeln!(w, "variable ok equal {}", ok.join("&&"));
-    let _ = writeln!(
-        w,
-        "if \"${{ok}} == 1\" then \"variable conv equal ${{conv}}+1\" else \"variable conv equal 0\""
-    );
-    let _ = writeln!(w, "if \"${{conv}} >= 5\" then \"jump SELF loading\"");
-    let _ = writeln!(w, "next chk");
-    let _ = writeln!(w, "jump SELF consol");
-    let _ = writeln!(w, "print \"state=failed\" file status.txt screen no");
-    let _ = writeln!(
-        w,
-        "print \"error=consolidation did not converge within {} steps (platens ${{sb}} / ${{st}} Pa, lateral ${{ss}} Pa)\" append status.txt screen no",
-        t.consolidation_max_steps
-    );
-    let _ = writeln!(w, "jump SELF finished");
-    let _ = writeln!(w);
-    let _ = writeln!(
-        w,
-        "# ---------------------------------------------------------------- loading at constant strain rate"
-    );
-    let _ = writeln!(w, "label loading");
-    let _ = writeln!(w, "variable s0 equal ${{stp}}");
-    let _ = writeln!(w, "variable h0 equal ${{hh}}");
-    let _ = writeln!(w, "variable r0 equal ${{rc}}");
-    let _ = writeln!(w, "variable vl equal 0.5*${{rate}}*${{h0}}");
-    let _ = writeln!(
-        w,
-        "# platens: constant velocity (new movers; redefining a variable used by a fix crashes runs with pre no)"
-    );
-    let _ = writeln!(w, "unfix mv_bot");
-    let _ = writeln!(w, "unfix mv_top");
-    let _ = writeln!(
-        w,
-        "fix mv_bot_l all move/mesh mesh m_bot linear 0 0 ${{vl}}"
-    );
-    let _ = writeln!(
-        w,
-        "fix mv_top_l all move/mesh mesh m_top linear 0 0 -${{vl}}"
-    );
-    let _ = writeln!(w, "variable ea equal (${{h0}}-v_hh)/${{h0}}");
-    let _ = writeln!(w, "variable el equal -(v_rc-${{r0}})/${{r0}}");
-    let _ = writeln!(w, "variable ev equal v_ea+2*v_el");
-    let _ = writeln!(w, "variable s1 equal 0.5*(v_sb+v_st)/1e6");
-    let _ = writeln!(w, "variable s3 equal v_ss/1e6");
-    let _ = writeln!(w, "variable q  equal v_s1-v_s3");
-    let _ = writeln!(w, "variable tt equal step*${{dt}}");
-    let _ = writeln!(w, "print \"state=loading\" file status.txt screen no");
-    let _ = writeln!(
-        w,
-        "print \"consolidation_steps=${{s0}}\" append status.txt screen no"
-    );
-    let _ = writeln!(
-        w,
-        "print \"load_start_step=${{s0}}\" append status.txt screen no"
-    );
-    let _ = writeln!(
-        w,
-        "print \"{}\" file curve.csv screen no",
-        crate::lab::output::CURVE_HEADER
-    );
-    let line = "${stp},${tt},${ea},${el},${ev},${q},${s1},${s3},0,0,nan";
-    let _ = writeln!(w, "print \"{line}\" append curve.csv screen no");
-    let _ = writeln!(w, "variable qpk equal ${{q}}");
-    let _ = writeln!(w, "variable bs equal -1");
-    let _ = writeln!(
-        w,
-        "run 0            # set up the new movers (the loop below skips setup: pre no)"
-    );
-    let _ = writeln!(w, "label lp");
-    let _ = writeln!(w, "run ${{nrec}} pre no post no");
-    let _ = writeln!(w, "print \"{line}\" append curve.csv screen no");
-    let _ = writeln!(w, "variable qn equal ${{q}}");
-    let _ = writeln!(w, "variable en equal ${{ea}}");
-    let _ = writeln!(
-        w,
-        "if \"${{qn}} > ${{qpk}}\" then \"variable qpk equal ${{qn}}\""
-    );
-    let _ = writeln!(
-        w,
-        "variable below equal (${{qpk}}>0)&&(${{qn}}<(1-${{drop}})*${{qpk}})"
-    );
-    let _ = writeln!(w, "if \"${{below}} == 0\" then \"variable bs equal -1\"");
-    let _ = writeln!(
-        w,
-        "if \"${{below}} == 1 && ${{bs}} < 0\" then \"variable bs equal ${{en}}\""
-    );
-    let _ = writeln!(
-        w,
-        "variable win equal (${{bs}}>=0)&&((${{en}}-${{bs}})>=${{window}})"
-    );
-    let _ = writeln!(
-        w,
-        "if \"${{win}} == 1\" then \"print 'state=done' file status.txt screen no\" \"print 'stop_reason=post_peak_drop' append status.txt screen no\" \"jump SELF done\""
-    );
-    let _ = writeln!(
-        w,
-        "if \"${{en}} >= ${{maxstrain}}\" then \"print 'state=done' file status.txt screen no\" \"print 'stop_reason=strain_limit' append status.txt screen no\" \"jump SELF done\""
-    );
-    let _ = writeln!(w, "jump SELF lp");
-    let _ = writeln!(w, "label done");
-    let _ = writeln!(
-        w,
-        "print \"consolidation_steps=${{s0}}\" append status.txt screen no"
-    );
-    let _ = writeln!(
-        w,
-        "print \"load_start_step=${{s0}}\" append status.txt screen no"
-    );
-    let _ = writeln!(w, "print \"steps=${{stp}}\" append status.txt screen no");
-    let _ = writeln!(
-        w,
-        "print \"peak_deviatoric_stress_mpa=${{qpk}}\" append status.txt screen no"
-    );
-    let _ = writeln!(w, "label finished");
+    let t = s.test;
+    let sp = s.specimen;
+    let zeta = o.damping_ratio.unwrap_or(s.local_damping / PI);
+    let cls = size_classes(&sp.spheres.radii, o.size_classes);
+    let tabs = pair_tables(s, &cls, zeta);
+    let ty = tabs.types;
+    let nst = o.staves;
+    let ntan = nst as f64 * (PI / nst as f64).tan();
+    let nrec = (t.record_every_strain / (t.axial_strain_rate_per_s * s.dt_s))
+        .ceil()
+        .max(1.0) as u64;
+    let (stl_files, mesh_refs, dirs) = meshes(0.5 * sp.diameter_m, sp.height_m, nst);
+    let ctx = ScriptContext {
+        header: comment_block(&header_common(s, DeckEngine::Liggghts), "# "),
+        command: o.command.clone(),
+        types: ty,
+        zeta: num(zeta),
+        local_damping: s.local_damping.to_string(),
+        size_classes: cls
+            .range
+            .iter()
+            .zip(&tabs.kn_wall)
+            .map(|((lo, hi), kw)| {
+                format!("{:.4}-{:.4} mm, wall kn {:.4e} N/m", lo * 1e3, hi * 1e3, kw)
+            })
+            .collect(),
+        dt: num(s.dt_s),
+        sigma3: num(s.sigma3_mpa * 1e6),
+        rate: num(t.axial_strain_rate_per_s),
+        maxstrain: num(t.max_axial_strain),
+        drop: num(t.post_peak_drop),
+        window: num(t.post_peak_window_strain),
+        tol: num(t.consolidation_tolerance),
+        alpha: num(t.servo_relaxation),
+        vmax: num(t.servo_max_speed_m_s),
+        nrec,
+        skin: num(s.skin_m),
+        tables: TableRows {
+            kn: rows(ty, &tabs.kn),
+            kt: rows(ty, &tabs.kt),
+            gn: rows(ty, &tabs.gn),
+            gt: rows(ty, &tabs.gt),
+            mu: rows(ty, &tabs.mu),
+        },
+        mesh_ids: mesh_refs
+            .iter()
+            .map(|m| m.id.as_str())
+            .collect::<Vec<_>>()
+            .join(" "),
+        meshes: mesh_refs,
+        n_tan: num(ntan),
+        two_n_tan: num(2.0 * ntan),
+        stave_force_sum: dirs
+            .iter()
+            .enumerate()
+            .map(|(k, (c, sn))| format!("f_m_s{k:02}[1]*{}+f_m_s{k:02}[2]*{}", num(*c), num(*sn)))
+            .collect::<Vec<_>>()
+            .join("+"),
+        wall_stiffness_by_type: tabs
+            .kn_wall
+            .iter()
+            .enumerate()
+            .map(|(k, v)| format!("(type=={})*{}", k + 1, num(*v)))
+            .collect::<Vec<_>>()
+            .join("+"),
+        staves: dirs
+            .iter()
+            .enumerate()
+            .map(|(k, (c, sn))| Stave {
+                k: format!("{k:02}"),
+                c: num(*c),
+                s: num(*sn),
+            })
+            .collect(),
+        max_checks: t.consolidation_max_steps.div_ceil(100),
+        consolidation_max_steps: t.consolidation_max_steps,
+        curve_header: crate::lab::output::CURVE_HEADER,
+    };
+    let script = super::render("liggghts_triax.in", TEMPLATE, &ctx)?;
 
     let command = vec![
         o.command.clone(),
@@ -778,16 +536,18 @@ pub fn deck(s: &DeckSetup<'_>, o: &LiggghtsOptions) -> Result<Deck> {
         "-log".into(),
         "log.liggghts".into(),
     ];
-    files.push(DeckFile {
-        name: "triax.in".into(),
-        text: sc,
-        data: false,
-    });
-    files.push(DeckFile {
-        name: "spheres.data".into(),
-        text: data_file(s, &cls, ty),
-        data: true,
-    });
+    let mut files = vec![
+        DeckFile {
+            name: "triax.in".into(),
+            text: script,
+            data: false,
+        },
+        DeckFile {
+            name: "spheres.data".into(),
+            text: data_file(s, &cls, ty),
+            data: true,
+        },
+    ];
     files.extend(stl_files);
     let log = "liggghts.log".to_string();
     let meta = meta_file(

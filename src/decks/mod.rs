@@ -260,6 +260,26 @@ pub(crate) fn num(x: f64) -> String {
     }
 }
 
+/// Render a deck template (minijinja; `{% %}` tag lines leave no trace, the final newline is
+/// kept, nothing is escaped, an undefined name is an error) with `ctx`.
+pub(crate) fn render(name: &str, source: &str, ctx: &impl Serialize) -> Result<String> {
+    let syntax = minijinja::syntax::SyntaxConfig::builder()
+        .trim_blocks(true)
+        .lstrip_blocks(true)
+        .keep_trailing_newline(true)
+        .build()
+        .map_err(|e| crate::err!("template syntax: {e}"))?;
+    let mut env = minijinja::Environment::new();
+    env.set_syntax(syntax);
+    env.set_auto_escape_callback(|_| minijinja::AutoEscape::None);
+    env.set_undefined_behavior(minijinja::UndefinedBehavior::Strict);
+    env.add_template(name, source)
+        .map_err(|e| crate::err!("deck template {name}: {e:#}"))?;
+    env.get_template(name)
+        .and_then(|t| t.render(minijinja::value::Serde(ctx)))
+        .map_err(|e| crate::err!("rendering the deck template {name}: {e:#}"))
+}
+
 /// Common header lines (without comment markers): what was generated from what.
 pub(crate) fn header_common(s: &DeckSetup<'_>, engine: DeckEngine) -> Vec<String> {
     let sp = s.specimen;
