@@ -323,3 +323,36 @@ impl std::str::FromStr for EngineName {
             .ok_or_else(|| err!("unknown engine {s:?}: expected rockdem, yade or liggghts"))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn engine_names_parse_back_and_unknown_ones_are_named() {
+        for e in EngineName::ALL {
+            assert_eq!(e.name().parse::<EngineName>().unwrap(), e);
+        }
+        let e = "lammps".parse::<EngineName>().unwrap_err();
+        assert!(e.to_string().contains("lammps"), "{e}");
+    }
+
+    #[test]
+    fn a_negative_tolerance_is_refused_and_nan_is_informational() {
+        let e = parse_config(
+            "[crossval.tolerance.liggghts]\npeak_rel = -0.1\n",
+            "<test>",
+            Path::new("."),
+        )
+        .unwrap_err();
+        assert!(format!("{e:#}").contains("peak_rel"), "{e:#}");
+        let (_, xv) = parse_config(
+            "[crossval.tolerance.liggghts]\npeak_rel = nan\n",
+            "<test>",
+            Path::new("."),
+        )
+        .unwrap();
+        assert_eq!(xv.tolerance.liggghts.peak_rel, None);
+        assert_eq!(xv.tolerance.liggghts.youngs_modulus_rel, Some(0.10));
+    }
+}

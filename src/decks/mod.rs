@@ -551,3 +551,36 @@ pub fn write_deck(o: &DeckOptions) -> Result<WrittenDeck> {
         specimen,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn templates_keep_their_lines_and_refuse_unknown_names() {
+        #[derive(Serialize)]
+        struct Ctx {
+            a: &'static str,
+            rows: Vec<u32>,
+        }
+        let ctx = Ctx {
+            a: "1e-7 <x> & ${dt}",
+            rows: vec![1, 2],
+        };
+        let src = "x = {{ a }}\n{% for r in rows %}\n  row {{ r }}\n{% endfor %}\nend\n";
+        assert_eq!(
+            render("t", src, &ctx).unwrap(),
+            "x = 1e-7 <x> & ${dt}\n  row 1\n  row 2\nend\n"
+        );
+        let e = render("t", "{{ missing }}\n", &ctx).unwrap_err();
+        assert!(format!("{e:#}").contains("undefined"), "{e:#}");
+    }
+
+    #[test]
+    fn deck_engines_parse_from_their_names() {
+        for e in [DeckEngine::Yade, DeckEngine::Liggghts] {
+            assert_eq!(e.name().parse::<DeckEngine>().unwrap(), e);
+        }
+        assert!("rockdem".parse::<DeckEngine>().is_err());
+    }
+}

@@ -413,3 +413,35 @@ fn run_external(p: &Prepared<'_>, job: Job) -> EngineOutcome {
     }
     o
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_external_engine_brings_its_rockdem_reference() {
+        use EngineName::*;
+        assert_eq!(
+            plan_jobs(&[Yade], true, true).unwrap(),
+            [Job::Yade, Job::RockdemBonded, Job::RockdemMomentsFlipped]
+        );
+        assert_eq!(
+            plan_jobs(&[Yade], false, false).unwrap(),
+            [Job::Yade, Job::RockdemBonded]
+        );
+        assert_eq!(
+            plan_jobs(&[Liggghts], true, true).unwrap(),
+            [Job::Liggghts, Job::RockdemUnbonded]
+        );
+        assert_eq!(
+            plan_jobs(&[Rockdem], true, true).unwrap(),
+            [Job::RockdemBonded]
+        );
+        assert_eq!(
+            plan_jobs(&[Rockdem], false, true).unwrap(),
+            [Job::RockdemUnbonded]
+        );
+        let e = plan_jobs(&[], true, true).unwrap_err();
+        assert!(e.to_string().contains("--engines"), "{e}");
+    }
+}

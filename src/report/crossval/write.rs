@@ -184,3 +184,76 @@ pub(super) fn write_outputs(r: &CrossvalReport, out: &Path) -> Result<()> {
     write_atomic(&out.join("crossval.json"), json.as_bytes())?;
     write_atomic(&out.join("curves.svg"), curves_plot(r).render().as_bytes())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::report::crossval::EngineOutcome;
+
+    fn run(key: &str, engine: EngineName, curve: &[(f64, f64)]) -> EngineOutcome {
+        EngineOutcome {
+            key: key.into(),
+            label: key.into(),
+            engine,
+            bonded: false,
+            status: RunStatus::Ok,
+            metrics: None,
+            curve: curve
+                .iter()
+                .map(|&(e, q)| crate::lab::curve::CurvePoint {
+                    step: 0,
+                    time_s: 0.0,
+                    axial_strain: e,
+                    lateral_strain: 0.0,
+                    volumetric_strain: e,
+                    deviatoric_stress_mpa: q,
+                    axial_stress_mpa: q + 3.0,
+                    confining_stress_mpa: 3.0,
+                    cracks_tensile: 0,
+                    cracks_shear: 0,
+                    unbalanced_force_ratio: 0.0,
+                })
+                .collect(),
+            curve_points: curve.len(),
+            steps: None,
+            consolidation_steps: None,
+            dt_s: f64::NAN,
+            wall_clock_s: 0.0,
+            dir: "x".into(),
+        }
+    }
+
+    #[test]
+    fn the_plot_has_one_series_per_curve_from_the_start_of_loading() {
+        let r = CrossvalReport {
+            rockdem_version: "0".into(),
+            name: "t".into(),
+            sigma3_mpa: 3.0,
+            particles: 10,
+            bond_pairs: 0,
+            diameter_mm: 1.0,
+            height_mm: 2.0,
+            scale: 1.0,
+            moment_contribution_factor: 0.0,
+            jobs: 1,
+            outcomes: vec![
+                run(
+                    "rockdem-unbonded",
+                    EngineName::Rockdem,
+                    &[(0.25, 0.0), (0.5, 1.0)],
+                ),
+                run("liggghts", EngineName::Liggghts, &[(0.0, 0.0), (0.01, 2.0)]),
+                run("yade", EngineName::Yade, &[]),
+            ],
+            comparisons: Vec::new(),
+            wall_clock_s: 0.0,
+            out_dir: "x".into(),
+        };
+        let p = curves_plot(&r);
+        assert_eq!(p.series.len(), 2);
+        assert_eq!(p.series[0].points, [(0.0, 0.0), (25.0, 1.0)]);
+        assert!(!p.series[0].dashed && p.series[1].dashed);
+        let svg = p.render();
+        assert_eq!(svg.matches("<path class=\"series\"").count(), 2);
+    }
+}
