@@ -10,7 +10,7 @@
 //! minute on 2 cores). Tests that need YADE or LIGGGHTS **fail** when `CI=true` and the engine is
 //! missing, and are skipped locally with the install command printed.
 //!
-//! The tolerances are the crossval defaults (src/report/crossval.rs): YADE E50 ±5 %, peak ±10 %,
+//! The tolerances are the crossval defaults (src/report/crossval/): YADE E50 ±5 %, peak ±10 %,
 //! tensile-crack fraction ±0.10; LIGGGHTS peak and E50 ±10 %. They are asserted as they are: a
 //! comparison that does not agree fails with the measured table and the documented reason.
 
