@@ -11,7 +11,7 @@
 //! Per-bond constants (reciprocals included) are computed once here so the hot loop does no
 //! division by geometry.
 
-use crate::lab::config::Material;
+use super::params::Material;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 

@@ -278,7 +278,7 @@ mod tests {
     use crate::engine::contact_batch::tests::unit;
     use crate::engine::contact_batch::{ChunkScratch, with_chunk_scratch};
     use crate::engine::laws::{BondState, parallel_bond};
-    use crate::lab::config::MaterialConfig;
+    use crate::engine::params::Material;
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
@@ -286,13 +286,11 @@ mod tests {
     /// enough to break in tension or shear, some spinning beyond the rotation's Taylor range, some
     /// already broken.
     fn case(n_bonds: usize, seed: u64) -> (Particles, Vec<Bond>, Vec<PairForce>) {
-        let mat = MaterialConfig {
-            bond_tensile_strength_mpa: 5.0,
-            bond_cohesion_mpa: 5.0,
-            ..Default::default()
-        }
-        .validate()
-        .unwrap();
+        let mat = Material {
+            bond_tensile_strength: 5.0 * 1e6,
+            bond_cohesion: 5.0 * 1e6,
+            ..Material::reference()
+        };
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let (mut pos, mut rad, mut vel, mut spin) = (vec![], vec![], vec![], vec![]);
         let mut bonds = Vec::new();

@@ -39,9 +39,9 @@ use super::bonds::Bond;
 use super::contacts::ContactSlot;
 use super::lanes::{LANES, Lanes, Portable, V3Lanes, avx512_available};
 use super::laws::ContactAuxState;
+use super::params::Material;
 use super::particles::Particles;
 use super::{PairForce, V3};
-use crate::lab::config::Material;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
@@ -1140,7 +1140,6 @@ pub(crate) mod tests {
     use super::*;
     use crate::engine::contacts::update_contact_pair;
     use crate::engine::laws::{ContactLaw, ContactState};
-    use crate::lab::config::MaterialConfig;
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
@@ -1377,12 +1376,10 @@ pub(crate) mod tests {
     /// chunks and a short last batch.
     #[test]
     fn batched_linear_contacts_equal_the_per_pair_law_bit_for_bit() {
-        let mat = MaterialConfig {
+        let mat = Material {
             bonded: false,
-            ..Default::default()
-        }
-        .validate()
-        .unwrap();
+            ..Material::reference()
+        };
         let dt = 2e-8;
         let (reference, cov) = case(2 * CHUNK + 333, 11, &mat, dt);
         assert!(

@@ -16,8 +16,8 @@ use super::contact_batch::{
 };
 use super::geom::pair_geom;
 use super::laws::{ContactAuxState, ContactLaw, ContactState};
+use super::params::Material;
 use super::particles::Particles;
-use crate::lab::config::Material;
 use serde::{Deserialize, Serialize};
 
 /// The hot history of one candidate pair, aligned to a 64-byte cache line (its pair is the entry

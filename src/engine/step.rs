@@ -25,9 +25,11 @@ use super::blocks;
 use super::bonds::{Bond, BondStore, bond_block, update_bond};
 use super::contact_batch::{BatchLanes, ContactKernel, LinearConstants};
 use super::contacts::{ContactSlot, ContactStore, contact_block, update_contact_pair};
+use super::effect::{BondSite, EffectHooks, EffectList};
 use super::grid::NeighborGrid;
 use super::integrate::{ChunkState, IntegrateInputs, IntegrateStats, integrate_chunk};
 use super::laws::{BondState, BreakMode, ContactAuxState, ContactLaw};
+use super::params::{EngineParams, Material};
 use super::particles::{FIX_VELOCITY, Particles};
 use super::timestep;
 use super::wall_stage;
@@ -35,8 +37,6 @@ use super::walls::{Wall, WallArea, WallMotion, WallShape, WallSlot};
 use super::warm;
 use super::{PairForce, V3};
 use crate::error::{Error, Result};
-use crate::lab::config::{EngineParams, Material};
-use crate::lab::effects::{BondSite, Effect};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -122,7 +122,7 @@ pub struct SimulationBuilder {
     walls: Vec<Wall>,
     bond_rule: BondRule,
     contact_law: ContactLaw,
-    effects: Vec<Effect>,
+    effects: EffectList,
 }
 
 impl SimulationBuilder {
@@ -141,7 +141,7 @@ impl SimulationBuilder {
             walls: Vec::new(),
             bond_rule: BondRule::None,
             contact_law: ContactLaw::LINEAR,
-            effects: Vec::new(),
+            effects: EffectList::default(),
         }
     }
 
@@ -163,18 +163,20 @@ impl SimulationBuilder {
         self
     }
 
-    /// Switch on physical effects ([`crate::lab::effects`]): their material, contact-law and bond hooks
-    /// are applied in [`SimulationBuilder::build`].
-    pub fn effects(mut self, effects: &[Effect]) -> Self {
-        self.effects = effects.to_vec();
+    /// Switch on physical effects ([`super::effect`]): their material, contact-law and bond hooks are applied in [`SimulationBuilder::build`].
+    pub fn effects<E>(mut self, effects: &[E]) -> Self
+    where
+        E: EffectHooks + Clone + std::fmt::Debug + Send + Sync + 'static,
+    {
+        self.effects = EffectList::new(effects);
         self
     }
 
     /// Build: install bonds (stress-free), find contacts, choose the time step.
     pub fn build(mut self) -> Result<Simulation> {
-        crate::lab::effects::validate_all(&self.effects)?;
-        self.material = crate::lab::effects::material_with(&self.effects, &self.material);
-        self.contact_law = crate::lab::effects::contact_law_with(&self.effects, self.contact_law);
+        self.effects.validate()?;
+        self.material = self.effects.material(&self.material);
+        self.contact_law = self.effects.contact_law(self.contact_law);
         let n = self.positions.len();
         if self.radii.len() != n {
             return Err(Error::Setup(format!(
@@ -283,8 +285,7 @@ impl SimulationBuilder {
                 radius_j: self.radii[ju],
             };
             let base = assign::parallel_bond(&self.material, self.radii[iu], self.radii[ju]);
-            let Some(params) = crate::lab::effects::assign_bond_with(&self.effects, &site, base)
-            else {
+            let Some(params) = self.effects.assign_bond(&site, base) else {
                 continue;
             };
             bonds.push(Bond {
@@ -1074,19 +1075,16 @@ fn new_pool(threads: usize) -> Result<Arc<rayon::ThreadPool>> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lab::config::{EngineConfig, MaterialConfig};
 
     /// A checkpoint whose contact arrays differ in length (a damaged or hand-edited file) is
     /// refused with a message, not a panic inside the contact store.
     #[test]
     fn checkpoint_with_contact_arrays_of_different_lengths_is_refused() {
-        let mat = MaterialConfig {
+        let mat = Material {
             bonded: false,
-            ..Default::default()
-        }
-        .validate()
-        .unwrap();
-        let eng = EngineConfig::default().validate().unwrap();
+            ..Material::reference()
+        };
+        let eng = EngineParams::reference();
         let r = 1e-3;
         let sim = SimulationBuilder::new(
             mat,

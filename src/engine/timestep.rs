@@ -21,9 +21,9 @@ use super::assign;
 use super::bonds::BondStore;
 use super::contacts::ContactStore;
 use super::laws::ContactLaw;
+use super::params::Material;
 use super::particles::Particles;
 use super::walls::Wall;
-use crate::lab::config::Material;
 
 /// Per-particle stiffness sums (k_t, k_r).
 pub fn stiffness_sums(

@@ -18,9 +18,9 @@ use super::V3;
 use super::assign;
 use super::geom::PairGeom;
 use super::laws::ContactLaw;
+use super::params::Material;
 use super::particles::Particles;
 use super::walls::{Wall, WallGeometry, WallSlot, WallSlotOutput};
-use crate::lab::config::Material;
 
 /// Most walls a simulation may have: the per-range wall slices live in fixed arrays, so the
 /// fork–join allocates nothing.
@@ -210,7 +210,6 @@ fn wall_contact(
 mod tests {
     use super::*;
     use crate::engine::walls::WallShape;
-    use crate::lab::config::MaterialConfig;
 
     /// 12³ spheres of 1 mm radius on a 2 mm grid in the corner of three slightly tilted planes;
     /// the spheres of the first layer overlap a plane by 0.1–0.6 mm (those along the edges touch
@@ -274,7 +273,7 @@ mod tests {
     /// over several steps (so shear histories carry over).
     #[test]
     fn wall_stage_matches_the_serial_wall_loop_bit_for_bit() {
-        let material = MaterialConfig::default().validate().unwrap();
+        let material = Material::reference();
         let law = ContactLaw::LINEAR;
         let dt = 1e-7;
         let (walls0, p0) = corner_case();

@@ -1,5 +1,5 @@
 //! Material and engine configuration: the TOML-facing structs (units in every name) and their
-//! validated SI counterparts used by the engine.
+//! conversion to the engine's validated SI types ([`crate::engine::params`], re-exported here).
 //!
 //! Two stages, as in ripgrep's low/high args: [`MaterialConfig`]/[`EngineConfig`] mirror the file
 //! (serde, `deny_unknown_fields`, so a misspelt key is rejected by name); [`MaterialConfig::validate`]
@@ -8,6 +8,7 @@
 //! Parameter meanings follow PFC's `linearpbond` contact model (Itasca PFC 6/7 documentation;
 //! Potyondy & Cundall 2004, IJRMMS 41:1329): see [`crate::engine::laws`] for the equations.
 
+pub use crate::engine::params::{EngineParams, Material};
 use crate::error::{Result, check_range, invalid};
 use serde::{Deserialize, Serialize};
 
@@ -73,39 +74,6 @@ impl Default for MaterialConfig {
             wall_friction: 0.0,
         }
     }
-}
-
-/// Validated material, SI units throughout.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Material {
-    /// Parallel bonds installed.
-    pub bonded: bool,
-    /// Density [kg/m³].
-    pub density: f64,
-    /// E* [Pa].
-    pub contact_modulus: f64,
-    /// κ* [-].
-    pub contact_stiffness_ratio: f64,
-    /// μ [-].
-    pub friction: f64,
-    /// Ē* [Pa].
-    pub bond_modulus: f64,
-    /// κ̄* [-].
-    pub bond_stiffness_ratio: f64,
-    /// λ̄ [-].
-    pub bond_radius_multiplier: f64,
-    /// σ̄c [Pa].
-    pub bond_tensile_strength: f64,
-    /// c̄ [Pa].
-    pub bond_cohesion: f64,
-    /// φ̄ [rad].
-    pub bond_friction_angle: f64,
-    /// β̄ [-].
-    pub moment_contribution_factor: f64,
-    /// Bond bending/twisting stiffness present.
-    pub bond_moment_stiffness: bool,
-    /// Wall friction μ_w [-].
-    pub wall_friction: f64,
 }
 
 impl MaterialConfig {
@@ -262,23 +230,6 @@ impl Default for EngineConfig {
     }
 }
 
-/// Validated engine parameters.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct EngineParams {
-    /// α [-].
-    pub local_damping: f64,
-    /// Safety factor [-].
-    pub timestep_safety: f64,
-    /// Fixed step [s], if any.
-    pub timestep: Option<f64>,
-    /// Density scaling on/off.
-    pub density_scaling: bool,
-    /// Skin fraction of mean radius [-].
-    pub verlet_skin_fraction: f64,
-    /// Threads (resolved: ≥ 1).
-    pub threads: usize,
-}
-
 impl EngineConfig {
     /// Check ranges; resolve `threads = 0` to the number of available cores.
     pub fn validate(&self) -> Result<EngineParams> {
@@ -328,5 +279,37 @@ impl EngineConfig {
             verlet_skin_fraction: skin,
             threads,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The engine's unit tests use [`Material::reference`] and [`EngineParams::reference`] for the
+    /// defaults of a config file: they are the same values, bit for bit (threads aside).
+    #[test]
+    fn engine_reference_values_are_the_config_defaults() {
+        let m = MaterialConfig::default().validate().unwrap();
+        assert_eq!(m, Material::reference());
+        let bits = |m: &Material| {
+            [
+                m.density,
+                m.contact_modulus,
+                m.bond_modulus,
+                m.bond_tensile_strength,
+                m.bond_cohesion,
+                m.bond_friction_angle,
+            ]
+            .map(f64::to_bits)
+        };
+        assert_eq!(bits(&m), bits(&Material::reference()));
+        let e = EngineConfig {
+            threads: 1,
+            ..Default::default()
+        }
+        .validate()
+        .unwrap();
+        assert_eq!(e, EngineParams::reference());
     }
 }

@@ -5,7 +5,10 @@
 //! Decks: exact in YADE (per-contact kn, ks from rockdem's installed bonds); LIGGGHTS has no bonds.
 //! (This is the worked example of "Adding a physical effect" in docs/engine.md.)
 
-use super::{BondSite, DeckSupport, FitParameter, PhysicalEffect, pair_normal, unknown_parameter};
+use super::{
+    BondSite, DeckSupport, EffectHooks, FitParameter, PhysicalEffect, pair_normal,
+    unknown_parameter,
+};
 use crate::engine::assign::BondParams;
 use crate::error::{Result, check_range};
 use serde::{Deserialize, Serialize};
@@ -26,12 +29,24 @@ impl Default for BondStiffnessScatter {
     }
 }
 
-impl PhysicalEffect for BondStiffnessScatter {
+impl EffectHooks for BondStiffnessScatter {
     fn validate(&self) -> Result<()> {
         check_range("bond_stiffness_scatter.cov", self.cov, 0.0, true, 3.0, true)?;
         Ok(())
     }
 
+    fn assign_bond(&self, site: &BondSite, params: &mut BondParams) -> bool {
+        let s2 = (1.0 + self.cov * self.cov).ln();
+        let x = (s2.sqrt() * pair_normal(self.seed, site.i, site.j) - 0.5 * s2).exp();
+        params.kn_area *= x;
+        params.ks_area *= x;
+        params.kn_inertia *= x;
+        params.ks_polar *= x;
+        true
+    }
+}
+
+impl PhysicalEffect for BondStiffnessScatter {
     fn describe(&self) -> String {
         format!(
             "bond-stiffness scatter: log-normal, CoV {} (seed {})",
@@ -66,15 +81,5 @@ impl PhysicalEffect for BondStiffnessScatter {
             yade: "exact: per-contact kn, ks from rockdem's installed bonds",
             liggghts: "not applicable: LIGGGHTS-PUBLIC has no bonds",
         }
-    }
-
-    fn assign_bond(&self, site: &BondSite, params: &mut BondParams) -> bool {
-        let s2 = (1.0 + self.cov * self.cov).ln();
-        let x = (s2.sqrt() * pair_normal(self.seed, site.i, site.j) - 0.5 * s2).exp();
-        params.kn_area *= x;
-        params.ks_area *= x;
-        params.kn_inertia *= x;
-        params.ks_polar *= x;
-        true
     }
 }

@@ -9,7 +9,7 @@
 //! Decks: YADE — not mapped (JCFpm contacts are linear); LIGGGHTS — not mapped (no bilinear
 //! normal law in `pair gran`); the decks keep linear contacts and say so.
 
-use super::{DeckSupport, FitParameter, PhysicalEffect, unknown_parameter};
+use super::{DeckSupport, EffectHooks, FitParameter, PhysicalEffect, unknown_parameter};
 use crate::engine::laws::{ContactLaw, ContactStiffness, CrackClosure as Law};
 use crate::error::{Result, check_range};
 use serde::{Deserialize, Serialize};
@@ -35,7 +35,7 @@ impl Default for CrackClosure {
     }
 }
 
-impl PhysicalEffect for CrackClosure {
+impl EffectHooks for CrackClosure {
     fn validate(&self) -> Result<()> {
         check_range(
             "crack_closure.closure_overlap_ratio",
@@ -56,6 +56,15 @@ impl PhysicalEffect for CrackClosure {
         Ok(())
     }
 
+    fn contact_law(&self, law: &mut ContactLaw) {
+        law.stiffness = ContactStiffness::CrackClosure(Law {
+            closure_overlap_ratio: self.closure_overlap_ratio,
+            open_stiffness_ratio: self.open_stiffness_ratio,
+        });
+    }
+}
+
+impl PhysicalEffect for CrackClosure {
     fn describe(&self) -> String {
         format!(
             "crack closure: contacts at {} x stiffness for their first {} x R_eff of overlap",
@@ -106,12 +115,5 @@ impl PhysicalEffect for CrackClosure {
             yade: "not mapped: the JCFpm deck keeps linear contacts",
             liggghts: "not mapped: the deck keeps hooke/stiffness (pair gran has no bilinear normal law)",
         }
-    }
-
-    fn contact_law(&self, law: &mut ContactLaw) {
-        law.stiffness = ContactStiffness::CrackClosure(Law {
-            closure_overlap_ratio: self.closure_overlap_ratio,
-            open_stiffness_ratio: self.open_stiffness_ratio,
-        });
     }
 }

@@ -8,7 +8,7 @@
 //! with JCFpm bonds); LIGGGHTS — `pair gran model hertz` would map it, the generated deck keeps
 //! `hooke/stiffness` and says so.
 
-use super::{DeckSupport, FitParameter, PhysicalEffect, unknown_parameter};
+use super::{DeckSupport, EffectHooks, FitParameter, PhysicalEffect, unknown_parameter};
 use crate::engine::laws::{ContactLaw, ContactStiffness, HertzMindlin};
 use crate::error::{Result, check_range};
 use serde::{Deserialize, Serialize};
@@ -34,7 +34,7 @@ impl Default for HertzStiffness {
     }
 }
 
-impl PhysicalEffect for HertzStiffness {
+impl EffectHooks for HertzStiffness {
     fn validate(&self) -> Result<()> {
         let inf = f64::INFINITY;
         check_range(
@@ -56,6 +56,15 @@ impl PhysicalEffect for HertzStiffness {
         Ok(())
     }
 
+    fn contact_law(&self, law: &mut ContactLaw) {
+        law.stiffness = ContactStiffness::HertzMindlin(HertzMindlin {
+            shear_modulus_pa: self.shear_modulus_gpa * 1e9,
+            poisson_ratio: self.poisson_ratio,
+        });
+    }
+}
+
+impl PhysicalEffect for HertzStiffness {
     fn describe(&self) -> String {
         format!(
             "Hertz-Mindlin contacts: G = {} GPa, nu = {}",
@@ -97,12 +106,5 @@ impl PhysicalEffect for HertzStiffness {
             yade: "not mapped: the JCFpm deck keeps linear contacts",
             liggghts: "not mapped: the deck keeps hooke/stiffness (LIGGGHTS' hertz model would be the counterpart)",
         }
-    }
-
-    fn contact_law(&self, law: &mut ContactLaw) {
-        law.stiffness = ContactStiffness::HertzMindlin(HertzMindlin {
-            shear_modulus_pa: self.shear_modulus_gpa * 1e9,
-            poisson_ratio: self.poisson_ratio,
-        });
     }
 }

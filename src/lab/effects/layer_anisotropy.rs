@@ -12,7 +12,7 @@
 //! Decks: exact in YADE (per-contact kn, ks, FnMax, FsMax from rockdem's installed bonds);
 //! LIGGGHTS has no bonds.
 
-use super::{BondSite, DeckSupport, FitParameter, PhysicalEffect, unknown_parameter};
+use super::{BondSite, DeckSupport, EffectHooks, FitParameter, PhysicalEffect, unknown_parameter};
 use crate::engine::V3;
 use crate::engine::assign::BondParams;
 use crate::error::{Result, check_range, invalid};
@@ -63,7 +63,7 @@ impl LayerAnisotropy {
     }
 }
 
-impl PhysicalEffect for LayerAnisotropy {
+impl EffectHooks for LayerAnisotropy {
     fn validate(&self) -> Result<()> {
         let inf = f64::INFINITY;
         check_range(
@@ -109,6 +109,21 @@ impl PhysicalEffect for LayerAnisotropy {
         Ok(())
     }
 
+    fn assign_bond(&self, site: &BondSite, params: &mut BondParams) -> bool {
+        if self.crosses(&site.position_i, &site.position_j) {
+            params.tensile_strength *= self.strength_factor;
+            params.cohesion *= self.strength_factor;
+            let k = self.stiffness_factor;
+            params.kn_area *= k;
+            params.ks_area *= k;
+            params.kn_inertia *= k;
+            params.ks_polar *= k;
+        }
+        true
+    }
+}
+
+impl PhysicalEffect for LayerAnisotropy {
     fn describe(&self) -> String {
         format!(
             "print layers: t = {} mm, normal {:?}, bonds across layers x{} strength, x{} stiffness",
@@ -151,18 +166,5 @@ impl PhysicalEffect for LayerAnisotropy {
             yade: "exact: per-contact kn, ks, FnMax, FsMax from rockdem's installed bonds",
             liggghts: "not applicable: LIGGGHTS-PUBLIC has no bonds",
         }
-    }
-
-    fn assign_bond(&self, site: &BondSite, params: &mut BondParams) -> bool {
-        if self.crosses(&site.position_i, &site.position_j) {
-            params.tensile_strength *= self.strength_factor;
-            params.cohesion *= self.strength_factor;
-            let k = self.stiffness_factor;
-            params.kn_area *= k;
-            params.ks_area *= k;
-            params.kn_inertia *= k;
-            params.ks_polar *= k;
-        }
-        true
     }
 }

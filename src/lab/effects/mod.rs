@@ -1,12 +1,16 @@
 //! Physical effects: optional pieces of physics that a model switches on in its config, each in one
 //! file of this folder and one line of the [`effects!`] list below.
 //!
-//! An effect acts through (any of) three hooks of [`PhysicalEffect`], all applied when a test is set
-//! up ([`crate::engine::SimulationBuilder::effects`]), never inside the step loop:
-//! - [`PhysicalEffect::assign_bond`]: parameter assignment of one parallel bond (its strengths and
+//! An effect acts through (any of) the three hooks of the engine's [`EffectHooks`], all applied
+//! when a test is set up ([`crate::engine::SimulationBuilder::effects`]), never inside the step
+//! loop:
+//! - [`EffectHooks::assign_bond`]: parameter assignment of one parallel bond (its strengths and
 //!   stiffnesses, or no bond at all), given the pair's positions, radii and a per-pair seed;
-//! - [`PhysicalEffect::contact_law`]: the contact law (Hertz–Mindlin stiffness, rolling resistance);
-//! - [`PhysicalEffect::material`]: the material constants before anything else is assigned.
+//! - [`EffectHooks::contact_law`]: the contact law (Hertz–Mindlin stiffness, rolling resistance);
+//! - [`EffectHooks::material`]: the material constants before anything else is assigned.
+//!
+//! [`Effect`] implements [`EffectHooks`] by dispatching to its variant, with [`validate_all`] as
+//! the check of a list.
 //!
 //! Each effect also lists its fit parameters ([`FitParameter`], with units and a search range)
 //! so `rockdem diagnose` and `rockdem calibrate` can fit it, says which feature of a residual it can
@@ -30,29 +34,15 @@ pub mod partial_bonding;
 pub mod rolling_resistance;
 pub mod strength_scatter;
 
-use crate::engine::V3;
 use crate::engine::assign::BondParams;
 use crate::engine::laws::ContactLaw;
 use crate::error::{Result, invalid};
 use crate::lab::config::Material;
 use serde::{Deserialize, Serialize};
 
-/// One parallel bond about to be installed.
-#[derive(Debug, Clone, Copy)]
-pub struct BondSite {
-    /// Lower particle index.
-    pub i: u32,
-    /// Higher particle index.
-    pub j: u32,
-    /// Centre of i [m].
-    pub position_i: V3,
-    /// Centre of j [m].
-    pub position_j: V3,
-    /// Radius of i [m].
-    pub radius_i: f64,
-    /// Radius of j [m].
-    pub radius_j: f64,
-}
+pub use crate::engine::effect::{
+    BondSite, EffectHooks, assign_bond_with, contact_law_with, material_with,
+};
 
 /// A parameter an effect exposes to fitting.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -78,11 +68,9 @@ pub struct DeckSupport {
     pub liggghts: &'static str,
 }
 
-/// The behaviour of one physical effect. Implement it in one file and add one line to
-/// [`effects!`].
-pub trait PhysicalEffect {
-    /// Check the parameters (errors name the field, value and range).
-    fn validate(&self) -> Result<()>;
+/// The behaviour of one physical effect: its engine hooks ([`EffectHooks`]) plus what fitting,
+/// diagnosis and the decks need. Implement both in one file and add one line to [`effects!`].
+pub trait PhysicalEffect: EffectHooks {
     /// One line with the parameter values and units.
     fn describe(&self) -> String;
     /// The feature of a model–measurement residual this effect can explain (for `diagnose`).
@@ -93,14 +81,6 @@ pub trait PhysicalEffect {
     fn set_parameter(&mut self, name: &str, value: f64) -> Result<()>;
     /// Deck mapping.
     fn deck_support(&self) -> DeckSupport;
-    /// Change material constants (before contact and bond parameters are assigned).
-    fn material(&self, _material: &mut Material) {}
-    /// Change the contact law.
-    fn contact_law(&self, _law: &mut ContactLaw) {}
-    /// Change one bond's parameters; return false to leave the pair unbonded.
-    fn assign_bond(&self, _site: &BondSite, _params: &mut BondParams) -> bool {
-        true
-    }
 }
 
 /// Declares [`Effect`] (one variant per effect, `kind = "<snake_case name>"` in configs) and its
@@ -165,6 +145,28 @@ impl Effect {
     }
 }
 
+impl EffectHooks for Effect {
+    fn validate(&self) -> Result<()> {
+        self.get().validate()
+    }
+
+    fn validate_list(effects: &[Self]) -> Result<()> {
+        validate_all(effects)
+    }
+
+    fn material(&self, material: &mut Material) {
+        self.get().material(material);
+    }
+
+    fn contact_law(&self, law: &mut ContactLaw) {
+        self.get().contact_law(law);
+    }
+
+    fn assign_bond(&self, site: &BondSite, params: &mut BondParams) -> bool {
+        self.get().assign_bond(site, params)
+    }
+}
+
 /// Validate a list of effects: each one, no kind twice, and at most one that replaces the
 /// contact stiffness model (Hertz–Mindlin and crack closure are alternatives, not additions).
 pub fn validate_all(effects: &[Effect]) -> Result<()> {
@@ -196,38 +198,6 @@ pub fn validate_all(effects: &[Effect]) -> Result<()> {
         }
     }
     Ok(())
-}
-
-/// The material after every effect's [`PhysicalEffect::material`] hook.
-pub fn material_with(effects: &[Effect], base: &Material) -> Material {
-    let mut m = *base;
-    for e in effects {
-        e.get().material(&mut m);
-    }
-    m
-}
-
-/// `base` after every effect's [`PhysicalEffect::contact_law`] hook.
-pub fn contact_law_with(effects: &[Effect], base: ContactLaw) -> ContactLaw {
-    let mut law = base;
-    for e in effects {
-        e.get().contact_law(&mut law);
-    }
-    law
-}
-
-/// Apply every effect to one bond; None when an effect removes it.
-pub fn assign_bond_with(
-    effects: &[Effect],
-    site: &BondSite,
-    mut params: BondParams,
-) -> Option<BondParams> {
-    for e in effects {
-        if !e.get().assign_bond(site, &mut params) {
-            return None;
-        }
-    }
-    Some(params)
 }
 
 /// SplitMix64 finaliser: a well-mixed 64-bit hash.

@@ -10,7 +10,10 @@
 //!
 //! Decks: exact in YADE (the deck's bond list is rockdem's installed bonds); LIGGGHTS has no bonds.
 
-use super::{BondSite, DeckSupport, FitParameter, PhysicalEffect, pair_uniform, unknown_parameter};
+use super::{
+    BondSite, DeckSupport, EffectHooks, FitParameter, PhysicalEffect, pair_uniform,
+    unknown_parameter,
+};
 use crate::engine::assign::BondParams;
 use crate::error::{Result, check_range};
 use serde::{Deserialize, Serialize};
@@ -34,7 +37,7 @@ impl Default for PartialBonding {
     }
 }
 
-impl PhysicalEffect for PartialBonding {
+impl EffectHooks for PartialBonding {
     fn validate(&self) -> Result<()> {
         check_range(
             "partial_bonding.unbonded_fraction",
@@ -47,6 +50,12 @@ impl PhysicalEffect for PartialBonding {
         Ok(())
     }
 
+    fn assign_bond(&self, site: &BondSite, _params: &mut BondParams) -> bool {
+        pair_uniform(self.seed, 0, site.i, site.j) >= self.unbonded_fraction
+    }
+}
+
+impl PhysicalEffect for PartialBonding {
     fn describe(&self) -> String {
         format!(
             "partial bonding: {:.1} % of bondable pairs unbonded (seed {})",
@@ -88,9 +97,5 @@ impl PhysicalEffect for PartialBonding {
             yade: "exact: the deck bonds exactly rockdem's installed bonds",
             liggghts: "not applicable: LIGGGHTS-PUBLIC has no bonds",
         }
-    }
-
-    fn assign_bond(&self, site: &BondSite, _params: &mut BondParams) -> bool {
-        pair_uniform(self.seed, 0, site.i, site.j) >= self.unbonded_fraction
     }
 }

@@ -6,7 +6,7 @@
 //! Decks: YADE — not mapped (JCFpm has no rolling resistance); LIGGGHTS — `rolling_friction epsd2`
 //! is the counterpart (coefficient μ_r); the generated deck does not switch it on and says so.
 
-use super::{DeckSupport, FitParameter, PhysicalEffect, unknown_parameter};
+use super::{DeckSupport, EffectHooks, FitParameter, PhysicalEffect, unknown_parameter};
 use crate::engine::laws::{ContactLaw, RollingResistance as RollingLaw};
 use crate::error::{Result, check_range};
 use serde::{Deserialize, Serialize};
@@ -25,7 +25,7 @@ impl Default for RollingResistance {
     }
 }
 
-impl PhysicalEffect for RollingResistance {
+impl EffectHooks for RollingResistance {
     fn validate(&self) -> Result<()> {
         check_range(
             "rolling_resistance.coefficient",
@@ -38,6 +38,14 @@ impl PhysicalEffect for RollingResistance {
         Ok(())
     }
 
+    fn contact_law(&self, law: &mut ContactLaw) {
+        law.rolling = Some(RollingLaw {
+            coefficient: self.coefficient,
+        });
+    }
+}
+
+impl PhysicalEffect for RollingResistance {
     fn describe(&self) -> String {
         format!("rolling resistance: mu_r = {}", self.coefficient)
     }
@@ -75,11 +83,5 @@ impl PhysicalEffect for RollingResistance {
             yade: "not mapped: JCFpm has no rolling resistance",
             liggghts: "not mapped by the generator (counterpart: rolling_friction epsd2 with coefficientRollingFriction = mu_r)",
         }
-    }
-
-    fn contact_law(&self, law: &mut ContactLaw) {
-        law.rolling = Some(RollingLaw {
-            coefficient: self.coefficient,
-        });
     }
 }

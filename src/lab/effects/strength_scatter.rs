@@ -13,7 +13,7 @@
 //! no bonds.
 
 use super::{
-    BondSite, DeckSupport, FitParameter, PhysicalEffect, pair_normal, pair_uniform,
+    BondSite, DeckSupport, EffectHooks, FitParameter, PhysicalEffect, pair_normal, pair_uniform,
     unknown_parameter,
 };
 use crate::engine::assign::BondParams;
@@ -99,7 +99,7 @@ impl StrengthScatter {
     }
 }
 
-impl PhysicalEffect for StrengthScatter {
+impl EffectHooks for StrengthScatter {
     fn validate(&self) -> Result<()> {
         check_range("strength_scatter.cov", self.cov, 0.0, true, 2.0, true)?;
         check_range(
@@ -113,6 +113,15 @@ impl PhysicalEffect for StrengthScatter {
         Ok(())
     }
 
+    fn assign_bond(&self, site: &BondSite, params: &mut BondParams) -> bool {
+        let x = self.factor(site.i, site.j);
+        params.tensile_strength *= x;
+        params.cohesion *= x;
+        true
+    }
+}
+
+impl PhysicalEffect for StrengthScatter {
     fn describe(&self) -> String {
         match self.distribution {
             StrengthDistribution::Normal => format!(
@@ -169,12 +178,5 @@ impl PhysicalEffect for StrengthScatter {
             yade: "exact: per-contact FnMax and FsMax from rockdem's installed bonds",
             liggghts: "not applicable: LIGGGHTS-PUBLIC has no bonds",
         }
-    }
-
-    fn assign_bond(&self, site: &BondSite, params: &mut BondParams) -> bool {
-        let x = self.factor(site.i, site.j);
-        params.tensile_strength *= x;
-        params.cohesion *= x;
-        true
     }
 }
