@@ -8,6 +8,13 @@
 //! (equations there), operation for operation, so its results equal the per-bond code bit for bit.
 //! A bond that breaks in this step is not written back from the lanes: it goes through the per-bond
 //! code, which records the break (mode, flags) exactly as the scalar stage does.
+//!
+//! The per-bond law ([`crate::engine::bonds::update_bond`]) and this batch are deliberate twins:
+//! the per-bond code is the reference, the batch its fast path. The bit-identity test
+//! `bond_batch::tests::batched_parallel_bonds_equal_the_per_bond_law_bit_for_bit` runs both on
+//! bonds that stretch, shear, bend, twist, break and spin past the Taylor range and requires
+//! identical bits, and `every_contact_kernel_gives_the_same_state` (`tests/invariants.rs`) runs
+//! whole bonded simulations through both. A change to one twin is a change to both.
 
 use super::PairForce;
 use super::bonds::Bond;

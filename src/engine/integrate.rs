@@ -16,7 +16,11 @@
 //! operations in the same order per particle, so the results equal the scalar code bit for bit
 //! (the engine's kernel-equality test runs whole simulations through both). The lanes stay with the
 //! group of eight at indices 8g…8g + 7, so which particles share a vector never depends on the
-//! thread count; a last group shorter than eight runs the scalar code.
+//! thread count; a last group shorter than eight runs the scalar code. The scalar and lane updates
+//! are deliberate twins, guarded by the bit-identity test
+//! `integrate::tests::lane_update_equals_the_scalar_update_bit_for_bit` and by
+//! `every_contact_kernel_gives_the_same_state` (`tests/invariants.rs`); a change to one is a
+//! change to both.
 
 use super::V3;
 use super::contact_batch::BatchLanes;
