@@ -233,3 +233,77 @@ impl WallGeometry {
         }
     }
 }
+
+/// Loaded area of every wall from the current geometry ([`WallArea`]) [m²].
+pub(crate) fn update_areas(walls: &mut [Wall]) {
+    for k in 0..walls.len() {
+        let shape = |i: usize| walls.get(i).map(|w| w.shape);
+        let area = match walls[k].area {
+            WallArea::Fixed(a) => a,
+            WallArea::CylinderSection(c) => match shape(c) {
+                Some(WallShape::Cylinder { radius, .. }) => std::f64::consts::PI * radius * radius,
+                _ => 0.0,
+            },
+            WallArea::CylinderLateral { bottom, top } => {
+                let r = match walls[k].shape {
+                    WallShape::Cylinder { radius, .. } => radius,
+                    _ => 0.0,
+                };
+                match (shape(bottom), shape(top)) {
+                    (
+                        Some(WallShape::Plane { point: a, normal }),
+                        Some(WallShape::Plane { point: b, .. }),
+                    ) => 2.0 * std::f64::consts::PI * r * (b - a).dot(&normal).abs(),
+                    _ => 0.0,
+                }
+            }
+        };
+        walls[k].current_area = area;
+    }
+}
+
+/// One step of wall motion: areas updated, then each wall moved by its prescribed velocity or
+/// its servo speed (module docs) over Δt = `dt` [s].
+pub(crate) fn move_walls(walls: &mut [Wall], dt: f64) {
+    update_areas(walls);
+    for w in walls.iter_mut() {
+        let speed = match w.motion {
+            WallMotion::Fixed => 0.0,
+            WallMotion::Velocity(v) => match w.shape {
+                WallShape::Plane { normal, .. } => v.dot(&normal),
+                WallShape::Cylinder { .. } => v[0],
+            },
+            WallMotion::Servo {
+                target_stress_pa,
+                relaxation,
+                max_speed_m_s,
+            } => {
+                let inward = if w.stiffness > 0.0 {
+                    let gain = relaxation * w.current_area / (w.stiffness * dt);
+                    (gain * (target_stress_pa - w.stress())).clamp(-max_speed_m_s, max_speed_m_s)
+                } else {
+                    max_speed_m_s
+                };
+                match w.shape {
+                    WallShape::Plane { .. } => inward,
+                    WallShape::Cylinder { .. } => -inward,
+                }
+            }
+        };
+        w.speed = speed;
+        match &mut w.shape {
+            WallShape::Plane { point, normal } => {
+                let v = match w.motion {
+                    WallMotion::Velocity(v) => v,
+                    _ => *normal * speed,
+                };
+                *point += v * dt;
+                w.moved_since_build += v.norm() * dt;
+            }
+            WallShape::Cylinder { radius, .. } => {
+                *radius += speed * dt;
+                w.moved_since_build += speed.abs() * dt;
+            }
+        }
+    }
+}
