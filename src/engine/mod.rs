@@ -1,22 +1,54 @@
-//! The DEM core: no I/O, no CLI.
+//! The DEM core: particles, walls, bonds and contacts, and the one fixed step pipeline. It uses
+//! no other layer of the crate, does no I/O and knows no config file: its inputs are validated SI
+//! values ([`params`]) and, optionally, physical effects through the hooks of [`effect`].
 //!
-//! Layout follows the functor split of YADE and the separate bond store of LAMMPS BPM:
-//! - [`particles`]: flat per-particle arrays (struct of arrays);
-//! - [`grid`]: cell-grid neighbour search with a Verlet skin;
-//! - [`geom`]: pair kinematics (normal, overlap, contact point, relative motion, frame rotation);
-//! - [`assign`]: material pair → contact and bond parameters;
-//! - [`laws`]: force/moment updates and failure criteria (one file per law);
-//! - [`contacts`], [`bonds`]: the two interaction stores, each with its own history;
-//! - [`blocks`]: block-wise summation of the pair forces into particle resultants, in a fixed
-//!   order for any thread count;
-//! - [`lanes`], [`contact_batch`], [`bond_batch`]: eight-lane (AVX-512 or portable) batches for the
-//!   contact stage of the plain linear law and for the bond stage, bit-identical to the per-pair
-//!   code;
-//! - [`walls`]: platens and the servo-controlled cylindrical sleeve; [`wall_stage`]: their contacts,
-//!   in parallel over particle ranges;
-//! - [`timestep`]: critical time step estimate and density scaling;
-//! - [`step`]: the one fixed pipeline ([`Simulation::step`]);
-//! - [`warm`]: keeps the worker threads awake across the short parallel stages of a step loop.
+//! Layout follows the functor split of YADE and the separate bond store of LAMMPS BPM.
+//!
+//! ```text
+//!  SimulationBuilder::build (step/build.rs)
+//!    effects: validate → material → contact law      effect.rs   (EffectHooks)
+//!    bond rule → pairs → assign::parallel_bond → effects' bond hook → BondStore
+//!    first neighbour search, first Δt                 step/rebuild.rs, timestep.rs
+//!          │
+//!          ▼
+//!  Simulation::step (step/mod.rs), each step:
+//!   1. neighbour search if moved > skin/2              step/rebuild.rs, grid.rs, contacts.rs
+//!   2. contacts, block by block                        step/stages.rs → blocks.rs
+//!        per pair: geom.rs → assign.rs → laws/{linear,hertz,closure,rolling}.rs  (contacts.rs)
+//!        plain linear law, eight at a time:            contact_batch/ (lanes.rs)
+//!   3. bonds, block by block; breaks recorded          step/stages.rs, step/breaks.rs
+//!        per bond: laws/parallel_bond.rs               (bonds.rs)
+//!        eight at a time:                              bond_batch.rs
+//!   4. particle–wall contacts                          wall_stage.rs (same contact laws)
+//!   5. cross-block sums, damping, central differences  step/stages.rs → integrate.rs
+//!   6. wall motion and stress servo                    walls.rs (move_walls)
+//!   7. stability checks                                step/mod.rs
+//! ```
+//!
+//! Where each piece lives:
+//! - the state: [`particles`] (flat per-particle arrays), [`contacts`] and [`bonds`] (the two
+//!   interaction stores, each with its own history), [`walls`];
+//! - inputs: [`params`] (validated material and engine settings, SI), [`effect`] (hooks of
+//!   optional physics, applied once at build);
+//! - geometry and assignment: [`grid`] (cell-grid neighbour search with a Verlet skin), [`geom`]
+//!   (pair kinematics, frame rotation), [`assign`] (material pair → contact and bond parameters);
+//! - **the bond law**: [`laws::parallel_bond`] (PFC `linearpbond`, Potyondy & Cundall 2004), run
+//!   per bond by [`bonds::update_bond`] and eight bonds at a time by [`bond_batch`];
+//! - **the contact law**: [`laws`] ([`laws::linear`], [`laws::hertz`], [`laws::closure`],
+//!   [`laws::rolling`]; [`laws::ContactLaw`] picks one), run per pair by
+//!   [`contacts::update_contact_pair`] and, for the plain linear law, eight pairs at a time by
+//!   [`contact_batch`];
+//! - **walls and their servo**: [`walls`] (shapes, motion, the servo law and [`walls::move_walls`]),
+//!   [`wall_stage`] (their contacts, in parallel over particle ranges);
+//! - **the integrator**: [`integrate`] (Cundall local damping and central differences, scalar and
+//!   eight-lane), [`timestep`] (critical time step and density scaling);
+//! - summation and threads: [`blocks`] (block-wise sums of the pair forces in a fixed order for any
+//!   thread count), [`warm`] (keeps the worker threads awake across the short parallel stages);
+//! - [`step`]: the pipeline itself ([`Simulation`], [`SimulationBuilder`], checkpoints).
+//!
+//! The eight-lane code ([`lanes`], [`contact_batch`], [`bond_batch`], the lane path of
+//! [`integrate`]) consists of deliberate twins of the scalar laws, operation for operation; each
+//! module names the bit-identity tests that guard its twin.
 
 pub mod assign;
 pub mod blocks;
@@ -48,6 +80,7 @@ pub const RESULTS_VERSION: u32 = 3;
 /// 3-vector of f64 used everywhere in the engine (SI units).
 pub type V3 = nalgebra::Vector3<f64>;
 
+pub use params::{EngineParams, Material};
 pub use step::{Simulation, SimulationBuilder, StageTimers};
 
 /// Force and torques produced by one pair interaction in one step, added to the particles' resultants

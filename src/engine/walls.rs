@@ -235,7 +235,7 @@ impl WallGeometry {
 }
 
 /// Loaded area of every wall from the current geometry ([`WallArea`]) [m²].
-pub(crate) fn update_areas(walls: &mut [Wall]) {
+pub fn update_areas(walls: &mut [Wall]) {
     for k in 0..walls.len() {
         let shape = |i: usize| walls.get(i).map(|w| w.shape);
         let area = match walls[k].area {
@@ -264,7 +264,7 @@ pub(crate) fn update_areas(walls: &mut [Wall]) {
 
 /// One step of wall motion: areas updated, then each wall moved by its prescribed velocity or
 /// its servo speed (module docs) over Δt = `dt` [s].
-pub(crate) fn move_walls(walls: &mut [Wall], dt: f64) {
+pub fn move_walls(walls: &mut [Wall], dt: f64) {
     update_areas(walls);
     for w in walls.iter_mut() {
         let speed = match w.motion {

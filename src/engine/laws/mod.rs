@@ -13,7 +13,7 @@
 //! The contact law in use is a [`ContactLaw`]: a normal/shear stiffness model
 //! ([`ContactStiffness`]) plus optional rolling resistance. To add a contact law: write one file
 //! here with a `force` method of the shape of [`linear::LinearContact::force`] (the shared
-//! [`linear::normal_and_shear_update`] does the shear history), add one variant to
+//! `linear::normal_and_shear_update` does the shear history), add one variant to
 //! [`ContactStiffness`] and its arms below, and expose it to configs as a physical effect
 //! (`src/lab/effects/`). History beyond [`ContactState`] (as the rolling moment) goes in
 //! [`ContactAuxState`], which the stores carry and reset for every law. The step loop, stores and

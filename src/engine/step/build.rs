@@ -82,7 +82,8 @@ impl SimulationBuilder {
         self
     }
 
-    /// Switch on physical effects ([`super::effect`]): their material, contact-law and bond hooks are applied in [`SimulationBuilder::build`].
+    /// Switch on physical effects ([`crate::engine::effect`]): their material, contact-law and
+    /// bond hooks are applied, in list order, in [`SimulationBuilder::build`].
     pub fn effects<E>(mut self, effects: &[E]) -> Self
     where
         E: EffectHooks + Clone + std::fmt::Debug + Send + Sync + 'static,
