@@ -8,6 +8,13 @@
 //! (equations there), operation for operation, so its results equal the per-bond code bit for bit.
 //! A bond that breaks in this step is not written back from the lanes: it goes through the per-bond
 //! code, which records the break (mode, flags) exactly as the scalar stage does.
+//!
+//! The per-bond law ([`crate::engine::bonds::update_bond`]) and this batch are deliberate twins:
+//! the per-bond code is the reference, the batch its fast path. The bit-identity test
+//! `bond_batch::tests::batched_parallel_bonds_equal_the_per_bond_law_bit_for_bit` runs both on
+//! bonds that stretch, shear, bend, twist, break and spin past the Taylor range and requires
+//! identical bits, and `every_contact_kernel_gives_the_same_state` (`tests/invariants.rs`) runs
+//! whole bonded simulations through both. A change to one twin is a change to both.
 
 use super::PairForce;
 use super::bonds::Bond;
@@ -278,7 +285,7 @@ mod tests {
     use crate::engine::contact_batch::tests::unit;
     use crate::engine::contact_batch::{ChunkScratch, with_chunk_scratch};
     use crate::engine::laws::{BondState, parallel_bond};
-    use crate::lab::config::MaterialConfig;
+    use crate::engine::params::Material;
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
@@ -286,13 +293,11 @@ mod tests {
     /// enough to break in tension or shear, some spinning beyond the rotation's Taylor range, some
     /// already broken.
     fn case(n_bonds: usize, seed: u64) -> (Particles, Vec<Bond>, Vec<PairForce>) {
-        let mat = MaterialConfig {
-            bond_tensile_strength_mpa: 5.0,
-            bond_cohesion_mpa: 5.0,
-            ..Default::default()
-        }
-        .validate()
-        .unwrap();
+        let mat = Material {
+            bond_tensile_strength: 5.0 * 1e6,
+            bond_cohesion: 5.0 * 1e6,
+            ..Material::reference()
+        };
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let (mut pos, mut rad, mut vel, mut spin) = (vec![], vec![], vec![], vec![]);
         let mut bonds = Vec::new();
