@@ -104,6 +104,7 @@ pub fn expand(base: &RunConfig, spec: &SweepSpec, origin: &str) -> Result<Vec<Sw
         .enumerate()
         .map(|(index, &value)| {
             let mut config = base.clone();
+            config.name = format!("{}-{index:03}", base.name);
             let names: Vec<(&str, f64)> = std::iter::once(&spec.parameter)
                 .chain(&spec.also)
                 .map(|p| (p.as_str(), value))
@@ -112,7 +113,6 @@ pub fn expand(base: &RunConfig, spec: &SweepSpec, origin: &str) -> Result<Vec<Sw
                 path: origin.to_string(),
                 message: format!("sweep value {value} of {}: {e}", spec.parameter),
             })?;
-            config.name = format!("{}-{index:03}", base.name);
             config.validate()?;
             Ok(SweepJob {
                 index,
