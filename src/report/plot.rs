@@ -243,6 +243,39 @@ fn c(v: f64) -> String {
     format!("{v:.2}")
 }
 
+/// The plot area [px] and the axis ranges and tick steps [data units] of one render.
+#[derive(Debug, Clone, Copy)]
+struct Frame {
+    /// Lower end of the x axis.
+    x0: f64,
+    /// Upper end of the x axis.
+    x1: f64,
+    /// x tick step.
+    xs: f64,
+    /// Lower end of the y axis.
+    y0: f64,
+    /// Upper end of the y axis.
+    y1: f64,
+    /// y tick step.
+    ys: f64,
+    /// Plot-area width [px].
+    pw: f64,
+    /// Plot-area height [px].
+    ph: f64,
+}
+
+impl Frame {
+    /// Pixel x of data x: LEFT + (v − x0)/(x1 − x0)·pw.
+    fn sx(&self, v: f64) -> f64 {
+        LEFT + (v - self.x0) / (self.x1 - self.x0) * self.pw
+    }
+
+    /// Pixel y of data y (upwards): TOP + ph − (v − y0)/(y1 − y0)·ph.
+    fn sy(&self, v: f64) -> f64 {
+        TOP + self.ph - (v - self.y0) / (self.y1 - self.y0) * self.ph
+    }
+}
+
 impl Plot {
     /// An empty chart (800 × 420 px).
     pub fn new(
@@ -355,8 +388,33 @@ impl Plot {
         (x, y)
     }
 
-    /// The SVG document.
+    /// The SVG document: head (title, clip path, markers), axes with grid and ticks, series,
+    /// reference markers, legend, note.
     pub fn render(&self) -> String {
+        let f = self.frame();
+        let colors = self.series_colors();
+        let mut o = String::new();
+        self.write_head(&mut o, &f, &colors);
+        self.write_axes(&mut o, &f);
+        self.write_series(&mut o, &f, &colors);
+        self.write_references(&mut o, &f);
+        self.write_legend(&mut o, &f, &colors);
+        if let Some(n) = &self.note {
+            let _ = writeln!(
+                o,
+                r##"<text x="{}" y="{}" font-size="11" fill="#444444">{}</text>"##,
+                c(LEFT),
+                c(self.height - 8.0),
+                escape(n)
+            );
+        }
+        o.push_str("</svg>\n");
+        o
+    }
+
+    /// Axis ranges and tick steps (given, or from the data widened to nice ticks; with
+    /// `equal_aspect` one range is extended so both axes have the same scale) and the plot area.
+    fn frame(&self) -> Frame {
         let (bx, by) = self.data_bounds();
         let (mut x0, mut x1, mut xs) = match self.x_range {
             Some((a, b)) => (a, b, nice_step(b - a, 5)),
@@ -388,9 +446,35 @@ impl Plot {
                 y0 = y0.max(0.0);
             }
         }
-        let sx = |v: f64| LEFT + (v - x0) / (x1 - x0) * pw;
-        let sy = |v: f64| TOP + ph - (v - y0) / (y1 - y0) * ph;
-        let mut o = String::new();
+        Frame {
+            x0,
+            x1,
+            xs,
+            y0,
+            y1,
+            ys,
+            pw,
+            ph,
+        }
+    }
+
+    /// Colour of each series: its own, else the palette in order.
+    fn series_colors(&self) -> Vec<String> {
+        self.series
+            .iter()
+            .enumerate()
+            .map(|(k, s)| {
+                s.color
+                    .clone()
+                    .unwrap_or_else(|| PALETTE[k % PALETTE.len()].to_string())
+            })
+            .collect()
+    }
+
+    /// `<svg>` opening, title, definitions (plot-area clip path, one marker per line-with-markers
+    /// series) and the white background.
+    fn write_head(&self, o: &mut String, f: &Frame, colors: &[String]) {
+        let (pw, ph) = (f.pw, f.ph);
         let _ = writeln!(
             o,
             r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="Helvetica, Arial, sans-serif" font-size="12">"#,
@@ -407,16 +491,6 @@ impl Plot {
             c(pw),
             c(ph)
         );
-        let colors: Vec<String> = self
-            .series
-            .iter()
-            .enumerate()
-            .map(|(k, s)| {
-                s.color
-                    .clone()
-                    .unwrap_or_else(|| PALETTE[k % PALETTE.len()].to_string())
-            })
-            .collect();
         for (k, s) in self.series.iter().enumerate() {
             if s.style == Style::LineMarkers {
                 let _ = writeln!(
@@ -433,6 +507,22 @@ impl Plot {
             c(self.width),
             c(self.height)
         );
+    }
+
+    /// Grid lines, ticks and tick labels on both axes, the plot-area frame, title and axis labels.
+    fn write_axes(&self, o: &mut String, f: &Frame) {
+        let Frame {
+            x0,
+            x1,
+            xs,
+            y0,
+            y1,
+            ys,
+            pw,
+            ph,
+        } = *f;
+        let sx = |v: f64| f.sx(v);
+        let sy = |v: f64| f.sy(v);
         // Grid and ticks.
         let xd = decimals(xs);
         let yd = decimals(ys);
@@ -498,6 +588,12 @@ impl Plot {
             x = c(18.0),
             y = c(TOP + 0.5 * ph)
         );
+    }
+
+    /// One `<path class="series">` per series, clipped to the plot area.
+    fn write_series(&self, o: &mut String, f: &Frame, colors: &[String]) {
+        let sx = |v: f64| f.sx(v);
+        let sy = |v: f64| f.sy(v);
         // Series.
         for (k, s) in self.series.iter().enumerate() {
             let mut d = String::new();
@@ -550,6 +646,13 @@ impl Plot {
                 escape(&s.name)
             );
         }
+    }
+
+    /// Reference diamonds and dashed horizontal lines (the latter only inside the y range).
+    fn write_references(&self, o: &mut String, f: &Frame) {
+        let (y0, y1, pw) = (f.y0, f.y1, f.pw);
+        let sx = |v: f64| f.sx(v);
+        let sy = |v: f64| f.sy(v);
         // References.
         for r in &self.references {
             match r {
@@ -586,8 +689,11 @@ impl Plot {
                 _ => {}
             }
         }
-        // Legend.
-        let lx = LEFT + pw + 14.0;
+    }
+
+    /// The legend right of the plot area: one row per series, then one per reference.
+    fn write_legend(&self, o: &mut String, f: &Frame, colors: &[String]) {
+        let lx = LEFT + f.pw + 14.0;
         let mut ly = TOP + 8.0;
         for (k, s) in self.series.iter().enumerate() {
             let color = escape(&colors[k]);
@@ -676,17 +782,6 @@ impl Plot {
             }
             ly += 17.0;
         }
-        if let Some(n) = &self.note {
-            let _ = writeln!(
-                o,
-                r##"<text x="{}" y="{}" font-size="11" fill="#444444">{}</text>"##,
-                c(LEFT),
-                c(self.height - 8.0),
-                escape(n)
-            );
-        }
-        o.push_str("</svg>\n");
-        o
     }
 
     /// Render and write to `path` (atomically).
