@@ -16,6 +16,7 @@ use crate::lab::params::{get_parameter, set_parameter};
 use crate::lab::simulate::ModelTest;
 use crate::lab::study::RunConfig;
 use serde::Serialize;
+use std::cell::RefCell;
 use std::fmt::Write as _;
 use std::time::Instant;
 
@@ -105,6 +106,87 @@ pub(crate) fn range_of(model: &RunConfig, name: &str, start: f64) -> (f64, f64, 
     }
 }
 
+/// The fit problem: the parameters, their search ranges and normalised coordinates, and every
+/// evaluation so far.
+///
+/// Normalised coordinate of a value v in [lo, hi]: u = (ln v − ln lo)/(ln hi − ln lo) for log-scaled
+/// parameters, u = (v − lo)/(hi − lo) otherwise; back from u clamped into [0, 1].
+struct Problem<'a> {
+    model: &'a RunConfig,
+    measured: &'a Measurements,
+    eval: &'a Evaluator,
+    /// Confining stresses of the measurements [MPa].
+    s3: Vec<f64>,
+    names: Vec<String>,
+    ranges: Vec<(f64, f64, bool)>,
+    history: RefCell<Vec<CalibrationStep>>,
+    /// Evaluations allowed (at least 1).
+    budget: usize,
+}
+
+impl Problem<'_> {
+    /// Normalised coordinate of value `v` of parameter `k`.
+    fn normalised(&self, k: usize, v: f64) -> f64 {
+        let (lo, hi, log) = self.ranges[k];
+        if log {
+            (v.max(lo).ln() - lo.ln()) / (hi.ln() - lo.ln())
+        } else {
+            (v - lo) / (hi - lo)
+        }
+    }
+
+    /// Value of parameter `k` at normalised coordinate `u` (clamped into [0, 1]).
+    fn value_at(&self, k: usize, u: f64) -> f64 {
+        let (lo, hi, log) = self.ranges[k];
+        let u = u.clamp(0.0, 1.0);
+        if log {
+            (lo.ln() + u * (hi.ln() - lo.ln())).exp()
+        } else {
+            lo + u * (hi - lo)
+        }
+    }
+
+    /// Parameter values at the normalised point `u`.
+    fn values(&self, u: &[f64]) -> Vec<f64> {
+        (0..self.names.len())
+            .map(|k| self.value_at(k, u[k]))
+            .collect()
+    }
+
+    /// The model with the parameters set to `vals`.
+    fn build(&self, vals: &[f64]) -> Result<RunConfig> {
+        let mut m = self.model.clone();
+        for (n, &v) in self.names.iter().zip(vals) {
+            set_parameter(&mut m, n, v)?;
+        }
+        Ok(m)
+    }
+
+    /// Evaluations so far.
+    fn used(&self) -> usize {
+        self.history.borrow().len()
+    }
+
+    /// Run the model at `vals`, record the evaluation; misfit (non-finite → `f64::MAX`) and tests.
+    fn evaluate(&self, vals: &[f64]) -> Result<(f64, Vec<ModelTest>)> {
+        let m = self.build(vals)?;
+        let tests = self.eval.evaluate(&m, &self.s3)?;
+        let f = misfit(self.measured, &tests).total;
+        let f = if f.is_finite() { f } else { f64::MAX };
+        let mut h = self.history.borrow_mut();
+        let evaluation = h.len() + 1;
+        h.push(CalibrationStep {
+            evaluation,
+            values: vals.to_vec(),
+            misfit: f,
+        });
+        Ok((f, tests))
+    }
+}
+
+/// A simplex vertex: normalised point and misfit.
+type Vertex = (Vec<f64>, f64);
+
 /// Fit `opts.parameters` of `model` to `measured`.
 pub fn calibrate(
     model: &RunConfig,
@@ -128,62 +210,54 @@ pub fn calibrate(
         .zip(&start)
         .map(|(n, &v)| range_of(model, n, v))
         .collect();
-    let to_u = |k: usize, v: f64| {
-        let (lo, hi, log) = ranges[k];
-        if log {
-            (v.max(lo).ln() - lo.ln()) / (hi.ln() - lo.ln())
-        } else {
-            (v - lo) / (hi - lo)
-        }
+    let p = Problem {
+        model,
+        measured,
+        eval,
+        s3,
+        names,
+        ranges,
+        history: Default::default(),
+        budget: opts.budget.max(1),
     };
-    let from_u = |k: usize, u: f64| {
-        let (lo, hi, log) = ranges[k];
-        let u = u.clamp(0.0, 1.0);
-        if log {
-            (lo.ln() + u * (hi.ln() - lo.ln())).exp()
-        } else {
-            lo + u * (hi - lo)
-        }
-    };
-    let build = |vals: &[f64]| -> Result<RunConfig> {
-        let mut m = model.clone();
-        for (n, &v) in names.iter().zip(vals) {
-            set_parameter(&mut m, n, v)?;
-        }
-        Ok(m)
-    };
-    let history: std::cell::RefCell<Vec<CalibrationStep>> = Default::default();
-    let used = || history.borrow().len();
-    let evaluate = |vals: &[f64]| -> Result<(f64, Vec<ModelTest>)> {
-        let m = build(vals)?;
-        let tests = eval.evaluate(&m, &s3)?;
-        let f = misfit(measured, &tests).total;
-        let f = if f.is_finite() { f } else { f64::MAX };
-        let mut h = history.borrow_mut();
-        let evaluation = h.len() + 1;
-        h.push(CalibrationStep {
-            evaluation,
-            values: vals.to_vec(),
-            misfit: f,
-        });
-        Ok((f, tests))
-    };
-    let (f0, tests0) = evaluate(&start)?;
+    let (f0, tests0) = p.evaluate(&start)?;
     let mut best = (start.clone(), f0);
-    let budget = opts.budget.max(1);
     // (1) Sensitivity step.
-    let stepped = sensitivity_step(&names, &start, &ranges, &tests0, measured);
-    if let Some(x) = stepped.filter(|_| used() < budget) {
-        let (f, _) = evaluate(&x)?;
+    let stepped = sensitivity_step(&p.names, &start, &p.ranges, &tests0, measured);
+    if let Some(x) = stepped.filter(|_| p.used() < p.budget) {
+        let (f, _) = p.evaluate(&x)?;
         if f < best.1 {
             best = (x.clone(), f);
         }
     }
     // (2) Nelder–Mead in normalised coordinates around the best point so far.
-    let d = names.len();
-    let u0: Vec<f64> = (0..d).map(|k| to_u(k, best.0[k])).collect();
-    let vals = |u: &[f64]| -> Vec<f64> { (0..d).map(|k| from_u(k, u[k])).collect() };
-    let mut simplex: Vec<(Vec<f64>, f64)> = vec![(u0.clone(), best.1)];
+    let simplex = nelder_mead(&p, &best)?;
+    for (u, f) in &simplex {
+        if *f < best.1 {
+            best = (p.values(u), *f);
+        }
+    }
+    let calibrated = p.build(&best.0)?;
+    Ok(Calibration {
+        model: calibrated,
+        parameters: p.names,
+        start,
+        values: best.0,
+        start_misfit: f0,
+        misfit: best.1,
+        history: p.history.into_inner(),
+        runs: eval.runs() - runs0,
+        wall_clock_s: t0.elapsed().as_secs_f64(),
+    })
+}
+
+/// The starting simplex around `best`: its point, and one vertex per parameter moved by 0.1 in
+/// normalised coordinates (inwards at the upper end), as far as the budget allows. With a remote
+/// executor the vertices are run as one batch first.
+fn initial_simplex(p: &Problem, best: &(Vec<f64>, f64)) -> Result<Vec<Vertex>> {
+    let d = p.names.len();
+    let u0: Vec<f64> = (0..d).map(|k| p.normalised(k, best.0[k])).collect();
+    let mut simplex: Vec<Vertex> = vec![(u0.clone(), best.1)];
     let vertex = |k: usize| {
         let mut u = u0.clone();
         u[k] = if u[k] + 0.1 <= 1.0 {
@@ -193,99 +267,109 @@ pub fn calibrate(
         };
         u
     };
-    if !eval.executor().is_local() {
+    if !p.eval.executor().is_local() {
         // The simplex's vertices are independent: one batch, read back from the cache below.
-        let n = d.min(budget.saturating_sub(used()));
+        let n = d.min(p.budget.saturating_sub(p.used()));
         let models = (0..n)
-            .map(|k| build(&vals(&vertex(k))))
+            .map(|k| p.build(&p.values(&vertex(k))))
             .collect::<Result<Vec<_>>>()?;
-        eval.evaluate_many(&models, &s3)?;
+        p.eval.evaluate_many(&models, &p.s3)?;
     }
     for k in 0..d {
-        if used() >= budget {
+        if p.used() >= p.budget {
             break;
         }
         let u = vertex(k);
-        let (f, _) = evaluate(&vals(&u))?;
+        let (f, _) = p.evaluate(&p.values(&u))?;
         simplex.push((u, f));
     }
-    while simplex.len() == d + 1 && used() < budget {
+    Ok(simplex)
+}
+
+/// Nelder–Mead from the simplex around `best` until the budget is spent or the simplex spans
+/// less than 2·10⁻³ in every normalised coordinate. Returns the last simplex.
+fn nelder_mead(p: &Problem, best: &(Vec<f64>, f64)) -> Result<Vec<Vertex>> {
+    let d = p.names.len();
+    let mut simplex = initial_simplex(p, best)?;
+    while simplex.len() == d + 1 && p.used() < p.budget {
         simplex.sort_by(|a, b| a.1.total_cmp(&b.1));
-        let spread = (0..d)
-            .map(|k| {
-                simplex
-                    .iter()
-                    .map(|p| p.0[k])
-                    .fold(f64::NEG_INFINITY, f64::max)
-                    - simplex.iter().map(|p| p.0[k]).fold(f64::INFINITY, f64::min)
-            })
-            .fold(0.0, f64::max);
-        if spread < 2e-3 {
+        if spread(&simplex, d) < 2e-3 {
             break;
         }
-        let centroid: Vec<f64> = (0..d)
-            .map(|k| simplex[..d].iter().map(|p| p.0[k]).sum::<f64>() / d as f64)
-            .collect();
-        let worst = simplex[d].clone();
-        let along = |t: f64| -> Vec<f64> {
-            (0..d)
-                .map(|k| (centroid[k] + t * (worst.0[k] - centroid[k])).clamp(0.0, 1.0))
-                .collect()
-        };
-        let xr = along(-1.0);
-        let (fr, _) = evaluate(&vals(&xr))?;
-        if fr < simplex[0].1 {
-            if used() < budget {
-                let xe = along(-2.0);
-                let (fe, _) = evaluate(&vals(&xe))?;
-                simplex[d] = if fe < fr { (xe, fe) } else { (xr, fr) };
-            } else {
-                simplex[d] = (xr, fr);
-            }
-        } else if fr < simplex[d - 1].1 {
-            simplex[d] = (xr, fr);
+        if !nelder_mead_step(p, &mut simplex)? {
+            break;
+        }
+    }
+    Ok(simplex)
+}
+
+/// Largest extent of the simplex over the `d` normalised coordinates.
+fn spread(simplex: &[Vertex], d: usize) -> f64 {
+    (0..d)
+        .map(|k| {
+            simplex
+                .iter()
+                .map(|p| p.0[k])
+                .fold(f64::NEG_INFINITY, f64::max)
+                - simplex.iter().map(|p| p.0[k]).fold(f64::INFINITY, f64::min)
+        })
+        .fold(0.0, f64::max)
+}
+
+/// One Nelder–Mead step on the sorted simplex (best first): reflection x_r = c − (x_w − c) about
+/// the centroid c of all but the worst vertex x_w, then expansion c − 2(x_w − c), outer or inner
+/// contraction c ∓ ½(x_w − c), or shrinking towards the best vertex by ½; points clamped into
+/// [0, 1]. False when the budget ran out before a contraction.
+fn nelder_mead_step(p: &Problem, simplex: &mut [Vertex]) -> Result<bool> {
+    let d = p.names.len();
+    let used = || p.used();
+    let budget = p.budget;
+    let centroid: Vec<f64> = (0..d)
+        .map(|k| simplex[..d].iter().map(|p| p.0[k]).sum::<f64>() / d as f64)
+        .collect();
+    let worst = simplex[d].clone();
+    let along = |t: f64| -> Vec<f64> {
+        (0..d)
+            .map(|k| (centroid[k] + t * (worst.0[k] - centroid[k])).clamp(0.0, 1.0))
+            .collect()
+    };
+    let xr = along(-1.0);
+    let (fr, _) = p.evaluate(&p.values(&xr))?;
+    if fr < simplex[0].1 {
+        if used() < budget {
+            let xe = along(-2.0);
+            let (fe, _) = p.evaluate(&p.values(&xe))?;
+            simplex[d] = if fe < fr { (xe, fe) } else { (xr, fr) };
         } else {
-            if used() >= budget {
-                break;
-            }
-            let xc = if fr < worst.1 {
-                along(-0.5)
-            } else {
-                along(0.5)
-            };
-            let (fc, _) = evaluate(&vals(&xc))?;
-            if fc < worst.1.min(fr) {
-                simplex[d] = (xc, fc);
-            } else {
-                let b = simplex[0].0.clone();
-                for p in simplex.iter_mut().skip(1) {
-                    if used() >= budget {
-                        break;
-                    }
-                    let u: Vec<f64> = (0..d).map(|k| b[k] + 0.5 * (p.0[k] - b[k])).collect();
-                    let (f, _) = evaluate(&vals(&u))?;
-                    *p = (u, f);
+            simplex[d] = (xr, fr);
+        }
+    } else if fr < simplex[d - 1].1 {
+        simplex[d] = (xr, fr);
+    } else {
+        if used() >= budget {
+            return Ok(false);
+        }
+        let xc = if fr < worst.1 {
+            along(-0.5)
+        } else {
+            along(0.5)
+        };
+        let (fc, _) = p.evaluate(&p.values(&xc))?;
+        if fc < worst.1.min(fr) {
+            simplex[d] = (xc, fc);
+        } else {
+            let b = simplex[0].0.clone();
+            for v in simplex.iter_mut().skip(1) {
+                if used() >= budget {
+                    break;
                 }
+                let u: Vec<f64> = (0..d).map(|k| b[k] + 0.5 * (v.0[k] - b[k])).collect();
+                let (f, _) = p.evaluate(&p.values(&u))?;
+                *v = (u, f);
             }
         }
     }
-    for (u, f) in &simplex {
-        if *f < best.1 {
-            best = (vals(u), *f);
-        }
-    }
-    let calibrated = build(&best.0)?;
-    Ok(Calibration {
-        model: calibrated,
-        parameters: names,
-        start,
-        values: best.0,
-        start_misfit: f0,
-        misfit: best.1,
-        history: history.into_inner(),
-        runs: eval.runs() - runs0,
-        wall_clock_s: t0.elapsed().as_secs_f64(),
-    })
+    Ok(true)
 }
 
 /// One step of the nearly linear micro–macro relations (module docs): E* and Ē* scaled by the
