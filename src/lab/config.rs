@@ -1,5 +1,8 @@
-//! Material and engine configuration: the TOML-facing structs (units in every name) and their
-//! conversion to the engine's validated SI types ([`crate::engine::params`], re-exported here).
+//! The config schema: a whole study as written in TOML ([`RunConfig`]: name, `[specimen]`,
+//! `[material]`, `[engine]`, `[test]`, `[output]`, `[[effects]]`; units in every name) and the
+//! conversion of its material and engine tables to the engine's validated SI types
+//! ([`crate::engine::params`], re-exported here). The specimen and test tables are
+//! [`crate::lab::genesis::SpecimenConfig`] and [`crate::lab::protocol::TestConfig`].
 //!
 //! Two stages, as in ripgrep's low/high args: [`MaterialConfig`]/[`EngineConfig`] mirror the file
 //! (serde, `deny_unknown_fields`, so a misspelt key is rejected by name); [`MaterialConfig::validate`]
@@ -9,8 +12,11 @@
 //! Potyondy & Cundall 2004, IJRMMS 41:1329): see [`crate::engine::laws`] for the equations.
 
 pub use crate::engine::params::{EngineParams, Material};
-use crate::error::{Result, check_range, invalid};
+use crate::error::{Error, Result, check_range, invalid};
+use crate::lab::genesis::SpecimenConfig;
+use crate::lab::protocol::TestConfig;
 use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
 
 /// Micro-parameters of the linear parallel-bond material, as written in a config file.
 ///
@@ -311,5 +317,170 @@ mod tests {
         .validate()
         .unwrap();
         assert_eq!(e, EngineParams::reference());
+    }
+}
+
+/// The embedded default study (the paper's GPM baseline).
+pub const DEFAULT_CONFIG: &str = include_str!("../../configs/gpm-paper.toml");
+
+/// Output options (`[output]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputConfig {
+    /// Axial strains at which VTK files are written [-].
+    pub vtk_at_strains: Vec<f64>,
+    /// Also write VTK files at the end of each test.
+    pub vtk_at_peak_and_end: bool,
+    /// Write a checkpoint of each running test this often (wall clock) [s]; 0 = never.
+    pub checkpoint_every_s: f64,
+}
+
+impl Default for OutputConfig {
+    fn default() -> Self {
+        Self {
+            vtk_at_strains: vec![],
+            vtk_at_peak_and_end: true,
+            checkpoint_every_s: 60.0,
+        }
+    }
+}
+
+/// A whole study as written in a TOML file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RunConfig {
+    /// Name of the study (output folder name).
+    pub name: String,
+    /// Specimen genesis settings (used unless `specimen_path` is given).
+    pub specimen: SpecimenConfig,
+    /// Load the specimen instead of generating it: a folder written by rockdem (`specimen/` of a
+    /// results folder: spheres.csv + specimen.json with its bonds), or a plain sphere CSV file
+    /// (`x,y,z,radius` in metres), bonded with `specimen.bond_gap_mm`. Relative paths are relative
+    /// to the config file.
+    pub specimen_path: Option<PathBuf>,
+    /// Micro-parameters.
+    pub material: MaterialConfig,
+    /// Engine settings.
+    pub engine: EngineConfig,
+    /// Test protocol.
+    pub test: TestConfig,
+    /// Output options.
+    pub output: OutputConfig,
+    /// Physical effects switched on (`[[effects]]` tables, `kind = ...`; none by default), see
+    /// [`crate::lab::effects`].
+    pub effects: Vec<crate::lab::effects::Effect>,
+}
+
+impl Default for RunConfig {
+    fn default() -> Self {
+        Self {
+            name: "study".into(),
+            specimen: SpecimenConfig::default(),
+            specimen_path: None,
+            material: MaterialConfig::default(),
+            engine: EngineConfig::default(),
+            test: TestConfig::default(),
+            output: OutputConfig::default(),
+            effects: Vec::new(),
+        }
+    }
+}
+
+impl RunConfig {
+    /// Parse TOML text; `origin` names the file in errors. Unknown keys are rejected by name.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Self> {
+        let cfg: RunConfig = toml::from_str(text).map_err(|e| Error::Config {
+            path: origin.to_string(),
+            message: e.to_string(),
+        })?;
+        Ok(cfg)
+    }
+
+    /// Read a config file (relative `specimen_path` resolved against its folder).
+    pub fn read(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::Io {
+            path: path.display().to_string(),
+            source: e,
+        })?;
+        let mut cfg = Self::from_toml(&text, &path.display().to_string())?;
+        if let Some(p) = &cfg.specimen_path
+            && p.is_relative()
+        {
+            cfg.specimen_path = Some(path.parent().unwrap_or(Path::new(".")).join(p));
+        }
+        Ok(cfg)
+    }
+
+    /// The embedded default.
+    pub fn embedded_default() -> Self {
+        Self::from_toml(DEFAULT_CONFIG, "<embedded gpm-paper.toml>")
+            .expect("embedded config is valid")
+    }
+
+    /// Validate everything before any work is done.
+    pub fn validate(&self) -> Result<(Material, EngineParams)> {
+        validate_name(&self.name)?;
+        let m = self.material.validate()?;
+        let e = self.engine.validate()?;
+        crate::lab::effects::validate_all(&self.effects)?;
+        if self.specimen_path.is_none() {
+            self.specimen.validate()?;
+            crate::lab::genesis::check_locked_in_stress(&self.specimen, m.contact_modulus)?;
+        }
+        self.test.validate()?;
+        // A study's summary reads the secant modulus at 0.1 % axial strain: stopping earlier would
+        // leave it undefined after all the work, so it is refused here.
+        if self.test.max_axial_strain < MIN_STUDY_STRAIN {
+            return Err(crate::error::invalid(
+                "test.max_axial_strain",
+                self.test.max_axial_strain,
+                &format!(
+                    "[{MIN_STUDY_STRAIN}, 0.5] for a study: its summary reads the modulus at \
+                     0.1 % axial strain"
+                ),
+            ));
+        }
+        check_range(
+            "output.checkpoint_every_s",
+            self.output.checkpoint_every_s,
+            0.0,
+            true,
+            1e6,
+            true,
+        )?;
+        for &s in &self.output.vtk_at_strains {
+            check_range(
+                "output.vtk_at_strains",
+                s,
+                0.0,
+                false,
+                self.test.max_axial_strain,
+                true,
+            )?;
+        }
+        Ok((m, e))
+    }
+}
+
+/// Smallest `test.max_axial_strain` of a study (twice the 0.1 % of the small-strain modulus).
+pub const MIN_STUDY_STRAIN: f64 = 0.002;
+
+/// A study name becomes a folder name (`results/<name>`): one path component, so that output
+/// never lands outside the folder meant for it.
+pub fn validate_name(name: &str) -> Result<()> {
+    let ok_char = |c: char| c.is_alphanumeric() || "-_.+".contains(c);
+    let ok = !name.is_empty()
+        && name.chars().count() <= 120
+        && !name.starts_with('.')
+        && name.chars().all(ok_char);
+    if ok {
+        Ok(())
+    } else {
+        Err(crate::error::invalid(
+            "name",
+            format!("{name:?}"),
+            "a folder name of 1 to 120 letters, digits, `-`, `_`, `.` or `+`, not starting with \
+             `.` (no `/`, `\\`, spaces or `..`; it names the results folder results/<name>)",
+        ))
     }
 }

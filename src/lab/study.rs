@@ -8,187 +8,28 @@
 //! reference/table1-fit.toml` (the header of the file records how); the values the text alone
 //! implies are `configs/gpm-text-implied.toml`.
 
-use crate::error::{Error, Result, check_range};
-use crate::lab::config::{EngineConfig, EngineParams, Material, MaterialConfig};
+use crate::error::{Error, Result};
+use crate::lab::config::{EngineParams, Material};
 use crate::lab::curve::{CurveProperties, curve_properties, mohr_coulomb};
-use crate::lab::genesis::{Specimen, SpecimenConfig, generate};
+use crate::lab::genesis::{Specimen, generate};
 use crate::lab::observe::{Observer, TestProgress};
 use crate::lab::output::{write_cracks, write_curve, write_vtk};
-use crate::lab::protocol::{Phase, TestConfig, TestKind, TestRun};
+use crate::lab::protocol::{Phase, TestKind, TestRun};
 use crate::lab::run_dir::{Opened, RunDir};
 use crate::lab::specimen::write_atomic;
-use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::Instant;
 
-/// The embedded default study (the paper's GPM baseline).
-pub const DEFAULT_CONFIG: &str = include_str!("../../configs/gpm-paper.toml");
+pub use crate::lab::config::{
+    DEFAULT_CONFIG, MIN_STUDY_STRAIN, OutputConfig, RunConfig, validate_name,
+};
+pub use checkpoint::{Checkpoints, config_key, fnv1a};
 
-/// Output options (`[output]`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct OutputConfig {
-    /// Axial strains at which VTK files are written [-].
-    pub vtk_at_strains: Vec<f64>,
-    /// Also write VTK files at the end of each test.
-    pub vtk_at_peak_and_end: bool,
-    /// Write a checkpoint of each running test this often (wall clock) [s]; 0 = never.
-    pub checkpoint_every_s: f64,
-}
-
-impl Default for OutputConfig {
-    fn default() -> Self {
-        Self {
-            vtk_at_strains: vec![],
-            vtk_at_peak_and_end: true,
-            checkpoint_every_s: 60.0,
-        }
-    }
-}
-
-/// A whole study as written in a TOML file.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct RunConfig {
-    /// Name of the study (output folder name).
-    pub name: String,
-    /// Specimen genesis settings (used unless `specimen_path` is given).
-    pub specimen: SpecimenConfig,
-    /// Load the specimen instead of generating it: a folder written by rockdem (`specimen/` of a
-    /// results folder: spheres.csv + specimen.json with its bonds), or a plain sphere CSV file
-    /// (`x,y,z,radius` in metres), bonded with `specimen.bond_gap_mm`. Relative paths are relative
-    /// to the config file.
-    pub specimen_path: Option<PathBuf>,
-    /// Micro-parameters.
-    pub material: MaterialConfig,
-    /// Engine settings.
-    pub engine: EngineConfig,
-    /// Test protocol.
-    pub test: TestConfig,
-    /// Output options.
-    pub output: OutputConfig,
-    /// Physical effects switched on (`[[effects]]` tables, `kind = ...`; none by default), see
-    /// [`crate::lab::effects`].
-    pub effects: Vec<crate::lab::effects::Effect>,
-}
-
-impl Default for RunConfig {
-    fn default() -> Self {
-        Self {
-            name: "study".into(),
-            specimen: SpecimenConfig::default(),
-            specimen_path: None,
-            material: MaterialConfig::default(),
-            engine: EngineConfig::default(),
-            test: TestConfig::default(),
-            output: OutputConfig::default(),
-            effects: Vec::new(),
-        }
-    }
-}
-
-impl RunConfig {
-    /// Parse TOML text; `origin` names the file in errors. Unknown keys are rejected by name.
-    pub fn from_toml(text: &str, origin: &str) -> Result<Self> {
-        let cfg: RunConfig = toml::from_str(text).map_err(|e| Error::Config {
-            path: origin.to_string(),
-            message: e.to_string(),
-        })?;
-        Ok(cfg)
-    }
-
-    /// Read a config file (relative `specimen_path` resolved against its folder).
-    pub fn read(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::Io {
-            path: path.display().to_string(),
-            source: e,
-        })?;
-        let mut cfg = Self::from_toml(&text, &path.display().to_string())?;
-        if let Some(p) = &cfg.specimen_path
-            && p.is_relative()
-        {
-            cfg.specimen_path = Some(path.parent().unwrap_or(Path::new(".")).join(p));
-        }
-        Ok(cfg)
-    }
-
-    /// The embedded default.
-    pub fn embedded_default() -> Self {
-        Self::from_toml(DEFAULT_CONFIG, "<embedded gpm-paper.toml>")
-            .expect("embedded config is valid")
-    }
-
-    /// Validate everything before any work is done.
-    pub fn validate(&self) -> Result<(Material, EngineParams)> {
-        validate_name(&self.name)?;
-        let m = self.material.validate()?;
-        let e = self.engine.validate()?;
-        crate::lab::effects::validate_all(&self.effects)?;
-        if self.specimen_path.is_none() {
-            self.specimen.validate()?;
-            crate::lab::genesis::check_locked_in_stress(&self.specimen, m.contact_modulus)?;
-        }
-        self.test.validate()?;
-        // A study's summary reads the secant modulus at 0.1 % axial strain: stopping earlier would
-        // leave it undefined after all the work, so it is refused here.
-        if self.test.max_axial_strain < MIN_STUDY_STRAIN {
-            return Err(crate::error::invalid(
-                "test.max_axial_strain",
-                self.test.max_axial_strain,
-                &format!(
-                    "[{MIN_STUDY_STRAIN}, 0.5] for a study: its summary reads the modulus at \
-                     0.1 % axial strain"
-                ),
-            ));
-        }
-        check_range(
-            "output.checkpoint_every_s",
-            self.output.checkpoint_every_s,
-            0.0,
-            true,
-            1e6,
-            true,
-        )?;
-        for &s in &self.output.vtk_at_strains {
-            check_range(
-                "output.vtk_at_strains",
-                s,
-                0.0,
-                false,
-                self.test.max_axial_strain,
-                true,
-            )?;
-        }
-        Ok((m, e))
-    }
-}
-
-/// Smallest `test.max_axial_strain` of a study (twice the 0.1 % of the small-strain modulus).
-pub const MIN_STUDY_STRAIN: f64 = 0.002;
+mod checkpoint;
 
 mod summary;
 pub use summary::{Parallelism, SpecimenSummary, StudySummary, TestSummary};
-
-/// A study name becomes a folder name (`results/<name>`): one path component, so that output
-/// never lands outside the folder meant for it.
-pub fn validate_name(name: &str) -> Result<()> {
-    let ok_char = |c: char| c.is_alphanumeric() || "-_.+".contains(c);
-    let ok = !name.is_empty()
-        && name.chars().count() <= 120
-        && !name.starts_with('.')
-        && name.chars().all(ok_char);
-    if ok {
-        Ok(())
-    } else {
-        Err(crate::error::invalid(
-            "name",
-            format!("{name:?}"),
-            "a folder name of 1 to 120 letters, digits, `-`, `_`, `.` or `+`, not starting with \
-             `.` (no `/`, `\\`, spaces or `..`; it names the results folder results/<name>)",
-        ))
-    }
-}
 
 /// Obtain the specimen: load it, or generate it. Either way the packing is checked for
 /// plausibility first ([`crate::lab::specimen_check`]): an implausible one is refused with the lines
@@ -487,100 +328,6 @@ pub struct StudyResult {
     pub summary: StudySummary,
     /// Final output folder.
     pub out_dir: PathBuf,
-}
-
-/// 64-bit FNV-1a hash (stable across runs and platforms), used to key checkpoints.
-pub fn fnv1a(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf29ce484222325;
-    for b in bytes {
-        h ^= *b as u64;
-        h = h.wrapping_mul(0x100000001b3);
-    }
-    h
-}
-
-/// Checkpoint files of a study: `<out>.checkpoint/<test>.bin`, keyed by config and specimen.
-#[derive(Debug)]
-pub struct Checkpoints {
-    dir: PathBuf,
-    key: u64,
-    resume: bool,
-}
-
-impl Checkpoints {
-    /// Checkpoints in folder `dir` for a run of `cfg` on `specimen`; `resume` makes
-    /// [`Checkpoints::load`] look for them. The key leaves out the thread count (results do not
-    /// depend on it), so a run may be resumed with another `--threads`.
-    pub fn new(dir: &Path, cfg: &RunConfig, specimen: &Specimen, resume: bool) -> Self {
-        let mut bytes = config_key(cfg).into_bytes();
-        for (x, r) in specimen
-            .spheres
-            .positions
-            .iter()
-            .zip(&specimen.spheres.radii)
-        {
-            for v in [x[0], x[1], x[2], *r] {
-                bytes.extend_from_slice(&v.to_bits().to_le_bytes());
-            }
-        }
-        Self {
-            dir: dir.to_path_buf(),
-            key: fnv1a(&bytes),
-            resume,
-        }
-    }
-
-    /// Folder holding the checkpoint files.
-    pub fn dir(&self) -> &Path {
-        &self.dir
-    }
-
-    fn file(&self, test: &str) -> PathBuf {
-        self.dir.join(format!("{test}.bin"))
-    }
-
-    /// Save one test's state (atomically).
-    pub fn save(&self, test: &str, run: &TestRun) -> Result<()> {
-        std::fs::create_dir_all(&self.dir).map_err(|e| Error::Io {
-            path: self.dir.display().to_string(),
-            source: e,
-        })?;
-        write_atomic(&self.file(test), &run.checkpoint(self.key)?)
-    }
-
-    /// The saved state of `test`, when resuming and one exists.
-    pub fn load(&self, test: &str, threads: usize) -> Result<Option<TestRun>> {
-        let f = self.file(test);
-        if !self.resume || !f.exists() {
-            return Ok(None);
-        }
-        let bytes = std::fs::read(&f).map_err(|e| Error::Io {
-            path: f.display().to_string(),
-            source: e,
-        })?;
-        TestRun::restore(&bytes, self.key, threads)
-            .map(Some)
-            .map_err(|e| Error::Setup(format!("{}: {e}", f.display())))
-    }
-}
-
-/// Key of a study's config for [`crate::lab::run_dir`]: a hash of the resolved config without the
-/// thread count, and of the specimen file's bytes when the specimen is loaded (16 hex digits).
-pub fn config_key(cfg: &RunConfig) -> String {
-    let mut c = cfg.clone();
-    c.engine.threads = 0;
-    let mut bytes = serde_json::to_vec(&c).unwrap_or_default();
-    if let Some(p) = &cfg.specimen_path {
-        let files = if p.is_dir() {
-            vec![p.join("spheres.csv"), p.join("specimen.json")]
-        } else {
-            vec![p.clone()]
-        };
-        for f in files {
-            bytes.extend(std::fs::read(&f).unwrap_or_default());
-        }
-    }
-    format!("{:016x}", fnv1a(&bytes))
 }
 
 /// Run a study and write its folder `out_dir` (the rules for existing folders, `overwrite` and
