@@ -65,7 +65,7 @@ enum Command {
     Bench(crate::cli::bench::BenchArgs),
     /// Re-run the paper's study (baseline, five sweeps, cracks, cyclic saturation) and write a
     /// Markdown report with SVG figures comparing every paper number with rockdem's.
-    Reproduce(crate::report::reproduce::ReproduceArgs),
+    Reproduce(crate::cli::reproduce::ReproduceArgs),
     /// Write a YADE or LIGGGHTS input deck for a config and its specimen.
     Deck(crate::decks::DeckArgs),
     /// Run the same specimen in rockdem, YADE and LIGGGHTS and compare metric by metric.
@@ -264,7 +264,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Bench(args) => crate::cli::bench::run(&args),
-        Command::Reproduce(args) => Ok(crate::report::reproduce::run(&args)?),
+        Command::Reproduce(args) => crate::cli::reproduce::run(&args),
         Command::Deck(args) => Ok(crate::decks::deck_command(&args)?),
         Command::Crossval(args) => Ok(crate::report::crossval::run(&args)?),
         Command::Compare(args) => crate::cli::lab::compare_command(&args),

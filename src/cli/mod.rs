@@ -6,5 +6,6 @@ pub mod bench;
 pub mod commands;
 pub mod executor;
 pub mod lab;
+pub mod reproduce;
 
 pub use commands::main;
