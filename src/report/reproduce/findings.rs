@@ -4,19 +4,37 @@ use super::{
     Data, Finding, Ours, Param, VALUE_TOLERANCE, Verdict, cyclic_targets, direction, kind_key,
     kind_upper, ranking, sensitivities, sensitivity, sig,
 };
-use crate::lab::genesis::SpecimenKind;
+use crate::lab::genesis::SpecimenKind::{Gpm, Hpm};
 use crate::lab::reference;
 use std::collections::BTreeMap;
 
 /// rockdem's number for every reference entry it can speak to.
 pub fn findings(data: &Data) -> BTreeMap<String, Finding> {
-    use SpecimenKind::{Gpm, Hpm};
     let mut f: BTreeMap<String, Finding> = BTreeMap::new();
     let quick_note = if data.plan.quick {
         "quick mode (reduced specimen)"
     } else {
         ""
     };
+    baseline(data, &mut f);
+    specimens(data, &mut f);
+    sweeps(data, &mut f);
+    rankings(data, &mut f);
+    cyclic(data, &mut f);
+    if !quick_note.is_empty() {
+        for v in f.values_mut() {
+            if matches!(v.ours, Ours::Value(_) | Ours::Sweep { .. })
+                && v.verdict != Some(Verdict::Input)
+            {
+                v.add_note(quick_note);
+            }
+        }
+    }
+    f
+}
+
+/// GPM baseline against the experiment: peaks, moduli, Poisson ratios, their errors and the Mohr–Coulomb fit.
+fn baseline(data: &Data, f: &mut BTreeMap<String, Finding>) {
     // Baseline vs experiment.
     let mut errs = Vec::new();
     for &s in &[3.0, 6.0, 9.0] {
@@ -130,6 +148,10 @@ pub fn findings(data: &Data) -> BTreeMap<String, Finding> {
             }
         }
     }
+}
+
+/// Specimen sizes, the HPM radius, and whether the HPM is the stronger model.
+fn specimens(data: &Data, f: &mut BTreeMap<String, Finding>) {
     // Specimen.
     if let Some(h) = data.specimen(Hpm) {
         f.insert(
@@ -187,6 +209,10 @@ pub fn findings(data: &Data) -> BTreeMap<String, Finding> {
             .note("baseline and sweep runs of equal parameters; reproduced when HPM is stronger in most"),
         );
     }
+}
+
+/// The sweep entries of both models.
+fn sweeps(data: &Data, f: &mut BTreeMap<String, Finding>) {
     // Sweeps.
     for sw in &data.plan.sweeps {
         let p = sw.param;
@@ -319,6 +345,10 @@ pub fn findings(data: &Data) -> BTreeMap<String, Finding> {
             }
         }
     }
+}
+
+/// The sensitivity rankings of the GPM (S over each swept range).
+fn rankings(data: &Data, f: &mut BTreeMap<String, Finding>) {
     // Sensitivity rankings (GPM).
     let s_peak = sensitivities(data, Gpm, |d| d.peak());
     let s_strain = sensitivities(data, Gpm, |d| d.strain_pct());
@@ -353,6 +383,10 @@ pub fn findings(data: &Data) -> BTreeMap<String, Finding> {
             ),
         );
     }
+}
+
+/// The cyclic-saturation entries from the cohesion calibrations.
+fn cyclic(data: &Data, f: &mut BTreeMap<String, Finding>) {
     // Cyclic saturation.
     if data.plan.cyclic.is_some() {
         let mut x = Vec::new();
@@ -421,14 +455,4 @@ pub fn findings(data: &Data) -> BTreeMap<String, Finding> {
             .verdict(Verdict::NotComparable),
         );
     }
-    if !quick_note.is_empty() {
-        for v in f.values_mut() {
-            if matches!(v.ours, Ours::Value(_) | Ours::Sweep { .. })
-                && v.verdict != Some(Verdict::Input)
-            {
-                v.add_note(quick_note);
-            }
-        }
-    }
-    f
 }

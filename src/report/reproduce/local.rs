@@ -302,48 +302,7 @@ pub fn run_plan(plan: &Plan, out: &Path, opts: &RunOptions) -> Result<ReproduceR
                 let next = &next;
                 let calibrations = &calibrations;
                 scope.spawn(move || {
-                    loop {
-                        let k = {
-                            let mut n = next.lock().unwrap();
-                            let k = *n;
-                            *n += 1;
-                            k
-                        };
-                        let Some(task) = tasks.get(k) else { break };
-                        match task {
-                            Task::Fixed(spec) => {
-                                exec.get(spec, slot);
-                            }
-                            Task::Calibrate(target, mode) => {
-                                let c = plan.cyclic.as_ref().expect("cyclic plan");
-                                let start = plan.gpm.material.bond_cohesion_mpa;
-                                let mut extra = 0usize;
-                                let cal = calibrate(
-                                    target.ucs_mpa,
-                                    start,
-                                    c.tolerance,
-                                    c.max_runs,
-                                    |x| {
-                                        extra += 1;
-                                        if extra > 3 {
-                                            *exec.planned.lock().unwrap() += 1;
-                                        }
-                                        let rec = exec.get(&plan.ucs(x, *mode), slot);
-                                        rec.result
-                                            .as_ref()
-                                            .ok()
-                                            .map(|o| o.peak_deviatoric_stress_mpa)
-                                    },
-                                );
-                                calibrations.lock().unwrap().push(Calibration {
-                                    target: *target,
-                                    mode: *mode,
-                                    method: "secant / regula falsi on c̄".into(),
-                                    search: cal,
-                                });
-                            }
-                        }
-                    }
+                    work(plan, exec, tasks, next, calibrations, slot);
                 })
             })
             .collect();
@@ -382,4 +341,51 @@ pub fn run_plan(plan: &Plan, out: &Path, opts: &RunOptions) -> Result<ReproduceR
         wall_clock_s: wall,
         rows,
     })
+}
+
+/// One worker: take the next task until none is left; a calibration runs its chain here.
+fn work(
+    plan: &Plan,
+    exec: &Exec,
+    tasks: &[Task],
+    next: &Mutex<usize>,
+    calibrations: &Mutex<Vec<Calibration>>,
+    slot: usize,
+) {
+    loop {
+        let k = {
+            let mut n = next.lock().unwrap();
+            let k = *n;
+            *n += 1;
+            k
+        };
+        let Some(task) = tasks.get(k) else { break };
+        match task {
+            Task::Fixed(spec) => {
+                exec.get(spec, slot);
+            }
+            Task::Calibrate(target, mode) => {
+                let c = plan.cyclic.as_ref().expect("cyclic plan");
+                let start = plan.gpm.material.bond_cohesion_mpa;
+                let mut extra = 0usize;
+                let cal = calibrate(target.ucs_mpa, start, c.tolerance, c.max_runs, |x| {
+                    extra += 1;
+                    if extra > 3 {
+                        *exec.planned.lock().unwrap() += 1;
+                    }
+                    let rec = exec.get(&plan.ucs(x, *mode), slot);
+                    rec.result
+                        .as_ref()
+                        .ok()
+                        .map(|o| o.peak_deviatoric_stress_mpa)
+                });
+                calibrations.lock().unwrap().push(Calibration {
+                    target: *target,
+                    mode: *mode,
+                    method: "secant / regula falsi on c̄".into(),
+                    search: cal,
+                });
+            }
+        }
+    }
 }

@@ -55,7 +55,11 @@
 //! - Values: relative error (rockdem − paper)/paper; "within 10 %" when |error| ≤ [`VALUE_TOLERANCE`].
 
 mod calibrate;
+mod context;
 mod data;
+mod differences;
+mod explain;
+mod figures;
 mod findings;
 mod gather;
 mod jobs;

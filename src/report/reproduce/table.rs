@@ -160,16 +160,6 @@ fn paper_text(e: &Entry) -> String {
 pub fn summary_rows(entries: &[Entry], findings: &BTreeMap<String, Finding>, tol: f64) -> Vec<Row> {
     let mut rows = Vec::new();
     for e in entries {
-        let base = |part: &str, paper: String, ours: String, err, verdict, note: &str| Row {
-            id: e.id.clone(),
-            part: part.into(),
-            quantity: e.quantity.clone(),
-            paper,
-            ours,
-            rel_error: err,
-            verdict,
-            note: note.to_string(),
-        };
         let Some(f) = findings.get(&e.id) else {
             let (v, note) = if e.source == "process" {
                 (
@@ -179,21 +169,13 @@ pub fn summary_rows(entries: &[Entry], findings: &BTreeMap<String, Finding>, tol
             } else {
                 (Verdict::NotComparable, "not simulated by rockdem reproduce")
             };
-            rows.push(base("", paper_text(e), "—".into(), None, v, note));
+            rows.push(row(e, "", paper_text(e), "—".into(), None, v, note));
             continue;
-        };
-        let judged = |v: Verdict| {
-            if let Some(o) = f.verdict {
-                o
-            } else if f.comparable {
-                v
-            } else {
-                Verdict::NotComparable
-            }
         };
         match &f.ours {
             Ours::Missing(why) => {
-                rows.push(base(
+                rows.push(row(
+                    e,
                     "",
                     paper_text(e),
                     "—".into(),
@@ -211,97 +193,22 @@ pub fn summary_rows(entries: &[Entry], findings: &BTreeMap<String, Finding>, tol
                     Some(p) => value_verdict(p, *v, tol),
                     None => (None, Verdict::NotComparable),
                 };
-                rows.push(base(
+                rows.push(row(
+                    e,
                     "",
                     paper_text(e),
                     with_unit(sig(*v), &e.unit),
                     err,
-                    judged(verdict),
+                    judged(f, verdict),
                     &f.note,
                 ));
             }
-            Ours::Sweep { x, y } => {
-                let (fx, fy) = finite_pairs(x, y);
-                let n0 = rows.len();
-                if fx.is_empty() {
-                    rows.push(base(
-                        "",
-                        paper_text(e),
-                        "—".into(),
-                        None,
-                        Verdict::NotRun,
-                        &format!(
-                            "no finished runs{}",
-                            if f.note.is_empty() { "" } else { "; " }
-                        )
-                        .to_string()
-                        .chars()
-                        .chain(f.note.chars())
-                        .collect::<String>(),
-                    ));
-                    continue;
-                }
-                let lo = (0..fx.len())
-                    .min_by(|&a, &b| fx[a].total_cmp(&fx[b]))
-                    .expect("non-empty");
-                let hi = (0..fx.len())
-                    .max_by(|&a, &b| fx[a].total_cmp(&fx[b]))
-                    .expect("non-empty");
-                if let (Some(pf), Some(pt)) = (e.from, e.to) {
-                    for (part, p, k) in [("from", pf, lo), ("to", pt, hi)] {
-                        let (err, verdict) = value_verdict(p, fy[k], tol);
-                        rows.push(base(
-                            part,
-                            with_unit(sig(p), &e.unit),
-                            format!("{} (at x = {})", with_unit(sig(fy[k]), &e.unit), sig(fx[k])),
-                            err,
-                            judged(verdict),
-                            &f.note,
-                        ));
-                    }
-                }
-                if let Some(p) = e.value {
-                    let m = fy.iter().sum::<f64>() / fy.len() as f64;
-                    let (err, verdict) = value_verdict(p, m, tol);
-                    rows.push(base(
-                        "mean",
-                        with_unit(sig(p), &e.unit),
-                        format!("{} (mean of {})", with_unit(sig(m), &e.unit), fy.len()),
-                        err,
-                        judged(verdict),
-                        &f.note,
-                    ));
-                }
-                if let Some(t) = &e.trend {
-                    let j = judge_trend(t, e.from, e.to, &fx, &fy);
-                    let best = j
-                        .best
-                        .map(|b| format!(" [best {:?}, R² = {:.3}]", b.form, b.r2))
-                        .unwrap_or_default();
-                    rows.push(base(
-                        "trend",
-                        t.replace('_', " "),
-                        format!("{}{best}", j.text),
-                        None,
-                        j.verdict,
-                        &f.note,
-                    ));
-                }
-                if rows.len() == n0 {
-                    rows.push(base(
-                        "",
-                        paper_text(e),
-                        format!("{} → {}", sig(fy[lo]), with_unit(sig(fy[hi]), &e.unit)),
-                        None,
-                        f.verdict.unwrap_or(Verdict::NotComparable),
-                        &f.note,
-                    ));
-                }
-            }
+            Ours::Sweep { x, y } => sweep_rows(e, f, x, y, tol, &mut rows),
             Ours::Ranking(r) => {
                 let paper = parse_ranking(e.trend.as_deref().unwrap_or(""));
                 let (same, good, total) = ranking_agreement(&paper, r);
-                rows.push(base(
+                rows.push(row(
+                    e,
                     "",
                     paper.join(" > "),
                     r.join(" > "),
@@ -319,7 +226,8 @@ pub fn summary_rows(entries: &[Entry], findings: &BTreeMap<String, Finding>, tol
                 ));
             }
             Ours::Text(s) => {
-                rows.push(base(
+                rows.push(row(
+                    e,
                     "",
                     paper_text(e),
                     s.clone(),
@@ -331,4 +239,121 @@ pub fn summary_rows(entries: &[Entry], findings: &BTreeMap<String, Finding>, tol
         }
     }
     rows
+}
+
+/// The rows of a sweep entry: its ends, its mean and its trend, as far as the entry states them.
+fn sweep_rows(e: &Entry, f: &Finding, x: &[f64], y: &[f64], tol: f64, rows: &mut Vec<Row>) {
+    let (fx, fy) = finite_pairs(x, y);
+    let n0 = rows.len();
+    if fx.is_empty() {
+        rows.push(row(
+            e,
+            "",
+            paper_text(e),
+            "—".into(),
+            None,
+            Verdict::NotRun,
+            &format!(
+                "no finished runs{}",
+                if f.note.is_empty() { "" } else { "; " }
+            )
+            .to_string()
+            .chars()
+            .chain(f.note.chars())
+            .collect::<String>(),
+        ));
+        return;
+    }
+    let lo = (0..fx.len())
+        .min_by(|&a, &b| fx[a].total_cmp(&fx[b]))
+        .expect("non-empty");
+    let hi = (0..fx.len())
+        .max_by(|&a, &b| fx[a].total_cmp(&fx[b]))
+        .expect("non-empty");
+    if let (Some(pf), Some(pt)) = (e.from, e.to) {
+        for (part, p, k) in [("from", pf, lo), ("to", pt, hi)] {
+            let (err, verdict) = value_verdict(p, fy[k], tol);
+            rows.push(row(
+                e,
+                part,
+                with_unit(sig(p), &e.unit),
+                format!("{} (at x = {})", with_unit(sig(fy[k]), &e.unit), sig(fx[k])),
+                err,
+                judged(f, verdict),
+                &f.note,
+            ));
+        }
+    }
+    if let Some(p) = e.value {
+        let m = fy.iter().sum::<f64>() / fy.len() as f64;
+        let (err, verdict) = value_verdict(p, m, tol);
+        rows.push(row(
+            e,
+            "mean",
+            with_unit(sig(p), &e.unit),
+            format!("{} (mean of {})", with_unit(sig(m), &e.unit), fy.len()),
+            err,
+            judged(f, verdict),
+            &f.note,
+        ));
+    }
+    if let Some(t) = &e.trend {
+        let j = judge_trend(t, e.from, e.to, &fx, &fy);
+        let best = j
+            .best
+            .map(|b| format!(" [best {:?}, R² = {:.3}]", b.form, b.r2))
+            .unwrap_or_default();
+        rows.push(row(
+            e,
+            "trend",
+            t.replace('_', " "),
+            format!("{}{best}", j.text),
+            None,
+            j.verdict,
+            &f.note,
+        ));
+    }
+    if rows.len() == n0 {
+        rows.push(row(
+            e,
+            "",
+            paper_text(e),
+            format!("{} → {}", sig(fy[lo]), with_unit(sig(fy[hi]), &e.unit)),
+            None,
+            f.verdict.unwrap_or(Verdict::NotComparable),
+            &f.note,
+        ));
+    }
+}
+
+fn row(
+    e: &Entry,
+    part: &str,
+    paper: String,
+    ours: String,
+    rel_error: Option<f64>,
+    verdict: Verdict,
+    note: &str,
+) -> Row {
+    Row {
+        id: e.id.clone(),
+        part: part.into(),
+        quantity: e.quantity.clone(),
+        paper,
+        ours,
+        rel_error,
+        verdict,
+        note: note.to_string(),
+    }
+}
+
+/// A value verdict as the finding allows it: its fixed verdict, else `v` when comparable.
+fn judged(f: &Finding, v: Verdict) -> Verdict {
+    if let Some(o) = f.verdict {
+        o
+    } else if f.comparable {
+        v
+    } else {
+        Verdict::NotComparable
+    }
 }
