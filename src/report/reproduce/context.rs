@@ -729,3 +729,39 @@ fn calibrated_cohesions(data: &Data) -> Vec<String> {
     }
     said
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The report names the command that made it, overrides included.
+    #[test]
+    fn report_command_names_the_overrides() {
+        assert_eq!(command_flags(&Plan::full()), "");
+        assert_eq!(command_flags(&Plan::quick()), " --quick");
+        let mut p = Plan::full();
+        let rate_10 = crate::lab::overrides::Overrides {
+            scale: None,
+            rate: Some(10.0),
+        };
+        p.apply_overrides(&rate_10).unwrap();
+        assert_eq!(command_flags(&p), " --rate 10");
+        assert!(rate_provenance(10.0).contains("--rate"));
+        assert_eq!(rate_provenance(2.0), " as configured");
+        let mut q = Plan::quick();
+        q.set_points(4).unwrap();
+        q.set_scale(0.5);
+        assert_eq!(command_flags(&q), " --quick --scale 0.5 --points 4");
+    }
+
+    /// `--rate` is validated like the config field it overrides.
+    #[test]
+    fn bad_rate_is_rejected_by_name() {
+        let bad = crate::lab::overrides::Overrides {
+            scale: None,
+            rate: Some(-1.0),
+        };
+        let e = Plan::full().apply_overrides(&bad).unwrap_err().to_string();
+        assert!(e.contains("axial_strain_rate_per_s"), "{e}");
+    }
+}
