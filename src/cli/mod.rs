@@ -9,5 +9,6 @@ pub mod deck;
 pub mod executor;
 pub mod fit;
 pub mod lab;
+pub mod reproduce;
 
 pub use commands::main;
