@@ -145,128 +145,14 @@ fn dispatch(cli: Cli) -> Result<()> {
             scale,
             threads,
             quiet,
-        } => {
-            let mut cfg = match &config {
-                Some(p) => {
-                    RunConfig::read(p).with_context(|| format!("reading {}", p.display()))?
-                }
-                None => RunConfig::embedded_default(),
-            };
-            crate::cli::lab::refuse_scale_of_loaded_specimen(scale, &cfg)?;
-            if let Some(s) = scale {
-                cfg.specimen.scale = s;
-            }
-            if let Some(t) = threads {
-                cfg.engine.threads = t;
-            }
-            let out = out.unwrap_or_else(|| PathBuf::from("results").join(&cfg.name));
-            let display = crate::progress::StudyDisplay::new(quiet);
-            let res = run_study(&cfg, &out, overwrite, resume, &display);
-            display.finish();
-            let res = res.map_err(|e| {
-                let anyhow_err = anyhow::Error::from(e);
-                if crate::lab::interrupt::requested() {
-                    let cmd = match &config {
-                        Some(p) => format!(
-                            "rockdem run {} --out {} --resume",
-                            p.display(),
-                            out.display()
-                        ),
-                        None => format!("rockdem run --out {} --resume", out.display()),
-                    };
-                    anyhow_err.context(format!("resume with: {cmd}"))
-                } else {
-                    anyhow_err
-                }
-            })?;
-            if !quiet {
-                println!("{}", format_report(&res.summary));
-                println!("results in {}", res.out_dir.display());
-            }
-            Ok(())
-        }
+        } => run_command(config, out, (overwrite, resume), scale, threads, quiet),
         Command::Worker { task } => Ok(crate::exec::task::run_task_file(&task)?),
         Command::Sweep {
             config,
             jobs,
             out,
             executor,
-        } => {
-            let text = std::fs::read_to_string(&config)
-                .with_context(|| format!("reading {}", config.display()))?;
-            let origin = config.display().to_string();
-            let (base, spec) = crate::lab::sweep::parse(&text, &origin)?;
-            let list = crate::lab::sweep::expand(&base, &spec, &origin)?;
-            match jobs {
-                Some(_) if executor.kind() != crate::exec::ExecutorKind::Local => {
-                    anyhow::bail!(
-                        "--jobs writes job files for you to submit; --executor slurm submits \
-                         them itself: give one of the two"
-                    )
-                }
-                Some(dir) => {
-                    let m = crate::lab::sweep::write_jobs(&dir, &spec, &list)?;
-                    println!(
-                        "wrote {} job files and {}",
-                        m.jobs.len(),
-                        dir.join("manifest.json").display()
-                    );
-                    println!(
-                        "run each with: rockdem run {}/job_NNN.toml --out {}/results/job_NNN",
-                        dir.display(),
-                        dir.display()
-                    );
-                    println!(
-                        "then: rockdem gather {}",
-                        dir.join("manifest.json").display()
-                    );
-                }
-                None => {
-                    let name = list
-                        .first()
-                        .map(|j| j.config.name.clone())
-                        .unwrap_or_default();
-                    let dir = out
-                        .unwrap_or_else(|| PathBuf::from("results").join(format!("{name}-sweep")));
-                    let exec = executor.build(&dir)?;
-                    let m = crate::lab::sweep::write_jobs(&dir, &spec, &list)?;
-                    let studies: Vec<(PathBuf, PathBuf)> = m
-                        .jobs
-                        .iter()
-                        .map(|j| (dir.join(&j.config), dir.join(&j.results)))
-                        .collect();
-                    if let Some(failed) = exec.run_studies(&studies)? {
-                        if !failed.is_empty() {
-                            anyhow::bail!(
-                                "{} of {} sweep run(s) failed twice:\n{}",
-                                failed.len(),
-                                studies.len(),
-                                failed.join("\n")
-                            );
-                        }
-                        return print_gathered(&dir.join("manifest.json"));
-                    }
-                    for (j, job) in m.jobs.iter().zip(&list) {
-                        eprintln!(
-                            "sweep {} = {} ({} of {})",
-                            spec.parameter,
-                            job.value,
-                            j.index + 1,
-                            list.len()
-                        );
-                        run_study(
-                            &job.config,
-                            &dir.join(&j.results),
-                            true,
-                            false,
-                            &crate::progress::StudyDisplay::new(true),
-                        )?;
-                    }
-                    print_gathered(&dir.join("manifest.json"))?;
-                }
-            }
-            Ok(())
-        }
+        } => sweep_command(&config, jobs, out, &executor),
         Command::Gather { manifest } => print_gathered(&manifest),
         Command::DefaultConfig => {
             print!("{}", crate::lab::study::DEFAULT_CONFIG);
@@ -284,6 +170,136 @@ fn dispatch(cli: Cli) -> Result<()> {
         Command::History(args) => crate::cli::lab::history_command(&args),
         Command::Synthesize(args) => crate::cli::lab::synthesize_command(&args),
     }
+}
+
+/// `rockdem run`: one study, with its progress on standard error and its report on standard
+/// output.
+fn run_command(
+    config: Option<PathBuf>,
+    out: Option<PathBuf>,
+    (overwrite, resume): (bool, bool),
+    scale: Option<f64>,
+    threads: Option<usize>,
+    quiet: bool,
+) -> Result<()> {
+    let mut cfg = match &config {
+        Some(p) => RunConfig::read(p).with_context(|| format!("reading {}", p.display()))?,
+        None => RunConfig::embedded_default(),
+    };
+    crate::cli::lab::refuse_scale_of_loaded_specimen(scale, &cfg)?;
+    if let Some(s) = scale {
+        cfg.specimen.scale = s;
+    }
+    if let Some(t) = threads {
+        cfg.engine.threads = t;
+    }
+    let out = out.unwrap_or_else(|| PathBuf::from("results").join(&cfg.name));
+    let display = crate::progress::StudyDisplay::new(quiet);
+    let res = run_study(&cfg, &out, overwrite, resume, &display);
+    display.finish();
+    let res = res.map_err(|e| {
+        let anyhow_err = anyhow::Error::from(e);
+        if crate::lab::interrupt::requested() {
+            let cmd = match &config {
+                Some(p) => format!(
+                    "rockdem run {} --out {} --resume",
+                    p.display(),
+                    out.display()
+                ),
+                None => format!("rockdem run --out {} --resume", out.display()),
+            };
+            anyhow_err.context(format!("resume with: {cmd}"))
+        } else {
+            anyhow_err
+        }
+    })?;
+    if !quiet {
+        println!("{}", format_report(&res.summary));
+        println!("results in {}", res.out_dir.display());
+    }
+    Ok(())
+}
+
+/// `rockdem sweep`: run a sweep here or on the executor, or write it out as job files.
+fn sweep_command(
+    config: &std::path::Path,
+    jobs: Option<PathBuf>,
+    out: Option<PathBuf>,
+    executor: &crate::cli::executor::ExecutorArgs,
+) -> Result<()> {
+    let text = std::fs::read_to_string(&config)
+        .with_context(|| format!("reading {}", config.display()))?;
+    let origin = config.display().to_string();
+    let (base, spec) = crate::lab::sweep::parse(&text, &origin)?;
+    let list = crate::lab::sweep::expand(&base, &spec, &origin)?;
+    match jobs {
+        Some(_) if executor.kind() != crate::exec::ExecutorKind::Local => {
+            anyhow::bail!(
+                "--jobs writes job files for you to submit; --executor slurm submits \
+                 them itself: give one of the two"
+            )
+        }
+        Some(dir) => {
+            let m = crate::lab::sweep::write_jobs(&dir, &spec, &list)?;
+            println!(
+                "wrote {} job files and {}",
+                m.jobs.len(),
+                dir.join("manifest.json").display()
+            );
+            println!(
+                "run each with: rockdem run {}/job_NNN.toml --out {}/results/job_NNN",
+                dir.display(),
+                dir.display()
+            );
+            println!(
+                "then: rockdem gather {}",
+                dir.join("manifest.json").display()
+            );
+        }
+        None => {
+            let name = list
+                .first()
+                .map(|j| j.config.name.clone())
+                .unwrap_or_default();
+            let dir = out.unwrap_or_else(|| PathBuf::from("results").join(format!("{name}-sweep")));
+            let exec = executor.build(&dir)?;
+            let m = crate::lab::sweep::write_jobs(&dir, &spec, &list)?;
+            let studies: Vec<(PathBuf, PathBuf)> = m
+                .jobs
+                .iter()
+                .map(|j| (dir.join(&j.config), dir.join(&j.results)))
+                .collect();
+            if let Some(failed) = exec.run_studies(&studies)? {
+                if !failed.is_empty() {
+                    anyhow::bail!(
+                        "{} of {} sweep run(s) failed twice:\n{}",
+                        failed.len(),
+                        studies.len(),
+                        failed.join("\n")
+                    );
+                }
+                return print_gathered(&dir.join("manifest.json"));
+            }
+            for (j, job) in m.jobs.iter().zip(&list) {
+                eprintln!(
+                    "sweep {} = {} ({} of {})",
+                    spec.parameter,
+                    job.value,
+                    j.index + 1,
+                    list.len()
+                );
+                run_study(
+                    &job.config,
+                    &dir.join(&j.results),
+                    true,
+                    false,
+                    &crate::progress::StudyDisplay::new(true),
+                )?;
+            }
+            print_gathered(&dir.join("manifest.json"))?;
+        }
+    }
+    Ok(())
 }
 
 fn print_gathered(manifest: &std::path::Path) -> Result<()> {
