@@ -23,6 +23,10 @@
 //!    │
 //!   engine   particles, contacts, bonds, walls, laws, the step pipeline (no I/O)
 //! ```
+//!
+//! Beside the layers: [`error`], the library's one error type (every layer but the engine, which
+//! has its own variants in it too), and [`progress`], the one progress display (used by `cli` and
+//! `fit`).
 
 pub mod cli;
 pub mod decks;

@@ -3,19 +3,19 @@
 //!
 //! | module | what it holds |
 //! |---|---|
-//! | [`config`] | the TOML schema (units in every name) and its validation to SI types |
+//! | [`config`] | the study schema ([`config::RunConfig`]; units in every name) and its validation to SI types |
 //! | [`genesis`], [`specimen`], [`specimen_check`] | packings: generated, read and written, checked |
 //! | [`protocol`] | triaxial and UCS tests: servo-controlled confinement, then axial loading |
 //! | [`effects`] | the catalogue of optional physical effects (one file each) |
 //! | [`curve`] | properties of a stress–strain curve (peak, E50, ν, cracks) |
 //! | [`measured`] | laboratory data: format, reader, plausibility checks |
 //! | [`simulate`], [`params`] | one test of a model, its cache keys; parameters addressed by name |
-//! | [`study`], [`sweep`] | `rockdem run`: a study from one config; parameter sweeps |
+//! | [`study`], [`observe`], [`sweep`] | `rockdem run`: a study from one config, the observer it reports to; parameter sweeps |
+//! | [`overrides`] | `--scale` / `--rate` applied like config values |
 //! | [`output`], [`run_dir`], [`interrupt`] | result files, output folders, resumable interruption |
 //! | [`reference`], [`stats`] | the seed paper's numbers; small statistics |
 //!
-//! Depends on [`crate::engine`] only (and on [`crate::exec`] nowhere): everything above the lab
-//! builds on it.
+//! Depends on [`crate::engine`] and [`crate::error`] only: everything above the lab builds on it.
 
 pub mod config;
 pub mod curve;
