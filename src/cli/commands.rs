@@ -227,8 +227,8 @@ fn sweep_command(
     out: Option<PathBuf>,
     executor: &crate::cli::executor::ExecutorArgs,
 ) -> Result<()> {
-    let text = std::fs::read_to_string(&config)
-        .with_context(|| format!("reading {}", config.display()))?;
+    let text =
+        std::fs::read_to_string(config).with_context(|| format!("reading {}", config.display()))?;
     let origin = config.display().to_string();
     let (base, spec) = crate::lab::sweep::parse(&text, &origin)?;
     let list = crate::lab::sweep::expand(&base, &spec, &origin)?;

@@ -233,14 +233,7 @@ impl Simulation {
     }
 
     fn unstable(&self, reason: &str) -> Error {
-        let (kt, kr) = timestep::stiffness_sums(
-            &self.material,
-            &self.contact_law,
-            &self.particles,
-            &self.contacts,
-            &self.bonds,
-            &self.walls,
-        );
+        let (kt, kr) = self.stiffness();
         let crit = timestep::critical_timestep(&self.particles, &kt, &kr);
         Error::Unstable {
             step: self.step_count,
