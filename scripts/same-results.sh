@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# Do two rockdem binaries give the same results? Compares the engine's state hashes (bonded and
+# unbonded bench, 1 and 2 threads) and a quick reproduction of the paper's study (report.md and
+# summary.csv, with the wall-clock column and line left out).
+#
+#   scripts/same-results.sh OLD_BINARY NEW_BINARY
+#
+# e.g. after `git worktree add /tmp/old REV && cargo build --release --manifest-path /tmp/old/Cargo.toml`.
+# Exit status 0 when everything matches, 1 otherwise. Work goes to a fresh temporary folder.
+set -euo pipefail
+old=${1:?usage: same-results.sh OLD_BINARY NEW_BINARY}
+new=${2:?usage: same-results.sh OLD_BINARY NEW_BINARY}
+work=$(mktemp -d)
+status=0
+hashes() {
+  "$1" bench "--$2" --steps 300 --repeats 1 --threads 1 2 --json 2>/dev/null |
+    python3 -c "import json,sys; print(' '.join(r['state_hash'] for r in json.load(sys.stdin)['runs']))"
+}
+for kind in bonded unbonded; do
+  a=$(hashes "$old" $kind)
+  b=$(hashes "$new" $kind)
+  if [ "$a" = "$b" ]; then echo "bench --$kind: same state hashes ($a)"; else echo "bench --$kind: DIFFERENT ($a vs $b)"; status=1; fi
+done
+for which in old new; do
+  bin=$old; [ $which = new ] && bin=$new
+  "$bin" reproduce --quick --points 2 --scale 0.3 --rate 10 --out "$work/$which" >/dev/null 2>&1
+done
+strip() { sed -E 's/\| [0-9.]+ \|$/| wall |/; /wall clock/d' "$1"; }
+if diff <(strip "$work/old/report.md") <(strip "$work/new/report.md") >"$work/report.diff" &&
+  diff "$work/old/summary.csv" "$work/new/summary.csv" >>"$work/report.diff"; then
+  echo "reproduce --quick: same report.md and summary.csv"
+else
+  echo "reproduce --quick: DIFFERENT (see $work/report.diff)"
+  head -20 "$work/report.diff"
+  status=1
+fi
+exit $status
