@@ -283,16 +283,12 @@ pub fn run_plan(plan: &Plan, out: &Path, opts: &RunOptions) -> Result<ReproduceR
     std::thread::scope(|scope| {
         if show {
             scope.spawn(|| {
+                let display = crate::progress::Display::new("reproduce", None, false);
                 while !finished.load(Ordering::Relaxed) {
                     std::thread::sleep(std::time::Duration::from_millis(500));
-                    let mut line = exec.progress_line();
-                    let width = 200;
-                    if line.chars().count() > width {
-                        line = line.chars().take(width).collect();
-                    }
-                    eprint!("\r\x1b[2K{line}");
+                    display.update(0, || exec.progress_line().chars().take(200).collect());
                 }
-                eprintln!();
+                display.finish();
             });
         }
         let workers: Vec<_> = (0..concurrency)
