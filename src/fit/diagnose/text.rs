@@ -1,0 +1,166 @@
+//! The diagnosis in words: what each candidate changed, the verdict, and the printed report.
+
+use super::*;
+
+fn names(p: &[(String, f64)]) -> String {
+    p.iter()
+        .map(|(n, v)| format!("{} = {v:.4}", n.rsplit('.').next().unwrap_or(n)))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// What an effect measurably changed: the features it lowered and raised by more than 10 %.
+fn changed(features: &[FeatureChange]) -> String {
+    let list = |lowered: bool| {
+        features
+            .iter()
+            .filter(|f| f.before.max(f.after) > 0.005)
+            .filter(|f| {
+                if lowered {
+                    f.removed() > 0.1
+                } else {
+                    f.removed() < -0.1
+                }
+            })
+            .map(|f| format!("{} {:.3} -> {:.3}", f.feature, f.before, f.after))
+            .collect::<Vec<_>>()
+    };
+    let (down, up) = (list(true), list(false));
+    let mut s = String::new();
+    if !down.is_empty() {
+        let _ = write!(s, "it lowered the {} error", down.join(", the "));
+    }
+    if !up.is_empty() {
+        let sep = if s.is_empty() { "it" } else { "; it" };
+        let _ = write!(s, "{sep} raised the {} error", up.join(", the "));
+    }
+    if s.is_empty() {
+        s = "no error feature moved by more than 10 %".into();
+    }
+    s
+}
+
+pub(super) fn verdict(
+    outcome: &Outcome,
+    given: &Replicated,
+    base: &Fitted,
+    refit_helped: bool,
+    candidates: &[Candidate],
+    packings: usize,
+) -> String {
+    let b = &base.replicated;
+    let recal = if refit_helped {
+        format!(
+            "re-calibrating {} takes the misfit from {:.4} ± {:.4} to {:.4} ± {:.4} ({packings} packing(s))",
+            names(&base.parameters),
+            given.mean,
+            given.sd,
+            b.mean,
+            b.sd
+        )
+    } else {
+        format!(
+            "the model as given, {:.4} ± {:.4} ({packings} packing(s)), is not improved by \
+             re-fitting {} on the search packing",
+            given.mean,
+            given.sd,
+            base.parameters
+                .iter()
+                .map(|(n, _)| n.rsplit('.').next().unwrap_or(n))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+    };
+    let find = |k: &str| {
+        candidates
+            .iter()
+            .find(|c| c.kind == k)
+            .expect("a candidate")
+    };
+    match outcome {
+        Outcome::Effect(k) => {
+            let c = find(k);
+            format!(
+                "{k} explains what re-calibration cannot: with {} the misfit is {:.4} ± {:.4} against \
+                 {:.4} ± {:.4} for the re-calibrated base ({:.1} standard errors, ΔAICc {:.1}); {}",
+                names(&c.fitted.parameters),
+                c.fitted.replicated.mean,
+                c.fitted.replicated.sd,
+                b.mean,
+                b.sd,
+                z(c),
+                c.delta_aicc,
+                changed(&c.features)
+            )
+        }
+        Outcome::Undecidable(k) => {
+            let c = find(k);
+            let t_needed = c.t_critical;
+            format!(
+                "undecidable at this noise level: {recal}; the best effect, {k}, lowers it by \
+                 {:.4} ± {:.4} (standard error over packings; {:.1} needed), ΔAICc {:.1} (< 0 needed); {}",
+                c.gain,
+                c.gain_se,
+                t_needed,
+                c.delta_aicc,
+                changed(&c.features)
+            )
+        }
+        Outcome::Recalibration => {
+            let tail = most_significant(candidates.iter())
+                .map(|c| {
+                    format!(
+                        "; no effect removes more than one standard error of the packing scatter \
+                         (best {}: {:.4} ± {:.4})",
+                        c.kind, c.gain, c.gain_se
+                    )
+                })
+                .unwrap_or_default();
+            let lead = if refit_helped {
+                "explained by re-calibration alone"
+            } else {
+                "no effect is indicated"
+            };
+            format!("{lead}: {recal}{tail}")
+        }
+        Outcome::NoCandidate => format!("every catalogued effect is already in the model; {recal}"),
+    }
+}
+
+/// Plain-text report of a diagnosis.
+pub fn format_diagnosis(d: &Diagnosis) -> String {
+    let mut s = String::new();
+    let r = |x: &Replicated| format!("{:.4} ± {:.4}", x.mean, x.sd);
+    let _ = writeln!(s, "as given        {}", r(&d.given));
+    let _ = writeln!(
+        s,
+        "re-calibrated   {}  ({})",
+        r(&d.recalibrated.replicated),
+        names(&d.recalibrated.parameters)
+    );
+    let _ = writeln!(
+        s,
+        "{:<24} {:>17} {:>17} {:>8} {:<12} fitted",
+        "effect", "misfit", "gain ± se", "dAICc", "status"
+    );
+    for c in &d.candidates {
+        let _ = writeln!(
+            s,
+            "{:<24} {:>17} {:>8.4} ± {:<6.4} {:>8.1} {:<12} {}",
+            c.kind,
+            r(&c.fitted.replicated),
+            c.gain,
+            c.gain_se,
+            c.delta_aicc,
+            format!("{:?}", c.status),
+            names(&c.fitted.parameters)
+        );
+    }
+    let _ = writeln!(s, "\n{}", d.verdict);
+    let _ = writeln!(
+        s,
+        "{} simulation(s) run, {} from cache, {:.0} s",
+        d.runs, d.cache_hits, d.wall_clock_s
+    );
+    s
+}
