@@ -26,14 +26,7 @@ impl Table {
         column: Option<&str>,
         message: String,
     ) -> MeasuredError {
-        MeasuredError {
-            kind,
-            file: self.file.clone(),
-            line: Some(line),
-            column: column.map(str::to_string),
-            message,
-            source: None,
-        }
+        err_at(&self.file, kind, line, column, message)
     }
 
     /// Number in column `name` of a row: None when the column is absent or the cell empty.

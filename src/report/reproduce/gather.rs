@@ -4,7 +4,6 @@
 use super::{
     CalPoint, Calibration, Data, Mode, Outcome, Plan, ReproduceResult, RunOptions, RunRecord,
     RunSpec, Search, SpecimenInfo, cyclic_targets, grid_status, read_curve, read_manifest,
-    write_report,
 };
 use crate::error::{Error, Result};
 use crate::lab::curve::CurvePoint;
@@ -104,17 +103,8 @@ pub fn gather(dir: &Path, out: &Path, opts: &RunOptions) -> Result<ReproduceResu
     }
     let infos = m.specimens.iter().map(|s| s.info.clone()).collect();
     let data = Data::new(&m.plan, records, calibrations, infos, Mode::Gather);
-    let rows = write_report(&data, staged.path(), cpu)?;
-    let out_dir = staged.commit()?;
     let _ = t0;
-    Ok(ReproduceResult {
-        report: out_dir.join("report.md"),
-        out_dir,
-        runs_planned: planned,
-        runs_with_results: with,
-        wall_clock_s: cpu,
-        rows,
-    })
+    super::render::publish(&data, staged, cpu, (planned, with))
 }
 
 /// Re-render the report of an earlier local run (its `results.json` and `runs/<id>/curve.csv`)
@@ -170,14 +160,5 @@ pub fn rerender(dir: &Path, out: &Path, opts: &RunOptions) -> Result<ReproduceRe
     let wall = v["wall_clock_s"].as_f64().unwrap_or(f64::NAN);
     let staged = StagedDir::new(out, opts.overwrite)?;
     let data = Data::new(&plan, records, calibrations, specimens, Mode::Local);
-    let rows = write_report(&data, staged.path(), wall)?;
-    let out_dir = staged.commit()?;
-    Ok(ReproduceResult {
-        report: out_dir.join("report.md"),
-        out_dir,
-        runs_planned: planned,
-        runs_with_results: with,
-        wall_clock_s: wall,
-        rows,
-    })
+    super::render::publish(&data, staged, wall, (planned, with))
 }

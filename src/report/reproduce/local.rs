@@ -5,7 +5,6 @@
 use super::{
     Calibration, CyclicTarget, Data, Mode, Outcome, Plan, ReproduceResult, RunOptions, RunRecord,
     RunSpec, SpecimenInfo, TensileMode, calibrate, cyclic_targets, kind_key, kind_upper,
-    write_report,
 };
 use crate::error::{Error, Result};
 use crate::lab::config::EngineParams;
@@ -326,17 +325,8 @@ pub fn run_plan(plan: &Plan, out: &Path, opts: &RunOptions) -> Result<ReproduceR
             .count();
     let data = Data::new(plan, records, calibrations, infos, Mode::Local);
     let wall = t0.elapsed().as_secs_f64();
-    let rows = write_report(&data, staged.path(), wall)?;
     let with = data.records.values().filter(|r| r.result.is_ok()).count();
-    let out_dir = staged.commit()?;
-    Ok(ReproduceResult {
-        report: out_dir.join("report.md"),
-        out_dir,
-        runs_planned: planned,
-        runs_with_results: with,
-        wall_clock_s: wall,
-        rows,
-    })
+    super::render::publish(&data, staged, wall, (planned, with))
 }
 
 /// One worker: take the next task until none is left; a calibration runs its chain here.

@@ -62,6 +62,25 @@ fn render_markdown(
         .map_err(template_error)
 }
 
+/// Write the report into the staged folder, move it into place, and say what it holds.
+pub(super) fn publish(
+    data: &Data,
+    staged: crate::lab::output::StagedDir,
+    wall_clock_s: f64,
+    (runs_planned, runs_with_results): (usize, usize),
+) -> Result<super::ReproduceResult> {
+    let rows = write_report(data, staged.path(), wall_clock_s)?;
+    let out_dir = staged.commit()?;
+    Ok(super::ReproduceResult {
+        report: out_dir.join("report.md"),
+        out_dir,
+        runs_planned,
+        runs_with_results,
+        wall_clock_s,
+        rows,
+    })
+}
+
 /// Write report.md, figures/, summary.csv and results.json into `dir`; returns the table.
 pub fn write_report(data: &Data, dir: &Path, wall_clock_s: f64) -> Result<Vec<Row>> {
     let fig_dir = dir.join("figures");
