@@ -131,29 +131,54 @@ fn bench_rejects_a_skin_outside_its_range_by_name() {
     );
 }
 
-/// `--contact-kernel`: every implementation of the contact stage gives the same final state on
-/// the pre-compressed granular specimen (same state hash), and the report names the one that ran.
+/// `--contact-kernel`: every SIMD path this CPU runs (and `auto`) gives the per-pair reference's
+/// final state (same state hash) after N bonded steps and after N steps of the pre-compressed
+/// granular specimen, and the report names the path that ran and the paths the CPU runs. Paths
+/// the CPU lacks are named as not tested.
 #[test]
 fn bench_contact_kernels_give_the_same_state_hash() {
+    use rockdem::engine::contact_batch::BatchLanes;
     let (_dir, file, _) = block_specimen();
     let file = file.as_str();
-    let mut kernels = vec![("per_pair", "per_pair"), ("portable", "portable")];
-    if rockdem::engine::lanes::avx512_available() {
-        kernels.push(("avx512", "avx512"));
-        kernels.push(("auto", "avx512"));
-    } else {
-        eprintln!("this CPU has no AVX-512F: the avx512 kernel is not compared");
-        kernels.push(("auto", "portable"));
+    let (here, missing) = BatchLanes::on_this_cpu();
+    if let Some(m) = missing {
+        eprintln!("{m}");
     }
-    let mut hashes = Vec::new();
-    for (kernel, ran) in kernels {
-        let v = unbonded_json(file, "300", &["--contact-kernel", kernel]);
-        assert_eq!(v["contact_kernel"], ran);
-        assert!(v["contacts_per_particle"].as_f64().unwrap() > 1.0);
-        hashes.push((kernel, v["runs"][0]["state_hash"].clone()));
-    }
-    for h in &hashes[1..] {
-        assert_eq!(h.1, hashes[0].1, "{} differs from {}", h.0, hashes[0].0);
+    let names: Vec<&str> = here.iter().map(|l| l.name()).collect();
+    let mut kernels = vec!["per_pair"];
+    kernels.extend(&names);
+    kernels.push("auto");
+    for mode in ["--bonded", "--unbonded"] {
+        let mut hashes = Vec::new();
+        for &kernel in &kernels {
+            let v = bench_json(file, "300", &["1"], &[mode, "--contact-kernel", kernel]);
+            let ran = v["contact_kernel"].as_str().unwrap().to_string();
+            if kernel == "auto" {
+                assert!(names.contains(&ran.as_str()), "auto ran {ran}");
+            } else {
+                assert_eq!(ran, kernel);
+            }
+            let paths: Vec<&str> = v["simd_paths"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|p| p.as_str().unwrap())
+                .collect();
+            assert_eq!(paths, names);
+            if mode == "--unbonded" {
+                assert!(v["contacts_per_particle"].as_f64().unwrap() > 1.0);
+            } else {
+                assert!(v["bonds_per_particle"].as_f64().unwrap() > 1.0);
+            }
+            hashes.push((kernel, v["runs"][0]["state_hash"].clone()));
+        }
+        for h in &hashes[1..] {
+            assert_eq!(
+                h.1, hashes[0].1,
+                "{mode}: {} differs from {}",
+                h.0, hashes[0].0
+            );
+        }
     }
 }
 

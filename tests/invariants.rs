@@ -574,18 +574,22 @@ fn separated_contact_leaves_no_stale_force() {
     }
 }
 
-/// The contact stage's implementations (per pair, portable eight-lane batches, AVX-512 batches
-/// where the CPU has them) give the same simulation bit for bit: a bonded block crushed by random
-/// velocities (bonds break, contacts form, slide and separate) and the same block unbonded.
+/// The contact stage's implementations (the per-pair reference, then every SIMD path this CPU
+/// runs: portable, AVX2, AVX-512 eight-lane batches) give the same simulation bit for bit: a
+/// bonded block crushed by random velocities (bonds break, contacts form, slide and separate) and
+/// the same block unbonded. Paths the CPU lacks are named as not tested.
 #[test]
 fn every_contact_kernel_gives_the_same_state() {
-    use rockdem::engine::contact_batch::ContactKernel;
-    let mut kernels = vec![ContactKernel::PerPair, ContactKernel::Portable];
-    if rockdem::engine::lanes::avx512_available() {
-        kernels.push(ContactKernel::Avx512);
-    } else {
-        eprintln!("this CPU has no AVX-512F: the AVX-512 kernel is not compared");
+    use rockdem::engine::contact_batch::{BatchLanes, ContactKernel};
+    let (here, missing) = BatchLanes::on_this_cpu();
+    if let Some(m) = missing {
+        eprintln!("{m}");
     }
+    let mut kernels = vec![ContactKernel::PerPair];
+    kernels.extend(
+        here.iter()
+            .map(|l| l.name().parse::<ContactKernel>().unwrap()),
+    );
     for bonded in [true, false] {
         let mut results = Vec::new();
         for &k in &kernels {

@@ -94,8 +94,9 @@ rockdem_bench() { # mode [extra bench arguments...]
 import json, sys
 r = json.load(open(sys.argv[1]))
 for run in r["runs"]:
-    note = "coord %.2f, bonds/particle %.2f%s" % (run["coordination"], run["bonds_per_particle"],
-                                                  "" if r["deterministic"] else ", NOT DETERMINISTIC")
+    note = "SIMD path %s, coord %.2f, bonds/particle %.2f%s" % (
+        r["contact_kernel"], run["coordination"], run["bonds_per_particle"],
+        "" if r["deterministic"] else ", NOT DETERMINISTIC")
     print("%s\trockdem\t%d\t%.4f\t%.4e\t%s" % (sys.argv[2], run["threads"], run["us_per_particle_step"], run["dt_s"], note))
 EOF
 }
@@ -181,6 +182,8 @@ python3 - "$results" "$steps" "$repeats" <<'EOF'
 import sys
 rows = [l.rstrip("\n").split("\t") for l in open(sys.argv[1]) if l.strip()]
 ours = {(r[0], r[2]): (float(r[3]), float(r[4])) for r in rows if r[1] == "rockdem"}
+cpu = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")), "unknown")
+print("CPU: %s" % cpu)
 print("side by side: %s timed steps, median of %s runs, us per particle-step (lower is faster)" % (sys.argv[2], sys.argv[3]))
 print("ratio = engine us / rockdem us for the same case and thread count (> 1: rockdem faster);")
 print("per sim. time = the same ratio for equal simulated time (us/particle-step / dt): the engines use different time steps")

@@ -57,8 +57,10 @@ pub fn wall_contact(mat: &Material, r: f64) -> ContactParams {
     }
 }
 
-/// Constants of one parallel bond, precomputed at installation.
+/// Constants of one parallel bond, precomputed at installation. `repr(C)`: the batched bond stage
+/// reads the fields in declaration order as a row of f64 ([`crate::engine::bond_batch`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[repr(C)]
 pub struct BondParams {
     /// Bond radius R̄ [m].
     pub radius: f64,

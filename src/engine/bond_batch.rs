@@ -20,9 +20,10 @@ use super::PairForce;
 use super::bonds::Bond;
 use super::contact_batch::{
     BatchLanes, CHUNK, ChunkForces, ChunkLists, ChunkSetup, FrameRotationLanes, PairLanes,
-    ParticleSource, f64_offset, pair_kinematics,
+    ParticleSource, pair_kinematics,
 };
-use super::lanes::{LANES, Lanes, Portable, V3Lanes, avx512_available};
+use super::lanes::{LANES, Lanes, Portable, V3Lanes, avx2_available, avx512_available};
+use super::laws::BondState;
 use super::particles::Particles;
 
 /// Inputs of eight bonds (one per lane), SI units.
@@ -132,6 +133,34 @@ pub fn parallel_bond_kernel<L: Lanes>(b: &BondLanes<L>, dt: f64) -> BondLanesOut
     }
 }
 
+/// f64 offset of a bond's constants and the length of the row read from there: the whole
+/// [`crate::engine::assign::BondParams`] (R̄, Ā, then the ten constants of [`BondLanes`] in order).
+const PARAMS_AT: usize = std::mem::offset_of!(Bond, params) / 8;
+const PARAMS_ROW: usize = 12;
+/// f64 offset of a bond's history and the row read and written there: F̄n, F̄s, M̄t, M̄b, the
+/// previous normal and d₀ (fields 0–11 of [`BondState`]); σ̄ and τ̄ follow as fields 12 and 13.
+const STATE_AT: usize = std::mem::offset_of!(Bond, state) / 8;
+const STATE_ROW: usize = 12;
+const _: () = {
+    use std::mem::{offset_of, size_of};
+    assert!(
+        offset_of!(Bond, params).is_multiple_of(8) && offset_of!(Bond, state).is_multiple_of(8)
+    );
+    assert!(size_of::<crate::engine::assign::BondParams>() == PARAMS_ROW * 8);
+    assert!(size_of::<BondState>() == (STATE_ROW + 2) * 8);
+    type P = crate::engine::assign::BondParams;
+    assert!(offset_of!(P, kn_area) == 16 && offset_of!(P, tan_friction_angle) == 88);
+    assert!(
+        offset_of!(BondState, shear_force) == 8 && offset_of!(BondState, twisting_moment) == 32
+    );
+    assert!(
+        offset_of!(BondState, bending_moment) == 40 && offset_of!(BondState, normal_prev) == 64
+    );
+    assert!(offset_of!(BondState, rest_distance) == 88);
+    assert!(offset_of!(BondState, max_normal_stress) == 96);
+    assert!(offset_of!(BondState, max_shear_stress) == 104);
+};
+
 /// The per-bond code for one intact bond (its force slot), returning 1 if it broke; the batched
 /// stage calls it for the bonds that break in this step.
 pub type PerBond<'a> = dyn Fn(&mut Bond, &mut PairForce) -> u32 + Sync + 'a;
@@ -159,9 +188,30 @@ pub fn run_chunk(
             // SAFETY: the CPU has AVX-512F.
             unsafe { run_chunk_avx512(p, dt, bonds, forces, lists, per_bond) }
         }
+        #[cfg(target_arch = "x86_64")]
+        BatchLanes::Avx2 => {
+            assert!(avx2_available(), "AVX2 lanes on a CPU without AVX2");
+            // SAFETY: the CPU has AVX2.
+            unsafe { run_chunk_avx2(p, dt, bonds, forces, lists, per_bond) }
+        }
         #[cfg(not(target_arch = "x86_64"))]
-        BatchLanes::Avx512 => unreachable!("AVX-512 lanes are never resolved off x86-64"),
+        BatchLanes::Avx512 | BatchLanes::Avx2 => {
+            unreachable!("x86-64 lanes are never resolved off x86-64")
+        }
     }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn run_chunk_avx2(
+    p: &Particles,
+    dt: f64,
+    bonds: &mut [Bond],
+    forces: &mut ChunkForces,
+    lists: &mut ChunkLists,
+    per_bond: &PerBond<'_>,
+) -> u32 {
+    run_chunk_in::<super::lanes::Avx2>(p, dt, bonds, forces, lists, per_bond)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -175,6 +225,28 @@ unsafe fn run_chunk_avx512(
     per_bond: &PerBond<'_>,
 ) -> u32 {
     run_chunk_in::<super::lanes::Avx512>(p, dt, bonds, forces, lists, per_bond)
+}
+
+/// Bonds ahead of the listing pass whose cache lines are requested; the pass is the first touch of
+/// a chunk's bonds in a step, and without the hint it waited on each bond's line in turn.
+const PREFETCH_AHEAD: usize = 16;
+
+/// Ask for the cache lines of bond `k`, if it exists (a hint only; it changes no value).
+#[inline(always)]
+fn prefetch_bond(bonds: &[Bond], k: usize) {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(b) = bonds.get(k) {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        let at = (b as *const Bond).cast::<i8>();
+        for off in (0..std::mem::size_of::<Bond>()).step_by(64) {
+            // SAFETY: prefetching never faults; the address lies inside the bond.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(at.wrapping_add(off)) };
+        }
+        // SAFETY: as above (the last byte, in case the bond straddles one more line).
+        unsafe { _mm_prefetch::<_MM_HINT_T0>(at.wrapping_add(std::mem::size_of::<Bond>() - 1)) };
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (bonds, k);
 }
 
 #[inline(always)]
@@ -195,81 +267,125 @@ fn run_chunk_in<L: Lanes + ChunkSetup>(
         n_touching: n_intact,
         n_separated: n_broken,
     } = lists;
-    (*n_intact, *n_broken) = (0, 0);
-    for (k, b) in bonds.iter().enumerate() {
-        intact[*n_intact] = k as u32;
-        broken[*n_broken] = k as u32;
-        *n_intact += !b.broken as usize;
-        *n_broken += b.broken as usize;
-    }
     assert!(std::mem::size_of::<Bond>().is_multiple_of(8));
-    let mut broke = 0;
-    for (g, group) in intact[..*n_intact].chunks(LANES).enumerate() {
-        let (idx, bond_idx) = L::bond_group_setup(&source, intact, g, group.len(), bonds);
-        let bond_base = bonds.as_mut_ptr().cast::<f64>();
-        // SAFETY: k < len indexes this chunk's bonds, and every offset is that of an f64 field.
-        let input = unsafe {
-            let at = |off: usize| bond_base.add(off) as *const f64;
-            let s = |off: usize| L::gather(at(off), &bond_idx);
-            let v = |off: usize| V3Lanes::gather(at(off), &bond_idx);
-            BondLanes {
-                pair: source.gather(&idx),
-                kn_area: s(f64_offset!(Bond, params.kn_area)),
-                ks_area: s(f64_offset!(Bond, params.ks_area)),
-                kn_inertia: s(f64_offset!(Bond, params.kn_inertia)),
-                ks_polar: s(f64_offset!(Bond, params.ks_polar)),
-                inv_area: s(f64_offset!(Bond, params.inv_area)),
-                beta_r_over_i: s(f64_offset!(Bond, params.beta_r_over_i)),
-                beta_r_over_j: s(f64_offset!(Bond, params.beta_r_over_j)),
-                tensile_strength: s(f64_offset!(Bond, params.tensile_strength)),
-                cohesion: s(f64_offset!(Bond, params.cohesion)),
-                tan_friction_angle: s(f64_offset!(Bond, params.tan_friction_angle)),
-                rest_distance: s(f64_offset!(Bond, state.rest_distance)),
-                shear: v(f64_offset!(Bond, state.shear_force)),
-                twist: s(f64_offset!(Bond, state.twisting_moment)),
-                bending: v(f64_offset!(Bond, state.bending_moment)),
-                normal_prev: v(f64_offset!(Bond, state.normal_prev)),
-            }
-        };
-        let out = parallel_bond_kernel::<L>(&input, dt);
-        let keep = (((1u16 << group.len()) - 1) as u8) & !out.breaking;
-        // SAFETY: as for the gather; the slices are borrowed mutably by this function and the
-        // masked lanes are distinct bonds (a short group's repeats and breaking bonds are masked
-        // out).
-        unsafe {
-            let at = |off: usize| bond_base.add(off);
-            out.normal_force
-                .scatter(at(f64_offset!(Bond, state.normal_force)), &bond_idx, keep);
-            out.shear
-                .scatter(at(f64_offset!(Bond, state.shear_force)), &bond_idx, keep);
-            out.twist.scatter(
-                at(f64_offset!(Bond, state.twisting_moment)),
-                &bond_idx,
-                keep,
-            );
-            out.bending
-                .scatter(at(f64_offset!(Bond, state.bending_moment)), &bond_idx, keep);
-            out.normal
-                .scatter(at(f64_offset!(Bond, state.normal_prev)), &bond_idx, keep);
-            out.max_normal_stress.scatter(
-                at(f64_offset!(Bond, state.max_normal_stress)),
-                &bond_idx,
-                keep,
-            );
-            out.max_shear_stress.scatter(
-                at(f64_offset!(Bond, state.max_shear_stress)),
-                &bond_idx,
-                keep,
-            );
+    // The listing and the groups are interleaved, so that the lines of the bonds ahead arrive
+    // while the kernel works (listed first, the chunk's bonds were fetched one after another
+    // and then read again from a farther cache). The groups are those of the finished list, in
+    // order: entries 8g .. 8g + 8 of the intact bonds.
+    let (mut ni, mut nb, mut g, mut broke) = (0, 0, 0, 0);
+    for k in 0..len {
+        prefetch_bond(bonds, k + PREFETCH_AHEAD);
+        let is_broken = bonds[k].broken;
+        intact[ni] = k as u32;
+        broken[nb] = k as u32;
+        ni += !is_broken as usize;
+        nb += is_broken as usize;
+        if ni == (g + 1) * LANES {
+            broke += run_group::<L>(&source, dt, bonds, forces, intact, g, LANES, per_bond);
+            g += 1;
         }
-        forces.store_group(g, out.force_on_j, out.torque_on_i, out.torque_on_j);
-        if out.breaking != 0 {
-            for (l, &k) in group.iter().enumerate() {
-                if out.breaking >> l & 1 == 1 {
-                    let mut pf = PairForce::default();
-                    broke += per_bond(&mut bonds[k as usize], &mut pf);
-                    forces.set(g * LANES + l, &pf);
-                }
+    }
+    if ni > g * LANES {
+        broke += run_group::<L>(
+            &source,
+            dt,
+            bonds,
+            forces,
+            intact,
+            g,
+            ni - g * LANES,
+            per_bond,
+        );
+    }
+    (*n_intact, *n_broken) = (ni, nb);
+    broke
+}
+
+/// Entries `8g .. 8g + len` of the intact list through the kernel (module documentation);
+/// returns the number of bonds that broke.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn run_group<L: Lanes + ChunkSetup>(
+    source: &ParticleSource<'_>,
+    dt: f64,
+    bonds: &mut [Bond],
+    forces: &mut ChunkForces,
+    intact: &[u32; CHUNK],
+    g: usize,
+    len: usize,
+    per_bond: &PerBond<'_>,
+) -> u32 {
+    let group = &intact[g * LANES..g * LANES + len];
+    let mut broke = 0;
+    let (idx, bond_idx) = L::bond_group_setup(source, intact, g, group.len(), bonds);
+    let bond_base = bonds.as_mut_ptr().cast::<f64>();
+    // SAFETY: k < len indexes this chunk's bonds, and each row is a whole `repr(C)` struct of
+    // f64 fields (the const assertions of `PARAMS_AT` and `STATE_AT`).
+    let (prm, st) = unsafe {
+        let at = |off: usize| bond_base.add(off) as *const f64;
+        (
+            L::gather_rows::<PARAMS_ROW>(at(PARAMS_AT), &bond_idx),
+            L::gather_rows::<STATE_ROW>(at(STATE_AT), &bond_idx),
+        )
+    };
+    let v3 = |r: &[L], f: usize| V3Lanes {
+        x: r[f],
+        y: r[f + 1],
+        z: r[f + 2],
+    };
+    let input = BondLanes {
+        pair: source.gather(&idx),
+        kn_area: prm[2],
+        ks_area: prm[3],
+        kn_inertia: prm[4],
+        ks_polar: prm[5],
+        inv_area: prm[6],
+        beta_r_over_i: prm[7],
+        beta_r_over_j: prm[8],
+        tensile_strength: prm[9],
+        cohesion: prm[10],
+        tan_friction_angle: prm[11],
+        shear: v3(&st, 1),
+        twist: st[4],
+        bending: v3(&st, 5),
+        normal_prev: v3(&st, 8),
+        rest_distance: st[11],
+    };
+    let out = parallel_bond_kernel::<L>(&input, dt);
+    let keep = (((1u16 << group.len()) - 1) as u8) & !out.breaking;
+    let (fs, mb, n) = (out.shear, out.bending, out.normal);
+    let row = [
+        out.normal_force,
+        fs.x,
+        fs.y,
+        fs.z,
+        out.twist,
+        mb.x,
+        mb.y,
+        mb.z,
+        n.x,
+        n.y,
+        n.z,
+        input.rest_distance,
+    ];
+    // SAFETY: as for the gather; the slices are borrowed mutably by this function and the
+    // masked lanes are distinct bonds (a short group's repeats and breaking bonds are masked
+    // out).
+    unsafe {
+        let at = |off: usize| bond_base.add(off);
+        L::scatter_rows(&row, at(STATE_AT), &bond_idx, keep);
+        out.max_normal_stress
+            .scatter(at(STATE_AT + 12), &bond_idx, keep);
+        out.max_shear_stress
+            .scatter(at(STATE_AT + 13), &bond_idx, keep);
+    }
+    forces.store_group(g, out.force_on_j, out.torque_on_i, out.torque_on_j);
+    if out.breaking != 0 {
+        for (l, &k) in group.iter().enumerate() {
+            if out.breaking >> l & 1 == 1 {
+                let mut pf = PairForce::default();
+                broke += per_bond(&mut bonds[k as usize], &mut pf);
+                forces.set(g * LANES + l, &pf);
             }
         }
     }
@@ -390,11 +506,9 @@ mod tests {
             tensile > 50 && shear > 50 && intact > 500,
             "{tensile} tensile, {shear} shear, {intact} intact"
         );
-        let mut lanes = vec![BatchLanes::Portable];
-        if avx512_available() {
-            lanes.push(BatchLanes::Avx512);
-        } else {
-            eprintln!("this CPU has no AVX-512F: only the portable lanes are compared");
+        let (lanes, missing) = BatchLanes::on_this_cpu();
+        if let Some(m) = missing {
+            eprintln!("{m}");
         }
         for l in lanes {
             let (mut bonds, mut forces) = (bonds0.clone(), forces0.clone());

@@ -122,6 +122,15 @@ pub(crate) fn integrate_chunk(
             // SAFETY: the CPU has AVX-512F.
             unsafe { integrate_chunk_avx512(inputs, &mut chunk) }
         }
+        #[cfg(target_arch = "x86_64")]
+        Some(BatchLanes::Avx2) => {
+            assert!(
+                super::lanes::avx2_available(),
+                "AVX2 lanes on a CPU without AVX2"
+            );
+            // SAFETY: the CPU has AVX2.
+            unsafe { integrate_chunk_avx2(inputs, &mut chunk) }
+        }
         _ => scalar_range(inputs, &mut chunk, 0),
     }
 }
@@ -137,6 +146,21 @@ unsafe fn integrate_chunk_avx512(
     for g in (0..full).step_by(LANES) {
         // SAFETY: g + 8 ≤ the chunk's length, and the caller checked the shapes; avx512f code.
         stats = stats.merge(unsafe { group::<super::lanes::Avx512>(inputs, chunk, g) });
+    }
+    stats.merge(scalar_range(inputs, chunk, full))
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn integrate_chunk_avx2(
+    inputs: &IntegrateInputs<'_>,
+    chunk: &mut ChunkState<'_>,
+) -> IntegrateStats {
+    let full = chunk.x.len() / LANES * LANES;
+    let mut stats = IntegrateStats::NONE;
+    for g in (0..full).step_by(LANES) {
+        // SAFETY: g + 8 ≤ the chunk's length, and the caller checked the shapes; avx2 code.
+        stats = stats.merge(unsafe { group::<super::lanes::Avx2>(inputs, chunk, g) });
     }
     stats.merge(scalar_range(inputs, chunk, full))
 }
@@ -368,7 +392,11 @@ mod tests {
                 Some("portable") => unsafe { group::<Portable>(&inputs, &mut chunk, g) },
                 #[cfg(target_arch = "x86_64")]
                 // SAFETY: as above; only called after the AVX-512F check.
-                Some(_) => unsafe { group_avx512(&inputs, &mut chunk, g) },
+                Some("avx512") => unsafe { group_avx512(&inputs, &mut chunk, g) },
+                #[cfg(target_arch = "x86_64")]
+                // SAFETY: as above; only called after the AVX2 check.
+                Some("avx2") => unsafe { group_avx2(&inputs, &mut chunk, g) },
+                Some(other) => panic!("no lanes named {other}"),
                 _ => {
                     let mut s = IntegrateStats::NONE;
                     for l in g..g + LANES {
@@ -393,6 +421,17 @@ mod tests {
         unsafe { group::<crate::engine::lanes::Avx512>(c, s, g) }
     }
 
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn group_avx2(
+        c: &IntegrateInputs<'_>,
+        s: &mut ChunkState<'_>,
+        g: usize,
+    ) -> IntegrateStats {
+        // SAFETY: the caller's contract.
+        unsafe { group::<crate::engine::lanes::Avx2>(c, s, g) }
+    }
+
     fn bits(c: &Case) -> Vec<u64> {
         [&c.x, &c.v, &c.w]
             .iter()
@@ -404,12 +443,11 @@ mod tests {
     /// stability data bit for bit, with and without damping, over several steps.
     #[test]
     fn lane_update_equals_the_scalar_update_bit_for_bit() {
-        let mut kinds = vec!["portable"];
-        if crate::engine::lanes::avx512_available() {
-            kinds.push("avx512");
-        } else {
-            eprintln!("this CPU has no AVX-512F: only the portable lanes are compared");
+        let (here, missing) = BatchLanes::on_this_cpu();
+        if let Some(m) = missing {
+            eprintln!("{m}");
         }
+        let kinds: Vec<&str> = here.into_iter().map(BatchLanes::name).collect();
         for alpha in [0.0, 0.7] {
             let mut scalar = case(64, 5);
             let expected: Vec<_> = (0..3).map(|_| run(&mut scalar, alpha, None)).collect();

@@ -59,10 +59,10 @@ pub struct EngineParams {
     pub threads: usize,
 }
 
-#[cfg(test)]
 impl Material {
     /// The default material of a config file (E* = 1 GPa, κ* = 0.2, μ = 0.2, Ē* = 1 GPa,
-    /// κ̄* = 0.2, λ̄ = 1, σ̄c = c̄ = 10 MPa, φ̄ = 10°, β̄ = 1, ρ = 2650 kg/m³), for unit tests.
+    /// κ̄* = 0.2, λ̄ = 1, σ̄c = c̄ = 10 MPa, φ̄ = 10°, β̄ = 1, ρ = 2650 kg/m³), for unit tests and
+    /// the SIMD speed probe.
     pub(crate) fn reference() -> Self {
         Self {
             bonded: true,

@@ -79,11 +79,11 @@ pub struct BenchArgs {
     #[arg(long, value_name = "F", value_parser = crate::cli::args::skin_fraction)]
     pub skin_fraction: Option<f64>,
     /// Implementation of the contact and bond stages and of the integrate stage's particle
-    /// update: `auto` (eight-pair batches for the linear contact law and the parallel bond, in
-    /// AVX-512 registers when the CPU has them, and eight particles at a time in the update with
-    /// AVX-512), `per_pair`, `portable` (eight-pair batches without explicit SIMD instructions;
-    /// both update particles one at a time) or `avx512`. All give bit-identical results (the
-    /// report's state hashes show it); this option exists to time them.
+    /// update: `auto` (eight-pair batches for the linear contact law and the parallel bond, in the
+    /// SIMD lanes that a short probe finds fastest on this CPU), `per_pair`, `portable`
+    /// (eight-pair batches without explicit SIMD instructions; particles updated one at a time),
+    /// `avx2` or `avx512` (batches and the particle update in those registers). All give
+    /// bit-identical results (the report's state hashes show it); this option exists to time them.
     #[arg(long, default_value = "auto", value_parser = str::parse::<ContactKernel>, value_name = "KERNEL")]
     pub contact_kernel: ContactKernel,
 }

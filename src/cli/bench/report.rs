@@ -9,6 +9,7 @@
 
 use super::timing::{Measurement, Timed};
 use super::{BenchArgs, Mode};
+use crate::engine::contact_batch::BatchLanes;
 use serde::Serialize;
 
 /// Time spent in one pipeline stage during the timed steps of a run.
@@ -139,8 +140,12 @@ pub struct BenchReport {
     pub dt_s: f64,
     /// Verlet skin ÷ mean radius [-].
     pub skin_fraction: f64,
-    /// Contact-stage implementation that ran: `avx512`, `portable` or `per_pair`.
+    /// Contact-stage implementation that ran: `avx512`, `avx2`, `portable` or `per_pair`.
     pub contact_kernel: &'static str,
+    /// The CPU's model name (`/proc/cpuinfo`; "unknown" elsewhere).
+    pub cpu: String,
+    /// The SIMD lanes this CPU runs (`avx512`, `avx2`, `portable`); `auto` picks the fastest.
+    pub simd_paths: Vec<&'static str>,
     /// Loading platen speed [m/s].
     pub platen_speed_m_s: f64,
     /// Platen displacement per step ÷ smallest radius [-] (must stay below 0.5).
@@ -217,6 +222,12 @@ pub(super) fn bench_report(
         dt_s: dt,
         skin_fraction: args.skin_fraction(),
         contact_kernel: timed.kernel_in_use,
+        cpu: cpu_model(),
+        simd_paths: BatchLanes::ALL
+            .into_iter()
+            .filter(|l| l.runs_here())
+            .map(BatchLanes::name)
+            .collect(),
         platen_speed_m_s: platen_speed,
         platen_step_over_min_radius: platen_speed * dt / r_min,
         us_per_particle_step: first.us_per_particle_step,
@@ -299,9 +310,28 @@ pub(super) fn print_report(r: &BenchReport) {
     print_summary(r);
 }
 
+/// The CPU's model name, from `/proc/cpuinfo` where there is one.
+fn cpu_model() -> String {
+    std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split_once(':'))
+                .map(|(_, v)| v.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown".into())
+}
+
 /// Specimen, contacts, blocks, time step and loading, pre-compression and memory.
 fn print_header(r: &BenchReport) {
     println!("rockdem bench: {:?}, specimen {}", r.mode, r.specimen);
+    println!(
+        "  CPU {}; SIMD paths it runs: {}; path used: {}",
+        r.cpu,
+        r.simd_paths.join(", "),
+        r.contact_kernel
+    );
     println!(
         "  particles {}, bonds {} ({:.2} per particle), touching contacts {:.2} per particle, coordination {:.2}, contact candidates {:.2} per particle",
         r.particles,

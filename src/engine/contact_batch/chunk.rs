@@ -9,7 +9,7 @@ use crate::engine::PairForce;
 use crate::engine::V3;
 use crate::engine::blocks::{BlockResultants, CrossRecords};
 use crate::engine::contacts::ContactSlot;
-use crate::engine::lanes::{LANES, Lanes, Portable, V3Lanes, avx512_available};
+use crate::engine::lanes::{LANES, Lanes, Portable, V3Lanes, avx2_available, avx512_available};
 use crate::engine::laws::ContactAuxState;
 use crate::engine::particles::Particles;
 
@@ -225,9 +225,42 @@ pub fn run_chunk(
             // SAFETY: the CPU has AVX-512F.
             unsafe { run_chunk_avx512(p, c, history, forces, overlapping, pairs, per_pair, lists) }
         }
+        #[cfg(target_arch = "x86_64")]
+        BatchLanes::Avx2 => {
+            assert!(avx2_available(), "AVX2 lanes on a CPU without AVX2");
+            // SAFETY: the CPU has AVX2.
+            unsafe { run_chunk_avx2(p, c, history, forces, overlapping, pairs, per_pair, lists) }
+        }
         #[cfg(not(target_arch = "x86_64"))]
-        BatchLanes::Avx512 => unreachable!("AVX-512 lanes are never resolved off x86-64"),
+        BatchLanes::Avx512 | BatchLanes::Avx2 => {
+            unreachable!("x86-64 lanes are never resolved off x86-64")
+        }
     }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn run_chunk_avx2(
+    p: &Particles,
+    c: &LinearConstants,
+    history: (&mut [ContactSlot], &mut [ContactAuxState]),
+    forces: &mut ChunkForces,
+    overlapping: &mut [bool],
+    pairs: &[[u32; 2]],
+    per_pair: &PerPair<'_>,
+    lists: &mut ChunkLists,
+) {
+    run_chunk_in::<crate::engine::lanes::Avx2>(
+        p,
+        c,
+        history,
+        forces,
+        overlapping,
+        pairs,
+        per_pair,
+        lists,
+    )
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -264,7 +297,6 @@ macro_rules! f64_offset {
         bytes / 8
     }};
 }
-pub(crate) use f64_offset;
 
 /// Groups of eight touching pairs ahead of the kernel whose slot history is prefetched.
 const PREFETCH_GROUPS: usize = 2;

@@ -100,18 +100,46 @@ impl<'a> ParticleSource<'a> {
         // An index only holds values checked by `set`, or the default 0, which is a particle
         // whenever there is one.
         assert!(self.n > 0, "no particles to gather from");
-        // SAFETY: every index is below `n` (above), and the arrays hold n V3s and n radii.
+        // A whole-row load reads the 3-vector and the next particle's first component, so it is
+        // only used when no lane holds the last particle.
+        let wide = L::WHOLE_ROWS
+            && idx
+                .i1
+                .iter()
+                .chain(&idx.j1)
+                .all(|&k| (k as usize) + 1 < self.n);
+        // SAFETY: every index is below `n` (above), and the arrays hold n V3s and n radii; with
+        // `wide`, every index is below n − 1, so four f64 from 3·index are inside the array.
         unsafe {
             PairLanes {
-                xi: V3Lanes::gather(self.pos, &idx.i3),
-                xj: V3Lanes::gather(self.pos, &idx.j3),
-                vi: V3Lanes::gather(self.vel, &idx.i3),
-                vj: V3Lanes::gather(self.vel, &idx.j3),
-                wi: V3Lanes::gather(self.spin, &idx.i3),
-                wj: V3Lanes::gather(self.spin, &idx.j3),
+                xi: v3_rows(self.pos, &idx.i3, wide),
+                xj: v3_rows(self.pos, &idx.j3, wide),
+                vi: v3_rows(self.vel, &idx.i3, wide),
+                vj: v3_rows(self.vel, &idx.j3, wide),
+                wi: v3_rows(self.spin, &idx.i3, wide),
+                wj: v3_rows(self.spin, &idx.j3, wide),
                 ri: L::gather(self.radius, &idx.i1),
                 rj: L::gather(self.radius, &idx.j1),
             }
+        }
+    }
+}
+
+/// The 3-vectors at `base.add(at[l])`: whole rows of four f64 when `wide`, else three gathers.
+/// (A function with `inline(always)`, not a closure: a closure is not always inlined, and the SIMD
+/// intrinsics in its body would then be calls.)
+///
+/// # Safety
+/// As [`V3Lanes::gather`]; with `wide`, four f64 from each index must be readable.
+#[inline(always)]
+unsafe fn v3_rows<L: Lanes>(base: *const f64, at: &[i32; LANES], wide: bool) -> V3Lanes<L> {
+    // SAFETY: the caller's contract.
+    unsafe {
+        if wide {
+            let [x, y, z, _] = L::gather_rows::<4>(base, at);
+            V3Lanes { x, y, z }
+        } else {
+            V3Lanes::gather(base, at)
         }
     }
 }

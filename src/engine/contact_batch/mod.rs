@@ -48,11 +48,11 @@
 
 mod chunk;
 mod kernel;
+mod probe;
 mod setup;
 #[cfg(test)]
 pub(crate) mod tests;
 
-pub(crate) use chunk::f64_offset;
 pub use chunk::{
     CHUNK, ChunkForces, ChunkLists, ChunkScratch, ForceGroup, PerPair, run_chunk,
     with_chunk_scratch,
@@ -61,35 +61,38 @@ pub(crate) use kernel::{FrameRotationLanes, PairIndex, ParticleSource, pair_kine
 pub use kernel::{LinearLanes, LinearLanesOut, PairLanes, linear_kernel};
 pub(crate) use setup::ChunkSetup;
 
-use super::lanes::avx512_available;
+use super::lanes::{avx2_available, avx512_available};
 use super::params::Material;
 use serde::{Deserialize, Serialize};
 
 /// Which implementation runs the contact stage and the bond stage (the bond stage has a batched
 /// kernel for its one law, [`crate::engine::bond_batch`], used with the same lanes), and the
-/// particle update of the integrate stage (eight particles at a time with AVX-512 lanes,
-/// [`crate::engine::integrate`]; the scalar code otherwise).
+/// particle update of the integrate stage (eight particles at a time in SIMD lanes,
+/// [`crate::engine::integrate`]; the scalar code with portable lanes or per pair).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ContactKernel {
-    /// The fastest available for the plain linear law: AVX-512 lanes when the CPU has them, else
-    /// portable lanes (both faster than the per-pair code); other laws run per pair.
+    /// The fastest batched lanes this CPU runs ([`BatchLanes::best`]) for the plain linear law
+    /// and the parallel bond; other laws run per pair.
     #[default]
     Auto,
     /// Always the per-pair code (every contact law).
     PerPair,
     /// Eight-lane batches with portable element loops (plain linear law only).
     Portable,
-    /// Eight-lane batches in AVX-512 registers (plain linear law and AVX-512F CPUs only).
+    /// Eight-lane batches in two AVX2 registers per value (AVX2 CPUs only).
+    Avx2,
+    /// Eight-lane batches in AVX-512 registers (AVX-512F CPUs only).
     Avx512,
 }
 
 impl ContactKernel {
-    /// Every choice with its name (`auto`, `per_pair`, `portable`, `avx512`).
-    pub const ALL: [(ContactKernel, &'static str); 4] = [
+    /// Every choice with its name (`auto`, `per_pair`, `portable`, `avx2`, `avx512`).
+    pub const ALL: [(ContactKernel, &'static str); 5] = [
         (ContactKernel::Auto, "auto"),
         (ContactKernel::PerPair, "per_pair"),
         (ContactKernel::Portable, "portable"),
+        (ContactKernel::Avx2, "avx2"),
         (ContactKernel::Avx512, "avx512"),
     ];
 }
@@ -114,18 +117,23 @@ impl ContactKernel {
     /// The batched implementation this choice runs for a law that has a batched kernel, or `None`
     /// for the per-pair code. Errors name the choice that this CPU cannot run.
     pub fn resolve(self) -> Result<Option<BatchLanes>, String> {
-        match self {
-            ContactKernel::Auto => Ok(Some(if avx512_available() {
-                BatchLanes::Avx512
+        let forced = |l: BatchLanes| {
+            if l.runs_here() {
+                Ok(Some(l))
             } else {
-                BatchLanes::Portable
-            })),
-            ContactKernel::PerPair => Ok(None),
-            ContactKernel::Portable => Ok(Some(BatchLanes::Portable)),
-            ContactKernel::Avx512 if avx512_available() => Ok(Some(BatchLanes::Avx512)),
-            ContactKernel::Avx512 => {
-                Err("contact kernel `avx512` needs a CPU with AVX-512F, which this one lacks; use `auto`, `portable` or `per_pair`".into())
+                Err(format!(
+                    "contact kernel `{}` needs a CPU with {}, which this one lacks; use `auto`, `portable` or `per_pair`",
+                    l.name(),
+                    l.instruction_set()
+                ))
             }
+        };
+        match self {
+            ContactKernel::Auto => Ok(Some(BatchLanes::best())),
+            ContactKernel::PerPair => Ok(None),
+            ContactKernel::Portable => forced(BatchLanes::Portable),
+            ContactKernel::Avx2 => forced(BatchLanes::Avx2),
+            ContactKernel::Avx512 => forced(BatchLanes::Avx512),
         }
     }
 }
@@ -133,10 +141,68 @@ impl ContactKernel {
 /// A resolved batched implementation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum BatchLanes {
-    /// [`Portable`] lanes.
+    /// [`crate::engine::lanes::Portable`] lanes.
     Portable,
+    /// AVX2 lanes (only constructed after the CPU check).
+    Avx2,
     /// AVX-512 lanes (only constructed after the CPU check).
     Avx512,
+}
+
+impl BatchLanes {
+    /// Every implementation.
+    pub const ALL: [BatchLanes; 3] = [BatchLanes::Avx512, BatchLanes::Avx2, BatchLanes::Portable];
+
+    /// The name `rockdem bench` prints and `--contact-kernel` takes.
+    pub fn name(self) -> &'static str {
+        match self {
+            BatchLanes::Portable => "portable",
+            BatchLanes::Avx2 => "avx2",
+            BatchLanes::Avx512 => "avx512",
+        }
+    }
+
+    /// The instruction set the implementation needs.
+    pub fn instruction_set(self) -> &'static str {
+        match self {
+            BatchLanes::Portable => "none beyond the target's baseline",
+            BatchLanes::Avx2 => "AVX2",
+            BatchLanes::Avx512 => "AVX-512F",
+        }
+    }
+
+    /// Whether this CPU runs it.
+    pub fn runs_here(self) -> bool {
+        match self {
+            BatchLanes::Portable => true,
+            BatchLanes::Avx2 => avx2_available(),
+            BatchLanes::Avx512 => avx512_available(),
+        }
+    }
+
+    /// The implementations this CPU runs (in [`BatchLanes::ALL`] order), and a line naming
+    /// those it lacks, if any, for tests to print ("not tested on this CPU: …").
+    pub fn on_this_cpu() -> (Vec<BatchLanes>, Option<String>) {
+        let (here, missing): (Vec<_>, Vec<_>) = Self::ALL.into_iter().partition(|l| l.runs_here());
+        let note = (!missing.is_empty()).then(|| {
+            let names: Vec<String> = missing
+                .iter()
+                .map(|l| format!("{} (needs {})", l.name(), l.instruction_set()))
+                .collect();
+            format!("not tested on this CPU: {}", names.join(", "))
+        });
+        (here, note)
+    }
+
+    /// The implementation `auto` picks: the fastest on this CPU of those it runs, measured once
+    /// per process (`probe.rs`; all give the same bits).
+    pub fn best() -> BatchLanes {
+        static BEST: std::sync::OnceLock<BatchLanes> = std::sync::OnceLock::new();
+        *BEST.get_or_init(|| {
+            let here: Vec<BatchLanes> = Self::ALL.into_iter().filter(|l| l.runs_here()).collect();
+            probe::fastest(&here)
+        })
+    }
 }
 
 /// Loop-invariant inputs of the linear law.

@@ -28,6 +28,7 @@ pub(crate) trait ChunkSetup {
     /// a short group repeats its last entry): the pairs' particle indices, each slot's offset in
     /// f64 units (k · size of a slot / 8) and the mask of lanes whose slot touched before this
     /// step (`state.touching`).
+    #[inline(always)]
     fn group_setup(
         source: &ParticleSource<'_>,
         touching: &[u32; CHUNK],
@@ -53,6 +54,7 @@ pub(crate) trait ChunkSetup {
     /// Lane set-up of the bond stage for entries `8g .. 8g + len` of the list of intact bonds
     /// (`len` ≤ 8; a short group repeats its last entry): the pairs' particle indices and each
     /// bond's offset in f64 units (k · size of a bond / 8).
+    #[inline(always)]
     fn bond_group_setup(
         source: &ParticleSource<'_>,
         intact: &[u32; CHUNK],
@@ -97,6 +99,22 @@ fn overlap_pass_scalar(
         n_touching += now as usize;
     }
     (n_touching, n_separated)
+}
+
+/// AVX2 lanes keep the scalar set-up and overlap pass: without AVX-512's masked compares and
+/// compress-stores, the index work does not gain from 256-bit registers.
+#[cfg(target_arch = "x86_64")]
+impl ChunkSetup for crate::engine::lanes::Avx2 {
+    #[inline(always)]
+    fn overlap_pass(
+        p: &Particles,
+        overlapping: &mut [bool],
+        pairs: &[[u32; 2]],
+        touching: &mut [u32; CHUNK],
+        separated: &mut [u32; CHUNK],
+    ) -> (usize, usize) {
+        overlap_pass_scalar(p, overlapping, pairs, touching, separated, 0, (0, 0))
+    }
 }
 
 impl ChunkSetup for Portable {

@@ -265,11 +265,9 @@ fn batched_linear_contacts_equal_the_per_pair_law_bit_for_bit() {
         sliding > 100 && touching - sliding > 100,
         "{sliding} of {touching}"
     );
-    let mut lanes = vec![BatchLanes::Portable];
-    if avx512_available() {
-        lanes.push(BatchLanes::Avx512);
-    } else {
-        eprintln!("this CPU has no AVX-512F: only the portable lanes are compared");
+    let (lanes, missing) = BatchLanes::on_this_cpu();
+    if let Some(m) = missing {
+        eprintln!("{m}");
     }
     let mut twice = expected.clone();
     per_pair_stage(&mut twice, &mat, dt);
@@ -289,12 +287,28 @@ fn batched_linear_contacts_equal_the_per_pair_law_bit_for_bit() {
     }
 }
 
+/// A forced SIMD path runs where the CPU has it and is refused by name, with the instruction set
+/// it needs, where it does not; `auto` resolves to one the CPU runs.
 #[test]
-fn avx512_kernel_is_refused_by_name_on_a_cpu_without_it() {
-    match ContactKernel::Avx512.resolve() {
-        Ok(l) => assert!(avx512_available() && l == Some(BatchLanes::Avx512)),
-        Err(e) => assert!(!avx512_available() && e.contains("avx512"), "{e}"),
+fn simd_kernels_are_refused_by_name_on_a_cpu_without_them() {
+    for (kernel, lanes, available) in [
+        (
+            ContactKernel::Avx512,
+            BatchLanes::Avx512,
+            avx512_available(),
+        ),
+        (ContactKernel::Avx2, BatchLanes::Avx2, avx2_available()),
+    ] {
+        match kernel.resolve() {
+            Ok(l) => assert!(available && l == Some(lanes)),
+            Err(e) => assert!(
+                !available && e.contains(lanes.name()) && e.contains(lanes.instruction_set()),
+                "{e}"
+            ),
+        }
     }
+    let auto = ContactKernel::Auto.resolve().unwrap().unwrap();
+    assert!(auto.runs_here() && BatchLanes::on_this_cpu().0.contains(&auto));
     assert_eq!(ContactKernel::PerPair.resolve(), Ok(None));
     assert_eq!(
         ContactKernel::Portable.resolve(),

@@ -30,8 +30,10 @@ pub enum BreakMode {
     Shear,
 }
 
-/// Force/moment history of one bond.
+/// Force/moment history of one bond. `repr(C)`: the batched bond stage reads and writes the
+/// fields in declaration order as rows of f64 ([`crate::engine::bond_batch`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[repr(C)]
 pub struct BondState {
     /// F̄n [N], tension positive.
     pub normal_force: f64,

@@ -149,13 +149,9 @@ impl Simulation {
     }
 
     /// The contact-stage implementation that runs for this simulation's contact law: "avx512",
-    /// "portable" (eight-lane batches) or "per_pair".
+    /// "avx2", "portable" (eight-lane batches) or "per_pair".
     pub fn contact_kernel_in_use(&self) -> &'static str {
-        match self.batched_lanes() {
-            Some(BatchLanes::Avx512) => "avx512",
-            Some(BatchLanes::Portable) => "portable",
-            None => "per_pair",
-        }
+        self.batched_lanes().map_or("per_pair", BatchLanes::name)
     }
 
     /// Advance `n` steps (entering the worker pool once).

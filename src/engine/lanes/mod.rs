@@ -1,15 +1,19 @@
 //! Eight f64 lanes for kernels that run one interaction per lane (structure-of-arrays batches).
 //!
-//! A kernel written against [`Lanes`] runs unchanged on two implementations:
-//! - `Avx512` (crate-private): one `__m512d` register per value, used when the CPU has AVX-512F
-//!   (checked at run time, [`avx512_available`]);
+//! A kernel written against [`Lanes`] is written once and runs unchanged on three
+//! implementations, chosen at run time:
+//! - `Avx512` (crate-private, `avx512.rs`): one `__m512d` register per value, when the CPU has
+//!   AVX-512F ([`avx512_available`]);
+//! - `Avx2` (crate-private, `avx2.rs`): two `__m256d` registers per value, when the CPU has AVX2
+//!   ([`avx2_available`]);
 //! - [`Portable`]: a plain `[f64; 8]` with element loops, for every other CPU and as the
-//!   executable specification the AVX-512 path is tested against.
+//!   executable specification the others are tested against.
 //!
-//! Both perform, lane by lane, the same IEEE-754 double operations in the same order as the scalar
-//! code they replace (+, −, ×, ÷ and √ are correctly rounded in both; nothing is fused into an FMA —
-//! Rust never contracts floating-point expressions), so a batched kernel gives bit-identical
-//! results to the per-pair code, on any CPU and with any number of threads.
+//! All perform, lane by lane, the same IEEE-754 double operations in the same order as the scalar
+//! code they replace (+, −, ×, ÷ and √ are correctly rounded in each; nothing is fused into an
+//! FMA — Rust never contracts floating-point expressions, and no fused intrinsic is used), so a
+//! batched kernel gives bit-identical results to the per-pair code, on any CPU, on any path and
+//! with any number of threads.
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
@@ -25,6 +29,9 @@ pub trait Lanes:
     + Div<Output = Self>
     + Neg<Output = Self>
 {
+    /// Whether [`Lanes::gather_rows`] loads whole rows (then reading a row one f64 longer than
+    /// needed is cheaper than one more [`Lanes::gather`]).
+    const WHOLE_ROWS: bool = false;
     /// The same value in every lane.
     fn splat(x: f64) -> Self;
     /// Load eight values.
@@ -57,6 +64,42 @@ pub trait Lanes:
     /// Every `base.add(idx[l])` of a masked-in lane must be a writable f64 that no other live
     /// reference covers.
     unsafe fn scatter(self, base: *mut f64, idx: &[i32; LANES], mask: u8);
+
+    /// Rows of `W` consecutive f64 (one row per lane, starting at `base.add(idx[l])`), transposed:
+    /// `out[f]` holds field f of every lane. The SIMD lanes load whole rows and transpose them in
+    /// registers (`W` a multiple of 4); the values are those of `W` [`Lanes::gather`]s.
+    ///
+    /// # Safety
+    /// Every `base.add(idx[l] + f)`, f < W, must be a readable, initialised f64 (indices ≥ 0).
+    #[inline(always)]
+    unsafe fn gather_rows<const W: usize>(base: *const f64, idx: &[i32; LANES]) -> [Self; W] {
+        let mut out = [Self::splat(0.0); W];
+        for (f, o) in out.iter_mut().enumerate() {
+            // SAFETY: the caller's contract.
+            *o = unsafe { Self::gather(base.add(f), idx) };
+        }
+        out
+    }
+
+    /// The inverse of [`Lanes::gather_rows`]: field f of every lane whose bit is set in `mask` is
+    /// written to `base.add(idx[l] + f)` (in lane order, so a repeated index keeps the highest
+    /// lane's row).
+    ///
+    /// # Safety
+    /// Every `base.add(idx[l] + f)` of a masked-in lane, f < W, must be a writable f64 that no
+    /// other live reference covers.
+    #[inline(always)]
+    unsafe fn scatter_rows<const W: usize>(
+        rows: &[Self; W],
+        base: *mut f64,
+        idx: &[i32; LANES],
+        mask: u8,
+    ) {
+        for (f, r) in rows.iter().enumerate() {
+            // SAFETY: the caller's contract.
+            unsafe { r.scatter(base.add(f), idx, mask) };
+        }
+    }
 }
 
 /// Portable implementation: element loops over `[f64; 8]`.
@@ -177,132 +220,38 @@ pub fn avx512_available() -> bool {
     }
 }
 
+/// Whether this CPU can run the `Avx2` lanes (cached by the standard library after the first
+/// call).
+#[inline]
+pub fn avx2_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// Crate-private: its safe methods execute AVX2 instructions, so only the engine, which checks
+/// the CPU first, may name it.
+#[cfg(target_arch = "x86_64")]
+pub(crate) use avx2::Avx2;
+
+#[cfg(target_arch = "x86_64")]
+mod avx2;
+
+#[cfg(target_arch = "x86_64")]
+mod x86;
+
 /// Crate-private: its safe methods execute AVX-512 instructions, so only the engine, which checks
 /// the CPU first, may name it.
 #[cfg(target_arch = "x86_64")]
 pub(crate) use avx512::Avx512;
 
 #[cfg(target_arch = "x86_64")]
-mod avx512 {
-    //! The methods are `#[inline(always)]` wrappers over AVX-512F intrinsics: they are only ever
-    //! inlined into functions compiled with `#[target_feature(enable = "avx512f")]` that were
-    //! entered after [`super::avx512_available`] returned true, which is what makes the `unsafe`
-    //! blocks sound.
-    use super::{LANES, Lanes};
-    use std::arch::x86_64::*;
-    use std::ops::{Add, Div, Mul, Neg, Sub};
-
-    /// AVX-512 implementation: one 512-bit register of eight doubles.
-    #[derive(Debug, Clone, Copy)]
-    pub(crate) struct Avx512(__m512d);
-
-    macro_rules! avx_binop {
-        ($tr:ident, $f:ident, $intr:ident) => {
-            impl $tr for Avx512 {
-                type Output = Self;
-                #[inline(always)]
-                fn $f(self, o: Self) -> Self {
-                    // SAFETY: see the module documentation.
-                    Avx512(unsafe { $intr(self.0, o.0) })
-                }
-            }
-        };
-    }
-    avx_binop!(Add, add, _mm512_add_pd);
-    avx_binop!(Sub, sub, _mm512_sub_pd);
-    avx_binop!(Mul, mul, _mm512_mul_pd);
-    avx_binop!(Div, div, _mm512_div_pd);
-
-    impl Neg for Avx512 {
-        type Output = Self;
-        #[inline(always)]
-        fn neg(self) -> Self {
-            // Flip the sign bit, as scalar negation does (also for ±0 and NaN).
-            // SAFETY: see the module documentation.
-            Avx512(unsafe {
-                _mm512_castsi512_pd(_mm512_xor_si512(
-                    _mm512_castpd_si512(self.0),
-                    _mm512_set1_epi64(i64::MIN),
-                ))
-            })
-        }
-    }
-
-    impl Lanes for Avx512 {
-        #[inline(always)]
-        fn splat(x: f64) -> Self {
-            // SAFETY: see the module documentation.
-            Avx512(unsafe { _mm512_set1_pd(x) })
-        }
-        #[inline(always)]
-        fn load(a: &[f64; LANES]) -> Self {
-            // SAFETY: `a` is 8 readable doubles; the load is unaligned.
-            Avx512(unsafe { _mm512_loadu_pd(a.as_ptr()) })
-        }
-        #[inline(always)]
-        fn store(self, a: &mut [f64; LANES]) {
-            // SAFETY: `a` is 8 writable doubles; the store is unaligned.
-            unsafe { _mm512_storeu_pd(a.as_mut_ptr(), self.0) }
-        }
-        #[inline(always)]
-        fn sqrt(self) -> Self {
-            // SAFETY: see the module documentation.
-            Avx512(unsafe { _mm512_sqrt_pd(self.0) })
-        }
-        #[inline(always)]
-        fn min(self, o: Self) -> Self {
-            // vminpd returns the second operand unless the first is smaller, as `a < b ? a : b`.
-            // SAFETY: see the module documentation.
-            Avx512(unsafe { _mm512_min_pd(self.0, o.0) })
-        }
-        #[inline(always)]
-        fn abs(self) -> Self {
-            // SAFETY: see the module documentation.
-            Avx512(unsafe {
-                _mm512_castsi512_pd(_mm512_and_si512(
-                    _mm512_castpd_si512(self.0),
-                    _mm512_set1_epi64(i64::MAX),
-                ))
-            })
-        }
-        #[inline(always)]
-        fn lt(self, o: Self) -> u8 {
-            // SAFETY: see the module documentation.
-            unsafe { _mm512_cmp_pd_mask::<_CMP_LT_OQ>(self.0, o.0) }
-        }
-        #[inline(always)]
-        fn le(self, o: Self) -> u8 {
-            // SAFETY: see the module documentation.
-            unsafe { _mm512_cmp_pd_mask::<_CMP_LE_OQ>(self.0, o.0) }
-        }
-        #[inline(always)]
-        fn eq(self, o: Self) -> u8 {
-            // SAFETY: see the module documentation.
-            unsafe { _mm512_cmp_pd_mask::<_CMP_EQ_OQ>(self.0, o.0) }
-        }
-        #[inline(always)]
-        fn select(mask: u8, a: Self, b: Self) -> Self {
-            // SAFETY: see the module documentation.
-            Avx512(unsafe { _mm512_mask_blend_pd(mask, b.0, a.0) })
-        }
-        #[inline(always)]
-        unsafe fn gather(base: *const f64, idx: &[i32; LANES]) -> Self {
-            // SAFETY: the caller's contract; `idx` is 8 readable i32.
-            unsafe {
-                let vidx = _mm256_loadu_si256(idx.as_ptr().cast());
-                Avx512(_mm512_i32gather_pd::<8>(vidx, base.cast()))
-            }
-        }
-        #[inline(always)]
-        unsafe fn scatter(self, base: *mut f64, idx: &[i32; LANES], mask: u8) {
-            // SAFETY: the caller's contract; `idx` is 8 readable i32.
-            unsafe {
-                let vidx = _mm256_loadu_si256(idx.as_ptr().cast());
-                _mm512_mask_i32scatter_pd::<8>(base.cast(), mask, vidx, self.0)
-            }
-        }
-    }
-}
+mod avx512;
 
 /// Three lane values: one 3-vector per lane.
 #[derive(Debug, Clone, Copy)]
@@ -451,6 +400,111 @@ impl<L: Lanes> Neg for V3Lanes<L> {
             x: -self.x,
             y: -self.y,
             z: -self.z,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Inputs with the awkward values: ±0, ±∞, NaN, subnormals, and ordinary numbers.
+    fn inputs() -> ([f64; LANES], [f64; LANES]) {
+        (
+            [0.0, -0.0, 1.5, f64::NAN, f64::INFINITY, -3.25, 5e-324, 2.0],
+            [
+                -0.0,
+                0.0,
+                f64::NAN,
+                1.0,
+                7.0,
+                -3.25,
+                -1e300,
+                f64::NEG_INFINITY,
+            ],
+        )
+    }
+
+    /// Every lane operation on [`inputs`], as bits, with the lane-mask results appended; rows and
+    /// element gathers and scatters through a table of 24 f64.
+    #[inline(always)]
+    fn ops<L: Lanes>() -> Vec<u64> {
+        let (a, b) = inputs();
+        let (x, y) = (L::load(&a), L::load(&b));
+        let mut out = Vec::new();
+        let mut push = |v: L| {
+            let mut s = [0.0; LANES];
+            v.store(&mut s);
+            out.extend(s.map(f64::to_bits));
+        };
+        for v in [
+            x + y,
+            x - y,
+            x * y,
+            x / y,
+            -x,
+            x.sqrt(),
+            x.min(y),
+            x.abs(),
+            L::splat(-0.0),
+        ] {
+            push(v);
+        }
+        push(L::select(0b1010_0110, x, y));
+        let table: Vec<f64> = (0..24).map(|k| k as f64 * 0.5 - 3.0).collect();
+        let idx = [12, 0, 4, 16, 8, 20, 4, 0];
+        // SAFETY: every index + 4 ≤ 24.
+        unsafe {
+            push(L::gather(table.as_ptr(), &idx));
+            for r in L::gather_rows::<4>(table.as_ptr(), &idx) {
+                push(r);
+            }
+        }
+        let mut t = table.clone();
+        // SAFETY: as above; rows 4 and 6 overlap (lane order decides) and lane 1 is masked out.
+        unsafe {
+            L::scatter_rows(&[x, y, x * y, -y], t.as_mut_ptr(), &idx, 0b1111_1101);
+            y.scatter(t.as_mut_ptr().add(3), &idx, 0b0111_1111);
+        }
+        out.extend(t.iter().map(|v| v.to_bits()));
+        out.extend([x.lt(y), x.le(y), x.eq(y)].map(u64::from));
+        out
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn ops_avx2() -> Vec<u64> {
+        ops::<Avx2>()
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    fn ops_avx512() -> Vec<u64> {
+        ops::<Avx512>()
+    }
+
+    /// The SIMD lanes give the portable lanes' bits for every operation, including NaN, ±0 and
+    /// infinities, masks, selects, gathers, rows and masked scatters; lanes this CPU lacks are
+    /// named as not tested.
+    #[test]
+    fn simd_lanes_equal_the_portable_lanes_bit_for_bit() {
+        let expected = ops::<Portable>();
+        let (a, b) = inputs();
+        assert_eq!(expected[0], (a[0] + b[0]).to_bits());
+        #[cfg(target_arch = "x86_64")]
+        {
+            if avx2_available() {
+                // SAFETY: the CPU has AVX2.
+                assert_eq!(unsafe { ops_avx2() }, expected, "avx2");
+            } else {
+                eprintln!("not tested on this CPU: avx2 (needs AVX2)");
+            }
+            if avx512_available() {
+                // SAFETY: the CPU has AVX-512F.
+                assert_eq!(unsafe { ops_avx512() }, expected, "avx512");
+            } else {
+                eprintln!("not tested on this CPU: avx512 (needs AVX-512F)");
+            }
         }
     }
 }
