@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
 # Do two rockdem binaries give the same results? Compares the engine's state hashes (bonded and
-# unbonded bench, 1 and 2 threads) and a quick reproduction of the paper's study (report.md and
-# summary.csv, with the wall-clock column and line left out).
+# unbonded bench, 1 and 2 threads), a quick reproduction of the paper's study (report.md and
+# summary.csv, with the wall-clock column and line left out), and a reduced `rockdem run` of
+# configs/gpm-paper.toml (curves, cracks, VTK files, report and summaries, without wall clocks and
+# thread counts) by the old binary against the new one on every SIMD path this CPU runs
+# (ROCKDEM_SIMD=avx512|avx2|portable).
 #
 #   scripts/same-results.sh OLD_BINARY NEW_BINARY
 #
@@ -34,4 +37,31 @@ else
   head -20 "$work/report.diff"
   status=1
 fi
+# rockdem run: the old binary's own choice of path against each path of the new one.
+repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+run() { # binary out [env]
+  env ${3:+ROCKDEM_SIMD=$3} "$1" run "$repo/configs/gpm-paper.toml" --scale 0.3 --out "$2" --quiet >/dev/null 2>&1
+}
+clean() { # a run folder's result files, wall clocks and thread counts left out, as one text
+  (cd "$1" && find . -type f \( -name '*.csv' -o -name '*.vtk' -o -name '*.json' -o -name '*.txt' \) | sort |
+    while read -r f; do
+      echo "== $f"
+      sed -E 's/"(wall_clock_s|threads[a-z_]*|checkpoint_every_s)": *[0-9.e+-]+/"\1": -/g; /wall clock/d; s/ +[0-9.]+ +(paper|-)/ wall \1/' "$f"
+    done)
+}
+run "$old" "$work/run-old"
+for path in avx512 avx2 portable; do
+  if ! ROCKDEM_SIMD=$path "$new" bench --steps 1 --warmup 0 --repeats 1 --threads 1 >/dev/null 2>&1; then
+    echo "run ($path): not tested on this CPU"
+    continue
+  fi
+  run "$new" "$work/run-$path" "$path"
+  if diff <(clean "$work/run-old") <(clean "$work/run-$path") >"$work/run-$path.diff"; then
+    echo "run ($path): same curves, cracks, VTK, report and summaries"
+  else
+    echo "run ($path): DIFFERENT (see $work/run-$path.diff)"
+    head -20 "$work/run-$path.diff"
+    status=1
+  fi
+done
 exit $status

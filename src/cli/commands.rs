@@ -135,7 +135,23 @@ fn install_interrupt_handler() {
     }
 }
 
+/// `ROCKDEM_SIMD` (`avx512`, `avx2` or `portable`), if set, fixes the SIMD path that every
+/// simulation of this process runs for `auto`; results are the same bits on every path.
+fn apply_simd_choice() -> Result<()> {
+    use crate::engine::contact_batch::BatchLanes;
+    let Ok(v) = std::env::var("ROCKDEM_SIMD") else {
+        return Ok(());
+    };
+    let names: Vec<&str> = BatchLanes::ALL.iter().map(|l| l.name()).collect();
+    let lanes = BatchLanes::ALL
+        .into_iter()
+        .find(|l| l.name() == v)
+        .with_context(|| format!("ROCKDEM_SIMD=`{v}`: one of {}", names.join(", ")))?;
+    BatchLanes::prefer(lanes).map_err(|e| anyhow::anyhow!("ROCKDEM_SIMD={v}: {e}"))
+}
+
 fn dispatch(cli: Cli) -> Result<()> {
+    apply_simd_choice()?;
     match cli.command {
         Command::Run {
             config,

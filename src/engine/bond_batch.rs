@@ -137,8 +137,8 @@ pub fn parallel_bond_kernel<L: Lanes>(b: &BondLanes<L>, dt: f64) -> BondLanesOut
 /// [`crate::engine::assign::BondParams`] (R̄, Ā, then the ten constants of [`BondLanes`] in order).
 const PARAMS_AT: usize = std::mem::offset_of!(Bond, params) / 8;
 const PARAMS_ROW: usize = 12;
-/// f64 offset of a bond's history and the row read and written there: F̄n, F̄s, M̄t, M̄b, the
-/// previous normal and d₀ (fields 0–11 of [`BondState`]); σ̄ and τ̄ follow as fields 12 and 13.
+/// f64 offset of a bond's history and the row read and written there: the whole [`BondState`]
+/// (F̄n, F̄s, M̄t, M̄b, the previous normal and d₀).
 const STATE_AT: usize = std::mem::offset_of!(Bond, state) / 8;
 const STATE_ROW: usize = 12;
 const _: () = {
@@ -147,7 +147,7 @@ const _: () = {
         offset_of!(Bond, params).is_multiple_of(8) && offset_of!(Bond, state).is_multiple_of(8)
     );
     assert!(size_of::<crate::engine::assign::BondParams>() == PARAMS_ROW * 8);
-    assert!(size_of::<BondState>() == (STATE_ROW + 2) * 8);
+    assert!(size_of::<BondState>() == STATE_ROW * 8);
     type P = crate::engine::assign::BondParams;
     assert!(offset_of!(P, kn_area) == 16 && offset_of!(P, tan_friction_angle) == 88);
     assert!(
@@ -157,8 +157,6 @@ const _: () = {
         offset_of!(BondState, bending_moment) == 40 && offset_of!(BondState, normal_prev) == 64
     );
     assert!(offset_of!(BondState, rest_distance) == 88);
-    assert!(offset_of!(BondState, max_normal_stress) == 96);
-    assert!(offset_of!(BondState, max_shear_stress) == 104);
 };
 
 /// The per-bond code for one intact bond (its force slot), returning 1 if it broke; the batched
@@ -229,21 +227,21 @@ unsafe fn run_chunk_avx512(
 
 /// Bonds ahead of the listing pass whose cache lines are requested; the pass is the first touch of
 /// a chunk's bonds in a step, and without the hint it waited on each bond's line in turn.
-const PREFETCH_AHEAD: usize = 16;
+const PREFETCH_AHEAD: usize = 24;
 
 /// Ask for the cache lines of bond `k`, if it exists (a hint only; it changes no value).
 #[inline(always)]
 fn prefetch_bond(bonds: &[Bond], k: usize) {
     #[cfg(target_arch = "x86_64")]
     if let Some(b) = bonds.get(k) {
-        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        use std::arch::x86_64::{_MM_HINT_T1, _mm_prefetch};
         let at = (b as *const Bond).cast::<i8>();
         for off in (0..std::mem::size_of::<Bond>()).step_by(64) {
             // SAFETY: prefetching never faults; the address lies inside the bond.
-            unsafe { _mm_prefetch::<_MM_HINT_T0>(at.wrapping_add(off)) };
+            unsafe { _mm_prefetch::<_MM_HINT_T1>(at.wrapping_add(off)) };
         }
         // SAFETY: as above (the last byte, in case the bond straddles one more line).
-        unsafe { _mm_prefetch::<_MM_HINT_T0>(at.wrapping_add(std::mem::size_of::<Bond>() - 1)) };
+        unsafe { _mm_prefetch::<_MM_HINT_T1>(at.wrapping_add(std::mem::size_of::<Bond>() - 1)) };
     }
     #[cfg(not(target_arch = "x86_64"))]
     let _ = (bonds, k);
@@ -372,12 +370,7 @@ fn run_group<L: Lanes + ChunkSetup>(
     // masked lanes are distinct bonds (a short group's repeats and breaking bonds are masked
     // out).
     unsafe {
-        let at = |off: usize| bond_base.add(off);
-        L::scatter_rows(&row, at(STATE_AT), &bond_idx, keep);
-        out.max_normal_stress
-            .scatter(at(STATE_AT + 12), &bond_idx, keep);
-        out.max_shear_stress
-            .scatter(at(STATE_AT + 13), &bond_idx, keep);
+        L::scatter_rows(&row, bond_base.add(STATE_AT), &bond_idx, keep);
     }
     forces.store_group(g, out.force_on_j, out.torque_on_i, out.torque_on_j);
     if out.breaking != 0 {

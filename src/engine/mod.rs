@@ -72,7 +72,7 @@ pub mod warm;
 
 /// Version of the engine's arithmetic: raised whenever a change alters results bit for bit
 /// (summation order, block layout, law arithmetic). It keys the run caches and matches the
-/// checkpoint magic `rockdem-v3-ckpt2` (with the state layout), so neither is reused across
+/// checkpoint magic `rockdem-v3-ckpt3` (with the state layout), so neither is reused across
 /// such a change.
 /// 3: equal blocks in even number; 2: block-wise sums; 1: per-pair force array.
 pub const RESULTS_VERSION: u32 = 3;

@@ -288,12 +288,13 @@ struct TestRunState {
 }
 
 /// Layout of the simulation state inside a checkpoint, raised when its fields change (2: contact
-/// history split into pairs, hot history and effect history).
-const CHECKPOINT_LAYOUT: u32 = 2;
+/// history split into pairs, hot history and effect history; 3: the bond state without the peak
+/// stresses, which are recomputed from it).
+const CHECKPOINT_LAYOUT: u32 = 3;
 
 /// `rockdem-v{results version}-ckpt{layout}`: a checkpoint is resumed only by an engine with the
 /// same arithmetic ([`crate::engine::RESULTS_VERSION`]) and the same state layout.
-const CHECKPOINT_MAGIC: &[u8; 16] = b"rockdem-v3-ckpt2";
+const CHECKPOINT_MAGIC: &[u8; 16] = b"rockdem-v3-ckpt3";
 const _: () = assert!(CHECKPOINT_MAGIC[15] == b'0' + CHECKPOINT_LAYOUT as u8);
 
 impl TestRun {

@@ -138,6 +138,20 @@ impl ContactKernel {
     }
 }
 
+/// The lanes `auto` runs in this process, fixed at first use.
+static AUTO_LANES: std::sync::OnceLock<BatchLanes> = std::sync::OnceLock::new();
+
+impl ContactKernel {
+    /// The forced choice of one batched implementation.
+    pub fn from_lanes(lanes: BatchLanes) -> Self {
+        match lanes {
+            BatchLanes::Portable => ContactKernel::Portable,
+            BatchLanes::Avx2 => ContactKernel::Avx2,
+            BatchLanes::Avx512 => ContactKernel::Avx512,
+        }
+    }
+}
+
 /// A resolved batched implementation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum BatchLanes {
@@ -194,14 +208,28 @@ impl BatchLanes {
         (here, note)
     }
 
-    /// The implementation `auto` picks: the fastest on this CPU of those it runs, measured once
-    /// per process (`probe.rs`; all give the same bits).
+    /// The implementation `auto` picks: the one given to [`BatchLanes::prefer`], else the fastest
+    /// on this CPU of those it runs, measured once per process (`probe.rs`; all give the same
+    /// bits).
     pub fn best() -> BatchLanes {
-        static BEST: std::sync::OnceLock<BatchLanes> = std::sync::OnceLock::new();
-        *BEST.get_or_init(|| {
+        *AUTO_LANES.get_or_init(|| {
             let here: Vec<BatchLanes> = Self::ALL.into_iter().filter(|l| l.runs_here()).collect();
             probe::fastest(&here)
         })
+    }
+
+    /// Make `auto` run `lanes` in this process (e.g. to check that every path gives the same
+    /// results). Refused, naming the instruction set, on a CPU that lacks it, and once `auto` has
+    /// been resolved to another implementation.
+    pub fn prefer(lanes: BatchLanes) -> Result<(), String> {
+        ContactKernel::from_lanes(lanes).resolve()?;
+        match AUTO_LANES.get_or_init(|| lanes) {
+            l if *l == lanes => Ok(()),
+            l => Err(format!(
+                "the SIMD path is already `{}` in this process; choose it before any simulation",
+                l.name()
+            )),
+        }
     }
 }
 

@@ -47,10 +47,6 @@ pub struct BondState {
     pub normal_prev: V3,
     /// Centre distance at creation d₀ [m].
     pub rest_distance: f64,
-    /// σ̄ at the last update [Pa].
-    pub max_normal_stress: f64,
-    /// τ̄ at the last update [Pa].
-    pub max_shear_stress: f64,
 }
 
 impl BondState {
@@ -63,9 +59,21 @@ impl BondState {
             bending_moment: V3::zeros(),
             normal_prev: n,
             rest_distance,
-            max_normal_stress: 0.0,
-            max_shear_stress: 0.0,
         }
+    }
+
+    /// The peak stresses of the last update, (σ̄, τ̄) [Pa]: σ̄ = F̄n/Ā + β̄R̄|M̄b|/Ī and
+    /// τ̄ = |F̄s|/Ā + β̄R̄|M̄t|/J̄ (Potyondy & Cundall 2004, eqs. 9–10), from the stored forces and
+    /// moments with the operations of [`update`], so they equal the values it tested bit for bit.
+    /// Not stored: recomputing them at a break is cheaper than writing them every step.
+    pub fn peak_stresses(&self, p: &BondParams) -> (f64, f64) {
+        peak_stresses(
+            p,
+            self.normal_force,
+            &self.shear_force,
+            self.twisting_moment,
+            &self.bending_moment,
+        )
     }
 
     /// Elastic energy F̄n²/(2k̄nĀ) + |F̄s|²/(2k̄sĀ) + M̄t²/(2k̄sJ̄) + |M̄b|²/(2k̄nĪ) [J].
@@ -82,6 +90,15 @@ impl BondState {
 pub fn shear_strength(p: &BondParams, normal_force: f64) -> f64 {
     let sigma = (normal_force * p.inv_area).min(p.tensile_strength);
     p.cohesion - sigma * p.tan_friction_angle
+}
+
+/// (σ̄, τ̄) [Pa] of a bond carrying F̄n, F̄s, M̄t and M̄b ([`BondState::peak_stresses`]).
+#[inline(always)]
+fn peak_stresses(p: &BondParams, fn_: f64, fs: &V3, mt: f64, mb: &V3) -> (f64, f64) {
+    (
+        fn_ * p.inv_area + p.beta_r_over_i * mb.norm(),
+        fs.norm() * p.inv_area + p.beta_r_over_j * mt.abs(),
+    )
 }
 
 /// Update one bond; returns its force (zero if it broke this step) and the break mode, if any.
@@ -105,15 +122,12 @@ pub fn update(
     let mt = s.twisting_moment - p.ks_polar * dtheta_t;
     let mb = rotate_with_pair(&s.bending_moment, &rot) - dtheta_b * p.kn_inertia;
 
-    let sigma_max = fn_ * p.inv_area + p.beta_r_over_i * mb.norm();
-    let tau_max = fs.norm() * p.inv_area + p.beta_r_over_j * mt.abs();
+    let (sigma_max, tau_max) = peak_stresses(p, fn_, &fs, mt, &mb);
     s.normal_force = fn_;
     s.shear_force = fs;
     s.twisting_moment = mt;
     s.bending_moment = mb;
     s.normal_prev = n;
-    s.max_normal_stress = sigma_max;
-    s.max_shear_stress = tau_max;
 
     let mode = if sigma_max >= p.tensile_strength {
         Some(BreakMode::Tensile)

@@ -57,6 +57,7 @@ impl Simulation {
             let d = delta.norm();
             let n = delta / d;
             let c = p.position[i] + n * (0.5 * (d + p.radius[i] - p.radius[j]));
+            let (sigma, tau) = s.peak_stresses(&b.params);
             self.breaks.push(BondBreak {
                 step: self.step_count,
                 time_s: self.time,
@@ -71,8 +72,8 @@ impl Simulation {
                 shear_force_n: s.shear_force.norm(),
                 bending_moment_nm: s.bending_moment.norm(),
                 twisting_moment_nm: s.twisting_moment.abs(),
-                max_normal_stress_pa: s.max_normal_stress,
-                max_shear_stress_pa: s.max_shear_stress,
+                max_normal_stress_pa: sigma,
+                max_shear_stress_pa: tau,
             });
         }
         self.bonds.needs_compaction = true;
