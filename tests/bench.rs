@@ -206,3 +206,46 @@ fn unbonded_bench_times_the_packing_at_the_target_coordination() {
         );
     }
 }
+
+/// `ROCKDEM_SIMD` fixes the path that `auto` runs (the report names it and the state hash is the
+/// same); an unknown name is refused with the valid ones.
+#[test]
+fn rockdem_simd_fixes_the_auto_path_and_a_wrong_name_is_refused() {
+    let (_dir, file, _) = block_specimen();
+    let run = |simd: &str| {
+        Command::new(env!("CARGO_BIN_EXE_rockdem"))
+            .env("ROCKDEM_SIMD", simd)
+            .args(["bench", "--json", "--specimen", &file, "--steps", "50"])
+            .args(["--warmup", "10", "--repeats", "1", "--threads", "1"])
+            .output()
+            .expect("run rockdem bench")
+    };
+    let mut hashes = Vec::new();
+    for path in ["portable", "avx2", "avx512"] {
+        let out = run(path);
+        let supported = rockdem::engine::contact_batch::BatchLanes::ALL
+            .into_iter()
+            .any(|l| l.name() == path && l.runs_here());
+        if !supported {
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert!(!out.status.success() && err.contains(path), "{err}");
+            eprintln!("not tested on this CPU: {path}");
+            continue;
+        }
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["contact_kernel"], path);
+        hashes.push(v["runs"][0]["state_hash"].clone());
+    }
+    assert!(hashes.windows(2).all(|w| w[0] == w[1]), "{hashes:?}");
+    let out = run("sse");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("ROCKDEM_SIMD") && err.contains("avx2"),
+        "{err}"
+    );
+}
