@@ -46,7 +46,7 @@ clean() { # a run folder's result files, wall clocks and thread counts left out,
   (cd "$1" && find . -type f \( -name '*.csv' -o -name '*.vtk' -o -name '*.json' -o -name '*.txt' \) | sort |
     while read -r f; do
       echo "== $f"
-      sed -E 's/"(wall_clock_s|threads[a-z_]*|checkpoint_every_s)": *[0-9.e+-]+/"\1": -/g; /wall clock/d; s/ +[0-9.]+ +(paper|-)/ wall \1/' "$f"
+      sed -E 's/"(wall_clock_s|threads[a-z_]*|checkpoint_every_s)": *[0-9.e+-]+/"\1": -/g; /wall clock/d; s/ +[0-9]+( +[0-9.]+ MPa,)/ wall\1/' "$f"
     done)
 }
 run "$old" "$work/run-old"
