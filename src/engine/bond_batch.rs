@@ -22,7 +22,9 @@ use super::contact_batch::{
     BatchLanes, CHUNK, ChunkForces, ChunkLists, ChunkSetup, FrameRotationLanes, PairLanes,
     ParticleSource, pair_kinematics,
 };
-use super::lanes::{LANES, Lanes, Portable, V3Lanes, avx2_available, avx512_available};
+use super::lanes::{
+    LANES, Lanes, Portable, V3Lanes, avx2_available, avx512_available, simd_entries,
+};
 use super::laws::BondState;
 use super::particles::Particles;
 
@@ -199,31 +201,14 @@ pub fn run_chunk(
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn run_chunk_avx2(
+simd_entries!([run_chunk_avx2, run_chunk_avx512] (
     p: &Particles,
     dt: f64,
     bonds: &mut [Bond],
     forces: &mut ChunkForces,
     lists: &mut ChunkLists,
     per_bond: &PerBond<'_>,
-) -> u32 {
-    run_chunk_in::<super::lanes::Avx2>(p, dt, bonds, forces, lists, per_bond)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn run_chunk_avx512(
-    p: &Particles,
-    dt: f64,
-    bonds: &mut [Bond],
-    forces: &mut ChunkForces,
-    lists: &mut ChunkLists,
-    per_bond: &PerBond<'_>,
-) -> u32 {
-    run_chunk_in::<super::lanes::Avx512>(p, dt, bonds, forces, lists, per_bond)
-}
+) -> u32 => run_chunk_in);
 
 /// Bonds ahead of the listing pass whose cache lines are requested; the pass is the first touch of
 /// a chunk's bonds in a step, and without the hint it waited on each bond's line in turn.

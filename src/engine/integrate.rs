@@ -24,7 +24,7 @@
 
 use super::V3;
 use super::contact_batch::BatchLanes;
-use super::lanes::{LANES, Lanes, V3Lanes};
+use super::lanes::{LANES, Lanes, V3Lanes, simd_entries};
 use super::particles::{FIX_SPIN, FIX_VELOCITY};
 
 /// Loop-invariant inputs and the per-particle arrays the update reads (all of the same length).
@@ -135,35 +135,27 @@ pub(crate) fn integrate_chunk(
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn integrate_chunk_avx512(
+/// Groups of eight particles in lanes `L`, the rest with the scalar code. Only reached from
+/// [`integrate_chunk`], which checks the shapes, through the entries below, which it calls after
+/// the CPU check.
+#[inline(always)]
+fn integrate_chunk_lanes<L: Lanes>(
     inputs: &IntegrateInputs<'_>,
     chunk: &mut ChunkState<'_>,
 ) -> IntegrateStats {
     let full = chunk.x.len() / LANES * LANES;
     let mut stats = IntegrateStats::NONE;
     for g in (0..full).step_by(LANES) {
-        // SAFETY: g + 8 ≤ the chunk's length, and the caller checked the shapes; avx512f code.
-        stats = stats.merge(unsafe { group::<super::lanes::Avx512>(inputs, chunk, g) });
+        // SAFETY: g + 8 ≤ the chunk's length; shapes and CPU as documented above.
+        stats = stats.merge(unsafe { group::<L>(inputs, chunk, g) });
     }
     stats.merge(scalar_range(inputs, chunk, full))
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn integrate_chunk_avx2(
+simd_entries!([integrate_chunk_avx2, integrate_chunk_avx512] (
     inputs: &IntegrateInputs<'_>,
     chunk: &mut ChunkState<'_>,
-) -> IntegrateStats {
-    let full = chunk.x.len() / LANES * LANES;
-    let mut stats = IntegrateStats::NONE;
-    for g in (0..full).step_by(LANES) {
-        // SAFETY: g + 8 ≤ the chunk's length, and the caller checked the shapes; avx2 code.
-        stats = stats.merge(unsafe { group::<super::lanes::Avx2>(inputs, chunk, g) });
-    }
-    stats.merge(scalar_range(inputs, chunk, full))
-}
+) -> IntegrateStats => integrate_chunk_lanes);
 
 /// The scalar update of chunk particles `from..`.
 fn scalar_range(

@@ -9,7 +9,9 @@ use crate::engine::PairForce;
 use crate::engine::V3;
 use crate::engine::blocks::{BlockResultants, CrossRecords};
 use crate::engine::contacts::ContactSlot;
-use crate::engine::lanes::{LANES, Lanes, Portable, V3Lanes, avx2_available, avx512_available};
+use crate::engine::lanes::{
+    LANES, Lanes, Portable, V3Lanes, avx2_available, avx512_available, simd_entries,
+};
 use crate::engine::laws::ContactAuxState;
 use crate::engine::particles::Particles;
 
@@ -238,10 +240,7 @@ pub fn run_chunk(
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[allow(clippy::too_many_arguments)]
-unsafe fn run_chunk_avx2(
+simd_entries!(#[allow(clippy::too_many_arguments)] [run_chunk_avx2, run_chunk_avx512] (
     p: &Particles,
     c: &LinearConstants,
     history: (&mut [ContactSlot], &mut [ContactAuxState]),
@@ -250,43 +249,7 @@ unsafe fn run_chunk_avx2(
     pairs: &[[u32; 2]],
     per_pair: &PerPair<'_>,
     lists: &mut ChunkLists,
-) {
-    run_chunk_in::<crate::engine::lanes::Avx2>(
-        p,
-        c,
-        history,
-        forces,
-        overlapping,
-        pairs,
-        per_pair,
-        lists,
-    )
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-#[allow(clippy::too_many_arguments)]
-unsafe fn run_chunk_avx512(
-    p: &Particles,
-    c: &LinearConstants,
-    history: (&mut [ContactSlot], &mut [ContactAuxState]),
-    forces: &mut ChunkForces,
-    overlapping: &mut [bool],
-    pairs: &[[u32; 2]],
-    per_pair: &PerPair<'_>,
-    lists: &mut ChunkLists,
-) {
-    run_chunk_in::<crate::engine::lanes::Avx512>(
-        p,
-        c,
-        history,
-        forces,
-        overlapping,
-        pairs,
-        per_pair,
-        lists,
-    )
-}
+) => run_chunk_in);
 
 /// Offset of a field in f64 units (the batched stages gather and scatter f64 fields of their
 /// stores by it).

@@ -16,13 +16,16 @@ pub(crate) trait ChunkSetup {
     /// Step 1 of a contact chunk: for every candidate k, `overlapping[k] = d² < (Ri + Rj)²`; the
     /// slots that touch and the slots that stopped touching are listed in increasing order
     /// (counts returned). `overlapping` and `pairs` have the same length ≤ [`CHUNK`].
+    #[inline(always)]
     fn overlap_pass(
         p: &Particles,
         overlapping: &mut [bool],
         pairs: &[[u32; 2]],
         touching: &mut [u32; CHUNK],
         separated: &mut [u32; CHUNK],
-    ) -> (usize, usize);
+    ) -> (usize, usize) {
+        overlap_pass_scalar(p, overlapping, pairs, touching, separated, 0, (0, 0))
+    }
 
     /// Step 2 set-up of the lanes for entries `8g .. 8g + len` of the touching list (`len` ≤ 8;
     /// a short group repeats its last entry): the pairs' particle indices, each slot's offset in
@@ -104,31 +107,9 @@ fn overlap_pass_scalar(
 /// AVX2 lanes keep the scalar set-up and overlap pass: without AVX-512's masked compares and
 /// compress-stores, the index work does not gain from 256-bit registers.
 #[cfg(target_arch = "x86_64")]
-impl ChunkSetup for crate::engine::lanes::Avx2 {
-    #[inline(always)]
-    fn overlap_pass(
-        p: &Particles,
-        overlapping: &mut [bool],
-        pairs: &[[u32; 2]],
-        touching: &mut [u32; CHUNK],
-        separated: &mut [u32; CHUNK],
-    ) -> (usize, usize) {
-        overlap_pass_scalar(p, overlapping, pairs, touching, separated, 0, (0, 0))
-    }
-}
+impl ChunkSetup for crate::engine::lanes::Avx2 {}
 
-impl ChunkSetup for Portable {
-    #[inline(always)]
-    fn overlap_pass(
-        p: &Particles,
-        overlapping: &mut [bool],
-        pairs: &[[u32; 2]],
-        touching: &mut [u32; CHUNK],
-        separated: &mut [u32; CHUNK],
-    ) -> (usize, usize) {
-        overlap_pass_scalar(p, overlapping, pairs, touching, separated, 0, (0, 0))
-    }
-}
+impl ChunkSetup for Portable {}
 
 /// The pieces both AVX-512 lane set-ups share. Only called from `Avx512` methods, which run
 /// inside `#[target_feature(enable = "avx512f")]` code after the CPU check.

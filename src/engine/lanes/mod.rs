@@ -253,6 +253,30 @@ pub(crate) use avx512::Avx512;
 #[cfg(target_arch = "x86_64")]
 mod avx512;
 
+/// The x86-64 entry points of a function generic over [`Lanes`]:
+/// `simd_entries!([avx2_name, avx512_name] (a: A, …) -> R => f)` defines `unsafe fn avx2_name`,
+/// compiled with AVX2 and calling `f::<Avx2>`, and `unsafe fn avx512_name`, compiled with
+/// AVX-512F and calling `f::<Avx512>`. `f` must be `#[inline(always)]`, so that the lane
+/// operations are compiled for that instruction set; a caller may only call an entry after the
+/// CPU check ([`avx2_available`], [`avx512_available`]).
+macro_rules! simd_entries {
+    ($(#[$m:meta])* [$avx2:ident, $avx512:ident] ($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? => $f:ident) => {
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2")]
+        $(#[$m])*
+        unsafe fn $avx2($($arg: $ty),*) $(-> $ret)? {
+            $f::<$crate::engine::lanes::Avx2>($($arg),*)
+        }
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx512f")]
+        $(#[$m])*
+        unsafe fn $avx512($($arg: $ty),*) $(-> $ret)? {
+            $f::<$crate::engine::lanes::Avx512>($($arg),*)
+        }
+    };
+}
+pub(crate) use simd_entries;
+
 /// Three lane values: one 3-vector per lane.
 #[derive(Debug, Clone, Copy)]
 pub struct V3Lanes<L> {
