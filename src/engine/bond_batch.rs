@@ -1,9 +1,12 @@
 //! The bond stage eight intact bonds at a time, in [`Lanes`].
 //!
 //! Per chunk of bonds: broken bonds get a zero force; the intact ones are listed without a branch
-//! and go through [`parallel_bond_kernel`] eight at a time (their kinematics, constants and history
-//! gathered into lanes, results scattered back; a short last batch repeats its last bond and the
-//! repeats are not written back). The kernel is the lane-wise transcription of
+//! and go through [`parallel_bond_kernel`] eight at a time, each group as soon as the list holds
+//! it, while the cache lines of the bonds ahead are requested. A group's constants and history
+//! are read as whole rows of f64 (the `repr(C)` [`crate::engine::assign::BondParams`] and
+//! [`BondState`]) and transposed into lanes ([`Lanes::gather_rows`]), the particles' kinematics
+//! gathered, and the new history written back as rows ([`Lanes::scatter_rows`]); a short last
+//! group repeats its last bond and the repeats are not written back. The kernel is the lane-wise transcription of
 //! [`crate::engine::geom::pair_geom`] and [`crate::engine::laws::parallel_bond::update`]
 //! (equations there), operation for operation, so its results equal the per-bond code bit for bit.
 //! A bond that breaks in this step is not written back from the lanes: it goes through the per-bond
