@@ -6,10 +6,11 @@
 //! FMA is not enabled and no fused intrinsic is used, so every lane performs the same rounded
 //! operations as the scalar code.
 //!
-//! Gathers are element loads assembled into registers rather than `vgatherdpd`: the hardware
-//! gather is microcoded and slower than four loads on AMD Zen 2/3 and on Intel cores with the
-//! gather-data-sampling mitigation, and AVX2 has no scatter at all, so stores are element stores
-//! too.
+//! Gathers are element loads assembled into registers (or whole rows transposed, `x86.rs`) rather
+//! than `vgatherdpd`: the hardware gather is microcoded, and slower than element loads on AMD
+//! Zen 2/3, on Intel cores whose microcode carries the gather-data-sampling mitigation, and on the
+//! Ice Lake-SP host of `docs/benchmarks.md`. AVX2 has no scatter at all, so stores are element
+//! stores or row stores.
 use super::{LANES, Lanes};
 use std::arch::x86_64::*;
 use std::ops::{Add, Div, Mul, Neg, Sub};
