@@ -432,21 +432,15 @@ impl<L: Lanes> Neg for V3Lanes<L> {
 mod tests {
     use super::*;
 
-    /// Inputs with the awkward values: ±0, ±∞, NaN, subnormals, and ordinary numbers.
+    /// Inputs with the awkward values: ±0, ±∞, NaN, subnormals, and ordinary numbers. Opaque to
+    /// the optimiser: a constant-folded 0/0 or √−x gives a NaN of another sign than the CPU's
+    /// default NaN, and every path must be compared on what the CPU computes.
     fn inputs() -> ([f64; LANES], [f64; LANES]) {
-        (
-            [0.0, -0.0, 1.5, f64::NAN, f64::INFINITY, -3.25, 5e-324, 2.0],
-            [
-                -0.0,
-                0.0,
-                f64::NAN,
-                1.0,
-                7.0,
-                -3.25,
-                -1e300,
-                f64::NEG_INFINITY,
-            ],
-        )
+        let inf = f64::INFINITY;
+        std::hint::black_box((
+            [0.0, -0.0, 1.5, f64::NAN, inf, -3.25, 5e-324, 2.0],
+            [-0.0, 0.0, f64::NAN, 1.0, 7.0, -3.25, -1e300, -inf],
+        ))
     }
 
     /// Every lane operation on [`inputs`], as bits, with the lane-mask results appended; rows and
