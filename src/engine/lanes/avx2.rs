@@ -188,13 +188,4 @@ impl Lanes for Avx2 {
             }
         }
     }
-    #[inline(always)]
-    unsafe fn scatter(self, base: *mut f64, idx: &[i32; LANES], mask: u8) {
-        let mut a = [0.0; LANES];
-        self.store(&mut a);
-        for l in (0..LANES).filter(|l| mask >> l & 1 == 1) {
-            // SAFETY: the caller's contract.
-            unsafe { *base.add(idx[l] as usize) = a[l] };
-        }
-    }
 }

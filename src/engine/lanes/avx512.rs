@@ -116,16 +116,6 @@ impl Lanes for Avx512 {
         }
     }
     #[inline(always)]
-    unsafe fn scatter(self, base: *mut f64, idx: &[i32; LANES], mask: u8) {
-        // Element stores, not `vscatterdpd` (module documentation).
-        let mut a = [0.0; LANES];
-        self.store(&mut a);
-        for l in (0..LANES).filter(|l| mask >> l & 1 == 1) {
-            // SAFETY: the caller's contract.
-            unsafe { *base.add(idx[l] as usize) = a[l] };
-        }
-    }
-    #[inline(always)]
     unsafe fn gather_rows<const W: usize>(base: *const f64, idx: &[i32; LANES]) -> [Self; W] {
         const { assert!(W.is_multiple_of(4), "rows of a multiple of four f64") };
         let mut out = [Self::splat(0.0); W];

@@ -63,7 +63,18 @@ pub trait Lanes:
     /// # Safety
     /// Every `base.add(idx[l])` of a masked-in lane must be a writable f64 that no other live
     /// reference covers.
-    unsafe fn scatter(self, base: *mut f64, idx: &[i32; LANES], mask: u8);
+    ///
+    /// Element stores for every implementation (AVX2 has no scatter, and AVX-512's microcoded
+    /// `vscatterdpd` was slower than element stores; `avx512.rs`).
+    #[inline(always)]
+    unsafe fn scatter(self, base: *mut f64, idx: &[i32; LANES], mask: u8) {
+        let mut a = [0.0; LANES];
+        self.store(&mut a);
+        for l in (0..LANES).filter(|l| mask >> l & 1 == 1) {
+            // SAFETY: the caller's contract.
+            unsafe { *base.add(idx[l] as usize) = a[l] };
+        }
+    }
 
     /// Rows of `W` consecutive f64 (one row per lane, starting at `base.add(idx[l])`), transposed:
     /// `out[f]` holds field f of every lane. The SIMD lanes load whole rows and transpose them in
@@ -196,13 +207,6 @@ impl Lanes for Portable {
     unsafe fn gather(base: *const f64, idx: &[i32; LANES]) -> Self {
         // SAFETY: the caller's contract.
         Portable(idx.map(|k| unsafe { *base.add(k as usize) }))
-    }
-    #[inline(always)]
-    unsafe fn scatter(self, base: *mut f64, idx: &[i32; LANES], mask: u8) {
-        for l in (0..LANES).filter(|l| mask >> l & 1 == 1) {
-            // SAFETY: the caller's contract.
-            unsafe { *base.add(idx[l] as usize) = self.0[l] };
-        }
     }
 }
 
