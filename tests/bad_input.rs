@@ -758,6 +758,22 @@ fn lab_command_cases() -> Vec<Case> {
             &[&["--calibration-evaluations"], &["1 to"]],
         ),
         case(
+            "walk --sequence-evaluations 1",
+            &[
+                "walk",
+                "model.toml",
+                "lab.csv",
+                "--sequence-evaluations",
+                "1",
+            ],
+            &[
+                &["--sequence-evaluations"],
+                &["1 is out of range"],
+                &["2 to 100000"],
+                &["or 0"],
+            ],
+        ),
+        case(
             "calibrate --budget 0",
             &["calibrate", "model.toml", "lab.csv", "--budget", "0"],
             &[&["--budget"], &["1 to"]],

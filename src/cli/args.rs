@@ -98,6 +98,18 @@ pub fn budget(s: &str) -> Result<usize, String> {
     int_in(s, 1, 100_000)
 }
 
+/// Evaluations of a calibration sequence: 0 (none), or from the start plus one step
+/// ([`crate::fit::sequence::min_evaluations`]) to 100,000.
+pub fn sequence_budget(s: &str) -> Result<usize, String> {
+    let v = integer(s)?;
+    let least = crate::fit::sequence::min_evaluations();
+    if v == 0 {
+        Ok(0)
+    } else {
+        int_in(s, least, 100_000).map_err(|e| format!("{e}; or 0 for no sequence"))
+    }
+}
+
 /// Points per sweep: 2 to 100.
 pub fn sweep_points(s: &str) -> Result<usize, String> {
     int_in(s, 2, 100)

@@ -109,6 +109,10 @@ pub struct WalkArgs {
     /// CMA-ES evaluations of every calibration of the micro-parameters.
     #[arg(long, default_value_t = 40, value_parser = crate::cli::args::budget)]
     pub calibration_evaluations: usize,
+    /// Evaluations of the calibration sequence before every calibration (E*, κ*, bond strengths
+    /// and μ against the mean E, ν, peak and σ1–σ3 slope, on every packing); 0 skips it.
+    #[arg(long, default_value_t = 12, value_parser = crate::cli::args::sequence_budget)]
+    pub sequence_evaluations: usize,
     /// Most effects added.
     #[arg(long, default_value_t = 2)]
     pub max_effects: usize,
@@ -297,13 +301,17 @@ pub fn walk_command(a: &WalkArgs) -> Result<()> {
     let opts = crate::fit::walk::WalkOptions {
         evaluations: a.calibration_evaluations,
         diagnose: diagnose_options(d),
+        sequence_evaluations: a.sequence_evaluations,
         max_effects: a.max_effects,
     };
     let w = crate::fit::walk::walk(&s.model, &s.measured, &packings, &opts, &|st| {
         eprintln!(
             "walk: {}: misfit {:.4} +- {:.4}",
             st.name, st.misfit.mean, st.misfit.sd
-        )
+        );
+        if let Some(t) = &st.sequence_table {
+            eprint!("{t}");
+        }
     })?;
     crate::fit::walk::write(&w, &s.out)?;
     println!("{}", crate::fit::walk::report(&w));

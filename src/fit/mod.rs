@@ -6,6 +6,8 @@
 //! - [`calibrate`]: Nelder–Mead on chosen parameters; [`diagnose`]: which missing effect explains
 //!   what re-calibration cannot; [`walk`]: the whole loop as one report; [`history`]: the error
 //!   history of a model file.
+//! - [`sequence`]: the calibration sequence, E*, κ*, bond strengths and μ solved against E, ν,
+//!   peak and the σ1–σ3 slope (Newton–Broyden), ahead of a calibration.
 //! - [`cma`]: the CMA-ES minimiser shared by `diagnose`, `walk` and `fit`.
 //! - [`plan`]: `rockdem fit`, any numeric parameters fitted to any data a study produces.
 
@@ -17,4 +19,5 @@ pub mod evaluator;
 pub mod history;
 pub mod misfit;
 pub mod plan;
+pub mod sequence;
 pub mod walk;

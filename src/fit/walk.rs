@@ -2,12 +2,15 @@
 //! wrote, against measurements:
 //!
 //! 1. **as given**: the model on every packing;
-//! 2. **calibrated**: the micro-parameters ([`crate::fit::calibrate::default_parameters`]: E* and Ē*
+//! 2. **calibration sequence** (unless `sequence_evaluations` is 0): E*, κ*, the bond strengths and
+//!    μ solved together against the mean E, ν, peak and σ1–σ3 slope
+//!    ([`crate::fit::sequence`]); kept when it lowers the misfit;
+//! 3. **calibrated**: from the kept model, the micro-parameters ([`crate::fit::calibrate::default_parameters`]: E* and Ē*
 //!    together, c̄, σ̄c, κ*, μ, φ̄) fitted by CMA-ES and polished
 //!    ([`crate::fit::diagnose::fit_parameters`]);
-//! 3. **diagnose** the calibrated model ([`crate::fit::diagnose::diagnose`]); when an effect explains
+//! 4. **diagnose** the calibrated model ([`crate::fit::diagnose::diagnose`]); when an effect explains
 //!    what re-calibration cannot, add it with its fitted values and **re-calibrate** every
-//!    micro-parameter together with the effect's parameter; then diagnose again, up to
+//!    micro-parameter together with the effect's parameter (sequence, then CMA-ES); then diagnose again, up to
 //!    `max_effects` effects. An effect whose re-calibrated model does not lower the mean misfit is
 //!    reported as not helping and is not kept. When no effect is diagnosed, the diagnosis's own
 //!    re-fit of the base is the last step if it lowered the misfit.
@@ -31,6 +34,7 @@ use crate::fit::diagnose::{
     format_diagnosis, replicate,
 };
 use crate::fit::evaluator::Evaluator;
+use crate::fit::sequence::{Sequence, format_sequence, sequence};
 use crate::lab::curve::mohr_coulomb;
 use crate::lab::measured::Measurements;
 use crate::lab::study::RunConfig;
@@ -46,6 +50,8 @@ pub struct WalkOptions {
     pub evaluations: usize,
     /// Settings of every diagnosis.
     pub diagnose: DiagnoseOptions,
+    /// Evaluations of the calibration sequence that precedes every calibration (0: none).
+    pub sequence_evaluations: usize,
     /// Most effects added.
     pub max_effects: usize,
 }
@@ -102,6 +108,9 @@ pub struct WalkStep {
     pub diagnosis: Option<String>,
     /// The diagnosis table ([`crate::fit::diagnose::format_diagnosis`]).
     pub diagnosis_table: Option<String>,
+    /// The calibration sequence that made this step's model
+    /// ([`crate::fit::sequence::format_sequence`]).
+    pub sequence_table: Option<String>,
     /// False for an effect that did not lower the misfit (not kept).
     pub kept: bool,
 }
@@ -170,6 +179,7 @@ fn step(
         friction_angle_deg: spread(&mc.iter().map(|m| m.friction_angle_deg).collect::<Vec<_>>()),
         diagnosis: None,
         diagnosis_table: None,
+        sequence_table: None,
         kept: true,
     })
 }
@@ -188,7 +198,15 @@ pub fn walk(
         steps.push(s);
     };
     push(&mut steps, step("as given", model, measured, packings)?);
-    let calibrate = |m: &RunConfig| {
+    // The sequence first (when asked), then CMA-ES on every micro-parameter from the better of
+    // the sequence's model and the start.
+    let run_sequence = |m: &RunConfig| -> Result<Option<Sequence>> {
+        if opts.sequence_evaluations == 0 {
+            return Ok(None);
+        }
+        sequence(m, measured, packings, opts.sequence_evaluations).map(Some)
+    };
+    let cma = |m: &RunConfig| {
         let names = crate::fit::calibrate::default_parameters(m);
         fit_parameters(
             m,
@@ -200,7 +218,29 @@ pub fn walk(
             POLISH_ROUNDS,
         )
     };
-    let mut current = calibrate(model)?.model;
+    let calibrate = |m: &RunConfig| -> Result<RunConfig> {
+        let from = match run_sequence(m)? {
+            Some(s)
+                if replicate(&s.model, measured, packings)?.mean
+                    < replicate(m, measured, packings)?.mean =>
+            {
+                s.model
+            }
+            _ => m.clone(),
+        };
+        Ok(cma(&from)?.model)
+    };
+    if let Some(s) = run_sequence(model)? {
+        let mut st = step("calibration sequence", &s.model, measured, packings)?;
+        st.sequence_table = Some(format_sequence(&s));
+        st.kept = st.misfit.mean < steps[0].misfit.mean;
+        push(&mut steps, st);
+    }
+    let from = match steps.last() {
+        Some(st) if st.kept => st.model.clone(),
+        _ => model.clone(),
+    };
+    let mut current = cma(&from)?.model;
     push(
         &mut steps,
         step("calibrated", &current, measured, packings)?,
@@ -218,7 +258,7 @@ pub fn walk(
                     .iter()
                     .find(|c| &c.kind == kind)
                     .expect("winner");
-                let recal = calibrate(&c.fitted.model)?.model;
+                let recal = calibrate(&c.fitted.model)?;
                 let mut s = step(
                     &format!("+ {kind}, re-calibrated"),
                     &recal,
@@ -354,6 +394,15 @@ pub fn report(w: &Walk) -> String {
         }
     }
     for st in &w.steps {
+        if let Some(t) = &st.sequence_table {
+            let _ = writeln!(
+                s,
+                "\n### The calibration sequence (`{}`)\n\n```text\n{t}```",
+                st.name
+            );
+        }
+    }
+    for st in &w.steps {
         if let Some(t) = &st.diagnosis_table {
             let _ = writeln!(s, "\n### Diagnosis of `{}`\n\n```text\n{t}```", st.name);
         }
@@ -484,6 +533,7 @@ mod tests {
             friction_angle_deg: spread(&[30.0]),
             diagnosis: Some("no effect is indicated".into()),
             diagnosis_table: None,
+            sequence_table: Some(format!("sequence table of {name}\n")),
             kept,
         };
         let w = Walk {
@@ -500,6 +550,10 @@ mod tests {
         assert!(!r.to_lowercase().contains("nan"), "{r}");
         assert!(r.contains("| as given | 0.9000 ± 0.0000 |"), "{r}");
         assert!(r.contains("no (did not help)"));
+        assert!(
+            r.contains("### The calibration sequence (`as given`)\n\n```text\nsequence table of as given\n```"),
+            "{r}"
+        );
         assert!(r.contains("21.00 ± 1.41 | -6.2 %"), "{r}");
         let dir = tempfile::tempdir().unwrap();
         write(&w, dir.path()).unwrap();

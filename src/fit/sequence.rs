@@ -1,0 +1,649 @@
+//! The calibration sequence: the micro-parameters that each set one macro property, solved
+//! together by a damped Newton–Broyden iteration on the means over every packing.
+//!
+//! PFC practice (Potyondy & Cundall 2004, IJRMMS 41:1329) pairs each macro property with the
+//! micro-parameters that control it most: Young's modulus with the moduli E* and Ē*, Poisson's
+//! ratio with the stiffness ratios κ* and κ̄*, the strength with the bond strengths c̄ and σ̄c, and
+//! the growth of strength with confinement with the friction (μ, φ̄) and the share of shear
+//! failures (σ̄c/c̄). The pairs are coupled (κ* moves E and the peak as much as ν), so they are
+//! solved together.
+//! A global search (CMA-ES, [`crate::fit::diagnose::fit_parameters`]) started where the first guess
+//! lies far off spends its budget near the start; the sequence brings the model into the right
+//! region in about ten evaluations, and the search then polishes.
+//!
+//! **Directions** x, each applied to the values of the starting model:
+//! - `modulus`: E*, Ē* × eˣ;
+//! - `stiffness_ratio`: κ*, κ̄* × eˣ;
+//! - `strength`: c̄, σ̄c × eˣ (bonded models);
+//! - `friction`: μ + x, and tan φ̄ + x in bonded models (the sliding and the bond shear envelope
+//!   steepened together); μ stays ≤ 1 ([`MAX_FRICTION`]);
+//! - `failure_mode`: σ̄c × eˣ alone (bonded models). A bond that fails in tension fails at a
+//!   stress the confinement hardly changes; raising σ̄c over c̄ makes more of them fail in shear,
+//!   on the pressure-dependent envelope τ = c̄ + σ·tan φ̄ (physics notes, LPB). Without it a start
+//!   with σ̄c = c̄ cannot reach a steep envelope by μ and φ̄ alone: on the GPM at scale 0.5, μ = 2
+//!   and φ̄ = 50° both left φ at 25° until σ̄c went from 13 to 60 MPa (φ 34°).
+//!
+//! **Properties** r, each matched by the directions named:
+//! - r_E = ln(Ē_model / Ē_lab) ← `modulus`;
+//! - r_ν = (ν̄_model − ν̄_lab) / 0.25 ([`crate::fit::misfit::POISSON_SCALE`]) ← `stiffness_ratio`;
+//! - r_q = ln(q̄_model / q̄_lab) ← `strength`;
+//! - r_b = (b_model − b_lab) / b_lab, b the least-squares slope of σ1 = a + b·σ3 over the peaks
+//!   (two σ3 at least; b = (1 + sin φ)/(1 − sin φ)) ← `friction`, `failure_mode`.
+//!
+//! Bars are means over the tests where both lab and model have the value, compared as the misfit
+//! compares them ([`crate::fit::misfit::summaries_at`]); r is the mean of each residual over the
+//! packings. A property the measurements lack, and the directions matched to it, are left out.
+//!
+//! **Iteration.** A quasi-Newton (Broyden) iteration from a physics prior for J = ∂r/∂x: each
+//! direction moves its own property at its nominal rate, and nothing else:
+//! - ∂r_E/∂x = 1: an elastic assembly's modulus is proportional to its spring constants;
+//! - ∂r_q/∂x = 1: a bond-controlled peak is proportional to the bond strengths;
+//! - ∂r_ν/∂x = 0.2/0.25: the uniform-strain (Voigt) estimate for a random 3D assembly of springs,
+//!   ν = (1 − α)/(4 + α) with α = k_s/k_n = 1/κ*, has dν/d ln κ* = 5α/(4 + α)² = 0.2 at κ* = 1;
+//! - ∂r_b/∂x = (db/dμ)/b_lab for `friction`, with φ = atan μ, the sliding limit of a frictional
+//!   assembly;
+//! - ∂r_b/∂x = 0.15 and ∂r_q/∂x = 0.28 for `failure_mode`: measured on the GPM at scale 0.5
+//!   (σ̄c 13 → 60 MPa at φ̄ = 50°: φ 25° → 34°, q at 3 MPa × 1.5).
+//!
+//! Finite differences at a first guess are no better: where the bonds of a weak start break on
+//! loading, E, ν and the peak barely answer a 25 % change, and a Newton step on such a Jacobian
+//! goes anywhere. Each step is Δx = −J⁺·r (SVD pseudo-inverse), scaled so that no coordinate moves
+//! more than its trust radius (ln 3, and 0.4 for μ, × a factor that halves on every rejected step
+//! and grows × 1.5 on an accepted one), clamped into the ranges of
+//! [`crate::fit::calibrate::range_of`]. Every new point updates J (Broyden:
+//! J ← J + (Δr − J·Δx)·Δxᵀ / Δxᵀ·Δx), so the couplings (κ* moves E and the peak as much as ν)
+//! are learnt from the steps; a point is accepted when the root-mean-square of r falls. The
+//! iteration stops at the evaluation budget, at an RMS residual below [`TOLERANCE`], or when the
+//! trust factor falls below 1/16 (the scatter of the packings, not the model, then sets r).
+
+use crate::error::Result;
+use crate::fit::evaluator::Evaluator;
+use crate::fit::misfit::{POISSON_SCALE, summaries_at};
+use crate::lab::measured::{MeasuredSummary, Measurements};
+use crate::lab::params::{get_parameter, set_parameters};
+use crate::lab::simulate::ModelTest;
+use crate::lab::study::RunConfig;
+use nalgebra::{DMatrix, DVector};
+use serde::Serialize;
+use std::fmt::Write as _;
+
+/// RMS residual at which the sequence stops (1 % on E and the peak, 0.0025 on ν).
+pub const TOLERANCE: f64 = 0.01;
+
+/// A macro property the sequence matches (module docs give each residual).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Property {
+    /// Mean Young's modulus: r = ln(Ē_model / Ē_lab).
+    Modulus,
+    /// Mean Poisson's ratio: r = (ν̄_model − ν̄_lab) / 0.25.
+    Poisson,
+    /// Mean peak deviatoric stress: r = ln(q̄_model / q̄_lab).
+    Peak,
+    /// Slope b of σ1 = a + b·σ3 over the peaks: r = (b_model − b_lab) / b_lab.
+    Slope,
+}
+
+impl Property {
+    /// Every property, in the order of the residual vector.
+    pub const ALL: [Property; 4] = [
+        Property::Modulus,
+        Property::Poisson,
+        Property::Peak,
+        Property::Slope,
+    ];
+
+    /// Name in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Property::Modulus => "mean E",
+            Property::Poisson => "mean ν",
+            Property::Peak => "mean peak",
+            Property::Slope => "σ1–σ3 slope",
+        }
+    }
+
+    /// Whether the measurements hold the property (two σ3 with peaks for the slope).
+    fn measured(self, measured: &Measurements) -> bool {
+        let s: Vec<MeasuredSummary> = measured
+            .confinements_mpa()
+            .iter()
+            .filter_map(|&s| measured.summary_at(s))
+            .collect();
+        let count =
+            |f: fn(&MeasuredSummary) -> Option<f64>| s.iter().filter(|x| f(x).is_some()).count();
+        match self {
+            Property::Modulus => count(|x| x.youngs_modulus_gpa) > 0,
+            Property::Poisson => count(|x| x.poisson_ratio) > 0,
+            Property::Peak => count(|x| x.peak_deviatoric_stress_mpa) > 0,
+            Property::Slope => count(|x| x.peak_deviatoric_stress_mpa) > 1,
+        }
+    }
+
+    /// The residual on one packing's tests (None when no test pair has the value).
+    fn residual(self, measured: &Measurements, tests: &[ModelTest]) -> Option<f64> {
+        let pairs: Vec<(MeasuredSummary, MeasuredSummary)> = tests
+            .iter()
+            .filter_map(|t| summaries_at(measured, t))
+            .collect();
+        let both = |f: fn(&MeasuredSummary) -> Option<f64>| -> Vec<(f64, f64, f64)> {
+            pairs
+                .iter()
+                .filter_map(|(l, m)| Some((l.confining_mpa, f(l)?, f(m)?)))
+                .filter(|(_, l, m)| l.is_finite() && m.is_finite())
+                .collect()
+        };
+        let means = |v: Vec<(f64, f64, f64)>| {
+            let n = v.len() as f64;
+            (n > 0.0).then(|| {
+                (
+                    v.iter().map(|p| p.1).sum::<f64>() / n,
+                    v.iter().map(|p| p.2).sum::<f64>() / n,
+                )
+            })
+        };
+        let log_ratio = |(l, m): (f64, f64)| (l > 0.0 && m > 0.0).then(|| (m / l).ln());
+        match self {
+            Property::Modulus => log_ratio(means(both(|x| x.youngs_modulus_gpa))?),
+            Property::Poisson => {
+                means(both(|x| x.poisson_ratio)).map(|(l, m)| (m - l) / POISSON_SCALE)
+            }
+            Property::Peak => log_ratio(means(both(|x| x.peak_deviatoric_stress_mpa))?),
+            Property::Slope => {
+                let peaks = both(|x| x.peak_deviatoric_stress_mpa);
+                let s3: Vec<f64> = peaks.iter().map(|p| p.0).collect();
+                let s1 = |pick: fn(&(f64, f64, f64)) -> f64| {
+                    peaks.iter().map(|p| p.0 + pick(p)).collect::<Vec<_>>()
+                };
+                let (bl, _) = crate::lab::curve::linear_fit(&s3, &s1(|p| p.1))?;
+                let (bm, _) = crate::lab::curve::linear_fit(&s3, &s1(|p| p.2))?;
+                (bl > 0.0).then(|| (bm - bl) / bl)
+            }
+        }
+    }
+}
+
+/// How a direction moves one parameter with its coordinate x.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Move {
+    /// v·eˣ.
+    Scale,
+    /// v + x.
+    Shift,
+    /// An angle in degrees whose tangent is shifted: atan(tan v + x).
+    TanShift,
+}
+
+impl Move {
+    fn apply(self, v: f64, x: f64) -> f64 {
+        match self {
+            Move::Scale => v * x.exp(),
+            Move::Shift => v + x,
+            Move::TanShift => (v.to_radians().tan() + x).atan().to_degrees(),
+        }
+    }
+
+    /// The coordinate that takes `v` to `target`.
+    fn coordinate(self, v: f64, target: f64) -> f64 {
+        match self {
+            Move::Scale => (target / v).ln(),
+            Move::Shift => target - v,
+            Move::TanShift => target.to_radians().tan() - v.to_radians().tan(),
+        }
+    }
+}
+
+/// One micro-parameter direction of the sequence.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Direction {
+    /// E* and Ē* scaled together.
+    Modulus,
+    /// κ* and κ̄* scaled together.
+    StiffnessRatio,
+    /// c̄ and σ̄c scaled together (bonded models).
+    Strength,
+    /// μ and tan φ̄ shifted together (φ̄ in bonded models).
+    Friction,
+    /// σ̄c alone scaled: the share of bonds that fail in shear (bonded models).
+    FailureMode,
+}
+
+impl Direction {
+    /// Every direction, in the order of the sequence.
+    pub const ALL: [Direction; 5] = [
+        Direction::Modulus,
+        Direction::StiffnessRatio,
+        Direction::Strength,
+        Direction::Friction,
+        Direction::FailureMode,
+    ];
+
+    /// The config parameters the direction moves, and how.
+    fn moves(self, model: &RunConfig) -> Vec<(&'static str, Move)> {
+        match self {
+            Direction::Modulus => vec![
+                ("material.contact_modulus_gpa", Move::Scale),
+                ("material.bond_modulus_gpa", Move::Scale),
+            ],
+            Direction::StiffnessRatio => vec![
+                ("material.contact_stiffness_ratio", Move::Scale),
+                ("material.bond_stiffness_ratio", Move::Scale),
+            ],
+            Direction::Strength => vec![
+                ("material.bond_cohesion_mpa", Move::Scale),
+                ("material.bond_tensile_strength_mpa", Move::Scale),
+            ],
+            Direction::Friction if model.material.bonded => vec![
+                ("material.friction", Move::Shift),
+                ("material.bond_friction_angle_deg", Move::TanShift),
+            ],
+            Direction::Friction => vec![("material.friction", Move::Shift)],
+            Direction::FailureMode => vec![("material.bond_tensile_strength_mpa", Move::Scale)],
+        }
+    }
+
+    /// The property the direction is matched to.
+    pub fn property(self) -> Property {
+        match self {
+            Direction::Modulus => Property::Modulus,
+            Direction::StiffnessRatio => Property::Poisson,
+            Direction::Strength => Property::Peak,
+            Direction::Friction | Direction::FailureMode => Property::Slope,
+        }
+    }
+
+    /// Name in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Direction::Modulus => "modulus (E*, Ē*)",
+            Direction::StiffnessRatio => "stiffness ratio (κ*, κ̄*)",
+            Direction::Strength => "bond strength (c̄, σ̄c)",
+            Direction::Friction => "friction (μ, tan φ̄)",
+            Direction::FailureMode => "tension/shear (σ̄c)",
+        }
+    }
+
+    fn multiplicative(self) -> bool {
+        self != Direction::Friction
+    }
+
+    fn trust(self) -> f64 {
+        if self.multiplicative() {
+            3f64.ln()
+        } else {
+            0.4
+        }
+    }
+
+    /// The coordinate's range: the intersection over the direction's parameters of their
+    /// calibration ranges.
+    fn bounds(self, model: &RunConfig) -> Result<(f64, f64)> {
+        let mut lo = f64::NEG_INFINITY;
+        let mut hi = f64::INFINITY;
+        for (p, m) in self.moves(model) {
+            let v = get_parameter(model, p)?;
+            let (a, b, _) = crate::fit::calibrate::range_of(model, p, v);
+            let b = match m {
+                Move::TanShift => b.min(89.0),
+                Move::Shift if p == "material.friction" => b.min(MAX_FRICTION),
+                _ => b,
+            };
+            lo = lo.max(m.coordinate(v, a));
+            hi = hi.min(m.coordinate(v, b));
+        }
+        Ok((lo.min(0.0), hi.max(0.0)))
+    }
+}
+
+/// One evaluated point of the sequence.
+#[derive(Debug, Clone, Serialize)]
+pub struct SequencePoint {
+    /// Coordinates, one per direction (log factors; the shift for friction).
+    pub coordinates: Vec<f64>,
+    /// Residuals, one per property (None when a run gave no value).
+    pub residuals: Option<Vec<f64>>,
+    /// Whether the point became the current one.
+    pub accepted: bool,
+}
+
+/// The result of a calibration sequence.
+#[derive(Debug, Clone, Serialize)]
+pub struct Sequence {
+    /// The directions moved.
+    pub directions: Vec<Direction>,
+    /// The properties matched.
+    pub properties: Vec<Property>,
+    /// Every point evaluated, the start first.
+    pub points: Vec<SequencePoint>,
+    /// The best point's model.
+    pub model: RunConfig,
+    /// RMS residual at the start.
+    pub start_rms: f64,
+    /// RMS residual at the best point.
+    pub rms: f64,
+}
+
+fn rms(r: &[f64]) -> f64 {
+    (r.iter().map(|x| x * x).sum::<f64>() / r.len().max(1) as f64).sqrt()
+}
+
+/// The model at coordinates `x` of `dirs` from `start` (a parameter two directions move gets
+/// both moves).
+fn build(start: &RunConfig, dirs: &[Direction], x: &[f64]) -> Result<RunConfig> {
+    let mut values: Vec<(&str, f64)> = Vec::new();
+    for (d, &xi) in dirs.iter().zip(x) {
+        for (p, m) in d.moves(start) {
+            match values.iter_mut().find(|(n, _)| *n == p) {
+                Some((_, v)) => *v = m.apply(*v, xi),
+                None => values.push((p, m.apply(get_parameter(start, p)?, xi))),
+            }
+        }
+    }
+    let mut m = start.clone();
+    set_parameters(&mut m, &values)?;
+    Ok(m)
+}
+
+/// The directions the measurements and the model support, in [`Direction::ALL`] order.
+pub fn directions(model: &RunConfig, measured: &Measurements) -> Vec<Direction> {
+    Direction::ALL
+        .into_iter()
+        .filter(|d| d.property().measured(measured))
+        .filter(|d| {
+            model.material.bonded || !matches!(d, Direction::Strength | Direction::FailureMode)
+        })
+        .collect()
+}
+
+/// The properties matched by `dirs`, in [`Property::ALL`] order.
+fn properties(dirs: &[Direction]) -> Vec<Property> {
+    Property::ALL
+        .into_iter()
+        .filter(|p| dirs.iter().any(|d| d.property() == *p))
+        .collect()
+}
+
+/// Fewest evaluations a sequence can use: the start and one step.
+pub fn min_evaluations() -> usize {
+    2
+}
+
+/// Run the sequence from `model` within `evaluations` model evaluations (each on every packing).
+pub fn sequence(
+    model: &RunConfig,
+    measured: &Measurements,
+    packings: &[Evaluator],
+    evaluations: usize,
+) -> Result<Sequence> {
+    let dirs = directions(model, measured);
+    let props = properties(&dirs);
+    crate::ensure!(
+        !dirs.is_empty(),
+        "calibration sequence: the measurements give none of E, nu or a peak"
+    );
+    crate::ensure!(
+        evaluations >= min_evaluations(),
+        "calibration sequence: evaluations = {evaluations} is below the allowed range [{}, ∞)",
+        min_evaluations()
+    );
+    let bounds: Vec<(f64, f64)> = dirs
+        .iter()
+        .map(|d| d.bounds(model))
+        .collect::<Result<_>>()?;
+    let s3 = measured.confinements_mpa();
+    let eval = |x: &[f64]| -> Result<Option<Vec<f64>>> {
+        let m = build(model, &dirs, x)?;
+        let runs: Vec<Vec<ModelTest>> = packings
+            .iter()
+            .map(|p| p.evaluate(&m, &s3))
+            .collect::<Result<_>>()?;
+        Ok(props
+            .iter()
+            .map(|p| {
+                let v: Vec<f64> = runs
+                    .iter()
+                    .map(|r| p.residual(measured, r))
+                    .collect::<Option<_>>()?;
+                Some(v.iter().sum::<f64>() / v.len() as f64)
+            })
+            .collect())
+    };
+    let n = dirs.len();
+    let mut x = vec![0.0; n];
+    let Some(mut r) = eval(&x)? else {
+        crate::bail!(
+            "calibration sequence: the starting model `{}` gives no value for one of: {}",
+            model.name,
+            props
+                .iter()
+                .map(|p| p.name())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    };
+    let mut points = vec![SequencePoint {
+        coordinates: x.clone(),
+        residuals: Some(r.clone()),
+        accepted: true,
+    }];
+    let start_rms = rms(&r);
+    let mut jac = prior_jacobian(&dirs, &props, model, measured);
+    let mut trust = 1.0;
+    while points.len() < evaluations && rms(&r) > TOLERANCE && trust >= 1.0 / 16.0 {
+        let step = newton_step(&dirs, &jac, &r, trust);
+        let xn: Vec<f64> = (0..n)
+            .map(|k| (x[k] + step[k]).clamp(bounds[k].0, bounds[k].1))
+            .collect();
+        let dx = DVector::from_iterator(n, (0..n).map(|k| xn[k] - x[k]));
+        if dx.norm() < 1e-12 {
+            break;
+        }
+        let rn = eval(&xn)?;
+        let accepted = rn.as_ref().is_some_and(|rn| rms(rn) < rms(&r));
+        if let Some(rn) = &rn {
+            let dr = DVector::from_column_slice(rn) - DVector::from_column_slice(&r);
+            jac += (dr - &jac * &dx) * dx.transpose() / dx.norm_squared();
+        }
+        points.push(SequencePoint {
+            coordinates: xn.clone(),
+            residuals: rn.clone(),
+            accepted,
+        });
+        match rn {
+            Some(rn) if accepted => {
+                x = xn;
+                r = rn;
+                trust = (trust * 1.5f64).min(1.0);
+            }
+            _ => trust *= 0.5,
+        }
+    }
+    Ok(Sequence {
+        model: build(model, &dirs, &x)?,
+        directions: dirs,
+        properties: props,
+        points,
+        start_rms,
+        rms: rms(&r),
+    })
+}
+
+/// The prior Jacobian ∂r/∂x (rows: `props`, columns: `dirs`; module docs give each entry). The
+/// iteration learns the rest of the couplings from its own steps.
+fn prior_jacobian(
+    dirs: &[Direction],
+    props: &[Property],
+    model: &RunConfig,
+    measured: &Measurements,
+) -> DMatrix<f64> {
+    let slope = |mu: f64| {
+        let s = mu.max(0.0).atan().sin();
+        (1.0 + s) / (1.0 - s)
+    };
+    let mu = model.material.friction;
+    let b_lab = measured_slope(measured).unwrap_or(slope(mu));
+    let (lo, hi) = ((mu - 0.05).max(0.0), mu + 0.05);
+    let friction = (slope(hi) - slope(lo)) / (hi - lo) / b_lab;
+    let mut jac = DMatrix::zeros(props.len(), dirs.len());
+    for (k, d) in dirs.iter().enumerate() {
+        for (i, p) in props.iter().enumerate() {
+            jac[(i, k)] = match (d, p) {
+                (Direction::Modulus, Property::Modulus) => 1.0,
+                (Direction::Strength, Property::Peak) => 1.0,
+                (Direction::StiffnessRatio, Property::Poisson) => 0.2 / POISSON_SCALE,
+                (Direction::Friction, Property::Slope) => friction,
+                (Direction::FailureMode, Property::Slope) => FAILURE_MODE_SLOPE,
+                (Direction::FailureMode, Property::Peak) => FAILURE_MODE_PEAK,
+                _ => 0.0,
+            };
+        }
+    }
+    jac
+}
+
+/// Highest μ the sequence moves to: the upper end of measured rock and mineral friction (Byerlee
+/// 1978 gives 0.6–0.85); a model that needs more lacks physics, which the diagnosis is for.
+const MAX_FRICTION: f64 = 1.0;
+
+/// Prior ∂r_b/∂ln σ̄c (module docs).
+const FAILURE_MODE_SLOPE: f64 = 0.15;
+/// Prior ∂r_q/∂ln σ̄c (module docs).
+const FAILURE_MODE_PEAK: f64 = 0.28;
+
+/// Slope b of σ1 = a + b·σ3 over the measured peaks.
+fn measured_slope(measured: &Measurements) -> Option<f64> {
+    let (s3, s1): (Vec<f64>, Vec<f64>) = measured
+        .confinements_mpa()
+        .iter()
+        .filter_map(|&s| Some((s, s + measured.summary_at(s)?.peak_deviatoric_stress_mpa?)))
+        .unzip();
+    crate::lab::curve::linear_fit(&s3, &s1)
+        .map(|(b, _)| b)
+        .filter(|b| *b > 0.0)
+}
+
+/// Δx = −J⁺·r, scaled so that no coordinate exceeds `trust` × its trust radius.
+fn newton_step(dirs: &[Direction], jac: &DMatrix<f64>, r: &[f64], trust: f64) -> Vec<f64> {
+    let n = dirs.len();
+    let pinv = jac
+        .clone()
+        .pseudo_inverse(1e-9)
+        .unwrap_or_else(|_| DMatrix::zeros(n, r.len()));
+    let step = -(pinv * DVector::from_column_slice(r));
+    let over = (0..n)
+        .map(|k| step[k].abs() / (trust * dirs[k].trust()))
+        .fold(1.0, f64::max);
+    (0..n).map(|k| step[k] / over).collect()
+}
+
+/// Plain-text report of a sequence: each direction's change, each property's residual at the
+/// start and at the best point, and every point.
+pub fn format_sequence(s: &Sequence) -> String {
+    let best = s
+        .points
+        .iter()
+        .rfind(|p| p.accepted)
+        .expect("the start is accepted");
+    let first = s.points[0].residuals.as_deref().unwrap_or_default();
+    let last = best.residuals.as_deref().unwrap_or_default();
+    let mut out = String::new();
+    let _ = writeln!(out, "{:<28} {:>12}", "direction", "change");
+    for (k, d) in s.directions.iter().enumerate() {
+        let x = best.coordinates[k];
+        let change = if d.multiplicative() {
+            format!("× {:.3}", x.exp())
+        } else {
+            format!("{x:+.3}")
+        };
+        let _ = writeln!(out, "{:<28} {change:>12}", d.name());
+    }
+    let _ = writeln!(out, "{:<28} {:>12} {:>10}", "property", "residual", "→");
+    for (i, p) in s.properties.iter().enumerate() {
+        let _ = writeln!(out, "{:<28} {:>12.4} {:>10.4}", p.name(), first[i], last[i]);
+    }
+    let _ = writeln!(out, "points (coordinates -> residuals; * accepted):");
+    let f = |v: &[f64]| {
+        v.iter()
+            .map(|x| format!("{x:+.3}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    for (i, p) in s.points.iter().enumerate() {
+        let _ = writeln!(
+            out,
+            "  {i:>2}{} [{}] -> {}",
+            if p.accepted { "*" } else { " " },
+            f(&p.coordinates),
+            p.residuals
+                .as_deref()
+                .map_or("no value".into(), |r| format!("[{}]", f(r)))
+        );
+    }
+    let _ = writeln!(
+        out,
+        "RMS residual {:.4} -> {:.4} in {} evaluation(s)",
+        s.start_rms,
+        s.rms,
+        s.points.len()
+    );
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A linear model r = A·x − b is solved in one Newton step once J = A.
+    #[test]
+    fn a_newton_step_solves_a_linear_system() {
+        let dirs = Direction::ALL[..4].to_vec();
+        let a = DMatrix::from_row_slice(
+            4,
+            4,
+            &[
+                1.0, -0.3, 0.0, 0.2, 0.0, -0.8, 0.0, 0.1, 0.2, 0.9, 1.0, 0.5, 0.0, 0.1, 0.0, 1.6,
+            ],
+        );
+        let x_true = DVector::from_column_slice(&[0.3, -0.5, 0.2, 0.1]);
+        let r0 = -(&a * &x_true);
+        let step = newton_step(&dirs, &a, r0.as_slice(), 1.0);
+        for k in 0..4 {
+            approx::assert_abs_diff_eq!(step[k], x_true[k], epsilon = 1e-9);
+        }
+    }
+
+    /// With more directions than properties the step is the least-norm one: two directions on
+    /// one property share it in proportion to their sensitivities.
+    #[test]
+    fn two_directions_on_one_property_share_the_step() {
+        let dirs = vec![Direction::Friction, Direction::FailureMode];
+        let jac = DMatrix::from_row_slice(1, 2, &[1.0, 0.5]);
+        let step = newton_step(&dirs, &jac, &[-0.1], 1.0);
+        approx::assert_relative_eq!(step[0] + 0.5 * step[1], 0.1, max_relative = 1e-12);
+        approx::assert_relative_eq!(step[1] / step[0], 0.5, max_relative = 1e-12);
+    }
+
+    /// A step larger than the trust radius keeps its direction and is cut to the radius.
+    #[test]
+    fn a_long_step_is_cut_to_the_trust_radius() {
+        let dirs = vec![Direction::Modulus, Direction::Friction];
+        let jac = DMatrix::identity(2, 2);
+        let step = newton_step(&dirs, &jac, &[-10.0, -1.0], 0.5);
+        approx::assert_relative_eq!(step[0], 0.5 * 3f64.ln(), max_relative = 1e-12);
+        approx::assert_relative_eq!(step[1] / step[0], 0.1, max_relative = 1e-12);
+    }
+
+    /// The moves: a scale multiplies, a shift adds, a tangent shift adds to tan φ̄; each
+    /// coordinate is the inverse of its move.
+    #[test]
+    fn moves_and_their_coordinates_are_inverse() {
+        approx::assert_relative_eq!(Move::Scale.apply(2.0, 3f64.ln()), 6.0, max_relative = 1e-12);
+        approx::assert_relative_eq!(Move::Shift.apply(0.2, 0.3), 0.5, max_relative = 1e-12);
+        approx::assert_relative_eq!(Move::TanShift.apply(0.0, 1.0), 45.0, max_relative = 1e-12);
+        for m in [Move::Scale, Move::Shift, Move::TanShift] {
+            let x = m.coordinate(10.0, 37.0);
+            approx::assert_relative_eq!(m.apply(10.0, x), 37.0, max_relative = 1e-12);
+        }
+    }
+}

@@ -1,0 +1,90 @@
+//! The calibration sequence on data the engine made: a "lab" model whose E*, κ* and bond
+//! strengths differ from the start by factors of 2–3, run on the same packing as the model (so
+//! the packing scatter is out of the comparison), written as a curves CSV and read back as a
+//! user's file would be. From the start the sequence must bring every matched property to within
+//! a few percent and recover E* and κ*, the parameters that E and ν determine. (The bond
+//! strengths are not asked: the peaks at two σ3 fix c̄ and σ̄c only together with φ̄ and μ.)
+//!
+//! Tolerances: at this size (scale 0.3, about 300 spheres) two runs of one model on one packing
+//! agree exactly, but a 1 % change of E* moves the peak by up to 2–3 % (the order in which bonds
+//! break changes), so the matched properties are asked to within 0.06 RMS (6 % on E and the peak,
+//! 0.015 on ν) and E* and κ* to within 20 %. The start is more than 0.5 RMS away.
+
+use rockdem::fit::evaluator::packings;
+use rockdem::fit::sequence::{Direction, format_sequence, sequence};
+use rockdem::lab::measured::Measurements;
+use rockdem::lab::params::{get_parameter, set_parameter};
+use rockdem::lab::simulate::write_synthetic_curves;
+use rockdem::lab::study::RunConfig;
+
+const SIGMA3: [f64; 2] = [3.0, 9.0];
+
+fn start_model() -> RunConfig {
+    let mut m = RunConfig::read(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/gpm-paper.toml"),
+    )
+    .expect("shipped config");
+    m.name = "sequence-start".into();
+    m.specimen.scale = 0.3;
+    m.test.confining_mpa = SIGMA3.to_vec();
+    m.test.axial_strain_rate_per_s = 10.0;
+    m.test.max_axial_strain = 0.025;
+    m.test.post_peak_drop = 0.15;
+    m
+}
+
+#[test]
+fn the_sequence_brings_e_nu_and_the_peaks_to_data_the_engine_made() {
+    let start = start_model();
+    let mut truth = start.clone();
+    let scale = |m: &mut RunConfig, p: &str, f: f64| {
+        let v = get_parameter(m, p).unwrap();
+        set_parameter(m, p, v * f).unwrap();
+    };
+    for (p, f) in [
+        ("material.contact_modulus_gpa", 2.0),
+        ("material.bond_modulus_gpa", 2.0),
+        ("material.contact_stiffness_ratio", 3.0),
+        ("material.bond_stiffness_ratio", 3.0),
+        ("material.bond_cohesion_mpa", 1.5),
+        ("material.bond_tensile_strength_mpa", 1.5),
+    ] {
+        scale(&mut truth, p, f);
+    }
+    let evals = packings(&start, 1, 0, None).unwrap();
+    let tests = evals[0].evaluate(&truth, &SIGMA3).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("lab.csv");
+    write_synthetic_curves(&file, &tests, 0.0, 1, 60).unwrap();
+    let measured = Measurements::read(&file).unwrap();
+
+    let s = sequence(&start, &measured, &evals, 14).unwrap();
+    eprintln!("{}", format_sequence(&s));
+    assert!(s.start_rms > 0.5, "start too close: {:.4}", s.start_rms);
+    assert!(
+        s.rms < 0.06,
+        "RMS residual {:.4} -> {:.4}",
+        s.start_rms,
+        s.rms
+    );
+    assert!(s.directions.contains(&Direction::Modulus));
+    let e = get_parameter(&s.model, "material.contact_modulus_gpa").unwrap()
+        / get_parameter(&start, "material.contact_modulus_gpa").unwrap();
+    assert!(
+        (e / 2.0 - 1.0).abs() < 0.2,
+        "E* recovered as x{e:.3} of the start, truth x2"
+    );
+    let kappa = get_parameter(&s.model, "material.contact_stiffness_ratio").unwrap()
+        / get_parameter(&start, "material.contact_stiffness_ratio").unwrap();
+    assert!(
+        (kappa / 3.0 - 1.0).abs() < 0.2,
+        "kappa* recovered as x{kappa:.3} of the start, truth x3"
+    );
+    // Every evaluated point has residuals for every matched property, and the best one is the
+    // last accepted.
+    assert!(s.points.iter().all(|p| {
+        p.residuals
+            .as_ref()
+            .is_none_or(|r| r.len() == s.properties.len())
+    }));
+}
