@@ -132,6 +132,10 @@ pub struct CalibrateArgs {
     /// Maximum model evaluations (each = one run per confinement).
     #[arg(long, default_value_t = 40, value_parser = crate::cli::args::budget)]
     pub budget: usize,
+    /// Evaluations of a calibration sequence before the fit (E*, κ*, bond strengths and μ
+    /// against the mean E, ν, peak and σ1–σ3 slope); 0 (the default) skips it.
+    #[arg(long, default_value_t = 0, value_parser = crate::cli::args::sequence_budget)]
+    pub sequence_evaluations: usize,
     /// Calibrated model file [default: <model>-calibrated.toml next to the model].
     #[arg(long)]
     pub write: Option<PathBuf>,
@@ -385,8 +389,30 @@ pub fn calibrate_command(a: &CalibrateArgs) -> Result<()> {
         );
     }
     let s = setup(&a.lab, "calibrate")?;
+    let mut preface = String::new();
+    let start = if a.sequence_evaluations > 0 {
+        let packing = std::slice::from_ref(&s.eval);
+        let sq =
+            crate::fit::sequence::sequence(&s.model, &s.measured, packing, a.sequence_evaluations)?;
+        println!("{}", crate::fit::sequence::format_sequence(&sq));
+        let before = crate::fit::diagnose::replicate(&s.model, &s.measured, packing)?.mean;
+        let after = crate::fit::diagnose::replicate(&sq.model, &s.measured, packing)?.mean;
+        println!("calibration sequence: misfit {before:.4} -> {after:.4}");
+        preface = format!(
+            " after a calibration sequence of {} evaluations (misfit {before:.4} -> {after:.4}{})",
+            sq.points.len(),
+            if after < before { "" } else { ", not kept" }
+        );
+        if after < before {
+            sq.model
+        } else {
+            s.model.clone()
+        }
+    } else {
+        s.model.clone()
+    };
     let c = calibrate(
-        &s.model,
+        &start,
         &s.measured,
         &s.eval,
         &CalibrateOptions {
@@ -399,7 +425,7 @@ pub fn calibrate_command(a: &CalibrateArgs) -> Result<()> {
     let mut model = c.model.clone();
     model.name = format!("{}-calibrated", model.name);
     let body = format!(
-        "{CALIBRATED_HEADER} against {} (misfit {:.4} -> {:.4}, {} simulations).\n{}",
+        "{CALIBRATED_HEADER} against {}{preface} (misfit {:.4} -> {:.4}, {} simulations).\n{}",
         s.measured.name,
         c.start_misfit,
         c.misfit,
