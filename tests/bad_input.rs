@@ -674,6 +674,16 @@ fn cli_flag_cases() -> Vec<Case> {
             &[&["--points"], &["3 to"]],
         ),
         case(
+            "synthesize --work without --engine yade",
+            &["synthesize", "model.toml", "--out", "s.csv", "--work", "w"],
+            &[&["--work"], &["--engine yade"]],
+        ),
+        case(
+            "synthesize --engine liggghts",
+            &["synthesize", "model.toml", "--engine", "liggghts", "--out", "s.csv"],
+            &[&["--engine"], &["liggghts"], &["rockdem"], &["yade"]],
+        ),
+        case(
             "synthesize --noise -1",
             &["synthesize", "model.toml", "--noise=-1", "--out", "s.csv"],
             &[&["--noise"], &["[0, 0.5]"]],

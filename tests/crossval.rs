@@ -366,3 +366,106 @@ fn unparsable_outputs_are_reported_with_the_file() {
     let e = format!("{:#}", crossval::parse_yade_cracks(&cracks, 0).unwrap_err());
     assert!(e.contains("not a crack record"), "{e}");
 }
+
+/// The GPM of the text-implied config at scale 0.3 (184 spheres), σ3 = 3 MPa, as the YADE
+/// laboratory runs it.
+fn yade_lab_model(effect: Option<rockdem::lab::effects::Effect>) -> RunConfig {
+    let mut m = RunConfig::read(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/gpm-text-implied.toml"),
+    )
+    .unwrap();
+    m.specimen.scale = 0.3;
+    m.test.confining_mpa = vec![3.0];
+    m.test.axial_strain_rate_per_s = 10.0;
+    m.effects.extend(effect);
+    m
+}
+
+/// YADE plays the laboratory (`rockdem synthesize --engine yade`): its curves are written and
+/// read back as a user's measurement file, and a hidden effect travels in YADE's own terms.
+/// Physical check: with 30 % of the bonds left out the YADE specimen is weaker. Measured at this
+/// size: 6.57 MPa without, 5.30 MPa with (−19 %); asked: at least 10 % weaker.
+#[test]
+fn yade_plays_the_laboratory_with_a_hidden_effect() {
+    if !engine_available("yade") {
+        return;
+    }
+    use rockdem::lab::effects::{Effect, partial_bonding::PartialBonding};
+    use rockdem::report::crossval::synthesize::yade_tests;
+    let dir = tempfile::tempdir().unwrap();
+    let mut peaks = Vec::new();
+    for (name, effect) in [
+        ("clean", None),
+        (
+            "partial",
+            Some(Effect::PartialBonding(PartialBonding {
+                unbonded_fraction: 0.3,
+                ..PartialBonding::default()
+            })),
+        ),
+    ] {
+        let model = yade_lab_model(effect);
+        let work = dir.path().join(format!("{name}.yade"));
+        let tests = yade_tests(&model, &[3.0], &work, &rockdem::exec::Executor::Local).unwrap();
+        let file = dir.path().join(format!("{name}.csv"));
+        rockdem::lab::simulate::write_synthetic_curves_of(
+            &file,
+            &tests,
+            0.0,
+            1,
+            60,
+            "YADE JCFpm curves",
+        )
+        .unwrap();
+        let text = std::fs::read_to_string(&file).unwrap();
+        assert!(text.starts_with("# synthetic measurements written by rockdem (YADE JCFpm curves"));
+        let measured = rockdem::lab::measured::Measurements::read(&file).unwrap();
+        let q = measured
+            .summary_at(3.0)
+            .and_then(|s| s.peak_deviatoric_stress_mpa)
+            .expect("a peak from the YADE curve");
+        assert!(q.is_finite() && q > 1.0, "{name}: YADE peak {q} MPa");
+        assert!(
+            work.join("s3-3").join("yade").is_dir(),
+            "{name}: the YADE run folder"
+        );
+        peaks.push(q);
+    }
+    eprintln!(
+        "YADE peaks: clean {:.3} MPa, 30 % bonds left out {:.3} MPa",
+        peaks[0], peaks[1]
+    );
+    assert!(
+        peaks[1] < 0.9 * peaks[0],
+        "bonds left out did not weaken the YADE specimen: {peaks:?}"
+    );
+}
+
+/// An effect the YADE deck does not carry is refused by name before any run, and nothing is
+/// written.
+#[test]
+fn yade_laboratory_refuses_an_effect_its_deck_lacks() {
+    use rockdem::lab::effects::{Effect, rolling_resistance::RollingResistance};
+    let model = yade_lab_model(Some(
+        Effect::RollingResistance(RollingResistance::default()),
+    ));
+    let dir = tempfile::tempdir().unwrap();
+    let work = dir.path().join("lab.yade");
+    let e = rockdem::report::crossval::synthesize::yade_tests(
+        &model,
+        &[3.0],
+        &work,
+        &rockdem::exec::Executor::Local,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("rolling_resistance") && e.contains("does not carry"),
+        "{e}"
+    );
+    assert!(
+        !work.exists(),
+        "a refused synthesis left {}",
+        work.display()
+    );
+}

@@ -472,20 +472,59 @@ pub struct SynthesizeArgs {
     /// Cheap-run overrides of the model.
     #[command(flatten)]
     pub overrides: RunOverrides,
+    /// The engine that plays the laboratory: rockdem, or YADE JCFpm on rockdem's deck (the model's
+    /// effects in YADE's own terms; effects the deck does not carry are refused).
+    #[arg(long, value_enum, default_value_t = LabEngine::Rockdem)]
+    pub engine: LabEngine,
+    /// Folder of the YADE runs (one cross-validation folder per σ3) [default: <out>.yade].
+    #[arg(long)]
+    pub work: Option<PathBuf>,
     /// Curves CSV to write.
     #[arg(long)]
     pub out: PathBuf,
 }
 
+/// The engine of `rockdem synthesize`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum LabEngine {
+    /// rockdem itself.
+    Rockdem,
+    /// YADE JCFpm, on the deck `rockdem deck --engine yade` writes.
+    Yade,
+}
+
 /// `rockdem synthesize`: synthetic measurements from a model (curves + Gaussian noise).
 pub fn synthesize_command(a: &SynthesizeArgs) -> Result<()> {
     check_replaceable_file(&a.out, SYNTHETIC_HEADER, "--out")?;
+    if a.work.is_some() && a.engine != LabEngine::Yade {
+        anyhow::bail!("--work is the folder of YADE runs; it needs --engine yade");
+    }
     let model = a.overrides.read_model(&a.model)?;
-    let eval = Evaluator::new(&model, 0, None)?;
-    let tests = eval.evaluate(&model, &a.sigma3)?;
-    crate::lab::simulate::write_synthetic_curves(&a.out, &tests, a.noise, a.seed, a.points)?;
+    let (tests, source) = match a.engine {
+        LabEngine::Rockdem => {
+            let eval = Evaluator::new(&model, 0, None)?;
+            (eval.evaluate(&model, &a.sigma3)?, "model curves")
+        }
+        LabEngine::Yade => {
+            let work = a
+                .work
+                .clone()
+                .unwrap_or_else(|| a.out.with_extension("yade"));
+            let tests = crate::report::crossval::synthesize::yade_tests(
+                &model,
+                &a.sigma3,
+                &work,
+                &crate::exec::Executor::Local,
+            )?;
+            println!("YADE runs: {}", work.display());
+            (tests, "YADE JCFpm curves")
+        }
+    };
+    crate::lab::simulate::write_synthetic_curves_of(
+        &a.out, &tests, a.noise, a.seed, a.points, source,
+    )?;
     println!(
-        "{} curve(s), {} points each, noise {} x peak: {}",
+        "{} curve(s) ({source}), {} points each, noise {} x peak: {}",
         tests.len(),
         a.points,
         a.noise,

@@ -35,6 +35,23 @@ pub struct ModelTest {
 }
 
 impl ModelTest {
+    /// A test from its curve: peak, strain at peak, tangent E50 and ν by
+    /// [`crate::lab::curve::curve_properties`] (NaN where the curve gives none), with its
+    /// (tensile, shear) loading cracks.
+    pub fn from_curve(confining_mpa: f64, curve: Vec<CurvePoint>, cracks: (u64, u64)) -> Self {
+        let props = curve_properties(&curve);
+        let nan = f64::NAN;
+        ModelTest {
+            confining_mpa,
+            peak_deviatoric_stress_mpa: props.map(|p| p.peak_deviatoric_stress_mpa).unwrap_or(nan),
+            axial_strain_at_peak: props.map(|p| p.axial_strain_at_peak).unwrap_or(nan),
+            youngs_modulus_gpa: props.map(|p| p.youngs_modulus_tangent50_gpa).unwrap_or(nan),
+            poisson_ratio: props.map(|p| p.poisson_ratio).unwrap_or(nan),
+            cracks,
+            curve,
+        }
+    }
+
     /// Summary numbers in the measurement format (for uniform comparisons).
     pub fn summary(&self) -> MeasuredSummary {
         let f = |x: f64| x.is_finite().then_some(x);
@@ -178,17 +195,11 @@ pub(crate) fn simulate_with(
         run.advance(5_000)?;
         between(&mut run)?;
     }
-    let props = curve_properties(&run.curve);
-    let nan = f64::NAN;
-    Ok(ModelTest {
-        confining_mpa: sigma3,
-        curve: run.curve.clone(),
-        peak_deviatoric_stress_mpa: props.map(|p| p.peak_deviatoric_stress_mpa).unwrap_or(nan),
-        axial_strain_at_peak: props.map(|p| p.axial_strain_at_peak).unwrap_or(nan),
-        youngs_modulus_gpa: props.map(|p| p.youngs_modulus_tangent50_gpa).unwrap_or(nan),
-        poisson_ratio: props.map(|p| p.poisson_ratio).unwrap_or(nan),
-        cracks: run.loading_cracks(),
-    })
+    Ok(ModelTest::from_curve(
+        sigma3,
+        run.curve.clone(),
+        run.loading_cracks(),
+    ))
 }
 
 /// Synthetic "lab" curves from simulated tests: each curve resampled at `points` evenly spaced
@@ -203,11 +214,24 @@ pub fn write_synthetic_curves(
     seed: u64,
     points: usize,
 ) -> Result<()> {
+    write_synthetic_curves_of(path, tests, noise_rel, seed, points, "model curves")
+}
+
+/// [`write_synthetic_curves`] with the source of the curves named in the file's first line (e.g.
+/// "YADE JCFpm curves").
+pub fn write_synthetic_curves_of(
+    path: &std::path::Path,
+    tests: &[ModelTest],
+    noise_rel: f64,
+    seed: u64,
+    points: usize,
+    source: &str,
+) -> Result<()> {
     use rand::SeedableRng;
     use rand_distr_free::normal;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let mut out = String::from(
-        "# synthetic measurements written by rockdem (model curves + Gaussian noise)\n\
+    let mut out = format!(
+        "# synthetic measurements written by rockdem ({source} + Gaussian noise)\n\
          test_id,confining_mpa,axial_strain,deviatoric_stress_mpa,lateral_strain\n",
     );
     for t in tests {

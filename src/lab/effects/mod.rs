@@ -59,13 +59,21 @@ pub struct FitParameter {
     pub log_scale: bool,
 }
 
-/// How an effect is represented in the generated decks.
+/// How an effect is represented in the generated decks. Each text starts with `exact` (the deck
+/// carries the effect as rockdem runs it), `not mapped` or `not applicable`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub struct DeckSupport {
     /// YADE JCFpm deck.
     pub yade: &'static str,
     /// LIGGGHTS-PUBLIC deck.
     pub liggghts: &'static str,
+}
+
+impl DeckSupport {
+    /// Whether the YADE deck carries the effect.
+    pub fn in_yade(&self) -> bool {
+        self.yade.starts_with("exact")
+    }
 }
 
 /// The behaviour of one physical effect: its engine hooks ([`EffectHooks`]) plus what fitting,
@@ -230,4 +238,43 @@ pub(crate) fn unknown_parameter(effect: &str, name: &str, known: &[&str]) -> cra
         name,
         &format!("one of: {}", known.join(", ")),
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every deck text starts with one of the three words [`DeckSupport::in_yade`] and the
+    /// decks rely on, and the YADE-mapped effects are the bond-level ones the JCFpm deck writes
+    /// per contact.
+    #[test]
+    fn every_deck_text_says_exact_not_mapped_or_not_applicable() {
+        for e in Effect::catalogue() {
+            let d = e.get().deck_support();
+            for text in [d.yade, d.liggghts] {
+                assert!(
+                    ["exact", "not mapped", "not applicable"]
+                        .iter()
+                        .any(|w| text.starts_with(w)),
+                    "{}: {text}",
+                    e.kind()
+                );
+            }
+        }
+        let mut in_yade: Vec<String> = Effect::catalogue()
+            .iter()
+            .filter(|e| e.get().deck_support().in_yade())
+            .map(|e| e.kind().to_string())
+            .collect();
+        in_yade.sort();
+        assert_eq!(
+            in_yade,
+            [
+                "bond_stiffness_scatter",
+                "layer_anisotropy",
+                "partial_bonding",
+                "strength_scatter"
+            ]
+        );
+    }
 }

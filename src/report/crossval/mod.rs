@@ -34,6 +34,7 @@
 mod compare;
 mod parse;
 mod run;
+pub mod synthesize;
 pub mod write;
 
 pub use crate::decks::config::{
@@ -90,6 +91,16 @@ impl RunStatus {
             RunStatus::Missing { .. } => "MISSING",
             RunStatus::Failed { .. } => "FAILED",
             RunStatus::Unparsable { .. } => "UNPARSABLE",
+        }
+    }
+
+    /// The word and, for a run without results, its message.
+    pub fn message(&self) -> String {
+        match self {
+            RunStatus::Ok => "ok".into(),
+            RunStatus::Missing { message }
+            | RunStatus::Failed { message }
+            | RunStatus::Unparsable { message } => format!("{}: {message}", self.short()),
         }
     }
 }
