@@ -680,7 +680,14 @@ fn cli_flag_cases() -> Vec<Case> {
         ),
         case(
             "synthesize --engine liggghts",
-            &["synthesize", "model.toml", "--engine", "liggghts", "--out", "s.csv"],
+            &[
+                "synthesize",
+                "model.toml",
+                "--engine",
+                "liggghts",
+                "--out",
+                "s.csv",
+            ],
             &[&["--engine"], &["liggghts"], &["rockdem"], &["yade"]],
         ),
         case(

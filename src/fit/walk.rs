@@ -2,16 +2,16 @@
 //! wrote, against measurements:
 //!
 //! 1. **as given**: the model on every packing;
-//! 2. **calibration sequence** (unless `sequence_evaluations` is 0): E*, κ*, the bond strengths and
-//!    μ solved together against the mean E, ν, peak and σ1–σ3 slope
+//! 2. **calibration sequence** (unless `sequence_evaluations` is 0): E*, κ*, the bond strengths,
+//!    μ with φ̄, and σ̄c solved together against the mean E, ν, peak and σ1–σ3 slope
 //!    ([`crate::fit::sequence`]); kept when it lowers the misfit;
-//! 3. **calibrated**: from the kept model, the micro-parameters ([`crate::fit::calibrate::default_parameters`]: E* and Ē*
-//!    together, c̄, σ̄c, κ*, μ, φ̄) fitted by CMA-ES and polished
-//!    ([`crate::fit::diagnose::fit_parameters`]);
+//! 3. **calibrated**: from the kept model, the micro-parameters
+//!    ([`crate::fit::calibrate::default_parameters`]: E* and Ē* together, c̄, σ̄c, κ*, μ, φ̄)
+//!    fitted by CMA-ES and polished ([`crate::fit::diagnose::fit_parameters`]);
 //! 4. **diagnose** the calibrated model ([`crate::fit::diagnose::diagnose`]); when an effect explains
 //!    what re-calibration cannot, add it with its fitted values and **re-calibrate** every
-//!    micro-parameter together with the effect's parameter (sequence, then CMA-ES); then diagnose again, up to
-//!    `max_effects` effects. An effect whose re-calibrated model does not lower the mean misfit is
+//!    micro-parameter together with the effect's parameter (sequence, then CMA-ES); then diagnose
+//!    again, up to `max_effects` effects. An effect whose re-calibrated model does not lower the mean misfit is
 //!    reported as not helping and is not kept. When no effect is diagnosed, the diagnosis's own
 //!    re-fit of the base is the last step if it lowered the misfit.
 //!
