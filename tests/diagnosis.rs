@@ -23,6 +23,8 @@
 //! Scale 0.35, 10/s, 3 packings, one CMA-ES generation plus two sensitivity steps per fit, every
 //! candidate a finalist (replicated).
 
+mod common;
+
 use rockdem::fit::diagnose::{DiagnoseOptions, Diagnosis, Outcome, diagnose, format_diagnosis};
 use rockdem::fit::evaluator::{Evaluator, packings};
 use rockdem::lab::effects::Effect;
@@ -40,17 +42,7 @@ const NOISE_FACTOR: f64 = 1.5;
 const SIGMA3: [f64; 2] = [3.0, 9.0];
 
 fn base_model() -> RunConfig {
-    let mut m = RunConfig::read(
-        &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/gpm-text-implied.toml"),
-    )
-    .expect("shipped config");
-    m.name = "hidden-effect-base".into();
-    m.specimen.scale = 0.35;
-    m.test.confining_mpa = SIGMA3.to_vec();
-    m.test.axial_strain_rate_per_s = 10.0;
-    m.test.max_axial_strain = 0.025;
-    m.test.post_peak_drop = 0.15;
-    m
+    common::loop_model("gpm-text-implied.toml", "hidden-effect-base", 0.35, &SIGMA3)
 }
 
 /// One case at a time, so that each reuses the runs of the previous ones.

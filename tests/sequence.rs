@@ -10,6 +10,8 @@
 //! break changes), so the matched properties are asked to within 0.06 RMS (6 % on E and the peak,
 //! 0.015 on ν) and E* and κ* to within 20 %. The start is more than 0.5 RMS away.
 
+mod common;
+
 use rockdem::fit::evaluator::packings;
 use rockdem::fit::sequence::{Direction, format_sequence, sequence};
 use rockdem::lab::measured::Measurements;
@@ -20,17 +22,7 @@ use rockdem::lab::study::RunConfig;
 const SIGMA3: [f64; 2] = [3.0, 9.0];
 
 fn start_model() -> RunConfig {
-    let mut m = RunConfig::read(
-        &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/gpm-paper.toml"),
-    )
-    .expect("shipped config");
-    m.name = "sequence-start".into();
-    m.specimen.scale = 0.3;
-    m.test.confining_mpa = SIGMA3.to_vec();
-    m.test.axial_strain_rate_per_s = 10.0;
-    m.test.max_axial_strain = 0.025;
-    m.test.post_peak_drop = 0.15;
-    m
+    common::loop_model("gpm-paper.toml", "sequence-start", 0.3, &SIGMA3)
 }
 
 #[test]

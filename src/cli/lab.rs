@@ -392,22 +392,21 @@ pub fn calibrate_command(a: &CalibrateArgs) -> Result<()> {
     let mut preface = String::new();
     let start = if a.sequence_evaluations > 0 {
         let packing = std::slice::from_ref(&s.eval);
-        let sq =
-            crate::fit::sequence::sequence(&s.model, &s.measured, packing, a.sequence_evaluations)?;
-        println!("{}", crate::fit::sequence::format_sequence(&sq));
-        let before = crate::fit::diagnose::replicate(&s.model, &s.measured, packing)?.mean;
-        let after = crate::fit::diagnose::replicate(&sq.model, &s.measured, packing)?.mean;
+        let sq = crate::fit::sequence::scored_sequence(
+            &s.model,
+            &s.measured,
+            packing,
+            a.sequence_evaluations,
+        )?;
+        let (before, after) = (sq.start_misfit, sq.misfit);
+        println!("{}", crate::fit::sequence::format_sequence(&sq.sequence));
         println!("calibration sequence: misfit {before:.4} -> {after:.4}");
         preface = format!(
             " after a calibration sequence of {} evaluations (misfit {before:.4} -> {after:.4}{})",
-            sq.points.len(),
-            if after < before { "" } else { ", not kept" }
+            sq.sequence.points.len(),
+            if sq.kept() { "" } else { ", not kept" }
         );
-        if after < before {
-            sq.model
-        } else {
-            s.model.clone()
-        }
+        sq.better(&s.model)
     } else {
         s.model.clone()
     };

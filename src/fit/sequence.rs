@@ -469,6 +469,51 @@ pub fn sequence(
     })
 }
 
+/// A sequence and the mean misfits over the packings of its start and of its result.
+#[derive(Debug, Clone)]
+pub struct Scored {
+    /// The sequence.
+    pub sequence: Sequence,
+    /// Mean misfit of the starting model.
+    pub start_misfit: f64,
+    /// Mean misfit of the sequence's model.
+    pub misfit: f64,
+}
+
+impl Scored {
+    /// Whether the sequence's model is the better one (it lowered the misfit).
+    pub fn kept(&self) -> bool {
+        self.misfit < self.start_misfit
+    }
+
+    /// The better of the sequence's model and `start` (the model the sequence began from).
+    pub fn better(&self, start: &RunConfig) -> RunConfig {
+        if self.kept() {
+            self.sequence.model.clone()
+        } else {
+            start.clone()
+        }
+    }
+}
+
+/// [`sequence`], then the misfit ([`crate::fit::misfit`]) of its start and of its result on every
+/// packing: a calibration starts from the better one.
+pub fn scored_sequence(
+    model: &RunConfig,
+    measured: &Measurements,
+    packings: &[Evaluator],
+    evaluations: usize,
+) -> Result<Scored> {
+    let sequence = sequence(model, measured, packings, evaluations)?;
+    let mean =
+        |m: &RunConfig| crate::fit::diagnose::replicate(m, measured, packings).map(|r| r.mean);
+    Ok(Scored {
+        start_misfit: mean(model)?,
+        misfit: mean(&sequence.model)?,
+        sequence,
+    })
+}
+
 /// The prior Jacobian ∂r/∂x (rows: `props`, columns: `dirs`; module docs give each entry). The
 /// iteration learns the rest of the couplings from its own steps.
 fn prior_jacobian(

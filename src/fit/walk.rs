@@ -34,7 +34,7 @@ use crate::fit::diagnose::{
     format_diagnosis, replicate,
 };
 use crate::fit::evaluator::Evaluator;
-use crate::fit::sequence::{Sequence, format_sequence, sequence};
+use crate::fit::sequence::{Scored, format_sequence, scored_sequence};
 use crate::lab::curve::mohr_coulomb;
 use crate::lab::measured::Measurements;
 use crate::lab::study::RunConfig;
@@ -200,11 +200,11 @@ pub fn walk(
     push(&mut steps, step("as given", model, measured, packings)?);
     // The sequence first (when asked), then CMA-ES on every micro-parameter from the better of
     // the sequence's model and the start.
-    let run_sequence = |m: &RunConfig| -> Result<Option<Sequence>> {
+    let run_sequence = |m: &RunConfig| -> Result<Option<Scored>> {
         if opts.sequence_evaluations == 0 {
             return Ok(None);
         }
-        sequence(m, measured, packings, opts.sequence_evaluations).map(Some)
+        scored_sequence(m, measured, packings, opts.sequence_evaluations).map(Some)
     };
     let cma = |m: &RunConfig| {
         let names = crate::fit::calibrate::default_parameters(m);
@@ -219,27 +219,22 @@ pub fn walk(
         )
     };
     let calibrate = |m: &RunConfig| -> Result<RunConfig> {
-        let from = match run_sequence(m)? {
-            Some(s)
-                if replicate(&s.model, measured, packings)?.mean
-                    < replicate(m, measured, packings)?.mean =>
-            {
-                s.model
-            }
-            _ => m.clone(),
-        };
+        let from = run_sequence(m)?.map_or_else(|| m.clone(), |s| s.better(m));
         Ok(cma(&from)?.model)
     };
+    let mut from = model.clone();
     if let Some(s) = run_sequence(model)? {
-        let mut st = step("calibration sequence", &s.model, measured, packings)?;
-        st.sequence_table = Some(format_sequence(&s));
-        st.kept = st.misfit.mean < steps[0].misfit.mean;
+        let mut st = step(
+            "calibration sequence",
+            &s.sequence.model,
+            measured,
+            packings,
+        )?;
+        st.sequence_table = Some(format_sequence(&s.sequence));
+        st.kept = s.kept();
         push(&mut steps, st);
+        from = s.better(model);
     }
-    let from = match steps.last() {
-        Some(st) if st.kept => st.model.clone(),
-        _ => model.clone(),
-    };
     let mut current = cma(&from)?.model;
     push(
         &mut steps,

@@ -82,3 +82,27 @@ pub fn lattice_cylinder(diameter: f64, height: f64, r: f64, seed: u64) -> (Vec<V
     }
     out
 }
+
+/// A shipped config (`configs/<file>`) reduced for the measurement-loop tests: renamed, at
+/// `scale`, tested at `sigma3` [MPa] and 10 /s, to at most 2.5 % axial strain or 15 % below the
+/// peak.
+pub fn loop_model(
+    file: &str,
+    name: &str,
+    scale: f64,
+    sigma3: &[f64],
+) -> rockdem::lab::study::RunConfig {
+    let mut m = rockdem::lab::study::RunConfig::read(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("configs")
+            .join(file),
+    )
+    .expect("shipped config");
+    m.name = name.into();
+    m.specimen.scale = scale;
+    m.test.confining_mpa = sigma3.to_vec();
+    m.test.axial_strain_rate_per_s = 10.0;
+    m.test.max_axial_strain = 0.025;
+    m.test.post_peak_drop = 0.15;
+    m
+}
