@@ -791,6 +791,21 @@ fn lab_command_cases() -> Vec<Case> {
             ],
         ),
         case(
+            "diagnose --effect-sequence-evaluations 1",
+            &[
+                "diagnose",
+                "model.toml",
+                "lab.csv",
+                "--effect-sequence-evaluations",
+                "1",
+            ],
+            &[
+                &["--effect-sequence-evaluations"],
+                &["1 is out of range"],
+                &["2 to 100000"],
+            ],
+        ),
+        case(
             "calibrate --budget 0",
             &["calibrate", "model.toml", "lab.csv", "--budget", "0"],
             &[&["--budget"], &["1 to"]],

@@ -88,6 +88,30 @@ fn with_effect(e: Effect) -> RunConfig {
 }
 
 fn run_diagnosis(name: &str, truth: &RunConfig, seed: u64) -> (Diagnosis, f64) {
+    run_diagnosis_with(name, truth, seed, 0)
+}
+
+/// [`run_diagnosis`] with every fit started by a calibration sequence of `sequence` evaluations.
+fn run_diagnosis_with(
+    name: &str,
+    truth: &RunConfig,
+    seed: u64,
+    sequence: usize,
+) -> (Diagnosis, f64) {
+    // With a sequence each candidate costs a sequence on the search packing: the candidates are
+    // the effects the other cases hide, and the one that gained most in the case without one.
+    let candidates = if sequence > 0 {
+        [
+            "hertz_stiffness",
+            "rolling_resistance",
+            "partial_bonding",
+            "layer_anisotropy",
+        ]
+        .map(String::from)
+        .to_vec()
+    } else {
+        Vec::new()
+    };
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let case = lab_data(truth, seed);
     let opts = DiagnoseOptions {
@@ -97,6 +121,8 @@ fn run_diagnosis(name: &str, truth: &RunConfig, seed: u64) -> (Diagnosis, f64) {
         ],
         evaluations: 8,
         finalists: usize::MAX,
+        sequence_evaluations: sequence,
+        candidates,
         ..DiagnoseOptions::default()
     };
     let d = diagnose(&base_model(), &case.measured, evaluators(), &opts).unwrap();
@@ -179,6 +205,34 @@ fn data_without_a_missing_effect_gets_no_invented_one() {
 /// The truth is a re-calibration, not an effect: E* 30 % higher and c̄ 20 % lower than the base.
 #[test]
 fn data_that_only_need_recalibration_get_no_effect() {
+    let (d, _) = run_diagnosis("re-calibration only", &recalibration_truth(), 15);
+    assert!(
+        !d.found(),
+        "reported an effect for a re-calibration: {}",
+        d.verdict
+    );
+}
+
+/// The same with every fit started by a calibration sequence, which moves more base parameters
+/// (μ, φ̄, σ̄c) and gives each candidate's parameter a coordinated move with them: the extra
+/// freedom must not turn packing scatter into an effect.
+#[test]
+fn data_that_only_need_recalibration_get_no_effect_from_sequence_fits() {
+    let (d, _) = run_diagnosis_with(
+        "re-calibration only, sequence",
+        &recalibration_truth(),
+        15,
+        6,
+    );
+    assert_eq!(d.sequence_evaluations, 6);
+    assert!(
+        !d.found(),
+        "reported an effect for a re-calibration: {}",
+        d.verdict
+    );
+}
+
+fn recalibration_truth() -> RunConfig {
     let mut truth = base_model();
     let (e, c) = (
         truth.material.bond_modulus_gpa,
@@ -186,10 +240,5 @@ fn data_that_only_need_recalibration_get_no_effect() {
     );
     set_parameter(&mut truth, "material.modulus_gpa", 1.3 * e).unwrap();
     set_parameter(&mut truth, "material.bond_cohesion_mpa", 0.8 * c).unwrap();
-    let (d, _) = run_diagnosis("re-calibration only", &truth, 15);
-    assert!(
-        !d.found(),
-        "reported an effect for a re-calibration: {}",
-        d.verdict
-    );
+    truth
 }

@@ -80,3 +80,101 @@ fn the_sequence_brings_e_nu_and_the_peaks_to_data_the_engine_made() {
             .is_none_or(|r| r.len() == s.properties.len())
     }));
 }
+
+/// An effect parameter as one more direction: the "lab" has rolling resistance μr = 0.4 and 25 %
+/// weaker bonds, the start has rolling resistance at the catalogue's μr = 0.1. Asked here is the
+/// mechanism, not the identification: at about 300 spheres a change of μr by × 1.7 moves the
+/// slope and the peaks less than the order in which bonds break does, so the sign of its column
+/// is itself uncertain. The sequence must probe the effect alone first (half its trust radius,
+/// nothing else moved); evaluate the growth of E with σ3 and leave it out exactly when the probe
+/// cannot remove a quarter of it within the trust radius; report as its RMS that of the last
+/// accepted point over the properties that took part, no larger than at the start; and return the
+/// model of that point.
+#[test]
+fn an_effect_parameter_is_moved_with_the_base_directions() {
+    use rockdem::fit::sequence::{EffectAxis, Property, Scope, sequence_in};
+    let rolling = "effects.rolling_resistance.coefficient";
+    let mut start = start_model();
+    start.effects.push(
+        rockdem::lab::effects::Effect::catalogue()
+            .into_iter()
+            .find(|e| e.kind() == "rolling_resistance")
+            .expect("catalogued"),
+    );
+    let mu0 = get_parameter(&start, rolling).unwrap();
+    let mut truth = start.clone();
+    set_parameter(&mut truth, rolling, 0.4).unwrap();
+    for p in [
+        "material.bond_cohesion_mpa",
+        "material.bond_tensile_strength_mpa",
+    ] {
+        let v = get_parameter(&truth, p).unwrap();
+        set_parameter(&mut truth, p, 0.75 * v).unwrap();
+    }
+    let evals = packings(&start, 1, 0, None).unwrap();
+    let tests = evals[0].evaluate(&truth, &SIGMA3).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("lab.csv");
+    write_synthetic_curves(&file, &tests, 0.0, 1, 60).unwrap();
+    let measured = Measurements::read(&file).unwrap();
+
+    let axis = EffectAxis::of(&start, rolling).unwrap();
+    assert!(axis.scale, "mu_r is a positive log-scale parameter");
+    let scope = Scope {
+        effect: Some(axis.clone()),
+        every_property: true,
+    };
+    let s = sequence_in(&start, &measured, &evals, 10, &scope).unwrap();
+    eprintln!("{}", format_sequence(&s));
+    let k = s
+        .directions
+        .iter()
+        .position(|d| matches!(d, Direction::Effect(a) if a.parameter == rolling))
+        .expect("the effect is a direction");
+    let probe = &s.points[1].coordinates;
+    assert!(
+        probe
+            .iter()
+            .enumerate()
+            .all(|(i, x)| (i == k) == (*x != 0.0))
+    );
+    approx::assert_relative_eq!(probe[k], 0.5 * axis.trust, max_relative = 1e-12);
+
+    let t = s
+        .properties
+        .iter()
+        .position(|p| *p == Property::ModulusTrend)
+        .expect("E growth evaluated");
+    let (r0, rp) = (
+        s.points[0].residuals.clone().unwrap(),
+        s.points[1].residuals.clone().unwrap(),
+    );
+    let reach = (rp[t] - r0[t]).abs() / probe[k] * axis.trust;
+    assert_eq!(
+        s.left_out.contains(&Property::ModulusTrend),
+        reach < 0.25 * r0[t].abs(),
+        "E growth: residual {:.4}, the effect's reach {reach:.4}",
+        r0[t]
+    );
+    assert!(s.left_out.iter().all(|p| *p == Property::ModulusTrend));
+
+    let taking_part: Vec<usize> = (0..s.properties.len())
+        .filter(|i| !s.left_out.contains(&s.properties[*i]))
+        .collect();
+    let rms = |r: &[f64]| {
+        (taking_part.iter().map(|&i| r[i] * r[i]).sum::<f64>() / taking_part.len() as f64).sqrt()
+    };
+    let best = s.points.iter().rfind(|p| p.accepted).unwrap();
+    approx::assert_relative_eq!(s.start_rms, rms(&r0), max_relative = 1e-12);
+    approx::assert_relative_eq!(
+        s.rms,
+        rms(best.residuals.as_ref().unwrap()),
+        max_relative = 1e-12
+    );
+    assert!(s.rms <= s.start_rms);
+    approx::assert_relative_eq!(
+        get_parameter(&s.model, rolling).unwrap(),
+        mu0 * best.coordinates[k].exp(),
+        max_relative = 1e-12
+    );
+}

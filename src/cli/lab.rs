@@ -98,6 +98,12 @@ pub struct DiagnoseArgs {
     /// Candidate effects, comma separated [default: the whole catalogue].
     #[arg(long, value_delimiter = ',')]
     pub effects: Vec<String>,
+    /// Evaluations of the calibration sequence that starts every fit of the diagnosis, on the
+    /// search packing: the base alone, and each candidate with its effect parameter as one more
+    /// direction, against the mean E, ν and peak, the σ1–σ3 slope and the growth of E with σ3.
+    /// Each candidate's sequence is its screening. 0: CMA-ES alone, screened by one generation.
+    #[arg(long, default_value_t = 8, value_parser = crate::cli::args::sequence_budget)]
+    pub effect_sequence_evaluations: usize,
 }
 
 /// `rockdem walk` arguments.
@@ -276,6 +282,7 @@ fn diagnose_options(a: &DiagnoseArgs) -> DiagnoseOptions {
         finalists: a.finalists,
         candidates: a.effects.clone(),
         seed: 1,
+        sequence_evaluations: a.effect_sequence_evaluations,
     }
 }
 

@@ -50,7 +50,9 @@
 //! goes anywhere. Each step is Δx = −J⁺·r (SVD pseudo-inverse), scaled so that no coordinate moves
 //! more than its trust radius (ln 3, and 0.4 for μ, × a factor that halves on every rejected step
 //! and grows × 1.5 on an accepted one), clamped into the ranges of
-//! [`crate::fit::calibrate::range_of`]. Every new point updates J (Broyden:
+//! [`crate::fit::calibrate::range_of`]; a direction already at a bound that the step would push
+//! further out is held there and the step solved again without it (μ at its cap then leaves the
+//! slope to the directions that can still move). Every new point updates J (Broyden:
 //! J ← J + (Δr − J·Δx)·Δxᵀ / Δxᵀ·Δx), so the couplings (κ* moves E and the peak as much as ν)
 //! are learnt from the steps; a point is accepted when the root-mean-square of r falls. The
 //! iteration stops at the evaluation budget, at an RMS residual below [`TOLERANCE`], or when the
@@ -82,15 +84,21 @@ pub enum Property {
     Peak,
     /// Slope b of σ1 = a + b·σ3 over the peaks: r = (b_model − b_lab) / b_lab.
     Slope,
+    /// Growth of E with confinement: r = (β_model − β_lab)·Δσ3, β the least-squares slope of
+    /// ln E over σ3 and Δσ3 the tested span (the change of ln E over the tests that the model
+    /// gets wrong). No base direction moves it: linear contacts with intact bonds give a modulus
+    /// that does not depend on σ3. Matched only when an effect is moved ([`Scope`]).
+    ModulusTrend,
 }
 
 impl Property {
     /// Every property, in the order of the residual vector.
-    pub const ALL: [Property; 4] = [
+    pub const ALL: [Property; 5] = [
         Property::Modulus,
         Property::Poisson,
         Property::Peak,
         Property::Slope,
+        Property::ModulusTrend,
     ];
 
     /// Name in reports.
@@ -100,6 +108,7 @@ impl Property {
             Property::Poisson => "mean ν",
             Property::Peak => "mean peak",
             Property::Slope => "σ1–σ3 slope",
+            Property::ModulusTrend => "E growth with σ3",
         }
     }
 
@@ -117,6 +126,7 @@ impl Property {
             Property::Poisson => count(|x| x.poisson_ratio) > 0,
             Property::Peak => count(|x| x.peak_deviatoric_stress_mpa) > 0,
             Property::Slope => count(|x| x.peak_deviatoric_stress_mpa) > 1,
+            Property::ModulusTrend => count(|x| x.youngs_modulus_gpa) > 1,
         }
     }
 
@@ -159,6 +169,21 @@ impl Property {
                 let (bm, _) = crate::lab::curve::linear_fit(&s3, &s1(|p| p.2))?;
                 (bl > 0.0).then(|| (bm - bl) / bl)
             }
+            Property::ModulusTrend => {
+                let e = both(|x| x.youngs_modulus_gpa);
+                if e.iter().any(|p| p.1 <= 0.0 || p.2 <= 0.0) {
+                    return None;
+                }
+                let s3: Vec<f64> = e.iter().map(|p| p.0).collect();
+                let span = s3.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+                    - s3.iter().copied().fold(f64::INFINITY, f64::min);
+                let ln = |pick: fn(&(f64, f64, f64)) -> f64| {
+                    e.iter().map(|p| pick(p).ln()).collect::<Vec<_>>()
+                };
+                let (bl, _) = crate::lab::curve::linear_fit(&s3, &ln(|p| p.1))?;
+                let (bm, _) = crate::lab::curve::linear_fit(&s3, &ln(|p| p.2))?;
+                (span > 0.0).then_some((bm - bl) * span)
+            }
         }
     }
 }
@@ -193,8 +218,37 @@ impl Move {
     }
 }
 
+/// The fit parameter of an effect, moved beside the base directions.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EffectAxis {
+    /// Its parameter path (`effects.<kind>.<name>`).
+    pub parameter: String,
+    /// Moved by a factor (a positive log-scale parameter) rather than a shift.
+    pub scale: bool,
+    /// Trust radius of its coordinate: ln 3 for a factor, a quarter of the range for a shift.
+    pub trust: f64,
+}
+
+impl EffectAxis {
+    /// The axis of `parameter` in `model` (its range from the effect's catalogue entry).
+    pub fn of(model: &RunConfig, parameter: &str) -> Result<Self> {
+        let v = get_parameter(model, parameter)?;
+        let (lo, hi, log) = crate::fit::calibrate::range_of(model, parameter, v);
+        let scale = log && v > 0.0;
+        Ok(Self {
+            parameter: parameter.to_string(),
+            scale,
+            trust: if scale { 3f64.ln() } else { (hi - lo) / 4.0 },
+        })
+    }
+
+    fn probe(&self) -> f64 {
+        0.5 * self.trust
+    }
+}
+
 /// One micro-parameter direction of the sequence.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Direction {
     /// E* and Ē* scaled together.
@@ -207,6 +261,8 @@ pub enum Direction {
     Friction,
     /// σ̄c alone scaled: the share of bonds that fail in shear (bonded models).
     FailureMode,
+    /// An effect's fit parameter (its column of J is measured by one probe step).
+    Effect(EffectAxis),
 }
 
 impl Direction {
@@ -220,7 +276,7 @@ impl Direction {
     ];
 
     /// The config parameters the direction moves, and how.
-    fn moves(self, model: &RunConfig) -> Vec<(&'static str, Move)> {
+    fn moves(&self, model: &RunConfig) -> Vec<(&str, Move)> {
         match self {
             Direction::Modulus => vec![
                 ("material.contact_modulus_gpa", Move::Scale),
@@ -240,45 +296,57 @@ impl Direction {
             ],
             Direction::Friction => vec![("material.friction", Move::Shift)],
             Direction::FailureMode => vec![("material.bond_tensile_strength_mpa", Move::Scale)],
+            Direction::Effect(a) => {
+                vec![(
+                    a.parameter.as_str(),
+                    if a.scale { Move::Scale } else { Move::Shift },
+                )]
+            }
         }
     }
 
-    /// The property the direction is matched to.
-    pub fn property(self) -> Property {
+    /// The property the direction is matched to (none for an effect: it may move any).
+    pub fn property(&self) -> Option<Property> {
         match self {
-            Direction::Modulus => Property::Modulus,
-            Direction::StiffnessRatio => Property::Poisson,
-            Direction::Strength => Property::Peak,
-            Direction::Friction | Direction::FailureMode => Property::Slope,
+            Direction::Modulus => Some(Property::Modulus),
+            Direction::StiffnessRatio => Some(Property::Poisson),
+            Direction::Strength => Some(Property::Peak),
+            Direction::Friction | Direction::FailureMode => Some(Property::Slope),
+            Direction::Effect(_) => None,
         }
     }
 
     /// Name in reports.
-    pub fn name(self) -> &'static str {
+    pub fn name(&self) -> String {
         match self {
-            Direction::Modulus => "modulus (E*, Ē*)",
-            Direction::StiffnessRatio => "stiffness ratio (κ*, κ̄*)",
-            Direction::Strength => "bond strength (c̄, σ̄c)",
-            Direction::Friction => "friction (μ, tan φ̄)",
-            Direction::FailureMode => "tension/shear (σ̄c)",
+            Direction::Modulus => "modulus (E*, Ē*)".into(),
+            Direction::StiffnessRatio => "stiffness ratio (κ*, κ̄*)".into(),
+            Direction::Strength => "bond strength (c̄, σ̄c)".into(),
+            Direction::Friction => "friction (μ, tan φ̄)".into(),
+            Direction::FailureMode => "tension/shear (σ̄c)".into(),
+            Direction::Effect(a) => a.parameter.clone(),
         }
     }
 
-    fn multiplicative(self) -> bool {
-        self != Direction::Friction
+    fn multiplicative(&self) -> bool {
+        match self {
+            Direction::Friction => false,
+            Direction::Effect(a) => a.scale,
+            _ => true,
+        }
     }
 
-    fn trust(self) -> f64 {
-        if self.multiplicative() {
-            3f64.ln()
-        } else {
-            0.4
+    fn trust(&self) -> f64 {
+        match self {
+            Direction::Friction => 0.4,
+            Direction::Effect(a) => a.trust,
+            _ => 3f64.ln(),
         }
     }
 
     /// The coordinate's range: the intersection over the direction's parameters of their
     /// calibration ranges.
-    fn bounds(self, model: &RunConfig) -> Result<(f64, f64)> {
+    fn bounds(&self, model: &RunConfig) -> Result<(f64, f64)> {
         let mut lo = f64::NEG_INFINITY;
         let mut hi = f64::INFINITY;
         for (p, m) in self.moves(model) {
@@ -312,8 +380,10 @@ pub struct SequencePoint {
 pub struct Sequence {
     /// The directions moved.
     pub directions: Vec<Direction>,
-    /// The properties matched.
+    /// The properties evaluated (the residuals of every point, in this order).
     pub properties: Vec<Property>,
+    /// Those left out of the iteration: no direction moves them (module docs of [`sequence_in`]).
+    pub left_out: Vec<Property>,
     /// Every point evaluated, the start first.
     pub points: Vec<SequencePoint>,
     /// The best point's model.
@@ -324,8 +394,11 @@ pub struct Sequence {
     pub rms: f64,
 }
 
-fn rms(r: &[f64]) -> f64 {
-    (r.iter().map(|x| x * x).sum::<f64>() / r.len().max(1) as f64).sqrt()
+/// Root mean square of the residuals whose weight is 1 (the others are 0).
+fn weighted_rms(r: &[f64], weight: &[f64]) -> f64 {
+    let n: f64 = weight.iter().sum();
+    let s: f64 = r.iter().zip(weight).map(|(x, w)| w * x * x).sum();
+    (s / n.max(1.0)).sqrt()
 }
 
 /// The model at coordinates `x` of `dirs` from `start` (a parameter two directions move gets
@@ -349,7 +422,7 @@ fn build(start: &RunConfig, dirs: &[Direction], x: &[f64]) -> Result<RunConfig> 
 pub fn directions(model: &RunConfig, measured: &Measurements) -> Vec<Direction> {
     Direction::ALL
         .into_iter()
-        .filter(|d| d.property().measured(measured))
+        .filter(|d| d.property().is_some_and(|p| p.measured(measured)))
         .filter(|d| {
             model.material.bonded || !matches!(d, Direction::Strength | Direction::FailureMode)
         })
@@ -360,8 +433,18 @@ pub fn directions(model: &RunConfig, measured: &Measurements) -> Vec<Direction> 
 fn properties(dirs: &[Direction]) -> Vec<Property> {
     Property::ALL
         .into_iter()
-        .filter(|p| dirs.iter().any(|d| d.property() == *p))
+        .filter(|p| dirs.iter().any(|d| d.property() == Some(*p)))
         .collect()
+}
+
+/// What a sequence moves and matches beyond the base directions and their properties.
+#[derive(Debug, Clone, Default)]
+pub struct Scope {
+    /// An effect's fit parameter, moved beside the base directions.
+    pub effect: Option<EffectAxis>,
+    /// Match every property the measurements hold, also those no base direction moves (E
+    /// growth with σ3): sequences whose results are compared need the same residuals.
+    pub every_property: bool,
 }
 
 /// Fewest evaluations a sequence can use: the start and one step.
@@ -376,8 +459,32 @@ pub fn sequence(
     packings: &[Evaluator],
     evaluations: usize,
 ) -> Result<Sequence> {
-    let dirs = directions(model, measured);
-    let props = properties(&dirs);
+    sequence_in(model, measured, packings, evaluations, &Scope::default())
+}
+
+/// [`sequence`] with the directions and properties of `scope`. An effect's column of J has no
+/// prior: the first evaluation after the start moves the effect alone by half its trust radius,
+/// and the column is that step's finite difference (the point is accepted if it is better). A
+/// property no base direction is matched to takes part only when that probe shows the effect can
+/// remove a quarter of its residual within the trust radius; otherwise it is listed in
+/// [`Sequence::left_out`] and neither steps nor acceptance use it.
+pub fn sequence_in(
+    model: &RunConfig,
+    measured: &Measurements,
+    packings: &[Evaluator],
+    evaluations: usize,
+    scope: &Scope,
+) -> Result<Sequence> {
+    let mut dirs = directions(model, measured);
+    dirs.extend(scope.effect.iter().cloned().map(Direction::Effect));
+    let props = if scope.every_property {
+        Property::ALL
+            .into_iter()
+            .filter(|p| p.measured(measured))
+            .collect()
+    } else {
+        properties(&dirs)
+    };
     crate::ensure!(
         !dirs.is_empty(),
         "calibration sequence: the measurements give none of E, nu or a peak"
@@ -427,14 +534,57 @@ pub fn sequence(
         residuals: Some(r.clone()),
         accepted: true,
     }];
-    let start_rms = rms(&r);
     let mut jac = prior_jacobian(&dirs, &props, model, measured);
+    // A property no base direction is matched to (E growth with σ3) takes part only where the
+    // effect's probe shows that it can remove a quarter of its residual within the effect's
+    // trust radius: a row nothing moves would only add its noise to the RMS, and its Newton
+    // step, −r/J with J ≈ 0, would use up the whole trust radius.
+    let mut weight: Vec<f64> = props
+        .iter()
+        .map(|p| f64::from(u8::from(dirs.iter().any(|d| d.property() == Some(*p)))))
+        .collect();
+    let r0 = r.clone();
+    for (k, d) in dirs.iter().enumerate() {
+        let Direction::Effect(a) = d else { continue };
+        let up = a.probe().min(bounds[k].1);
+        let xk = if up > 0.0 {
+            up
+        } else {
+            (-a.probe()).max(bounds[k].0)
+        };
+        if points.len() >= evaluations || xk == 0.0 {
+            continue;
+        }
+        let mut xp = x.clone();
+        xp[k] = xk;
+        let rp = eval(&xp)?;
+        if let Some(rp) = &rp {
+            for i in 0..props.len() {
+                jac[(i, k)] = (rp[i] - r[i]) / xk;
+                if weight[i] == 0.0 && jac[(i, k)].abs() * a.trust >= 0.25 * r[i].abs() {
+                    weight[i] = 1.0;
+                }
+            }
+        }
+        let accepted = rp
+            .as_ref()
+            .is_some_and(|rp| weighted_rms(rp, &weight) < weighted_rms(&r, &weight));
+        points.push(SequencePoint {
+            coordinates: xp.clone(),
+            residuals: rp.clone(),
+            accepted,
+        });
+        if let (true, Some(rp)) = (accepted, rp) {
+            (x, r) = (xp, rp);
+        }
+    }
+    let rms = |v: &[f64]| weighted_rms(v, &weight);
+    let start_rms = rms(&r0);
+    let w = DMatrix::from_diagonal(&DVector::from_column_slice(&weight));
     let mut trust = 1.0;
     while points.len() < evaluations && rms(&r) > TOLERANCE && trust >= 1.0 / 16.0 {
-        let step = newton_step(&dirs, &jac, &r, trust);
-        let xn: Vec<f64> = (0..n)
-            .map(|k| (x[k] + step[k]).clamp(bounds[k].0, bounds[k].1))
-            .collect();
+        let rw: Vec<f64> = r.iter().zip(&weight).map(|(a, b)| a * b).collect();
+        let xn = step_within(&dirs, &(&w * &jac), &rw, trust, &x, &bounds);
         let dx = DVector::from_iterator(n, (0..n).map(|k| xn[k] - x[k]));
         if dx.norm() < 1e-12 {
             break;
@@ -462,6 +612,12 @@ pub fn sequence(
     Ok(Sequence {
         model: build(model, &dirs, &x)?,
         directions: dirs,
+        left_out: props
+            .iter()
+            .zip(&weight)
+            .filter(|(_, w)| **w == 0.0)
+            .map(|(p, _)| *p)
+            .collect(),
         properties: props,
         points,
         start_rms,
@@ -533,7 +689,7 @@ fn prior_jacobian(
     let mut jac = DMatrix::zeros(props.len(), dirs.len());
     for (k, d) in dirs.iter().enumerate() {
         for (i, p) in props.iter().enumerate() {
-            jac[(i, k)] = match (d, p) {
+            jac[(i, k)] = match (d, *p) {
                 (Direction::Modulus, Property::Modulus) => 1.0,
                 (Direction::Strength, Property::Peak) => 1.0,
                 (Direction::StiffnessRatio, Property::Poisson) => 0.2 / POISSON_SCALE,
@@ -569,10 +725,26 @@ fn measured_slope(measured: &Measurements) -> Option<f64> {
 }
 
 /// Δx = −J⁺·r, scaled so that no coordinate exceeds `trust` × its trust radius.
+#[cfg(test)]
 fn newton_step(dirs: &[Direction], jac: &DMatrix<f64>, r: &[f64], trust: f64) -> Vec<f64> {
+    bounded_step(dirs, jac, r, trust, &vec![true; dirs.len()])
+}
+
+/// [`newton_step`] over the directions still `free`: the others' columns are left out of J⁺ and
+/// their steps are 0.
+fn bounded_step(
+    dirs: &[Direction],
+    jac: &DMatrix<f64>,
+    r: &[f64],
+    trust: f64,
+    free: &[bool],
+) -> Vec<f64> {
     let n = dirs.len();
-    let pinv = jac
-        .clone()
+    let mut j = jac.clone();
+    for k in (0..n).filter(|&k| !free[k]) {
+        j.column_mut(k).fill(0.0);
+    }
+    let pinv = j
         .pseudo_inverse(1e-9)
         .unwrap_or_else(|_| DMatrix::zeros(n, r.len()));
     let step = -(pinv * DVector::from_column_slice(r));
@@ -580,6 +752,38 @@ fn newton_step(dirs: &[Direction], jac: &DMatrix<f64>, r: &[f64], trust: f64) ->
         .map(|k| step[k].abs() / (trust * dirs[k].trust()))
         .fold(1.0, f64::max);
     (0..n).map(|k| step[k] / over).collect()
+}
+
+/// The step from `x` within `bounds`: a direction at a bound that the step would push further
+/// out is held there and the step solved again without it (an active set), so that the part of
+/// a residual it was given goes to the directions that can still move; then clamped.
+fn step_within(
+    dirs: &[Direction],
+    jac: &DMatrix<f64>,
+    r: &[f64],
+    trust: f64,
+    x: &[f64],
+    bounds: &[(f64, f64)],
+) -> Vec<f64> {
+    let n = dirs.len();
+    let mut free = vec![true; n];
+    loop {
+        let step = bounded_step(dirs, jac, r, trust, &free);
+        let blocked: Vec<usize> = (0..n)
+            .filter(|&k| free[k])
+            .filter(|&k| {
+                (step[k] > 0.0 && x[k] >= bounds[k].1) || (step[k] < 0.0 && x[k] <= bounds[k].0)
+            })
+            .collect();
+        if blocked.is_empty() || blocked.len() == free.iter().filter(|f| **f).count() {
+            return (0..n)
+                .map(|k| (x[k] + step[k]).clamp(bounds[k].0, bounds[k].1))
+                .collect();
+        }
+        for k in blocked {
+            free[k] = false;
+        }
+    }
 }
 
 /// Plain-text report of a sequence: each direction's change, each property's residual at the
@@ -605,7 +809,18 @@ pub fn format_sequence(s: &Sequence) -> String {
     }
     let _ = writeln!(out, "{:<28} {:>12} {:>10}", "property", "residual", "→");
     for (i, p) in s.properties.iter().enumerate() {
-        let _ = writeln!(out, "{:<28} {:>12.4} {:>10.4}", p.name(), first[i], last[i]);
+        let note = if s.left_out.contains(p) {
+            "  (left out: nothing moves it)"
+        } else {
+            ""
+        };
+        let _ = writeln!(
+            out,
+            "{:<28} {:>12.4} {:>10.4}{note}",
+            p.name(),
+            first[i],
+            last[i]
+        );
     }
     let _ = writeln!(out, "points (coordinates -> residuals; * accepted):");
     let f = |v: &[f64]| {
@@ -677,6 +892,33 @@ mod tests {
         let step = newton_step(&dirs, &jac, &[-10.0, -1.0], 0.5);
         approx::assert_relative_eq!(step[0], 0.5 * 3f64.ln(), max_relative = 1e-12);
         approx::assert_relative_eq!(step[1] / step[0], 0.1, max_relative = 1e-12);
+    }
+
+    /// A direction at its bound that the step would push out is held, and the residual goes to
+    /// the other direction on the same property: μ at its cap leaves the slope to σ̄c.
+    #[test]
+    fn a_direction_at_its_bound_is_held_and_the_others_take_its_share() {
+        let dirs = vec![Direction::Friction, Direction::FailureMode];
+        let jac = DMatrix::from_row_slice(1, 2, &[1.0, 0.5]);
+        let bounds = [(-0.5, 0.0), (-1.0, 1.0)];
+        let x = step_within(&dirs, &jac, &[-0.2], 1.0, &[0.0, 0.0], &bounds);
+        approx::assert_abs_diff_eq!(x[0], 0.0, epsilon = 1e-15);
+        approx::assert_relative_eq!(0.5 * x[1], 0.2, max_relative = 1e-12);
+        // Inside the bounds it is the plain least-norm step.
+        let free = step_within(&dirs, &jac, &[-0.2], 1.0, &[-0.3, 0.0], &bounds);
+        let plain = newton_step(&dirs, &jac, &[-0.2], 1.0);
+        approx::assert_relative_eq!(free[0], -0.3 + plain[0], max_relative = 1e-12);
+        approx::assert_relative_eq!(free[1], plain[1], max_relative = 1e-12);
+    }
+
+    /// The weighted RMS counts only the residuals of weight 1.
+    #[test]
+    fn left_out_residuals_do_not_count() {
+        approx::assert_relative_eq!(
+            weighted_rms(&[3.0, 100.0, 4.0], &[1.0, 0.0, 1.0]),
+            (12.5f64).sqrt(),
+            max_relative = 1e-12
+        );
     }
 
     /// The moves: a scale multiplies, a shift adds, a tangent shift adds to tan φ̄; each

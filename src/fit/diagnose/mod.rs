@@ -4,15 +4,25 @@
 //! 1. **Re-calibration alone.** The base parameters an effect competes with (`refit`; default
 //!    E* and Ē* together, κ*, c̄ and σ̄c) are fitted by CMA-ES ([`crate::fit::cma`]) within
 //!    `evaluations` evaluations on the first packing, then polished by [`POLISH_ROUNDS`] steps of
-//!    the nearly linear E ∝ E*, q ∝ c̄, σ̄c relations.
+//!    the nearly linear E ∝ E*, q ∝ c̄, σ̄c relations. With `sequence_evaluations` > 0 the fit
+//!    starts where a calibration sequence ([`crate::fit::sequence`]) on the first packing took
+//!    the model (kept when it lowers the misfit there): the sequence makes the coordinated moves
+//!    of several parameters (friction up and strengths down) that a few CMA-ES generations
+//!    cannot.
 //! 2. **Each candidate** (every effect of [`Effect::catalogue`] not yet in the model and
 //!    compatible with it, [`crate::lab::effects::validate_all`]) is switched
 //!    on and its first fit parameter is fitted *together with the same base parameters*, from the
 //!    same start, with the same budget, polish and seed. A fitted effect parameter can always land
 //!    on a lucky realisation, and base parameters can absorb much of what an effect does: only
 //!    error that the re-calibrated base keeps counts. Successive halving keeps this affordable:
-//!    every candidate gets one CMA-ES generation (screening); the `finalists` best go on with the
-//!    whole budget (their first generation is the screening one, read back from the cache).
+//!    every candidate is screened, and the `finalists` best go on with the whole CMA-ES budget.
+//!    - Without a sequence, the screening is one CMA-ES generation (the same draws as the first
+//!      generation of the full fit, read back from the cache).
+//!    - With one, the screening is the candidate's own sequence: the base directions plus the
+//!      effect parameter as one more direction. All sequences of a diagnosis, the base's
+//!      included, match the same properties (mean E, ν and peak, the σ1–σ3 slope and the growth
+//!      of E with σ3) with the same number of evaluations, and the full fit starts from the
+//!      sequence's model.
 //! 3. **Replicates.** The re-calibrated base and every finalist run on every packing (genesis
 //!    seeds); misfits are reported as mean ± sd.
 //! 4. **Judgement** of a candidate against the re-calibrated base, with m̄ the mean misfit:
@@ -37,7 +47,9 @@
 //!    description.
 //!
 //! Runs, per confinement: (1 + finalists) × (`evaluations` + polish) + candidates × (1 + λ) on the
-//! first packing, plus (1 + finalists) × (P − 1) replicate runs, fewer with cache hits.
+//! first packing, plus (1 + finalists) × (P − 1) replicate runs, fewer with cache hits; with a
+//! sequence, (1 + candidates) × `sequence_evaluations` on the first packing instead of the
+//! screening generations.
 
 use crate::bail;
 use crate::error::Result;
@@ -45,6 +57,7 @@ use crate::fit::cma;
 use crate::fit::evaluator::Evaluator;
 use crate::fit::misfit::{Misfit, misfit};
 use crate::fit::plan::schema::ParameterSpec;
+use crate::fit::sequence::{EffectAxis, Scope, sequence_in};
 use crate::lab::effects::Effect;
 use crate::lab::measured::Measurements;
 use crate::lab::params::{get_parameter, set_parameter};
@@ -68,6 +81,9 @@ pub struct DiagnoseOptions {
     pub candidates: Vec<String>,
     /// CMA-ES seed.
     pub seed: u64,
+    /// Evaluations of the calibration sequence that starts every fit (0: CMA-ES alone, with a
+    /// one-generation screening).
+    pub sequence_evaluations: usize,
 }
 
 /// The base parameters re-fitted by default: E* and Ē* together, κ*, c̄ and σ̄c.
@@ -86,6 +102,7 @@ impl Default for DiagnoseOptions {
             finalists: 2,
             candidates: Vec::new(),
             seed: 1,
+            sequence_evaluations: 0,
         }
     }
 }
@@ -207,6 +224,8 @@ pub enum Outcome {
 pub struct Diagnosis {
     /// Packings (genesis seeds) of the replicates.
     pub packings: usize,
+    /// Evaluations of the calibration sequence that started every fit (0: none).
+    pub sequence_evaluations: usize,
     /// The model as given.
     pub given: Replicated,
     /// The base model re-fitted alone.
@@ -529,7 +548,28 @@ pub fn diagnose(
     let fit = |m: &RunConfig, names: &[String], evaluations: usize, polish: usize| {
         fit_parameters(m, names, measured, packings, evaluations, opts.seed, polish)
     };
-    let mut recalibrated = fit(model, &opts.refit, opts.evaluations, POLISH_ROUNDS)?;
+    // With a sequence, every fit starts where a calibration sequence on the search packing took
+    // it: the base with the base directions, a candidate with its effect parameter as one more
+    // direction; all match the same properties (E growth with σ3 included).
+    let start = |m: &RunConfig, effect: Option<&str>| -> Result<RunConfig> {
+        if opts.sequence_evaluations == 0 {
+            return Ok(m.clone());
+        }
+        let scope = Scope {
+            effect: effect.map(|p| EffectAxis::of(m, p)).transpose()?,
+            every_property: true,
+        };
+        let search = &packings[..1];
+        let s = sequence_in(m, measured, search, opts.sequence_evaluations, &scope)?;
+        let on_search = |m: &RunConfig| replicate(m, measured, search).map(|r| r.mean);
+        Ok(if on_search(&s.model)? < on_search(m)? {
+            s.model
+        } else {
+            m.clone()
+        })
+    };
+    let base_start = start(model, None)?;
+    let mut recalibrated = fit(&base_start, &opts.refit, opts.evaluations, POLISH_ROUNDS)?;
     let refit_helped = recalibrated.replicated.mean < given.mean;
     if !refit_helped {
         // The re-fit won on the search packing only: the model as given is the better base.
@@ -567,7 +607,13 @@ pub fn diagnose(
         }
         let mut names = opts.refit.clone();
         names.push(format!("effects.{kind}.{}", fp.name));
-        let first = (1 + cma::population(names.len())).min(opts.evaluations);
+        let with = start(&with, names.last().map(String::as_str))?;
+        let first = if opts.sequence_evaluations > 0 {
+            // The sequence screens: its result, unfitted further.
+            1
+        } else {
+            (1 + cma::population(names.len())).min(opts.evaluations)
+        };
         let f = fit(&with, &names, first, 0)?;
         screened.push(Screened {
             kind: kind.clone(),
@@ -614,6 +660,7 @@ pub fn diagnose(
     );
     Ok(Diagnosis {
         packings: packings.len(),
+        sequence_evaluations: opts.sequence_evaluations,
         given,
         recalibrated,
         screened,

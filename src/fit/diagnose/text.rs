@@ -131,6 +131,14 @@ pub(super) fn verdict(
 pub fn format_diagnosis(d: &Diagnosis) -> String {
     let mut s = String::new();
     let r = |x: &Replicated| format!("{:.4} ± {:.4}", x.mean, x.sd);
+    if d.sequence_evaluations > 0 {
+        let _ = writeln!(
+            s,
+            "every fit starts with a calibration sequence of {} evaluation(s) on the search \
+             packing (E*, κ*, bond strengths, μ and φ̄, σ̄c, and the candidate's parameter)",
+            d.sequence_evaluations
+        );
+    }
     let _ = writeln!(s, "as given        {}", r(&d.given));
     let _ = writeln!(
         s,
