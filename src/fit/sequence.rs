@@ -730,8 +730,8 @@ fn newton_step(dirs: &[Direction], jac: &DMatrix<f64>, r: &[f64], trust: f64) ->
     bounded_step(dirs, jac, r, trust, &vec![true; dirs.len()])
 }
 
-/// [`newton_step`] over the directions still `free`: the others' columns are left out of J⁺ and
-/// their steps are 0.
+/// Δx = −J⁺·r over the directions still `free` (the others' columns are left out of J⁺ and their
+/// steps are 0), scaled so that no coordinate exceeds `trust` × its trust radius.
 fn bounded_step(
     dirs: &[Direction],
     jac: &DMatrix<f64>,

@@ -20,9 +20,9 @@
 //!      generation of the full fit, read back from the cache).
 //!    - With one, the screening is the candidate's own sequence: the base directions plus the
 //!      effect parameter as one more direction. All sequences of a diagnosis, the base's
-//!      included, match the same properties (mean E, ν and peak, the σ1–σ3 slope and the growth
-//!      of E with σ3) with the same number of evaluations, and the full fit starts from the
-//!      sequence's model.
+//!      included, evaluate the same properties (mean E, ν and peak, the σ1–σ3 slope and the
+//!      growth of E with σ3; the last takes part only where the candidate's effect moves it) with
+//!      the same number of evaluations, and the full fit starts from the sequence's model.
 //! 3. **Replicates.** The re-calibrated base and every finalist run on every packing (genesis
 //!    seeds); misfits are reported as mean ± sd.
 //! 4. **Judgement** of a candidate against the re-calibrated base, with m̄ the mean misfit:

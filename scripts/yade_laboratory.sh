@@ -1,0 +1,144 @@
+#!/usr/bin/env bash
+# YADE as the laboratory: hidden effects that rockdem did not make, diagnosed from a user's guess.
+#
+#   scripts/yade_laboratory.sh OUT [--scale S] [--packings P] [--evaluations N] [--sequence N]
+#                              [--finalists N] [--cases "partial_bonding strength_scatter ..."]
+#
+# For every case, YADE JCFpm runs rockdem's deck of the truth (configs/gpm-text-implied.toml plus
+# the hidden effect in YADE's own terms) at sigma3 = 3 and 9 MPa (`rockdem synthesize --engine
+# yade`), and `rockdem diagnose` starts from the model a user would write: E* and E-bar* 25 % high,
+# c-bar and sigma-bar_c 10 % high, no effect. Cases:
+#   partial_bonding, strength_scatter, layer_anisotropy, bond_stiffness_scatter  (hidden effects)
+#   clean     no effect, and the model is the truth's base (nothing to find, nothing to re-fit)
+#   mis_set   no effect, the user's guess (only a re-calibration is needed)
+# OUT/<case>/ holds truth.toml, model.toml, lab.csv (YADE's curves) and the diagnosis; OUT/matrix.md
+# the table: the outcome, the rank of the hidden effect among the finalists (lowest mean misfit
+# first) and in the screening, and the misfits. OUT must not exist (nothing is overwritten); a
+# case whose diagnosis.json exists is skipped, so a stopped run is resumed by running it again
+# with --resume.
+set -euo pipefail
+
+repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+scale=0.5
+packings=3
+evaluations=12
+sequence=6
+finalists=3
+resume=0
+cases="partial_bonding strength_scatter layer_anisotropy bond_stiffness_scatter clean mis_set"
+out=""
+while [[ $# -gt 0 ]]; do
+    case "$1" in
+        --scale) scale=$2; shift 2 ;;
+        --packings) packings=$2; shift 2 ;;
+        --evaluations) evaluations=$2; shift 2 ;;
+        --sequence) sequence=$2; shift 2 ;;
+        --finalists) finalists=$2; shift 2 ;;
+        --cases) cases=$2; shift 2 ;;
+        --resume) resume=1; shift ;;
+        -h|--help) sed -n '2,19p' "$0"; exit 0 ;;
+        -*) echo "yade_laboratory.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
+        *) out=$1; shift ;;
+    esac
+done
+fail() { echo "yade_laboratory.sh: $*" >&2; exit 1; }
+[[ -n "$out" ]] || fail "give the output folder (see --help)"
+if [[ -e "$out" && $resume == 0 ]]; then
+    fail "'$out' exists; give a new folder, or --resume to continue a run of this script there"
+fi
+if [[ $resume == 1 && -e "$out" && ! -f "$out/.yade-laboratory" ]]; then
+    fail "'$out' was not made by this script; nothing is written there"
+fi
+command -v yade >/dev/null || fail "yade not found on PATH (scripts/setup.sh installs it)"
+for c in $cases; do
+    case "$c" in
+        partial_bonding|strength_scatter|layer_anisotropy|bond_stiffness_scatter|clean|mis_set) ;;
+        *) fail "unknown case '$c' (allowed: partial_bonding strength_scatter layer_anisotropy bond_stiffness_scatter clean mis_set)" ;;
+    esac
+done
+mkdir -p "$out"
+touch "$out/.yade-laboratory"
+
+( cd "$repo" && cargo build --release --quiet )
+rockdem="${CARGO_TARGET_DIR:-$repo/target}/release/rockdem"
+base="$repo/configs/gpm-text-implied.toml"
+
+# The hidden effect of a case, as a TOML block.
+effect_block() {
+    case "$1" in
+        partial_bonding) printf '\n[[effects]]\nkind = "partial_bonding"\nunbonded_fraction = 0.3\nseed = 5\n' ;;
+        strength_scatter) printf '\n[[effects]]\nkind = "strength_scatter"\ncov = 0.5\nseed = 3\n' ;;
+        layer_anisotropy) printf '\n[[effects]]\nkind = "layer_anisotropy"\nlayer_thickness_mm = 1.5\nstrength_factor = 0.4\n' ;;
+        bond_stiffness_scatter) printf '\n[[effects]]\nkind = "bond_stiffness_scatter"\ncov = 0.6\nseed = 4\n' ;;
+        *) ;;
+    esac
+}
+
+# The user's guess: E*, E-bar* x 1.25; c-bar, sigma-bar_c x 1.1 (the base's values are 1 GPa and
+# 10 MPa).
+guess() {
+    sed -e 's/^contact_modulus_gpa = 1\.0 /contact_modulus_gpa = 1.25 /' \
+        -e 's/^bond_modulus_gpa = 1\.0 /bond_modulus_gpa = 1.25 /' \
+        -e 's/^bond_tensile_strength_mpa = 10\.0 /bond_tensile_strength_mpa = 11.0 /' \
+        -e 's/^bond_cohesion_mpa = 10\.0 /bond_cohesion_mpa = 11.0 /' \
+        -e 's/^name = .*/name = "user-guess"/' "$base"
+}
+
+seed=10
+for c in $cases; do
+    seed=$((seed + 1))
+    dir="$out/$c"
+    if [[ -f "$dir/diagnosis/diagnosis.json" ]]; then
+        echo "== $c: done, skipped"
+        continue
+    fi
+    mkdir -p "$dir"
+    { sed -e "s/^name = .*/name = \"truth-$c\"/" "$base"; effect_block "$c"; } > "$dir/truth.toml"
+    if [[ $c == clean ]]; then
+        sed -e 's/^name = .*/name = "user-guess"/' "$base" > "$dir/model.toml"
+    else
+        guess > "$dir/model.toml"
+    fi
+    if [[ ! -f "$dir/lab.csv" ]]; then
+        echo "== $c: YADE plays the laboratory (scale $scale, sigma3 3 and 9 MPa)"
+        "$rockdem" synthesize "$dir/truth.toml" --engine yade --sigma3 3,9 --scale "$scale" \
+            --rate 10 --seed "$seed" --out "$dir/lab.csv.part" --work "$dir/yade"
+        mv "$dir/lab.csv.part" "$dir/lab.csv"
+    fi
+    echo "== $c: diagnose"
+    "$rockdem" diagnose "$dir/model.toml" "$dir/lab.csv" --scale "$scale" --rate 10 \
+        --packings "$packings" --evaluations "$evaluations" --finalists "$finalists" \
+        --effect-sequence-evaluations "$sequence" --no-history --out "$dir/diagnosis"
+done
+
+python3 - "$out" "$scale" "$packings" "$evaluations" "$sequence" "$finalists" $cases <<'PY'
+import json, sys, pathlib
+out = pathlib.Path(sys.argv[1]); scale, packings, evaluations, sequence, finalists = sys.argv[2:7]
+cases = sys.argv[7:]
+head = [f"# YADE JCFpm as the laboratory: scale {scale}, sigma3 3 and 9 MPa, 10/s, {packings} packings",
+        "",
+        f"`scripts/yade_laboratory.sh OUT --scale {scale} --packings {packings} --evaluations {evaluations} "
+        f"--sequence {sequence} --finalists {finalists} --cases \"{' '.join(cases)}\"`; every case's truth, "
+        "model, YADE curves and diagnosis are in its folder.",
+        ""]
+rows = head + ["| case | outcome | hidden effect's rank (finalists / screening) | misfit as given | re-calibrated | best candidate |",
+        "|---|---|---|---|---|---|"]
+for c in cases:
+    f = out / c / "diagnosis" / "diagnosis.json"
+    if not f.exists():
+        rows.append(f"| {c} | not run | | | | |")
+        continue
+    d = json.loads(f.read_text())
+    o = d["outcome"]
+    outcome = o["outcome"] + (f" ({o['effect']})" if o.get("effect") else "")
+    fin = [x["kind"] for x in d["candidates"]]
+    scr = [x["kind"] for x in d["screened"]]
+    rank = lambda l: (str(l.index(c) + 1) if c in l else "–")
+    ranks = f"{rank(fin)} / {rank(scr)}" if c not in ("clean", "mis_set") else "n/a"
+    r = lambda x: f"{x['mean']:.4f} ± {x['sd']:.4f}"
+    best = d["candidates"][0] if d["candidates"] else None
+    best_s = f"{best['kind']} {r(best['fitted']['replicated'])}" if best else "–"
+    rows.append(f"| {c} | {outcome} | {ranks} | {r(d['given'])} | {r(d['recalibrated']['replicated'])} | {best_s} |")
+(out / "matrix.md").write_text("\n".join(rows) + "\n")
+print("\n".join(rows))
+PY
