@@ -25,6 +25,16 @@ fn start_model() -> RunConfig {
     common::loop_model("gpm-paper.toml", "sequence-start", 0.3, &SIGMA3)
 }
 
+/// The curves of `truth` on `packing`, noise-free, written as a curves CSV and read back as a
+/// user's file would be.
+fn lab_data(truth: &RunConfig, packing: &rockdem::fit::evaluator::Evaluator) -> Measurements {
+    let tests = packing.evaluate(truth, &SIGMA3).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("lab.csv");
+    write_synthetic_curves(&file, &tests, 0.0, 1, 60).unwrap();
+    Measurements::read(&file).unwrap()
+}
+
 #[test]
 fn the_sequence_brings_e_nu_and_the_peaks_to_data_the_engine_made() {
     let start = start_model();
@@ -44,11 +54,7 @@ fn the_sequence_brings_e_nu_and_the_peaks_to_data_the_engine_made() {
         scale(&mut truth, p, f);
     }
     let evals = packings(&start, 1, 0, None).unwrap();
-    let tests = evals[0].evaluate(&truth, &SIGMA3).unwrap();
-    let dir = tempfile::tempdir().unwrap();
-    let file = dir.path().join("lab.csv");
-    write_synthetic_curves(&file, &tests, 0.0, 1, 60).unwrap();
-    let measured = Measurements::read(&file).unwrap();
+    let measured = lab_data(&truth, &evals[0]);
 
     let s = sequence(&start, &measured, &evals, 14).unwrap();
     eprintln!("{}", format_sequence(&s));
@@ -112,11 +118,7 @@ fn an_effect_parameter_is_moved_with_the_base_directions() {
         set_parameter(&mut truth, p, 0.75 * v).unwrap();
     }
     let evals = packings(&start, 1, 0, None).unwrap();
-    let tests = evals[0].evaluate(&truth, &SIGMA3).unwrap();
-    let dir = tempfile::tempdir().unwrap();
-    let file = dir.path().join("lab.csv");
-    write_synthetic_curves(&file, &tests, 0.0, 1, 60).unwrap();
-    let measured = Measurements::read(&file).unwrap();
+    let measured = lab_data(&truth, &evals[0]);
 
     let axis = EffectAxis::of(&start, rolling).unwrap();
     assert!(axis.scale, "mu_r is a positive log-scale parameter");

@@ -541,7 +541,13 @@ pub fn sequence_in(
     // step, −r/J with J ≈ 0, would use up the whole trust radius.
     let mut weight: Vec<f64> = props
         .iter()
-        .map(|p| f64::from(u8::from(dirs.iter().any(|d| d.property() == Some(*p)))))
+        .map(|p| {
+            if dirs.iter().any(|d| d.property() == Some(*p)) {
+                1.0
+            } else {
+                0.0
+            }
+        })
         .collect();
     let r0 = r.clone();
     for (k, d) in dirs.iter().enumerate() {
