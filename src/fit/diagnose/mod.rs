@@ -35,10 +35,13 @@
 //!      one-sided Student-t quantile with P − 1 degrees of freedom at α = 0.05/m, m the number of
 //!      candidates judged (Bonferroni: with seven candidates one of them clears a loose threshold
 //!      by chance; P ≥ 2, one packing cannot measure the noise);
-//!    - *pays for its parameter*: ΔAICc = AICc(effect) − AICc(base) < 0, with
-//!      AICc = n·ln(m̄²) + 2k + 2k(k+1)/(n−k−1), n the number of misfit terms (data points) and
-//!      k the number of fitted parameters (Hurvich & Tsai 1989; the misfit is a root-mean-square
-//!      of relative errors, so n·ln(m̄²) is −2 ln L up to a constant for equal Gaussian errors).
+//!    - *pays for its parameter*: with measurements at three or more confinements, the held-out
+//!      check ([`held_out`]: base and candidate fitted on the lowest and highest σ3 alone, judged
+//!      on how well they predict the tests between); with fewer, ΔAICc = AICc(effect) −
+//!      AICc(base) < 0, with AICc = n·ln(m̄²) + 2k + 2k(k+1)/(n−k−1), n the number of misfit
+//!      terms (data points) and k the number of fitted parameters (Hurvich & Tsai 1989; the
+//!      misfit is a root-mean-square of relative errors, so n·ln(m̄²) is −2 ln L up to a constant
+//!      for equal Gaussian errors). ΔAICc is reported in both cases.
 //!    - *verdict*: an effect *explains* the data when both hold; when a candidate gains more than
 //!      one standard error but fails either test, the question is *undecidable* at this noise
 //!      level; otherwise the data are *explained by re-calibration alone*.
@@ -49,7 +52,8 @@
 //! Runs, per confinement: (1 + finalists) × (`evaluations` + polish) + candidates × (1 + λ) on the
 //! first packing, plus (1 + finalists) × (P − 1) replicate runs, fewer with cache hits; with a
 //! sequence, (1 + candidates) × `sequence_evaluations` on the first packing instead of the
-//! screening generations.
+//! screening generations. A held-out check adds, on the two fitted confinements, one fit of the
+//! base and one per candidate checked, and their replicates on the held-out ones.
 
 use crate::bail;
 use crate::error::Result;
@@ -174,6 +178,9 @@ pub enum Status {
 /// A candidate effect after fitting.
 #[derive(Debug, Clone, Serialize)]
 pub struct Candidate {
+    /// The held-out check, where it ran (a gain beyond the noise and three or more
+    /// confinements); it then decides whether the effect pays for its parameter.
+    pub held_out: Option<HeldOut>,
     /// Effect kind.
     pub kind: String,
     /// The effect with its fitted parameter.
@@ -486,30 +493,10 @@ fn judge(
     t_critical: f64,
 ) -> Candidate {
     let (b, e) = (&base.replicated, &fitted.replicated);
-    let d: Vec<f64> = b
-        .per_packing
-        .iter()
-        .zip(&e.per_packing)
-        .map(|(x, y)| x - y)
-        .collect();
-    let (gain, sd) = mean_sd(&d);
-    // The larger of the paired and the unpaired standard error: three paired differences can
-    // agree by chance, and the sd of three values is itself uncertain.
-    let p = d.len() as f64;
-    let gain_se = if d.len() > 1 {
-        (sd / p.sqrt()).max(((b.sd * b.sd + e.sd * e.sd) / p).sqrt())
-    } else {
-        f64::NAN
-    };
+    let (gain, gain_se) = paired_gain(b, e);
     let delta_aicc = aicc(e, fitted.parameters.len()) - aicc(b, base.parameters.len());
-    let status = if gain_se.is_finite() && gain > t_critical * gain_se && delta_aicc < 0.0 {
-        Status::Explains
-    } else if gain > 0.0 && (gain > gain_se || gain_se.is_nan()) {
-        Status::Undecidable
-    } else {
-        Status::NoGain
-    };
-    Candidate {
+    let mut c = Candidate {
+        held_out: None,
         kind,
         effect,
         features: changes(b, e),
@@ -517,8 +504,31 @@ fn judge(
         gain,
         gain_se,
         delta_aicc,
-        status,
+        status: Status::NoGain,
         t_critical,
+    };
+    c.status = status(&c);
+    c
+}
+
+/// The gain is beyond the noise: more than `t_critical` standard errors.
+fn beyond_noise(c: &Candidate) -> bool {
+    c.gain_se.is_finite() && c.gain > c.t_critical * c.gain_se
+}
+
+/// A candidate's judgement: beyond the noise and paying for its parameter (the held-out check
+/// where it ran, else ΔAICc < 0) explains; a gain above one standard error is undecidable.
+fn status(c: &Candidate) -> Status {
+    let pays = match &c.held_out {
+        Some(h) => h.pays,
+        None => c.delta_aicc < 0.0,
+    };
+    if beyond_noise(c) && pays {
+        Status::Explains
+    } else if c.gain > 0.0 && (c.gain > c.gain_se || c.gain_se.is_nan()) {
+        Status::Undecidable
+    } else {
+        Status::NoGain
     }
 }
 
@@ -545,29 +555,38 @@ pub fn diagnose(
         }
     }
     let given = replicate(model, measured, packings)?;
-    let fit = |m: &RunConfig, names: &[String], evaluations: usize, polish: usize| {
+    let fit_on = |measured: &Measurements,
+                  m: &RunConfig,
+                  names: &[String],
+                  evaluations: usize,
+                  polish: usize| {
         fit_parameters(m, names, measured, packings, evaluations, opts.seed, polish)
+    };
+    let fit = |m: &RunConfig, names: &[String], evaluations: usize, polish: usize| {
+        fit_on(measured, m, names, evaluations, polish)
     };
     // With a sequence, every fit starts where a calibration sequence on the search packing took
     // it: the base with the base directions, a candidate with its effect parameter as one more
     // direction; all match the same properties (E growth with σ3 included).
-    let start = |m: &RunConfig, effect: Option<&str>| -> Result<RunConfig> {
-        if opts.sequence_evaluations == 0 {
-            return Ok(m.clone());
-        }
-        let scope = Scope {
-            effect: effect.map(|p| EffectAxis::of(m, p)).transpose()?,
-            every_property: true,
+    let start_on =
+        |measured: &Measurements, m: &RunConfig, effect: Option<&str>| -> Result<RunConfig> {
+            if opts.sequence_evaluations == 0 {
+                return Ok(m.clone());
+            }
+            let scope = Scope {
+                effect: effect.map(|p| EffectAxis::of(m, p)).transpose()?,
+                every_property: true,
+            };
+            let search = &packings[..1];
+            let s = sequence_in(m, measured, search, opts.sequence_evaluations, &scope)?;
+            let on_search = |m: &RunConfig| replicate(m, measured, search).map(|r| r.mean);
+            Ok(if on_search(&s.model)? < on_search(m)? {
+                s.model
+            } else {
+                m.clone()
+            })
         };
-        let search = &packings[..1];
-        let s = sequence_in(m, measured, search, opts.sequence_evaluations, &scope)?;
-        let on_search = |m: &RunConfig| replicate(m, measured, search).map(|r| r.mean);
-        Ok(if on_search(&s.model)? < on_search(m)? {
-            s.model
-        } else {
-            m.clone()
-        })
-    };
+    let start = |m: &RunConfig, effect: Option<&str>| start_on(measured, m, effect);
     let base_start = start(model, None)?;
     let mut recalibrated = fit(&base_start, &opts.refit, opts.evaluations, POLISH_ROUNDS)?;
     let refit_helped = recalibrated.replicated.mean < given.mean;
@@ -607,6 +626,7 @@ pub fn diagnose(
         }
         let mut names = opts.refit.clone();
         names.push(format!("effects.{kind}.{}", fp.name));
+        let unstarted = with.clone();
         let with = start(&with, names.last().map(String::as_str))?;
         let first = if opts.sequence_evaluations > 0 {
             // The sequence screens: its result, unfitted further.
@@ -620,7 +640,7 @@ pub fn diagnose(
             misfit: f.search_misfit,
             parameters: f.parameters,
         });
-        setups.push((kind, with, names));
+        setups.push((kind, with, names, unstarted));
     }
     let mut order: Vec<usize> = (0..screened.len()).collect();
     order.sort_by(|&a, &b| screened[a].misfit.total_cmp(&screened[b].misfit));
@@ -629,7 +649,7 @@ pub fn diagnose(
     let t_critical = student_t_quantile(1.0 - 0.05 / finalists as f64, dof);
     let mut candidates = Vec::new();
     for &k in order.iter().take(finalists) {
-        let (kind, with, names) = &setups[k];
+        let (kind, with, names, _) = &setups[k];
         let fitted = fit(with, names, opts.evaluations, POLISH_ROUNDS)?;
         let effect = crate::lab::params::find_effect(&fitted.model.effects, kind)
             .cloned()
@@ -641,6 +661,30 @@ pub fn diagnose(
             &recalibrated,
             t_critical,
         ));
+    }
+    // The held-out check of every candidate beyond the noise (module documentation of
+    // [`held_out`]); the base's held-out fit is made once, when first needed.
+    if let Some(split) = held_out::split(measured) {
+        let mut base_held: Option<(Fitted, Replicated)> = None;
+        for c in candidates.iter_mut().filter(|c| beyond_noise(c)) {
+            let on_fitted = |m: &RunConfig, names: &[String], effect: Option<&str>| {
+                let m = start_on(&split.fitted, m, effect)?;
+                let f = fit_on(&split.fitted, &m, names, opts.evaluations, POLISH_ROUNDS)?;
+                let predicted = replicate(&f.model, &split.held_out, packings)?;
+                Ok::<_, crate::error::Error>((f, predicted))
+            };
+            if base_held.is_none() {
+                base_held = Some(on_fitted(model, &opts.refit, None)?);
+            }
+            let (base_fit, base_pred) = base_held.clone().expect("just made");
+            let (_, _, names, unstarted) = setups
+                .iter()
+                .find(|s| s.0 == c.kind)
+                .expect("a finalist's setup");
+            let (fit, pred) = on_fitted(unstarted, names, names.last().map(String::as_str))?;
+            c.held_out = Some(HeldOut::judge(&split, &base_fit, &fit, base_pred, pred));
+            c.status = status(c);
+        }
     }
     screened.sort_by(|a, b| a.misfit.total_cmp(&b.misfit));
     candidates.sort_by(|a, b| {
@@ -702,6 +746,9 @@ fn outcome(candidates: &[Candidate]) -> Outcome {
     }
 }
 
+pub mod held_out;
 mod text;
+pub use held_out::HeldOut;
+use held_out::paired_gain;
 pub use text::format_diagnosis;
 use text::verdict;

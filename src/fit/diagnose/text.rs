@@ -40,6 +40,38 @@ fn changed(features: &[FeatureChange]) -> String {
     s
 }
 
+/// How the candidate's parameter was paid for: the held-out check where it ran, else ΔAICc.
+fn cost(c: &Candidate) -> String {
+    match &c.held_out {
+        Some(h) => format!(
+            "fitted at σ3 = {} MPa alone, it predicts σ3 = {} MPa with misfit {:.4} ± {:.4} \
+             against the base's {:.4} ± {:.4} (gain {:.4} ± {:.4}; {}); ΔAICc {:.1}",
+            list_mpa(&h.fitted_mpa),
+            list_mpa(&h.held_out_mpa),
+            h.effect.mean,
+            h.effect.sd,
+            h.base.mean,
+            h.base.sd,
+            h.gain,
+            h.gain_se,
+            if h.pays {
+                "better by more than one standard error"
+            } else {
+                "not better by more than one standard error, needed"
+            },
+            c.delta_aicc
+        ),
+        None => format!("ΔAICc {:.1} (< 0 needed)", c.delta_aicc),
+    }
+}
+
+fn list_mpa(s3: &[f64]) -> String {
+    s3.iter()
+        .map(|s| format!("{s}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 pub(super) fn verdict(
     outcome: &Outcome,
     given: &Replicated,
@@ -82,14 +114,14 @@ pub(super) fn verdict(
             let c = find(k);
             format!(
                 "{k} explains what re-calibration cannot: with {} the misfit is {:.4} ± {:.4} against \
-                 {:.4} ± {:.4} for the re-calibrated base ({:.1} standard errors, ΔAICc {:.1}); {}",
+                 {:.4} ± {:.4} for the re-calibrated base ({:.1} standard errors; {}); {}",
                 names(&c.fitted.parameters),
                 c.fitted.replicated.mean,
                 c.fitted.replicated.sd,
                 b.mean,
                 b.sd,
                 z(c),
-                c.delta_aicc,
+                cost(c),
                 changed(&c.features)
             )
         }
@@ -98,11 +130,11 @@ pub(super) fn verdict(
             let t_needed = c.t_critical;
             format!(
                 "undecidable at this noise level: {recal}; the best effect, {k}, lowers it by \
-                 {:.4} ± {:.4} (standard error over packings; {:.1} needed), ΔAICc {:.1} (< 0 needed); {}",
+                 {:.4} ± {:.4} (standard error over packings; {:.1} needed), {}; {}",
                 c.gain,
                 c.gain_se,
                 t_needed,
-                c.delta_aicc,
+                cost(c),
                 changed(&c.features)
             )
         }
@@ -163,6 +195,24 @@ pub fn format_diagnosis(d: &Diagnosis) -> String {
             format!("{:?}", c.status),
             names(&c.fitted.parameters)
         );
+    }
+    for c in &d.candidates {
+        if let Some(h) = &c.held_out {
+            let _ = writeln!(
+                s,
+                "held out, {}: fitted at σ3 = {} MPa, predicted at {} MPa: base {} ({}), \
+                 effect {} ({}), gain {:.4} ± {:.4}",
+                c.kind,
+                list_mpa(&h.fitted_mpa),
+                list_mpa(&h.held_out_mpa),
+                r(&h.base),
+                names(&h.base_parameters),
+                r(&h.effect),
+                names(&h.effect_parameters),
+                h.gain,
+                h.gain_se
+            );
+        }
     }
     let _ = writeln!(s, "\n{}", d.verdict);
     let _ = writeln!(

@@ -25,6 +25,29 @@ impl Measurements {
         out
     }
 
+    /// The curves and summary rows at the given confinements only (within
+    /// [`SIGMA3_TOLERANCE_MPA`]); the sources and warnings are kept.
+    pub fn restricted(&self, sigma3_mpa: &[f64]) -> Measurements {
+        let keep = |s: f64| sigma3_mpa.iter().any(|&k| same_sigma3(s, k));
+        Measurements {
+            name: self.name.clone(),
+            curves: self
+                .curves
+                .iter()
+                .filter(|c| keep(c.confining_mpa))
+                .cloned()
+                .collect(),
+            summary: self
+                .summary
+                .iter()
+                .filter(|s| keep(s.confining_mpa))
+                .cloned()
+                .collect(),
+            sources: self.sources.clone(),
+            warnings: self.warnings.clone(),
+        }
+    }
+
     /// Summary row for one σ3: the given summary row if present, else derived from the curve at
     /// that σ3 (peak = max deviatoric stress and its strain; E = tangent modulus at 50 % of peak
     /// from a linear fit of the points between 40 % and 60 % of peak on the rising branch, in GPa;
