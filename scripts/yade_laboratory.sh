@@ -13,9 +13,10 @@
 #   mis_set   no effect, the user's guess (only a re-calibration is needed)
 # OUT/<case>/ holds truth.toml, model.toml, lab.csv (YADE's curves) and the diagnosis; OUT/matrix.md
 # the table: the outcome, the rank of the hidden effect among the finalists (lowest mean misfit
-# first) and in the screening, and the misfits. OUT must not exist (nothing is overwritten); a
-# case whose diagnosis.json exists is skipped, so a stopped run is resumed by running it again
-# with --resume.
+# first) and in the screening, the misfits, and the noise level: rockdem's model of the truth
+# against YADE's curves over the same packings (`rockdem compare --packings`). OUT must not
+# exist (nothing is overwritten); a case whose diagnosis.json exists is skipped, so a stopped run
+# is resumed by running it again with --resume.
 set -euo pipefail
 
 repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -36,7 +37,7 @@ while [[ $# -gt 0 ]]; do
         --finalists) finalists=$2; shift 2 ;;
         --cases) cases=$2; shift 2 ;;
         --resume) resume=1; shift ;;
-        -h|--help) sed -n '2,19p' "$0"; exit 0 ;;
+        -h|--help) awk 'NR > 1 && !/^#/ {exit} NR > 1' "$0"; exit 0 ;;
         -*) echo "yade_laboratory.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
         *) out=$1; shift ;;
     esac
@@ -111,6 +112,17 @@ for c in $cases; do
         --effect-sequence-evaluations "$sequence" --no-history --out "$dir/diagnosis"
 done
 
+# The noise level of every case: rockdem's model of the truth (the base and the hidden effect at
+# their true values) against YADE's curves on the same packings. No fit can be expected to beat
+# it; it holds the packing scatter and the difference of the two engines' contact laws.
+for c in $cases; do
+    dir="$out/$c"
+    [[ -f "$dir/lab.csv" && ! -f "$dir/truth-compare/replicates.json" ]] || continue
+    echo "== $c: the truth in rockdem on $packings packings (noise level)"
+    "$rockdem" compare "$dir/truth.toml" "$dir/lab.csv" --scale "$scale" --rate 10 \
+        --packings "$packings" --no-history --out "$dir/truth-compare" > /dev/null
+done
+
 python3 - "$out" "$scale" "$packings" "$evaluations" "$sequence" "$finalists" $cases <<'PY'
 import json, sys, pathlib
 out = pathlib.Path(sys.argv[1]); scale, packings, evaluations, sequence, finalists = sys.argv[2:7]
@@ -121,12 +133,12 @@ head = [f"# YADE JCFpm as the laboratory: scale {scale}, sigma3 3 and 9 MPa, 10/
         f"--sequence {sequence} --finalists {finalists} --cases \"{' '.join(cases)}\"`; every case's truth, "
         "model, YADE curves and diagnosis are in its folder.",
         ""]
-rows = head + ["| case | outcome | hidden effect's rank (finalists / screening) | misfit as given | re-calibrated | best candidate |",
-        "|---|---|---|---|---|---|"]
+rows = head + ["| case | outcome | hidden effect's rank (finalists / screening) | misfit as given | re-calibrated | best candidate | truth in rockdem (noise level) | diagnosed ÷ noise |",
+        "|---|---|---|---|---|---|---|---|"]
 for c in cases:
     f = out / c / "diagnosis" / "diagnosis.json"
     if not f.exists():
-        rows.append(f"| {c} | not run | | | | |")
+        rows.append(f"| {c} | not run | | | | | | |")
         continue
     d = json.loads(f.read_text())
     o = d["outcome"]
@@ -138,7 +150,14 @@ for c in cases:
     r = lambda x: f"{x['mean']:.4f} ± {x['sd']:.4f}"
     best = d["candidates"][0] if d["candidates"] else None
     best_s = f"{best['kind']} {r(best['fitted']['replicated'])}" if best else "–"
-    rows.append(f"| {c} | {outcome} | {ranks} | {r(d['given'])} | {r(d['recalibrated']['replicated'])} | {best_s} |")
+    # The diagnosed model: the named effect's fit, else the re-calibrated base.
+    named = [x for x in d["candidates"] if x["kind"] == o.get("effect")] if o["outcome"] == "effect" else []
+    diagnosed = named[0]["fitted"]["replicated"] if named else d["recalibrated"]["replicated"]
+    t = out / c / "truth-compare" / "replicates.json"
+    noise = json.loads(t.read_text()) if t.exists() else None
+    noise_s = r(noise) if noise else "not run"
+    ratio = f"{diagnosed['mean'] / noise['mean']:.2f}" if noise and noise["mean"] > 0 else "–"
+    rows.append(f"| {c} | {outcome} | {ranks} | {r(d['given'])} | {r(d['recalibrated']['replicated'])} | {best_s} | {noise_s} | {ratio} |")
 (out / "matrix.md").write_text("\n".join(rows) + "\n")
 print("\n".join(rows))
 PY

@@ -749,6 +749,11 @@ fn lab_command_cases() -> Vec<Case> {
             &[&["--rate"]],
         ),
         case(
+            "compare --packings 0",
+            &["compare", "model.toml", "lab.csv", "--packings", "0"],
+            &[&["--packings"]],
+        ),
+        case(
             "diagnose --evaluations 0",
             &["diagnose", "model.toml", "lab.csv", "--evaluations", "0"],
             &[&["--evaluations"], &["1 to"]],

@@ -1,6 +1,7 @@
 //! `compare` and the history file on hand-made curves (no simulation): the misfit is zero for a
 //! model equal to the data, the phase errors and the ranked discrepancies point at the phase and
 //! the property that differ, and the history round-trips and reports a damaged line by number.
+//! One command-line case simulates: `compare --packings` on the model's own noise-free curves.
 
 use rockdem::fit::compare::compare;
 use rockdem::fit::misfit::misfit;
@@ -145,4 +146,76 @@ fn history_round_trips_and_names_a_damaged_line() {
     std::fs::write(&path, text).unwrap();
     let err = rockdem::fit::history::read(&path).unwrap_err().to_string();
     assert!(err.contains(":3:"), "{err}");
+}
+
+/// `compare --packings 2` on noise-free curves of the model's own first specimen: that packing
+/// matches them exactly (misfit 0), the second, another genesis seed of the same material, does
+/// not (the specimen-to-specimen scatter a difference must beat).
+#[test]
+fn compare_over_packings_measures_the_specimen_scatter() {
+    let tmp = tempfile::tempdir().unwrap();
+    let config = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/gpm-text-implied.toml");
+    let rockdem = |args: &[&str]| {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_rockdem"))
+            .current_dir(tmp.path())
+            .args(args)
+            .output()
+            .unwrap();
+        let (out, err) = (
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr),
+        );
+        assert!(o.status.success(), "{args:?}: {err}");
+        out.into_owned()
+    };
+    let small = ["--scale", "0.3", "--rate", "10"];
+    rockdem(
+        &[
+            &[
+                "synthesize",
+                config,
+                "--sigma3",
+                "3",
+                "--noise",
+                "0",
+                "--out",
+                "lab.csv",
+            ][..],
+            &small,
+        ]
+        .concat(),
+    );
+    let out = rockdem(
+        &[
+            &[
+                "compare",
+                config,
+                "lab.csv",
+                "--packings",
+                "2",
+                "--no-history",
+                "--out",
+                "out",
+            ][..],
+            &small,
+        ]
+        .concat(),
+    );
+    assert!(out.contains("misfit over 2 packings"), "{out}");
+    let r: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(tmp.path().join("out/replicates.json")).unwrap(),
+    )
+    .unwrap();
+    let per: Vec<f64> = r["per_packing"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert_eq!(per.len(), 2);
+    assert!(per[0] < 1e-6, "the lab's own specimen: misfit {}", per[0]);
+    // A bonded specimen of a few hundred spheres differs from the next by several percent in E
+    // and peak.
+    assert!(per[1] > 0.01, "another packing: misfit {}", per[1]);
+    approx::assert_relative_eq!(r["mean"].as_f64().unwrap(), (per[0] + per[1]) / 2.0);
 }

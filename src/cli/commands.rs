@@ -72,7 +72,7 @@ enum Command {
     Crossval(crate::cli::crossval::CrossvalArgs),
     /// Run a model at the measured confinements and report where it fails (per test, per curve
     /// phase, per property, in words), with overlay plots.
-    Compare(crate::cli::lab::LabArgs),
+    Compare(crate::cli::lab::CompareArgs),
     /// Switch on each physical effect the model lacks, fit it together with the base parameters it
     /// competes with, and say whether it explains what re-calibration cannot (several packings).
     Diagnose(crate::cli::lab::DiagnoseArgs),

@@ -77,6 +77,19 @@ pub struct LabArgs {
     pub executor: crate::cli::executor::ExecutorArgs,
 }
 
+/// `rockdem compare` arguments.
+#[derive(Debug, Clone, Args)]
+pub struct CompareArgs {
+    /// Model, measurements and run settings.
+    #[command(flatten)]
+    pub lab: LabArgs,
+    /// Packings (genesis seeds from the model's seed up) the misfit is measured on, reported as
+    /// mean ± sd: the specimen-to-specimen scatter a difference must beat. The per-test report
+    /// and the plots are of the first packing.
+    #[arg(long, default_value_t = 1, value_parser = crate::cli::args::at_least_one_usize)]
+    pub packings: usize,
+}
+
 /// `rockdem diagnose` arguments.
 #[derive(Debug, Clone, Args)]
 pub struct DiagnoseArgs {
@@ -235,7 +248,8 @@ fn record(
 }
 
 /// `rockdem compare`.
-pub fn compare_command(a: &LabArgs) -> Result<()> {
+pub fn compare_command(args: &CompareArgs) -> Result<()> {
+    let a = &args.lab;
     let s = setup(a, "compare")?;
     let tests = s.eval.evaluate(&s.model, &s.measured.confinements_mpa())?;
     let c = crate::fit::compare::compare(&s.measured, &s.model.name, &tests);
@@ -252,6 +266,24 @@ pub fn compare_command(a: &LabArgs) -> Result<()> {
         crate::fit::compare::format_markdown(&c, s.eval.runs(), s.eval.cache_hits())
     );
     println!("report: {}", md.display());
+    if args.packings > 1 {
+        let packings = s.packings(args.packings, a.jobs)?;
+        let r = crate::fit::diagnose::replicate(&s.model, &s.measured, &packings)?;
+        let per: Vec<String> = r.per_packing.iter().map(|m| format!("{m:.4}")).collect();
+        let line = format!(
+            "misfit over {} packings: {:.4} ± {:.4} (per packing: {})",
+            args.packings,
+            r.mean,
+            r.sd,
+            per.join(", ")
+        );
+        println!("{line}");
+        crate::lab::specimen::write_atomic(
+            &s.out.join("replicates.json"),
+            serde_json::to_string_pretty(&r)?.as_bytes(),
+        )?;
+        eprintln!("replicates: {}", s.out.join("replicates.json").display());
+    }
     record(a, "compare", &a.model, &s.model, &s, s.eval.runs())
 }
 
