@@ -25,9 +25,11 @@
 //! Bonferroni-corrected t-test of the diagnosis); it replaces the ΔAICc test there. With fewer
 //! than three confinements there is nothing to hold out, and ΔAICc decides.
 
-use super::{Fitted, Replicated};
+use super::{Candidate, Fitted, Replicated, beyond_noise, status};
+use crate::error::Result;
 use crate::lab::measured::Measurements;
 use crate::lab::stats::mean_sd;
+use crate::lab::study::RunConfig;
 use serde::Serialize;
 
 /// The fitted and the held-out part of the measurements.
@@ -125,6 +127,41 @@ impl HeldOut {
             gain_se,
         }
     }
+}
+
+/// A model and the parameters fitted on it.
+pub(super) type Setup<'a> = (&'a RunConfig, &'a [String]);
+
+/// A fit on the fitted tests and its misfit on the held-out ones.
+pub(super) type FitAndPrediction = (Fitted, Replicated);
+
+/// Fits a model's parameters (the effect parameter, if any, named) on the fitted tests.
+pub(super) type FitOnFitted<'f> =
+    dyn Fn(&RunConfig, &[String], Option<&str>) -> Result<FitAndPrediction> + 'f;
+
+/// Run the check for every candidate beyond the noise and judge it again: `unstarted` gives a
+/// candidate's model (its effect at the catalogue value, before any fit) and fitted parameters,
+/// `on_fitted` fits a model on `split.fitted` (the effect parameter, if any, named) and returns
+/// the fit and its misfit on `split.held_out`. The base is fitted once, when first needed.
+pub(super) fn check_all<'a>(
+    candidates: &mut [Candidate],
+    split: &Split,
+    base: Setup<'a>,
+    unstarted: &dyn Fn(&str) -> Setup<'a>,
+    on_fitted: &FitOnFitted<'_>,
+) -> Result<()> {
+    let mut base_held: Option<FitAndPrediction> = None;
+    for c in candidates.iter_mut().filter(|c| beyond_noise(c)) {
+        if base_held.is_none() {
+            base_held = Some(on_fitted(base.0, base.1, None)?);
+        }
+        let (base_fit, base_pred) = base_held.clone().expect("just made");
+        let (model, names) = unstarted(&c.kind);
+        let (fit, pred) = on_fitted(model, names, names.last().map(String::as_str))?;
+        c.held_out = Some(HeldOut::judge(split, &base_fit, &fit, base_pred, pred));
+        c.status = status(c);
+    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -226,7 +263,7 @@ mod tests {
     /// within the noise never explains.
     #[test]
     fn the_held_out_check_decides_for_a_gain_beyond_the_noise() {
-        use super::super::{Status, status};
+        use super::super::Status;
         let s = split(&measurements(&[3.0, 6.0, 9.0])).unwrap();
         let f = fitted(&[1.0], rep(&[0.1, 0.1, 0.1]));
         let check =

@@ -663,28 +663,23 @@ pub fn diagnose(
         ));
     }
     // The held-out check of every candidate beyond the noise (module documentation of
-    // [`held_out`]); the base's held-out fit is made once, when first needed.
+    // [`held_out`]).
     if let Some(split) = held_out::split(measured) {
-        let mut base_held: Option<(Fitted, Replicated)> = None;
-        for c in candidates.iter_mut().filter(|c| beyond_noise(c)) {
-            let on_fitted = |m: &RunConfig, names: &[String], effect: Option<&str>| {
-                let m = start_on(&split.fitted, m, effect)?;
-                let f = fit_on(&split.fitted, &m, names, opts.evaluations, POLISH_ROUNDS)?;
-                let predicted = replicate(&f.model, &split.held_out, packings)?;
-                Ok::<_, crate::error::Error>((f, predicted))
-            };
-            if base_held.is_none() {
-                base_held = Some(on_fitted(model, &opts.refit, None)?);
-            }
-            let (base_fit, base_pred) = base_held.clone().expect("just made");
-            let (_, _, names, unstarted) = setups
+        let on_fitted = |m: &RunConfig, names: &[String], effect: Option<&str>| {
+            let m = start_on(&split.fitted, m, effect)?;
+            let f = fit_on(&split.fitted, &m, names, opts.evaluations, POLISH_ROUNDS)?;
+            let predicted = replicate(&f.model, &split.held_out, packings)?;
+            Ok((f, predicted))
+        };
+        let unstarted = |kind: &str| {
+            let (_, _, names, m) = setups
                 .iter()
-                .find(|s| s.0 == c.kind)
+                .find(|s| s.0 == kind)
                 .expect("a finalist's setup");
-            let (fit, pred) = on_fitted(unstarted, names, names.last().map(String::as_str))?;
-            c.held_out = Some(HeldOut::judge(&split, &base_fit, &fit, base_pred, pred));
-            c.status = status(c);
-        }
+            (m, names.as_slice())
+        };
+        let base = (model, opts.refit.as_slice());
+        held_out::check_all(&mut candidates, &split, base, &unstarted, &on_fitted)?;
     }
     screened.sort_by(|a, b| a.misfit.total_cmp(&b.misfit));
     candidates.sort_by(|a, b| {
