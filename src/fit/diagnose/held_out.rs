@@ -286,4 +286,53 @@ mod tests {
         within_noise.held_out = better;
         assert_ne!(status(&within_noise), Status::Explains);
     }
+
+    /// Only candidates beyond the noise are checked, the base is fitted once, and each checked
+    /// candidate is judged by its own prediction.
+    #[test]
+    fn every_candidate_beyond_the_noise_is_checked_against_one_base_fit() {
+        use super::super::Status;
+        let s = split(&measurements(&[3.0, 6.0, 9.0])).unwrap();
+        let mut candidates = vec![
+            candidate([0.10, 0.11, 0.09], 8.0),
+            candidate([0.10, 0.11, 0.09], 8.0),
+            candidate([0.10, -0.05, 0.02], 8.0),
+        ];
+        candidates[1].kind = "hertz_stiffness".into();
+        candidates[2].kind = "crack_closure".into();
+        let model = crate::lab::study::RunConfig::embedded_default();
+        let names = vec!["p0".to_string()];
+        let unstarted = |_: &str| (&model, names.as_slice());
+        let calls = std::cell::RefCell::new(Vec::new());
+        // The base predicts 0.2; partial bonding predicts better, Hertz no better.
+        let on_fitted = |_: &RunConfig, _: &[String], effect: Option<&str>| {
+            calls.borrow_mut().push(effect.map(String::from));
+            let f = fitted(&[1.0], rep(&[0.1, 0.1, 0.1]));
+            let pred = if effect.is_none() {
+                rep(&[0.20, 0.22, 0.18])
+            } else if calls.borrow().len() == 2 {
+                rep(&[0.10, 0.12, 0.09])
+            } else {
+                rep(&[0.21, 0.22, 0.19])
+            };
+            Ok((f, pred))
+        };
+        check_all(
+            &mut candidates,
+            &s,
+            (&model, names.as_slice()),
+            &unstarted,
+            &on_fitted,
+        )
+        .unwrap();
+        assert_eq!(calls.borrow().len(), 3, "one base fit and two candidates");
+        assert_eq!(calls.borrow()[0], None);
+        assert_eq!(candidates[0].status, Status::Explains);
+        assert_eq!(candidates[1].status, Status::Undecidable);
+        assert!(
+            candidates[2].held_out.is_none(),
+            "within the noise: not checked"
+        );
+        assert_ne!(candidates[2].status, Status::Explains);
+    }
 }
