@@ -20,6 +20,11 @@
 //! whole bonded simulations through both. A change to one twin is a change to both.
 
 use super::PairForce;
+use super::bond_columns::field::{
+    self, BENDING, BETA_R_OVER_I, BETA_R_OVER_J, COHESION, INV_AREA, KN_AREA, KN_INERTIA, KS_AREA,
+    KS_POLAR, NORMAL_PREV, REST_DISTANCE, SHEAR, TAN_FRICTION_ANGLE, TENSILE_STRENGTH, TWIST,
+};
+use super::bond_columns::{COLUMN, ColumnsMut, FIELDS};
 use super::bonds::Bond;
 use super::contact_batch::{
     BatchLanes, CHUNK, ChunkForces, ChunkLists, ChunkSetup, FrameRotationLanes, PairLanes,
@@ -95,29 +100,115 @@ pub struct BondLanesOut<L> {
     pub breaking: u8,
 }
 
+/// A group's constants and history as the kernel reads them, each where it is used: values
+/// already in lanes ([`BondLanes`]) or the columns of eight consecutive bonds ([`ColumnGroup`]).
+pub trait BondSource<L: Lanes> {
+    /// Field `f` of the eight bonds ([`crate::engine::bond_columns::field`]; always a constant
+    /// once inlined).
+    fn get(&self, f: usize) -> L;
+}
+
+impl<L: Lanes> BondSource<L> for BondLanes<L> {
+    #[inline(always)]
+    fn get(&self, f: usize) -> L {
+        match f {
+            field::KN_AREA => self.kn_area,
+            field::KS_AREA => self.ks_area,
+            field::KN_INERTIA => self.kn_inertia,
+            field::KS_POLAR => self.ks_polar,
+            field::INV_AREA => self.inv_area,
+            field::BETA_R_OVER_I => self.beta_r_over_i,
+            field::BETA_R_OVER_J => self.beta_r_over_j,
+            field::TENSILE_STRENGTH => self.tensile_strength,
+            field::COHESION => self.cohesion,
+            field::TAN_FRICTION_ANGLE => self.tan_friction_angle,
+            field::REST_DISTANCE => self.rest_distance,
+            field::SHEAR => self.shear.x,
+            12 => self.shear.y,
+            13 => self.shear.z,
+            field::TWIST => self.twist,
+            field::BENDING => self.bending.x,
+            16 => self.bending.y,
+            17 => self.bending.z,
+            field::NORMAL_PREV => self.normal_prev.x,
+            19 => self.normal_prev.y,
+            20 => self.normal_prev.z,
+            _ => unreachable!("no bond field {f}"),
+        }
+    }
+}
+
+/// The columns of eight consecutive bonds inside one tile: field f of lane l at
+/// `at + f · COLUMN + l`.
+#[derive(Clone, Copy)]
+pub struct ColumnGroup {
+    at: *mut f64,
+}
+
+impl ColumnGroup {
+    /// Field `f` of the eight bonds, as an array.
+    ///
+    /// # Safety
+    /// `at` must come from [`ColumnsMut::group`] of a live view, and `f` < [`FIELDS`].
+    #[inline(always)]
+    unsafe fn row(&self, f: usize) -> *mut [f64; LANES] {
+        // SAFETY: the caller's contract (eight consecutive f64 of one column).
+        unsafe { self.at.add(f * COLUMN).cast::<[f64; LANES]>() }
+    }
+}
+
+impl<L: Lanes> BondSource<L> for ColumnGroup {
+    #[inline(always)]
+    fn get(&self, f: usize) -> L {
+        assert!(f < FIELDS);
+        // SAFETY: made by `run_group` from `ColumnsMut::group` of the chunk's live view.
+        L::load(unsafe { &*self.row(f) })
+    }
+}
+
+/// Three consecutive fields from `f` as a vector.
+#[inline(always)]
+fn v3_field<L: Lanes, S: BondSource<L>>(b: &S, f: usize) -> V3Lanes<L> {
+    V3Lanes {
+        x: b.get(f),
+        y: b.get(f + 1),
+        z: b.get(f + 2),
+    }
+}
+
 /// The parallel-bond law for eight bonds (module documentation).
 #[inline(always)]
 pub fn parallel_bond_kernel<L: Lanes>(b: &BondLanes<L>, dt: f64) -> BondLanesOut<L> {
-    let g = pair_kinematics(&b.pair);
+    bond_kernel_from(&b.pair, b, dt)
+}
+
+/// [`parallel_bond_kernel`] with the constants and history read from `b` where they are used.
+#[inline(always)]
+fn bond_kernel_from<L: Lanes, S: BondSource<L>>(
+    pair: &PairLanes<L>,
+    b: &S,
+    dt: f64,
+) -> BondLanesOut<L> {
+    let g = pair_kinematics(pair);
     let n = g.normal;
     let dt = L::splat(dt);
-    let rot = FrameRotationLanes::new(b.normal_prev, n, g.spin * dt);
+    let rot = FrameRotationLanes::new(v3_field(b, NORMAL_PREV), n, g.spin * dt);
     let vrel = g.vrel;
     let du_s = (vrel - n.scale(vrel.dot(n))).scale(dt);
-    let dtheta = (b.pair.wj - b.pair.wi).scale(dt);
+    let dtheta = (pair.wj - pair.wi).scale(dt);
     let dtheta_t = dtheta.dot(n);
     let dtheta_b = dtheta - n.scale(dtheta_t);
 
-    let fn_ = b.kn_area * (g.distance - b.rest_distance);
-    let fs = rot.rotate(b.shear) - du_s.scale(b.ks_area);
-    let mt = b.twist - b.ks_polar * dtheta_t;
-    let mb = rot.rotate(b.bending) - dtheta_b.scale(b.kn_inertia);
+    let fn_ = b.get(KN_AREA) * (g.distance - b.get(REST_DISTANCE));
+    let fs = rot.rotate(v3_field(b, SHEAR)) - du_s.scale(b.get(KS_AREA));
+    let mt = b.get(TWIST) - b.get(KS_POLAR) * dtheta_t;
+    let mb = rot.rotate(v3_field(b, BENDING)) - dtheta_b.scale(b.get(KN_INERTIA));
 
-    let sigma_max = fn_ * b.inv_area + b.beta_r_over_i * mb.norm();
-    let tau_max = fs.norm() * b.inv_area + b.beta_r_over_j * mt.abs();
-    let tensile = L::le(b.tensile_strength, sigma_max);
-    let sigma = (fn_ * b.inv_area).min(b.tensile_strength);
-    let shear_strength = b.cohesion - sigma * b.tan_friction_angle;
+    let sigma_max = fn_ * b.get(INV_AREA) + b.get(BETA_R_OVER_I) * mb.norm();
+    let tau_max = fs.norm() * b.get(INV_AREA) + b.get(BETA_R_OVER_J) * mt.abs();
+    let tensile = L::le(b.get(TENSILE_STRENGTH), sigma_max);
+    let sigma = (fn_ * b.get(INV_AREA)).min(b.get(TENSILE_STRENGTH));
+    let shear_strength = b.get(COHESION) - sigma * b.get(TAN_FRICTION_ANGLE);
     let shear_break = L::le(shear_strength, tau_max);
 
     let force = fs - n.scale(fn_);
@@ -171,17 +262,21 @@ pub type PerBond<'a> = dyn Fn(&mut Bond, &mut PairForce) -> u32 + Sync + 'a;
 /// One chunk of the bond stage (at most [`CHUNK`] bonds): returns the number of bonds that broke.
 /// The bonds intact at the start of the step are listed in `lists.touching()` and their forces
 /// are in `forces` in list order; the bonds already broken (zero force) in `lists.separated()`.
+#[allow(clippy::too_many_arguments)]
 pub fn run_chunk(
     lanes: BatchLanes,
     p: &Particles,
     dt: f64,
     bonds: &mut [Bond],
+    columns: &mut ColumnsMut<'_>,
     forces: &mut ChunkForces,
     lists: &mut ChunkLists,
     per_bond: &PerBond<'_>,
 ) -> u32 {
     match lanes {
-        BatchLanes::Portable => run_chunk_in::<Portable>(p, dt, bonds, forces, lists, per_bond),
+        BatchLanes::Portable => {
+            run_chunk_in::<Portable>(p, dt, bonds, columns, forces, lists, per_bond)
+        }
         #[cfg(target_arch = "x86_64")]
         BatchLanes::Avx512 => {
             assert!(
@@ -189,13 +284,13 @@ pub fn run_chunk(
                 "AVX-512 lanes on a CPU without AVX-512F"
             );
             // SAFETY: the CPU has AVX-512F.
-            unsafe { run_chunk_avx512(p, dt, bonds, forces, lists, per_bond) }
+            unsafe { run_chunk_avx512(p, dt, bonds, columns, forces, lists, per_bond) }
         }
         #[cfg(target_arch = "x86_64")]
         BatchLanes::Avx2 => {
             assert!(avx2_available(), "AVX2 lanes on a CPU without AVX2");
             // SAFETY: the CPU has AVX2.
-            unsafe { run_chunk_avx2(p, dt, bonds, forces, lists, per_bond) }
+            unsafe { run_chunk_avx2(p, dt, bonds, columns, forces, lists, per_bond) }
         }
         #[cfg(not(target_arch = "x86_64"))]
         BatchLanes::Avx512 | BatchLanes::Avx2 => {
@@ -208,6 +303,7 @@ simd_entries!([run_chunk_avx2, run_chunk_avx512] (
     p: &Particles,
     dt: f64,
     bonds: &mut [Bond],
+    columns: &mut ColumnsMut<'_>,
     forces: &mut ChunkForces,
     lists: &mut ChunkLists,
     per_bond: &PerBond<'_>,
@@ -216,6 +312,10 @@ simd_entries!([run_chunk_avx2, run_chunk_avx512] (
 /// Bonds ahead of the listing pass whose cache lines are requested; the pass is the first touch of
 /// a chunk's bonds in a step, and without the hint it waited on each bond's line in turn.
 const PREFETCH_AHEAD: usize = 24;
+
+/// Bonds ahead of the current group whose column lines are requested (one group's worth of lines
+/// per group).
+const COLUMNS_AHEAD: usize = 32;
 
 /// Ask for the cache lines of bond `k`, if it exists (a hint only; it changes no value).
 #[inline(always)]
@@ -240,12 +340,13 @@ fn run_chunk_in<L: Lanes + ChunkSetup>(
     p: &Particles,
     dt: f64,
     bonds: &mut [Bond],
+    columns: &mut ColumnsMut<'_>,
     forces: &mut ChunkForces,
     lists: &mut ChunkLists,
     per_bond: &PerBond<'_>,
 ) -> u32 {
     let len = bonds.len();
-    assert!(len <= CHUNK);
+    assert!(len <= CHUNK && columns.len() == len);
     let source = ParticleSource::new(p);
     let ChunkLists {
         touching: intact,
@@ -267,15 +368,19 @@ fn run_chunk_in<L: Lanes + ChunkSetup>(
         ni += !is_broken as usize;
         nb += is_broken as usize;
         if ni == (g + 1) * LANES {
-            broke += run_group::<L>(&source, dt, bonds, forces, intact, g, LANES, per_bond);
+            columns.prefetch(k + COLUMNS_AHEAD);
+            broke += run_group::<L, true>(
+                &source, dt, bonds, columns, forces, intact, g, LANES, per_bond,
+            );
             g += 1;
         }
     }
     if ni > g * LANES {
-        broke += run_group::<L>(
+        broke += run_group::<L, false>(
             &source,
             dt,
             bonds,
+            columns,
             forces,
             intact,
             g,
@@ -288,13 +393,16 @@ fn run_chunk_in<L: Lanes + ChunkSetup>(
 }
 
 /// Entries `8g .. 8g + len` of the intact list through the kernel (module documentation);
-/// returns the number of bonds that broke.
+/// returns the number of bonds that broke. With `COLUMNS`, a full group of eight consecutive
+/// bonds inside one tile reads its constants and history from the columns
+/// ([`crate::engine::bond_columns`]); any other group reads the bonds' rows.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn run_group<L: Lanes + ChunkSetup>(
+fn run_group<L: Lanes + ChunkSetup, const COLUMNS: bool>(
     source: &ParticleSource<'_>,
     dt: f64,
     bonds: &mut [Bond],
+    columns: &mut ColumnsMut<'_>,
     forces: &mut ChunkForces,
     intact: &[u32; CHUNK],
     g: usize,
@@ -303,41 +411,102 @@ fn run_group<L: Lanes + ChunkSetup>(
 ) -> u32 {
     let group = &intact[g * LANES..g * LANES + len];
     let mut broke = 0;
-    let (idx, bond_idx) = L::bond_group_setup(source, intact, g, group.len(), bonds);
+    let k0 = group[0] as usize;
+    // The list is increasing, so its first and last entries decide whether the eight are
+    // consecutive.
+    let at = if COLUMNS && len == LANES && group[LANES - 1] as usize == k0 + LANES - 1 {
+        columns.group(k0)
+    } else {
+        None
+    };
+    let bond_stride = std::mem::size_of::<Bond>() / 8;
     let bond_base = bonds.as_mut_ptr().cast::<f64>();
-    // SAFETY: k < len indexes this chunk's bonds, and each row is a whole `repr(C)` struct of
-    // f64 fields (the const assertions of `PARAMS_AT` and `STATE_AT`).
-    let (prm, st) = unsafe {
-        let at = |off: usize| bond_base.add(off) as *const f64;
-        (
-            L::gather_rows::<PARAMS_ROW>(at(PARAMS_AT), &bond_idx),
-            L::gather_rows::<STATE_ROW>(at(STATE_AT), &bond_idx),
-        )
+    let (out, rest_distance, bond_idx) = match at {
+        Some(at) => {
+            let pairs: &[[u32; 2]; LANES] = columns.pairs()[k0..k0 + LANES].try_into().unwrap();
+            let idx = source.index_of(pairs);
+            let bond_idx: [i32; LANES] = std::array::from_fn(|l| ((k0 + l) * bond_stride) as i32);
+            let cols = ColumnGroup { at };
+            let out = bond_kernel_from::<L, _>(&source.gather(&idx), &cols, dt);
+            let history = [
+                out.shear.x,
+                out.shear.y,
+                out.shear.z,
+                out.twist,
+                out.bending.x,
+                out.bending.y,
+                out.bending.z,
+                out.normal.x,
+                out.normal.y,
+                out.normal.z,
+            ];
+            for (f, v) in history.into_iter().enumerate() {
+                // SAFETY: eight consecutive f64 of a column of the chunk's view (`group`), which
+                // this function borrows mutably. A breaking bond's lane is written too: it is
+                // broken after this step, and the columns of broken bonds are never read.
+                v.store(unsafe { &mut *cols.row(SHEAR + f) });
+            }
+            (out, cols.get(REST_DISTANCE), bond_idx)
+        }
+        None => {
+            let (idx, bond_idx) = L::bond_group_setup(source, intact, g, group.len(), bonds);
+            // SAFETY: k < len indexes this chunk's bonds, and each row is a whole `repr(C)`
+            // struct of f64 fields (the const assertions of `PARAMS_AT` and `STATE_AT`).
+            let (prm, st) = unsafe {
+                let at = |off: usize| bond_base.add(off) as *const f64;
+                (
+                    L::gather_rows::<PARAMS_ROW>(at(PARAMS_AT), &bond_idx),
+                    L::gather_rows::<STATE_ROW>(at(STATE_AT), &bond_idx),
+                )
+            };
+            let v3 = |r: &[L], f: usize| V3Lanes {
+                x: r[f],
+                y: r[f + 1],
+                z: r[f + 2],
+            };
+            let input = BondLanes {
+                pair: source.gather(&idx),
+                kn_area: prm[2],
+                ks_area: prm[3],
+                kn_inertia: prm[4],
+                ks_polar: prm[5],
+                inv_area: prm[6],
+                beta_r_over_i: prm[7],
+                beta_r_over_j: prm[8],
+                tensile_strength: prm[9],
+                cohesion: prm[10],
+                tan_friction_angle: prm[11],
+                shear: v3(&st, 1),
+                twist: st[4],
+                bending: v3(&st, 5),
+                normal_prev: v3(&st, 8),
+                rest_distance: st[11],
+            };
+            let out = parallel_bond_kernel::<L>(&input, dt);
+            let keep = (((1u16 << group.len()) - 1) as u8) & !out.breaking;
+            let mut history = [[0.0; LANES]; 10];
+            for (h, v) in history.iter_mut().zip([
+                out.shear.x,
+                out.shear.y,
+                out.shear.z,
+                out.twist,
+                out.bending.x,
+                out.bending.y,
+                out.bending.z,
+                out.normal.x,
+                out.normal.y,
+                out.normal.z,
+            ]) {
+                v.store(h);
+            }
+            for (l, &k) in group.iter().enumerate() {
+                if keep >> l & 1 == 1 {
+                    columns.write_history_values(k as usize, history.map(|h| h[l]));
+                }
+            }
+            (out, input.rest_distance, bond_idx)
+        }
     };
-    let v3 = |r: &[L], f: usize| V3Lanes {
-        x: r[f],
-        y: r[f + 1],
-        z: r[f + 2],
-    };
-    let input = BondLanes {
-        pair: source.gather(&idx),
-        kn_area: prm[2],
-        ks_area: prm[3],
-        kn_inertia: prm[4],
-        ks_polar: prm[5],
-        inv_area: prm[6],
-        beta_r_over_i: prm[7],
-        beta_r_over_j: prm[8],
-        tensile_strength: prm[9],
-        cohesion: prm[10],
-        tan_friction_angle: prm[11],
-        shear: v3(&st, 1),
-        twist: st[4],
-        bending: v3(&st, 5),
-        normal_prev: v3(&st, 8),
-        rest_distance: st[11],
-    };
-    let out = parallel_bond_kernel::<L>(&input, dt);
     let keep = (((1u16 << group.len()) - 1) as u8) & !out.breaking;
     let (fs, mb, n) = (out.shear, out.bending, out.normal);
     let row = [
@@ -352,11 +521,12 @@ fn run_group<L: Lanes + ChunkSetup>(
         n.x,
         n.y,
         n.z,
-        input.rest_distance,
+        rest_distance,
     ];
-    // SAFETY: as for the gather; the slices are borrowed mutably by this function and the
-    // masked lanes are distinct bonds (a short group's repeats and breaking bonds are masked
-    // out).
+    // SAFETY: k < len indexes this chunk's bonds, and each row is a whole `repr(C)` struct of f64
+    // fields (the const assertions of `STATE_AT`); the slices are borrowed mutably by this
+    // function and the masked lanes are distinct bonds (a short group's repeats and breaking
+    // bonds are masked out).
     unsafe {
         L::scatter_rows(&row, bond_base.add(STATE_AT), &bond_idx, keep);
     }
@@ -365,7 +535,11 @@ fn run_group<L: Lanes + ChunkSetup>(
         for (l, &k) in group.iter().enumerate() {
             if out.breaking >> l & 1 == 1 {
                 let mut pf = PairForce::default();
-                broke += per_bond(&mut bonds[k as usize], &mut pf);
+                let bond = &mut bonds[k as usize];
+                broke += per_bond(bond, &mut pf);
+                if !bond.broken {
+                    columns.write_history(k as usize, &bond.state);
+                }
                 forces.set(g * LANES + l, &pf);
             }
         }
@@ -378,6 +552,7 @@ mod tests {
     use super::*;
     use crate::engine::V3;
     use crate::engine::assign;
+    use crate::engine::bond_columns::BondColumns;
     use crate::engine::bonds::update_bond;
     use crate::engine::contact_batch::tests::unit;
     use crate::engine::contact_batch::{ChunkScratch, with_chunk_scratch};
@@ -491,15 +666,26 @@ mod tests {
         if let Some(m) = missing {
             eprintln!("{m}");
         }
-        for l in lanes {
+        // Chunks aligned with the column tiles, and chunks that start inside a tile (some
+        // groups then cross a tile boundary).
+        for (l, skew) in lanes.into_iter().flat_map(|l| [(l, 0), (l, 45)]) {
             let (mut bonds, mut forces) = (bonds0.clone(), forces0.clone());
+            let mut columns = BondColumns::from_bonds(&bonds);
             let mut got_broke = Vec::new();
             for _ in 0..2 {
                 let mut broke = 0;
+                let mut view = columns.view();
+                let (head, tail) = (&mut bonds[..], &mut forces[..]);
+                let (b0, b1) = head.split_at_mut(skew);
+                let (f0, f1) = tail.split_at_mut(skew);
+                let chunks = b1.chunks_mut(CHUNK).zip(f1.chunks_mut(CHUNK));
+                let mut start = 0;
                 with_chunk_scratch(|scratch| {
                     let ChunkScratch { forces: out, lists } = scratch;
-                    for (b, f) in bonds.chunks_mut(CHUNK).zip(forces.chunks_mut(CHUNK)) {
-                        broke += run_chunk(l, &p, dt, b, out, lists, &per_bond);
+                    for (b, f) in std::iter::once((b0, f0)).chain(chunks) {
+                        let mut cols = view.range(start..start + b.len());
+                        start += b.len();
+                        broke += run_chunk(l, &p, dt, b, &mut cols, out, lists, &per_bond);
                         // The per-bond code's outputs: this step's force for the bonds intact
                         // at its start, zero for those broken before.
                         for (t, &k) in lists.touching().iter().enumerate() {

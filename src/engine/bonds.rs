@@ -6,6 +6,7 @@ use super::PairForce;
 use super::assign::BondParams;
 use super::blocks::{Block, BlockIncidence, CrossRecords};
 use super::bond_batch::{PerBond, run_chunk};
+use super::bond_columns::{BondColumns, ColumnsMut};
 use super::contact_batch::{BatchLanes, CHUNK, ChunkScratch, with_chunk_scratch};
 use super::geom::pair_geom;
 use super::laws::{BondState, BreakMode, parallel_bond};
@@ -47,6 +48,9 @@ pub struct BondStore {
     pub installed: usize,
     /// True when broken bonds await compaction.
     pub needs_compaction: bool,
+    /// The kernel's copy of the bonds' constants and history ([`crate::engine::bond_columns`]),
+    /// rebuilt with the incidence lists.
+    pub columns: BondColumns,
 }
 
 impl BondStore {
@@ -88,6 +92,7 @@ impl BondStore {
     }
 
     fn reindex(&mut self, n_particles: usize) {
+        self.columns = BondColumns::from_bonds(&self.bonds);
         self.incidence = BlockIncidence::build(n_particles, self.bonds.iter().map(|b| (b.i, b.j)));
         self.cross_records.clear();
         self.cross_records
@@ -143,21 +148,27 @@ pub fn bond_block(
     p: &Particles,
     dt: f64,
     per_bond: &PerBond<'_>,
-    block: Block<'_, (&mut [Bond], CrossRecords<'_>)>,
+    block: Block<'_, (&mut [Bond], CrossRecords<'_>, ColumnsMut<'_>)>,
 ) -> u32 {
     let Block {
-        slots: (bonds, mut records),
+        slots: (bonds, mut records, mut columns),
         mut resultants,
     } = block;
+    assert_eq!(
+        columns.len(),
+        bonds.len(),
+        "bond columns out of step with the bonds"
+    );
     with_chunk_scratch(|scratch| {
         let mut broke = 0;
         for start in (0..bonds.len()).step_by(CHUNK) {
             let r = start..(start + CHUNK).min(bonds.len());
             let (b, mut rec) = (&mut bonds[r.clone()], records.range(r.clone()));
+            let mut cols = columns.range(r.clone());
             match lanes {
                 Some(lanes) => {
                     let ChunkScratch { forces, lists } = &mut *scratch;
-                    broke += run_chunk(lanes, p, dt, b, forces, lists, per_bond);
+                    broke += run_chunk(lanes, p, dt, b, &mut cols, forces, lists, per_bond);
                 }
                 None => {
                     // The per-bond code fills the same lists and forces.
@@ -166,6 +177,9 @@ pub fn bond_block(
                         let was_broken = bond.broken;
                         let mut pf = PairForce::default();
                         broke += per_bond(bond, &mut pf);
+                        if !bond.broken {
+                            cols.write_history(k, &bond.state);
+                        }
                         if was_broken {
                             scratch.push_inactive(k);
                         } else {

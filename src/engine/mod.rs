@@ -53,6 +53,7 @@
 pub mod assign;
 pub mod blocks;
 pub mod bond_batch;
+pub mod bond_columns;
 pub mod bonds;
 pub mod contact_batch;
 pub mod contacts;

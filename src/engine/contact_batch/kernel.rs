@@ -94,6 +94,20 @@ impl<'a> ParticleSource<'a> {
         (idx.i3[l], idx.j3[l]) = (3 * i as i32, 3 * j as i32);
     }
 
+    /// The lane indices of eight pairs (i, j), lane l from `pairs[l]`; panics if one is not a pair
+    /// of particles.
+    #[inline(always)]
+    pub(crate) fn index_of(&self, pairs: &[[u32; 2]; LANES]) -> PairIndex {
+        let top = pairs.iter().fold(0, |m, &[i, j]| m.max(i).max(j));
+        assert!((top as usize) < self.n, "pair outside the particle arrays");
+        let mut idx = PairIndex::default();
+        for (l, &[i, j]) in pairs.iter().enumerate() {
+            (idx.i1[l], idx.j1[l]) = (i as i32, j as i32);
+            (idx.i3[l], idx.j3[l]) = (3 * i as i32, 3 * j as i32);
+        }
+        idx
+    }
+
     /// Gather the kinematics of the eight pairs of `idx`.
     #[inline(always)]
     pub(crate) fn gather<L: Lanes>(&self, idx: &PairIndex) -> PairLanes<L> {

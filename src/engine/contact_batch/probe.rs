@@ -12,6 +12,7 @@ use super::{BatchLanes, CHUNK, ChunkScratch, with_chunk_scratch};
 use crate::engine::V3;
 use crate::engine::assign;
 use crate::engine::bond_batch::run_chunk;
+use crate::engine::bond_columns::BondColumns;
 use crate::engine::bonds::{Bond, update_bond};
 use crate::engine::laws::BondState;
 use crate::engine::params::Material;
@@ -33,10 +34,13 @@ pub(crate) fn fastest(candidates: &[BatchLanes]) -> BatchLanes {
         for _round in 0..5 {
             for (c, &lanes) in candidates.iter().enumerate() {
                 let mut b = bonds.clone();
+                let mut columns = BondColumns::from_bonds(&b);
                 let t0 = Instant::now();
                 for _ in 0..2 {
-                    for chunk in b.chunks_mut(CHUNK) {
-                        run_chunk(lanes, &p, dt, chunk, forces, lists, &per_bond);
+                    let mut view = columns.view();
+                    for (k, chunk) in b.chunks_mut(CHUNK).enumerate() {
+                        let mut cols = view.range(k * CHUNK..k * CHUNK + chunk.len());
+                        run_chunk(lanes, &p, dt, chunk, &mut cols, forces, lists, &per_bond);
                     }
                 }
                 best[c] = best[c].min(t0.elapsed());

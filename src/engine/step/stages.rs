@@ -74,6 +74,7 @@ impl Simulation {
         let slots = (
             store.bonds.as_mut_slice(),
             store.incidence.records(&mut store.cross_records),
+            store.columns.view(),
         );
         let newly_broken =
             blocks::for_each_block(&store.incidence, slots, &mut force, &mut torque, &|block| {
