@@ -64,7 +64,7 @@ fn tension_breaks_at_tensile_strength_times_area() {
     let mut sim = pair(1.0, 30.0, 5.0, 1e3);
     let v = 1e-3; // m/s
     sim.particles.velocity[1] = V3::new(v, 0.0, 0.0);
-    let kn_a = sim.bonds.bonds[0].params.kn_area;
+    let kn_a = sim.bonds.bonds()[0].params.kn_area;
     let df = kn_a * v * sim.dt; // load increment per step [N]
     let strength = 5e6 * area();
     run_until_break(&mut sim, 10_000_000);
@@ -95,7 +95,7 @@ fn force_before_break_pulls_back_with_bond_stiffness() {
     let v = 1e-3;
     sim.particles.velocity[1] = V3::new(v, 0.0, 0.0);
     sim.run(100).unwrap();
-    let kn_a = sim.bonds.bonds[0].params.kn_area;
+    let kn_a = sim.bonds.bonds()[0].params.kn_area;
     let stretch = sim.particles.position[1][0] - 2.0 * R;
     // The force at step k uses the positions at the start of that step (one step less of stretch).
     let expect = -kn_a * (stretch - v * sim.dt);
@@ -113,7 +113,7 @@ fn shear_case(phi_deg: f64, precompress_m: f64) {
     // Rebuild the bond at the pre-compressed position would make it stress-free; instead keep the
     // bond installed at 2R so it carries F̄n = −k̄nĀ·δ (compression).
     sim.particles.velocity[1] = V3::new(0.0, v, 0.0);
-    let ks_a = sim.bonds.bonds[0].params.ks_area;
+    let ks_a = sim.bonds.bonds()[0].params.ks_area;
     let dtau = ks_a * v * sim.dt / area();
     run_until_break(&mut sim, 10_000_000);
     let b = sim.breaks[0];
@@ -155,7 +155,7 @@ fn bending_with_beta_one_breaks_in_tension_at_analytic_moment() {
     let w = 1.0;
     sim.particles.angular_velocity[0] = V3::new(0.0, 0.0, -w);
     sim.particles.angular_velocity[1] = V3::new(0.0, 0.0, w);
-    let kb = sim.bonds.bonds[0].params.kn_inertia;
+    let kb = sim.bonds.bonds()[0].params.kn_inertia;
     let dm = kb * 2.0 * w * sim.dt;
     run_until_break(&mut sim, 10_000_000);
     let b = sim.breaks[0];
@@ -179,19 +179,19 @@ fn bending_with_beta_zero_never_breaks_and_tension_alone_decides() {
     let w = 1.0;
     sim.particles.angular_velocity[0] = V3::new(0.0, 0.0, -w);
     sim.particles.angular_velocity[1] = V3::new(0.0, 0.0, w);
-    let kb = sim.bonds.bonds[0].params.kn_inertia;
+    let kb = sim.bonds.bonds()[0].params.kn_inertia;
     let m_beta1 = 5e6 * inertia() / R;
     let steps = (3.0 * m_beta1 / (kb * 2.0 * w * sim.dt)).ceil() as u64;
     sim.run(steps).unwrap();
     assert!(sim.breaks.is_empty(), "β̄ = 0: the moment must not enter σ̄");
-    assert!(sim.bonds.bonds[0].state.bending_moment.norm() > 2.9 * m_beta1);
+    assert!(sim.bonds.bonds()[0].state.bending_moment.norm() > 2.9 * m_beta1);
     // Now pull: it breaks when F̄n alone reaches σ̄c·Ā, whatever the moment.
     for p in 0..2 {
         sim.particles.angular_velocity[p] = V3::zeros();
     }
     let v = 1e-3;
     sim.particles.velocity[1] = V3::new(v, 0.0, 0.0);
-    let df = sim.bonds.bonds[0].params.kn_area * v * sim.dt;
+    let df = sim.bonds.bonds()[0].params.kn_area * v * sim.dt;
     run_until_break(&mut sim, 10_000_000);
     let b = sim.breaks[0];
     assert_eq!(b.mode, BreakMode::Tensile);
@@ -208,7 +208,7 @@ fn twisting_with_beta_one_breaks_in_shear_at_cohesion() {
     let w = 1.0;
     sim.particles.angular_velocity[0] = V3::new(-w, 0.0, 0.0);
     sim.particles.angular_velocity[1] = V3::new(w, 0.0, 0.0);
-    let kt = sim.bonds.bonds[0].params.ks_polar;
+    let kt = sim.bonds.bonds()[0].params.ks_polar;
     let dm = kt * 2.0 * w * sim.dt;
     run_until_break(&mut sim, 10_000_000);
     let b = sim.breaks[0];

@@ -385,10 +385,10 @@ fn yade_deck_carries_rockdems_bond_effects() {
     .build()
     .unwrap();
     assert!(rows.len() < bonds.len(), "partial bonding removed some");
-    assert_eq!(rows.len(), sim.bonds.bonds.len());
+    assert_eq!(rows.len(), sim.bonds.bonds().len());
     let mut rows = rows;
     rows.sort_by(|a, b| (a[0], a[1]).partial_cmp(&(b[0], b[1])).unwrap());
-    for (r, b) in rows.iter().zip(&sim.bonds.bonds) {
+    for (r, b) in rows.iter().zip(sim.bonds.bonds()) {
         assert_eq!((r[0] as u32, r[1] as u32), (b.i, b.j));
         assert_eq!(r[7], b.params.tensile_strength);
         assert_eq!(r[8], b.params.cohesion);

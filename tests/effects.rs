@@ -304,7 +304,7 @@ fn block_bonds(effects: &[Effect], threads: usize) -> Vec<(u32, u32)> {
     .effects(effects)
     .build()
     .unwrap();
-    sim.bonds.bonds.iter().map(|b| (b.i, b.j)).collect()
+    sim.bonds.bonds().iter().map(|b| (b.i, b.j)).collect()
 }
 
 #[test]
@@ -394,7 +394,7 @@ fn pulled_pair(x0: V3, dir: V3, effects: &[Effect]) -> (Simulation, f64) {
     }
     let v = 1e-3;
     sim.particles.velocity[1] = dir * v;
-    let df = sim.bonds.bonds[0].params.kn_area * v * sim.dt;
+    let df = sim.bonds.bonds()[0].params.kn_area * v * sim.dt;
     (sim, df)
 }
 
@@ -523,9 +523,9 @@ fn bond_stiffness_scatter_keeps_the_mean_and_has_the_stated_spread() {
     };
     let ratios: Vec<f64> = plain
         .bonds
-        .bonds
+        .bonds()
         .iter()
-        .zip(&scattered.bonds.bonds)
+        .zip(scattered.bonds.bonds())
         .map(|(a, b)| {
             assert_eq!((a.i, a.j), (b.i, b.j));
             assert_relative_eq!(

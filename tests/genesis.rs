@@ -237,7 +237,7 @@ fn bonds_are_exactly_the_pairs_within_the_gap() {
         .bonds(BondRule::GapTolerance(g))
         .build()
         .unwrap();
-        let engine_pairs: Vec<(u32, u32)> = sim.bonds.bonds.iter().map(|b| (b.i, b.j)).collect();
+        let engine_pairs: Vec<(u32, u32)> = sim.bonds.bonds().iter().map(|b| (b.i, b.j)).collect();
         assert_eq!(engine_pairs, s.bonds);
         let bpp = 2.0 * s.bonds.len() as f64 / s.len() as f64;
         assert!((bpp - s.report.bonds_per_particle).abs() < 1e-12);
@@ -463,7 +463,7 @@ fn locked_in_stress_survives_the_rebuild_with_the_real_material() {
     .bonds(s.bond_rule())
     .build()
     .unwrap();
-    assert_eq!(sim.bonds.bonds.len(), s.bonds.len());
+    assert_eq!(sim.bonds.bonds().len(), s.bonds.len());
     sim.run(1).unwrap();
     // Against the stresses of the final packing (floater removal can unload a wall; the report
     // records both the servo's end state and this one).

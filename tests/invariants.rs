@@ -63,9 +63,9 @@ fn undamped_bonded_cluster_conserves_energy_over_20000_steps() {
     // 2·10⁴ steps must stay below 1e-3 (round-off and the second-order frame rotation only).
     let mut sim = bonded_block(0.0, 0.2, 1);
     assert!(
-        sim.bonds.bonds.len() > 100,
+        sim.bonds.bonds().len() > 100,
         "{} bonds",
-        sim.bonds.bonds.len()
+        sim.bonds.bonds().len()
     );
     let n = 20_000;
     let e: Vec<f64> = (0..n).map(|_| step_energy(&mut sim)).collect();
@@ -122,7 +122,7 @@ fn rigid_rotation_carries_bond_forces_and_moments_unchanged() {
     sim.particles.velocity = vec![V3::zeros(); 2];
     sim.particles.angular_velocity = vec![V3::zeros(); 2];
     sim.step().unwrap();
-    let s0 = sim.bonds.bonds[0].state;
+    let s0 = sim.bonds.bonds()[0].state;
     assert!(s0.normal_force.abs() > 0.0 && s0.shear_force.norm() > 0.0);
     assert!(s0.bending_moment.norm() > 0.0 && s0.twisting_moment.abs() > 0.0);
 
@@ -155,7 +155,7 @@ fn rigid_rotation_carries_bond_forces_and_moments_unchanged() {
         }
         sim.step().unwrap();
     }
-    let s1 = sim.bonds.bonds[0].state;
+    let s1 = sim.bonds.bonds()[0].state;
     let q = rot(steps as f64 * dt);
     assert_relative_eq!(s1.normal_force, s0.normal_force, max_relative = 1e-9);
     assert_relative_eq!(
@@ -192,11 +192,11 @@ fn rigid_translation_and_spin_of_a_free_cluster_create_no_bond_force() {
     sim.run(2000).unwrap();
     let fmax = sim
         .bonds
-        .bonds
+        .bonds()
         .iter()
         .map(|b| (b.state.normal_force.powi(2) + b.state.shear_force.norm_squared()).sqrt())
         .fold(0.0, f64::max);
-    let scale = sim.bonds.bonds[0].params.kn_area * 1e-3; // force of a 1 µm stretch
+    let scale = sim.bonds.bonds()[0].params.kn_area * 1e-3; // force of a 1 µm stretch
     assert!(
         fmax < 1e-6 * scale,
         "max bond force {fmax:.3e} N under pure translation"
@@ -337,7 +337,7 @@ fn stiff_chain(timestep: Option<f64>) -> rockdem::Result<Simulation> {
 #[test]
 fn estimated_timestep_keeps_a_stiff_bonded_chain_stable() {
     let mut sim = stiff_chain(None).unwrap();
-    assert_eq!(sim.bonds.bonds.len(), 19);
+    assert_eq!(sim.bonds.bonds().len(), 19);
     let (v, w) = common::random_velocities(sim.particles.len(), 0.01, 10.0, 2);
     sim.particles.velocity = v;
     sim.particles.angular_velocity = w;
@@ -468,7 +468,7 @@ fn pairs_across_blocks_give_the_same_state_for_any_thread_count_and_kernel() {
             n > rockdem::engine::blocks::block_len(n),
             "{n} spheres make one block"
         );
-        let (bonds, crossing) = (sim.bonds.bonds.len(), sim.bonds.incidence.cross_slots());
+        let (bonds, crossing) = (sim.bonds.bonds().len(), sim.bonds.incidence.cross_slots());
         assert!(
             crossing > 100,
             "bonds must cross blocks: {crossing} of {bonds}"

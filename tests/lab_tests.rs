@@ -376,7 +376,7 @@ fn a_plain_sphere_csv_loads_as_a_specimen_with_the_same_bonds() {
         3.0,
     )
     .unwrap();
-    assert_eq!(run.sim.bonds.bonds.len(), specimen().bonds.len());
+    assert_eq!(run.sim.bonds.bonds().len(), specimen().bonds.len());
 }
 
 /// Everything an observer was told by a study.

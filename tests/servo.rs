@@ -111,9 +111,9 @@ fn sleeve_servo_holds_confinement_during_axial_loading() {
     .build()
     .unwrap();
     assert!(
-        sim.bonds.bonds.len() > 2 * sim.particles.len(),
+        sim.bonds.bonds().len() > 2 * sim.particles.len(),
         "{} bonds",
-        sim.bonds.bonds.len()
+        sim.bonds.bonds().len()
     );
     sim.run(500).unwrap();
     let axial0 = sim.walls[1].stress();

@@ -2,15 +2,20 @@
 //!
 //! Per chunk of bonds: broken bonds get a zero force; the intact ones are listed without a branch
 //! and go through [`parallel_bond_kernel`] eight at a time, each group as soon as the list holds
-//! it, while the cache lines of the bonds ahead are requested. A group's constants and history
-//! are read as whole rows of f64 (the `repr(C)` [`crate::engine::assign::BondParams`] and
-//! [`BondState`]) and transposed into lanes ([`Lanes::gather_rows`]), the particles' kinematics
-//! gathered, and the new history written back as rows ([`Lanes::scatter_rows`]); a short last
-//! group repeats its last bond and the repeats are not written back. The kernel is the lane-wise transcription of
+//! it, while the cache lines of the bonds ahead are requested. The constants and history come from
+//! the bond columns ([`crate::engine::bond_columns`]): a group of eight consecutive bonds inside
+//! one tile (the common case: almost all bonds are intact) reads each field with plain vector
+//! loads where the kernel uses it ([`ColumnGroup`]) and stores its new history with plain vector
+//! stores; any other group (a short last group, which repeats its last bond, a gap left by a
+//! broken bond, a tile boundary) reads the constants as whole rows of the `repr(C)`
+//! [`crate::engine::assign::BondParams`] transposed into lanes ([`Lanes::gather_rows`]) and the
+//! history element by element from the columns, and writes its history bond by bond. The
+//! particles' kinematics are gathered by index. The kernel is the lane-wise transcription of
 //! [`crate::engine::geom::pair_geom`] and [`crate::engine::laws::parallel_bond::update`]
 //! (equations there), operation for operation, so its results equal the per-bond code bit for bit.
-//! A bond that breaks in this step is not written back from the lanes: it goes through the per-bond
-//! code, which records the break (mode, flags) exactly as the scalar stage does.
+//! A bond that breaks in this step keeps its history in the columns: it goes through the per-bond
+//! code (its history first copied from the columns into its row), which records the break (mode,
+//! flags) exactly as the scalar stage does.
 //!
 //! The per-bond law ([`crate::engine::bonds::update_bond`]) and this batch are deliberate twins:
 //! the per-bond code is the reference, the batch its fast path. The bit-identity test
@@ -24,7 +29,7 @@ use super::bond_columns::field::{
     self, BENDING, BETA_R_OVER_I, BETA_R_OVER_J, COHESION, INV_AREA, KN_AREA, KN_INERTIA, KS_AREA,
     KS_POLAR, NORMAL_PREV, REST_DISTANCE, SHEAR, TAN_FRICTION_ANGLE, TENSILE_STRENGTH, TWIST,
 };
-use super::bond_columns::{COLUMN, ColumnsMut, FIELDS};
+use super::bond_columns::{COLUMN, ColumnsMut, FIELDS, HISTORY};
 use super::bonds::Bond;
 use super::contact_batch::{
     BatchLanes, CHUNK, ChunkForces, ChunkLists, ChunkSetup, FrameRotationLanes, PairLanes,
@@ -33,7 +38,6 @@ use super::contact_batch::{
 use super::lanes::{
     LANES, Lanes, Portable, V3Lanes, avx2_available, avx512_available, simd_entries,
 };
-use super::laws::BondState;
 use super::particles::Particles;
 
 /// Inputs of eight bonds (one per lane), SI units.
@@ -233,26 +237,12 @@ fn bond_kernel_from<L: Lanes, S: BondSource<L>>(
 /// [`crate::engine::assign::BondParams`] (R̄, Ā, then the ten constants of [`BondLanes`] in order).
 const PARAMS_AT: usize = std::mem::offset_of!(Bond, params) / 8;
 const PARAMS_ROW: usize = 12;
-/// f64 offset of a bond's history and the row read and written there: the whole [`BondState`]
-/// (F̄n, F̄s, M̄t, M̄b, the previous normal and d₀).
-const STATE_AT: usize = std::mem::offset_of!(Bond, state) / 8;
-const STATE_ROW: usize = 12;
 const _: () = {
     use std::mem::{offset_of, size_of};
-    assert!(
-        offset_of!(Bond, params).is_multiple_of(8) && offset_of!(Bond, state).is_multiple_of(8)
-    );
+    assert!(offset_of!(Bond, params).is_multiple_of(8));
     assert!(size_of::<crate::engine::assign::BondParams>() == PARAMS_ROW * 8);
-    assert!(size_of::<BondState>() == STATE_ROW * 8);
     type P = crate::engine::assign::BondParams;
     assert!(offset_of!(P, kn_area) == 16 && offset_of!(P, tan_friction_angle) == 88);
-    assert!(
-        offset_of!(BondState, shear_force) == 8 && offset_of!(BondState, twisting_moment) == 32
-    );
-    assert!(
-        offset_of!(BondState, bending_moment) == 40 && offset_of!(BondState, normal_prev) == 64
-    );
-    assert!(offset_of!(BondState, rest_distance) == 88);
 };
 
 /// The per-bond code for one intact bond (its force slot), returning 1 if it broke; the batched
@@ -309,31 +299,9 @@ simd_entries!([run_chunk_avx2, run_chunk_avx512] (
     per_bond: &PerBond<'_>,
 ) -> u32 => run_chunk_in);
 
-/// Bonds ahead of the listing pass whose cache lines are requested; the pass is the first touch of
-/// a chunk's bonds in a step, and without the hint it waited on each bond's line in turn.
-const PREFETCH_AHEAD: usize = 24;
-
 /// Bonds ahead of the current group whose column lines are requested (one group's worth of lines
 /// per group).
 const COLUMNS_AHEAD: usize = 32;
-
-/// Ask for the cache lines of bond `k`, if it exists (a hint only; it changes no value).
-#[inline(always)]
-fn prefetch_bond(bonds: &[Bond], k: usize) {
-    #[cfg(target_arch = "x86_64")]
-    if let Some(b) = bonds.get(k) {
-        use std::arch::x86_64::{_MM_HINT_T1, _mm_prefetch};
-        let at = (b as *const Bond).cast::<i8>();
-        for off in (0..std::mem::size_of::<Bond>()).step_by(64) {
-            // SAFETY: prefetching never faults; the address lies inside the bond.
-            unsafe { _mm_prefetch::<_MM_HINT_T1>(at.wrapping_add(off)) };
-        }
-        // SAFETY: as above (the last byte, in case the bond straddles one more line).
-        unsafe { _mm_prefetch::<_MM_HINT_T1>(at.wrapping_add(std::mem::size_of::<Bond>() - 1)) };
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = (bonds, k);
-}
 
 #[inline(always)]
 fn run_chunk_in<L: Lanes + ChunkSetup>(
@@ -361,8 +329,7 @@ fn run_chunk_in<L: Lanes + ChunkSetup>(
     // order: entries 8g .. 8g + 8 of the intact bonds.
     let (mut ni, mut nb, mut g, mut broke) = (0, 0, 0, 0);
     for k in 0..len {
-        prefetch_bond(bonds, k + PREFETCH_AHEAD);
-        let is_broken = bonds[k].broken;
+        let is_broken = columns.broken()[k];
         intact[ni] = k as u32;
         broken[nb] = k as u32;
         ni += !is_broken as usize;
@@ -419,50 +386,43 @@ fn run_group<L: Lanes + ChunkSetup, const COLUMNS: bool>(
     } else {
         None
     };
-    let bond_stride = std::mem::size_of::<Bond>() / 8;
     let bond_base = bonds.as_mut_ptr().cast::<f64>();
-    let (out, rest_distance, bond_idx) = match at {
+    let out = match at {
         Some(at) => {
             let pairs: &[[u32; 2]; LANES] = columns.pairs()[k0..k0 + LANES].try_into().unwrap();
             let idx = source.index_of(pairs);
-            let bond_idx: [i32; LANES] = std::array::from_fn(|l| ((k0 + l) * bond_stride) as i32);
             let cols = ColumnGroup { at };
             let out = bond_kernel_from::<L, _>(&source.gather(&idx), &cols, dt);
-            let history = [
-                out.shear.x,
-                out.shear.y,
-                out.shear.z,
-                out.twist,
-                out.bending.x,
-                out.bending.y,
-                out.bending.z,
-                out.normal.x,
-                out.normal.y,
-                out.normal.z,
-            ];
-            for (f, v) in history.into_iter().enumerate() {
-                // SAFETY: eight consecutive f64 of a column of the chunk's view (`group`), which
-                // this function borrows mutably. A breaking bond's lane is written too: it is
-                // broken after this step, and the columns of broken bonds are never read.
-                v.store(unsafe { &mut *cols.row(SHEAR + f) });
+            if out.breaking == 0 {
+                for (f, v) in history_of(&out).into_iter().enumerate() {
+                    // SAFETY: eight consecutive f64 of a column of the chunk's view (`group`),
+                    // which this function borrows mutably.
+                    v.store(unsafe { &mut *cols.row(SHEAR + f) });
+                }
+            } else {
+                write_history_lanes(columns, group, !out.breaking, &out);
             }
-            (out, cols.get(REST_DISTANCE), bond_idx)
+            out
         }
         None => {
             let (idx, bond_idx) = L::bond_group_setup(source, intact, g, group.len(), bonds);
+            let col_idx: [i32; LANES] =
+                std::array::from_fn(|l| columns.offset(group[l.min(len - 1)] as usize) as i32);
+            let base = columns.base();
             // SAFETY: k < len indexes this chunk's bonds, and each row is a whole `repr(C)`
-            // struct of f64 fields (the const assertions of `PARAMS_AT` and `STATE_AT`).
-            let (prm, st) = unsafe {
+            // struct of f64 fields (the const assertions of `PARAMS_AT`); every column offset
+            // is that of a bond of the view, whose tile holds all fields.
+            let (prm, col) = unsafe {
                 let at = |off: usize| bond_base.add(off) as *const f64;
                 (
                     L::gather_rows::<PARAMS_ROW>(at(PARAMS_AT), &bond_idx),
-                    L::gather_rows::<STATE_ROW>(at(STATE_AT), &bond_idx),
+                    |f: usize| L::gather(base.add(f * COLUMN), &col_idx),
                 )
             };
-            let v3 = |r: &[L], f: usize| V3Lanes {
-                x: r[f],
-                y: r[f + 1],
-                z: r[f + 2],
+            let v3 = |f: usize| V3Lanes {
+                x: col(f),
+                y: col(f + 1),
+                z: col(f + 2),
             };
             let input = BondLanes {
                 pair: source.gather(&idx),
@@ -476,41 +436,42 @@ fn run_group<L: Lanes + ChunkSetup, const COLUMNS: bool>(
                 tensile_strength: prm[9],
                 cohesion: prm[10],
                 tan_friction_angle: prm[11],
-                shear: v3(&st, 1),
-                twist: st[4],
-                bending: v3(&st, 5),
-                normal_prev: v3(&st, 8),
-                rest_distance: st[11],
+                shear: v3(SHEAR),
+                twist: col(TWIST),
+                bending: v3(BENDING),
+                normal_prev: v3(NORMAL_PREV),
+                rest_distance: col(REST_DISTANCE),
             };
             let out = parallel_bond_kernel::<L>(&input, dt);
             let keep = (((1u16 << group.len()) - 1) as u8) & !out.breaking;
-            let mut history = [[0.0; LANES]; 10];
-            for (h, v) in history.iter_mut().zip([
-                out.shear.x,
-                out.shear.y,
-                out.shear.z,
-                out.twist,
-                out.bending.x,
-                out.bending.y,
-                out.bending.z,
-                out.normal.x,
-                out.normal.y,
-                out.normal.z,
-            ]) {
-                v.store(h);
-            }
-            for (l, &k) in group.iter().enumerate() {
-                if keep >> l & 1 == 1 {
-                    columns.write_history_values(k as usize, history.map(|h| h[l]));
-                }
-            }
-            (out, input.rest_distance, bond_idx)
+            write_history_lanes(columns, group, keep, &out);
+            out
         }
     };
-    let keep = (((1u16 << group.len()) - 1) as u8) & !out.breaking;
+    forces.store_group(g, out.force_on_j, out.torque_on_i, out.torque_on_j);
+    if out.breaking != 0 {
+        for (l, &k) in group.iter().enumerate() {
+            if out.breaking >> l & 1 == 1 {
+                let mut pf = PairForce::default();
+                let bond = &mut bonds[k as usize];
+                columns.read_history(k as usize, &mut bond.state);
+                broke += per_bond(bond, &mut pf);
+                columns.set_broken(k as usize, bond.broken);
+                if !bond.broken {
+                    columns.write_history(k as usize, &bond.state);
+                }
+                forces.set(g * LANES + l, &pf);
+            }
+        }
+    }
+    broke
+}
+
+/// The new history of the eight lanes, in column order (fields [`SHEAR`] ..= `NORMAL_FORCE`).
+#[inline(always)]
+fn history_of<L: Lanes>(out: &BondLanesOut<L>) -> [L; HISTORY] {
     let (fs, mb, n) = (out.shear, out.bending, out.normal);
-    let row = [
-        out.normal_force,
+    [
         fs.x,
         fs.y,
         fs.z,
@@ -521,30 +482,27 @@ fn run_group<L: Lanes + ChunkSetup, const COLUMNS: bool>(
         n.x,
         n.y,
         n.z,
-        rest_distance,
-    ];
-    // SAFETY: k < len indexes this chunk's bonds, and each row is a whole `repr(C)` struct of f64
-    // fields (the const assertions of `STATE_AT`); the slices are borrowed mutably by this
-    // function and the masked lanes are distinct bonds (a short group's repeats and breaking
-    // bonds are masked out).
-    unsafe {
-        L::scatter_rows(&row, bond_base.add(STATE_AT), &bond_idx, keep);
+        out.normal_force,
+    ]
+}
+
+/// The new history of the group's lanes whose bit is set in `mask`, bond by bond.
+#[inline(always)]
+fn write_history_lanes<L: Lanes>(
+    columns: &mut ColumnsMut<'_>,
+    group: &[u32],
+    mask: u8,
+    out: &BondLanesOut<L>,
+) {
+    let mut lanes = [[0.0; LANES]; HISTORY];
+    for (a, v) in lanes.iter_mut().zip(history_of(out)) {
+        v.store(a);
     }
-    forces.store_group(g, out.force_on_j, out.torque_on_i, out.torque_on_j);
-    if out.breaking != 0 {
-        for (l, &k) in group.iter().enumerate() {
-            if out.breaking >> l & 1 == 1 {
-                let mut pf = PairForce::default();
-                let bond = &mut bonds[k as usize];
-                broke += per_bond(bond, &mut pf);
-                if !bond.broken {
-                    columns.write_history(k as usize, &bond.state);
-                }
-                forces.set(g * LANES + l, &pf);
-            }
+    for (l, &k) in group.iter().enumerate() {
+        if mask >> l & 1 == 1 {
+            columns.write_history_values(k as usize, lanes.map(|a| a[l]));
         }
     }
-    broke
 }
 
 #[cfg(test)]
@@ -698,6 +656,7 @@ mod tests {
                 });
                 got_broke.push(broke);
             }
+            columns.write_rows(&mut bonds);
             assert_eq!(got_broke, expected_broke, "{l:?}");
             assert!(
                 bits(&bonds, &forces) == bits(&expected.0, &expected.1),

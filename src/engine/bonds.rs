@@ -1,6 +1,8 @@
 //! Store of parallel bonds, kept apart from contacts (as LAMMPS BPM): created once at specimen
 //! installation, only ever removed. Broken bonds stay in place (transmitting nothing) until the next
-//! neighbour-list rebuild compacts the store.
+//! neighbour-list rebuild compacts the store. While the simulation steps, the intact bonds'
+//! history lives in columns ([`crate::engine::bond_columns`]) and the rows are brought up to date
+//! when read ([`BondStore::bonds`]).
 
 use super::PairForce;
 use super::assign::BondParams;
@@ -12,6 +14,9 @@ use super::geom::pair_geom;
 use super::laws::{BondState, BreakMode, parallel_bond};
 use super::particles::Particles;
 use serde::{Deserialize, Serialize};
+use std::cell::UnsafeCell;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// One intact bond.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -35,10 +40,19 @@ pub struct Bond {
 }
 
 /// Bonds, their cross-block force records and the block structure.
-#[derive(Debug, Clone, Default)]
+///
+/// The history of the intact bonds is kept in [`BondColumns`] while the simulation steps: the
+/// bond stage reads and writes only the columns, and the rows' history is brought up to date
+/// from them when the rows are next read ([`BondStore::bonds`]). Constants, flags and the broken
+/// bonds' rows are always current in the rows.
+#[derive(Default)]
 pub struct BondStore {
     /// Bonds (intact, plus those broken since the last compaction).
-    pub bonds: Vec<Bond>,
+    rows: UnsafeCell<Vec<Bond>>,
+    /// True when the intact bonds' history in `rows` is older than in `columns`.
+    stale: AtomicBool,
+    /// Held while stale rows are brought up to date.
+    sync: Mutex<()>,
     /// Cross records, one per bond whose j lies in a later block than i, in bond order: its last
     /// force ([`crate::engine::blocks`]).
     pub cross_records: Vec<PairForce>,
@@ -48,9 +62,41 @@ pub struct BondStore {
     pub installed: usize,
     /// True when broken bonds await compaction.
     pub needs_compaction: bool,
-    /// The kernel's copy of the bonds' constants and history ([`crate::engine::bond_columns`]),
+    /// The bonds' constants and history as the kernel reads them ([`crate::engine::bond_columns`]),
     /// rebuilt with the incidence lists.
-    pub columns: BondColumns,
+    columns: BondColumns,
+}
+
+// SAFETY: `rows` is only written through `&mut self`, or under `sync` while `stale` is set; while
+// it is set no reference to the rows exists (every `&[Bond]` is handed out after the rows are up
+// to date, and `stale` is only set through `&mut self`, which ends those borrows).
+unsafe impl Sync for BondStore {}
+
+impl Clone for BondStore {
+    fn clone(&self) -> Self {
+        Self {
+            rows: UnsafeCell::new(self.bonds().to_vec()),
+            stale: AtomicBool::new(false),
+            sync: Mutex::new(()),
+            cross_records: self.cross_records.clone(),
+            incidence: self.incidence.clone(),
+            installed: self.installed,
+            needs_compaction: self.needs_compaction,
+            columns: self.columns.clone(),
+        }
+    }
+}
+
+impl std::fmt::Debug for BondStore {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("BondStore")
+            .field("bonds", &self.bonds())
+            .field("cross_records", &self.cross_records)
+            .field("incidence", &self.incidence)
+            .field("installed", &self.installed)
+            .field("needs_compaction", &self.needs_compaction)
+            .finish()
+    }
 }
 
 impl BondStore {
@@ -58,7 +104,7 @@ impl BondStore {
     pub fn new(bonds: Vec<Bond>, n_particles: usize) -> Self {
         let mut s = Self {
             installed: bonds.len(),
-            bonds,
+            rows: UnsafeCell::new(bonds),
             ..Default::default()
         };
         s.reindex(n_particles);
@@ -74,7 +120,7 @@ impl BondStore {
     ) -> Self {
         let mut s = Self {
             installed,
-            bonds,
+            rows: UnsafeCell::new(bonds),
             needs_compaction,
             ..Default::default()
         };
@@ -82,26 +128,80 @@ impl BondStore {
         s
     }
 
+    /// The bonds (intact, plus those broken since the last compaction), their history up to date.
+    pub fn bonds(&self) -> &[Bond] {
+        if self.stale.load(Ordering::Acquire) {
+            let _held = self.sync.lock().unwrap_or_else(|e| e.into_inner());
+            if self.stale.load(Ordering::Acquire) {
+                // SAFETY: see `impl Sync`: while `stale` is set nobody holds a reference to the
+                // rows, and `sync` makes this the only writer.
+                let rows = unsafe { &mut *self.rows.get() };
+                self.columns.write_rows(rows);
+                self.stale.store(false, Ordering::Release);
+            }
+        }
+        // SAFETY: the rows are up to date and only change through `&mut self`.
+        unsafe { &*self.rows.get() }
+    }
+
+    /// The bonds for changing their flags, without bringing the intact bonds' history up to
+    /// date (for the rows of broken bonds, which are always current, and for the flags).
+    pub fn flags_mut(&mut self) -> &mut [Bond] {
+        self.rows.get_mut()
+    }
+
+    /// The incidence, and the rows (history possibly older than the columns'), cross records and
+    /// columns, for the bond stage, which updates the history in the columns only.
+    pub fn stage_parts(
+        &mut self,
+    ) -> (
+        &BlockIncidence,
+        (&mut [Bond], CrossRecords<'_>, ColumnsMut<'_>),
+    ) {
+        *self.stale.get_mut() = true;
+        (
+            &self.incidence,
+            (
+                self.rows.get_mut().as_mut_slice(),
+                self.incidence.records(&mut self.cross_records),
+                self.columns.view(),
+            ),
+        )
+    }
+
     /// Drop broken bonds and rebuild the incidence lists.
     pub fn compact(&mut self, n_particles: usize) {
         if self.needs_compaction {
-            self.bonds.retain(|b| !b.broken);
+            self.bonds();
+            self.rows.get_mut().retain(|b| !b.broken);
             self.reindex(n_particles);
             self.needs_compaction = false;
         }
     }
 
     fn reindex(&mut self, n_particles: usize) {
-        self.columns = BondColumns::from_bonds(&self.bonds);
-        self.incidence = BlockIncidence::build(n_particles, self.bonds.iter().map(|b| (b.i, b.j)));
+        self.bonds();
+        let rows = self.rows.get_mut();
+        self.columns = BondColumns::from_bonds(rows);
+        self.incidence = BlockIncidence::build(n_particles, rows.iter().map(|b| (b.i, b.j)));
         self.cross_records.clear();
         self.cross_records
             .resize(self.incidence.cross_slots(), PairForce::default());
     }
 
+    /// Number of bonds (intact, plus those broken since the last compaction).
+    pub fn len(&self) -> usize {
+        self.columns.len()
+    }
+
+    /// Whether there are no bonds.
+    pub fn is_empty(&self) -> bool {
+        self.columns.is_empty()
+    }
+
     /// Number of intact bonds.
     pub fn intact(&self) -> usize {
-        self.bonds.iter().filter(|b| !b.broken).count()
+        self.bonds().iter().filter(|b| !b.broken).count()
     }
 }
 
@@ -175,8 +275,12 @@ pub fn bond_block(
                     scratch.clear_lists();
                     for (k, bond) in b.iter_mut().enumerate() {
                         let was_broken = bond.broken;
+                        if !was_broken {
+                            cols.read_history(k, &mut bond.state);
+                        }
                         let mut pf = PairForce::default();
                         broke += per_bond(bond, &mut pf);
+                        cols.set_broken(k, bond.broken);
                         if !bond.broken {
                             cols.write_history(k, &bond.state);
                         }
@@ -188,7 +292,8 @@ pub fn bond_block(
                     }
                 }
             }
-            scratch.sum_into(&mut resultants, |k| [b[k].i, b[k].j], &mut rec);
+            let pairs = cols.pairs();
+            scratch.sum_into(&mut resultants, |k| pairs[k], &mut rec);
         }
         broke
     })

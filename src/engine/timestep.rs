@@ -55,7 +55,7 @@ pub fn stiffness_sums(
         kr[i] += ks * bi * bi + k_roll;
         kr[j] += ks * bj * bj + k_roll;
     }
-    for b in bonds.bonds.iter().filter(|b| !b.broken) {
+    for b in bonds.bonds().iter().filter(|b| !b.broken) {
         let (i, j) = (b.i as usize, b.j as usize);
         let p = &b.params;
         let (bi, bj) = branch(i, j);

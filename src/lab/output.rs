@@ -120,7 +120,7 @@ pub fn write_vtk(dir: &Path, tag: &str, sim: &Simulation) -> Result<()> {
     }
     write_atomic(&dir.join(format!("particles_{tag}.vtk")), s.as_bytes())?;
 
-    let bonds: Vec<_> = sim.bonds.bonds.iter().filter(|b| !b.broken).collect();
+    let bonds: Vec<_> = sim.bonds.bonds().iter().filter(|b| !b.broken).collect();
     let mut s =
         String::from("# vtk DataFile Version 3.0\nrockdem bonds\nASCII\nDATASET POLYDATA\n");
     vtk_points(&mut s, p.position.iter().copied());

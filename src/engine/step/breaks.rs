@@ -46,7 +46,7 @@ impl Simulation {
         let p = &self.particles;
         for b in self
             .bonds
-            .bonds
+            .flags_mut()
             .iter_mut()
             .filter(|b| b.break_mode.is_some() && b.pending_record)
         {

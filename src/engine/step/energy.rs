@@ -12,7 +12,7 @@ impl Simulation {
         let p = &self.particles;
         let bonds: f64 = self
             .bonds
-            .bonds
+            .bonds()
             .iter()
             .filter(|b| !b.broken)
             .map(|b| b.state.stored_energy(&b.params))
@@ -67,7 +67,7 @@ impl Simulation {
             sum += (s.normal_force * s.normal_force + s.shear_force.norm_squared()).sqrt();
             count += 1;
         }
-        for b in self.bonds.bonds.iter().filter(|b| !b.broken) {
+        for b in self.bonds.bonds().iter().filter(|b| !b.broken) {
             let s = &b.state;
             sum += (s.normal_force * s.normal_force + s.shear_force.norm_squared()).sqrt();
             count += 1;

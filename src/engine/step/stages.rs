@@ -61,7 +61,7 @@ impl Simulation {
 
     /// Bonds, block by block, added after the block's contacts.
     pub(super) fn bond_stage(&mut self) {
-        if self.bonds.bonds.is_empty() {
+        if self.bonds.is_empty() {
             return;
         }
         let mut force = std::mem::take(&mut self.particles.force);
@@ -71,13 +71,9 @@ impl Simulation {
         let per_bond = |b: &mut Bond, out: &mut PairForce| update_bond(p, dt, b, out);
         let lanes = self.batch_lanes;
         let store = &mut self.bonds;
-        let slots = (
-            store.bonds.as_mut_slice(),
-            store.incidence.records(&mut store.cross_records),
-            store.columns.view(),
-        );
+        let (incidence, slots) = store.stage_parts();
         let newly_broken =
-            blocks::for_each_block(&store.incidence, slots, &mut force, &mut torque, &|block| {
+            blocks::for_each_block(incidence, slots, &mut force, &mut torque, &|block| {
                 bond_block(lanes, p, dt, &per_bond, block)
             });
         self.particles.force = force;

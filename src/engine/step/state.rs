@@ -54,7 +54,7 @@ impl Simulation {
             contact_pairs: self.contacts.pairs.clone(),
             contact_slots: self.contacts.slots.clone(),
             contact_aux: self.contacts.aux.clone(),
-            bonds: self.bonds.bonds.clone(),
+            bonds: self.bonds.bonds().to_vec(),
             bonds_installed: self.bonds.installed,
             bonds_need_compaction: self.bonds.needs_compaction,
             walls: self.walls.clone(),
