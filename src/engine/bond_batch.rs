@@ -2,15 +2,20 @@
 //!
 //! Per chunk of bonds: broken bonds get a zero force; the intact ones are listed without a branch
 //! and go through [`parallel_bond_kernel`] eight at a time, each group as soon as the list holds
-//! it, while the cache lines of the bonds ahead are requested. A group's constants and history
-//! are read as whole rows of f64 (the `repr(C)` [`crate::engine::assign::BondParams`] and
-//! [`BondState`]) and transposed into lanes ([`Lanes::gather_rows`]), the particles' kinematics
-//! gathered, and the new history written back as rows ([`Lanes::scatter_rows`]); a short last
-//! group repeats its last bond and the repeats are not written back. The kernel is the lane-wise transcription of
+//! it, while the cache lines of the bonds ahead are requested. The constants and history come from
+//! the bond columns ([`crate::engine::bond_columns`]): a group of eight consecutive bonds inside
+//! one tile (the common case: almost all bonds are intact) reads each field with plain vector
+//! loads where the kernel uses it ([`ColumnGroup`]) and stores its new history with plain vector
+//! stores; any other group (a short last group, which repeats its last bond, a gap left by a
+//! broken bond, a tile boundary) reads the constants as whole rows of the `repr(C)`
+//! [`crate::engine::assign::BondParams`] transposed into lanes ([`Lanes::gather_rows`]) and the
+//! history element by element from the columns, and writes its history bond by bond. The
+//! particles' kinematics are gathered by index. The kernel is the lane-wise transcription of
 //! [`crate::engine::geom::pair_geom`] and [`crate::engine::laws::parallel_bond::update`]
 //! (equations there), operation for operation, so its results equal the per-bond code bit for bit.
-//! A bond that breaks in this step is not written back from the lanes: it goes through the per-bond
-//! code, which records the break (mode, flags) exactly as the scalar stage does.
+//! A bond that breaks in this step keeps its history in the columns: it goes through the per-bond
+//! code (its history first copied from the columns into its row), which records the break (mode,
+//! flags) exactly as the scalar stage does.
 //!
 //! The per-bond law ([`crate::engine::bonds::update_bond`]) and this batch are deliberate twins:
 //! the per-bond code is the reference, the batch its fast path. The bit-identity test
@@ -20,6 +25,11 @@
 //! whole bonded simulations through both. A change to one twin is a change to both.
 
 use super::PairForce;
+use super::bond_columns::field::{
+    self, BENDING, BETA_R_OVER_I, BETA_R_OVER_J, COHESION, INV_AREA, KN_AREA, KN_INERTIA, KS_AREA,
+    KS_POLAR, NORMAL_PREV, REST_DISTANCE, SHEAR, TAN_FRICTION_ANGLE, TENSILE_STRENGTH, TWIST,
+};
+use super::bond_columns::{COLUMN, ColumnsMut, FIELDS, HISTORY};
 use super::bonds::Bond;
 use super::contact_batch::{
     BatchLanes, CHUNK, ChunkForces, ChunkLists, ChunkSetup, FrameRotationLanes, PairLanes,
@@ -28,7 +38,6 @@ use super::contact_batch::{
 use super::lanes::{
     LANES, Lanes, Portable, V3Lanes, avx2_available, avx512_available, simd_entries,
 };
-use super::laws::BondState;
 use super::particles::Particles;
 
 /// Inputs of eight bonds (one per lane), SI units.
@@ -95,29 +104,115 @@ pub struct BondLanesOut<L> {
     pub breaking: u8,
 }
 
+/// A group's constants and history as the kernel reads them, each where it is used: values
+/// already in lanes ([`BondLanes`]) or the columns of eight consecutive bonds ([`ColumnGroup`]).
+pub trait BondSource<L: Lanes> {
+    /// Field `f` of the eight bonds ([`crate::engine::bond_columns::field`]; always a constant
+    /// once inlined).
+    fn get(&self, f: usize) -> L;
+}
+
+impl<L: Lanes> BondSource<L> for BondLanes<L> {
+    #[inline(always)]
+    fn get(&self, f: usize) -> L {
+        match f {
+            field::KN_AREA => self.kn_area,
+            field::KS_AREA => self.ks_area,
+            field::KN_INERTIA => self.kn_inertia,
+            field::KS_POLAR => self.ks_polar,
+            field::INV_AREA => self.inv_area,
+            field::BETA_R_OVER_I => self.beta_r_over_i,
+            field::BETA_R_OVER_J => self.beta_r_over_j,
+            field::TENSILE_STRENGTH => self.tensile_strength,
+            field::COHESION => self.cohesion,
+            field::TAN_FRICTION_ANGLE => self.tan_friction_angle,
+            field::REST_DISTANCE => self.rest_distance,
+            field::SHEAR => self.shear.x,
+            12 => self.shear.y,
+            13 => self.shear.z,
+            field::TWIST => self.twist,
+            field::BENDING => self.bending.x,
+            16 => self.bending.y,
+            17 => self.bending.z,
+            field::NORMAL_PREV => self.normal_prev.x,
+            19 => self.normal_prev.y,
+            20 => self.normal_prev.z,
+            _ => unreachable!("no bond field {f}"),
+        }
+    }
+}
+
+/// The columns of eight consecutive bonds inside one tile: field f of lane l at
+/// `at + f · COLUMN + l`.
+#[derive(Clone, Copy)]
+pub struct ColumnGroup {
+    at: *mut f64,
+}
+
+impl ColumnGroup {
+    /// Field `f` of the eight bonds, as an array.
+    ///
+    /// # Safety
+    /// `at` must come from [`ColumnsMut::group`] of a live view, and `f` < [`FIELDS`].
+    #[inline(always)]
+    unsafe fn row(&self, f: usize) -> *mut [f64; LANES] {
+        // SAFETY: the caller's contract (eight consecutive f64 of one column).
+        unsafe { self.at.add(f * COLUMN).cast::<[f64; LANES]>() }
+    }
+}
+
+impl<L: Lanes> BondSource<L> for ColumnGroup {
+    #[inline(always)]
+    fn get(&self, f: usize) -> L {
+        assert!(f < FIELDS);
+        // SAFETY: made by `run_group` from `ColumnsMut::group` of the chunk's live view.
+        L::load(unsafe { &*self.row(f) })
+    }
+}
+
+/// Three consecutive fields from `f` as a vector.
+#[inline(always)]
+fn v3_field<L: Lanes, S: BondSource<L>>(b: &S, f: usize) -> V3Lanes<L> {
+    V3Lanes {
+        x: b.get(f),
+        y: b.get(f + 1),
+        z: b.get(f + 2),
+    }
+}
+
 /// The parallel-bond law for eight bonds (module documentation).
 #[inline(always)]
 pub fn parallel_bond_kernel<L: Lanes>(b: &BondLanes<L>, dt: f64) -> BondLanesOut<L> {
-    let g = pair_kinematics(&b.pair);
+    bond_kernel_from(&b.pair, b, dt)
+}
+
+/// [`parallel_bond_kernel`] with the constants and history read from `b` where they are used.
+#[inline(always)]
+fn bond_kernel_from<L: Lanes, S: BondSource<L>>(
+    pair: &PairLanes<L>,
+    b: &S,
+    dt: f64,
+) -> BondLanesOut<L> {
+    let g = pair_kinematics(pair);
     let n = g.normal;
     let dt = L::splat(dt);
-    let rot = FrameRotationLanes::new(b.normal_prev, n, g.spin * dt);
+    let rot = FrameRotationLanes::new(v3_field(b, NORMAL_PREV), n, g.spin * dt);
     let vrel = g.vrel;
     let du_s = (vrel - n.scale(vrel.dot(n))).scale(dt);
-    let dtheta = (b.pair.wj - b.pair.wi).scale(dt);
+    let dtheta = (pair.wj - pair.wi).scale(dt);
     let dtheta_t = dtheta.dot(n);
     let dtheta_b = dtheta - n.scale(dtheta_t);
 
-    let fn_ = b.kn_area * (g.distance - b.rest_distance);
-    let fs = rot.rotate(b.shear) - du_s.scale(b.ks_area);
-    let mt = b.twist - b.ks_polar * dtheta_t;
-    let mb = rot.rotate(b.bending) - dtheta_b.scale(b.kn_inertia);
+    let fn_ = b.get(KN_AREA) * (g.distance - b.get(REST_DISTANCE));
+    let fs = rot.rotate(v3_field(b, SHEAR)) - du_s.scale(b.get(KS_AREA));
+    let mt = b.get(TWIST) - b.get(KS_POLAR) * dtheta_t;
+    let mb = rot.rotate(v3_field(b, BENDING)) - dtheta_b.scale(b.get(KN_INERTIA));
 
-    let sigma_max = fn_ * b.inv_area + b.beta_r_over_i * mb.norm();
-    let tau_max = fs.norm() * b.inv_area + b.beta_r_over_j * mt.abs();
-    let tensile = L::le(b.tensile_strength, sigma_max);
-    let sigma = (fn_ * b.inv_area).min(b.tensile_strength);
-    let shear_strength = b.cohesion - sigma * b.tan_friction_angle;
+    let sigma_max = fn_ * b.get(INV_AREA) + b.get(BETA_R_OVER_I) * mb.norm();
+    let tau_max = fs.norm() * b.get(INV_AREA) + b.get(BETA_R_OVER_J) * mt.abs();
+    let tensile = L::le(b.get(TENSILE_STRENGTH), sigma_max);
+    let sigma = (fn_ * b.get(INV_AREA)).min(b.get(TENSILE_STRENGTH));
+    let shear_strength = b.get(COHESION) - sigma * b.get(TAN_FRICTION_ANGLE);
     let shear_break = L::le(shear_strength, tau_max);
 
     let force = fs - n.scale(fn_);
@@ -142,26 +237,12 @@ pub fn parallel_bond_kernel<L: Lanes>(b: &BondLanes<L>, dt: f64) -> BondLanesOut
 /// [`crate::engine::assign::BondParams`] (R̄, Ā, then the ten constants of [`BondLanes`] in order).
 const PARAMS_AT: usize = std::mem::offset_of!(Bond, params) / 8;
 const PARAMS_ROW: usize = 12;
-/// f64 offset of a bond's history and the row read and written there: the whole [`BondState`]
-/// (F̄n, F̄s, M̄t, M̄b, the previous normal and d₀).
-const STATE_AT: usize = std::mem::offset_of!(Bond, state) / 8;
-const STATE_ROW: usize = 12;
 const _: () = {
     use std::mem::{offset_of, size_of};
-    assert!(
-        offset_of!(Bond, params).is_multiple_of(8) && offset_of!(Bond, state).is_multiple_of(8)
-    );
+    assert!(offset_of!(Bond, params).is_multiple_of(8));
     assert!(size_of::<crate::engine::assign::BondParams>() == PARAMS_ROW * 8);
-    assert!(size_of::<BondState>() == STATE_ROW * 8);
     type P = crate::engine::assign::BondParams;
     assert!(offset_of!(P, kn_area) == 16 && offset_of!(P, tan_friction_angle) == 88);
-    assert!(
-        offset_of!(BondState, shear_force) == 8 && offset_of!(BondState, twisting_moment) == 32
-    );
-    assert!(
-        offset_of!(BondState, bending_moment) == 40 && offset_of!(BondState, normal_prev) == 64
-    );
-    assert!(offset_of!(BondState, rest_distance) == 88);
 };
 
 /// The per-bond code for one intact bond (its force slot), returning 1 if it broke; the batched
@@ -171,17 +252,21 @@ pub type PerBond<'a> = dyn Fn(&mut Bond, &mut PairForce) -> u32 + Sync + 'a;
 /// One chunk of the bond stage (at most [`CHUNK`] bonds): returns the number of bonds that broke.
 /// The bonds intact at the start of the step are listed in `lists.touching()` and their forces
 /// are in `forces` in list order; the bonds already broken (zero force) in `lists.separated()`.
+#[allow(clippy::too_many_arguments)]
 pub fn run_chunk(
     lanes: BatchLanes,
     p: &Particles,
     dt: f64,
     bonds: &mut [Bond],
+    columns: &mut ColumnsMut<'_>,
     forces: &mut ChunkForces,
     lists: &mut ChunkLists,
     per_bond: &PerBond<'_>,
 ) -> u32 {
     match lanes {
-        BatchLanes::Portable => run_chunk_in::<Portable>(p, dt, bonds, forces, lists, per_bond),
+        BatchLanes::Portable => {
+            run_chunk_in::<Portable>(p, dt, bonds, columns, forces, lists, per_bond)
+        }
         #[cfg(target_arch = "x86_64")]
         BatchLanes::Avx512 => {
             assert!(
@@ -189,13 +274,13 @@ pub fn run_chunk(
                 "AVX-512 lanes on a CPU without AVX-512F"
             );
             // SAFETY: the CPU has AVX-512F.
-            unsafe { run_chunk_avx512(p, dt, bonds, forces, lists, per_bond) }
+            unsafe { run_chunk_avx512(p, dt, bonds, columns, forces, lists, per_bond) }
         }
         #[cfg(target_arch = "x86_64")]
         BatchLanes::Avx2 => {
             assert!(avx2_available(), "AVX2 lanes on a CPU without AVX2");
             // SAFETY: the CPU has AVX2.
-            unsafe { run_chunk_avx2(p, dt, bonds, forces, lists, per_bond) }
+            unsafe { run_chunk_avx2(p, dt, bonds, columns, forces, lists, per_bond) }
         }
         #[cfg(not(target_arch = "x86_64"))]
         BatchLanes::Avx512 | BatchLanes::Avx2 => {
@@ -208,44 +293,28 @@ simd_entries!([run_chunk_avx2, run_chunk_avx512] (
     p: &Particles,
     dt: f64,
     bonds: &mut [Bond],
+    columns: &mut ColumnsMut<'_>,
     forces: &mut ChunkForces,
     lists: &mut ChunkLists,
     per_bond: &PerBond<'_>,
 ) -> u32 => run_chunk_in);
 
-/// Bonds ahead of the listing pass whose cache lines are requested; the pass is the first touch of
-/// a chunk's bonds in a step, and without the hint it waited on each bond's line in turn.
-const PREFETCH_AHEAD: usize = 24;
-
-/// Ask for the cache lines of bond `k`, if it exists (a hint only; it changes no value).
-#[inline(always)]
-fn prefetch_bond(bonds: &[Bond], k: usize) {
-    #[cfg(target_arch = "x86_64")]
-    if let Some(b) = bonds.get(k) {
-        use std::arch::x86_64::{_MM_HINT_T1, _mm_prefetch};
-        let at = (b as *const Bond).cast::<i8>();
-        for off in (0..std::mem::size_of::<Bond>()).step_by(64) {
-            // SAFETY: prefetching never faults; the address lies inside the bond.
-            unsafe { _mm_prefetch::<_MM_HINT_T1>(at.wrapping_add(off)) };
-        }
-        // SAFETY: as above (the last byte, in case the bond straddles one more line).
-        unsafe { _mm_prefetch::<_MM_HINT_T1>(at.wrapping_add(std::mem::size_of::<Bond>() - 1)) };
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = (bonds, k);
-}
+/// Bonds ahead of the current group whose column lines are requested (one group's worth of lines
+/// per group).
+const COLUMNS_AHEAD: usize = 32;
 
 #[inline(always)]
 fn run_chunk_in<L: Lanes + ChunkSetup>(
     p: &Particles,
     dt: f64,
     bonds: &mut [Bond],
+    columns: &mut ColumnsMut<'_>,
     forces: &mut ChunkForces,
     lists: &mut ChunkLists,
     per_bond: &PerBond<'_>,
 ) -> u32 {
     let len = bonds.len();
-    assert!(len <= CHUNK);
+    assert!(len <= CHUNK && columns.len() == len);
     let source = ParticleSource::new(p);
     let ChunkLists {
         touching: intact,
@@ -260,22 +329,25 @@ fn run_chunk_in<L: Lanes + ChunkSetup>(
     // order: entries 8g .. 8g + 8 of the intact bonds.
     let (mut ni, mut nb, mut g, mut broke) = (0, 0, 0, 0);
     for k in 0..len {
-        prefetch_bond(bonds, k + PREFETCH_AHEAD);
-        let is_broken = bonds[k].broken;
+        let is_broken = columns.broken()[k];
         intact[ni] = k as u32;
         broken[nb] = k as u32;
         ni += !is_broken as usize;
         nb += is_broken as usize;
         if ni == (g + 1) * LANES {
-            broke += run_group::<L>(&source, dt, bonds, forces, intact, g, LANES, per_bond);
+            columns.prefetch(k + COLUMNS_AHEAD);
+            broke += run_group::<L, true>(
+                &source, dt, bonds, columns, forces, intact, g, LANES, per_bond,
+            );
             g += 1;
         }
     }
     if ni > g * LANES {
-        broke += run_group::<L>(
+        broke += run_group::<L, false>(
             &source,
             dt,
             bonds,
+            columns,
             forces,
             intact,
             g,
@@ -288,13 +360,16 @@ fn run_chunk_in<L: Lanes + ChunkSetup>(
 }
 
 /// Entries `8g .. 8g + len` of the intact list through the kernel (module documentation);
-/// returns the number of bonds that broke.
+/// returns the number of bonds that broke. With `COLUMNS`, a full group of eight consecutive
+/// bonds inside one tile reads its constants and history from the columns
+/// ([`crate::engine::bond_columns`]); any other group reads the bonds' rows.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn run_group<L: Lanes + ChunkSetup>(
+fn run_group<L: Lanes + ChunkSetup, const COLUMNS: bool>(
     source: &ParticleSource<'_>,
     dt: f64,
     bonds: &mut [Bond],
+    columns: &mut ColumnsMut<'_>,
     forces: &mut ChunkForces,
     intact: &[u32; CHUNK],
     g: usize,
@@ -303,45 +378,100 @@ fn run_group<L: Lanes + ChunkSetup>(
 ) -> u32 {
     let group = &intact[g * LANES..g * LANES + len];
     let mut broke = 0;
-    let (idx, bond_idx) = L::bond_group_setup(source, intact, g, group.len(), bonds);
+    let k0 = group[0] as usize;
+    // The list is increasing, so its first and last entries decide whether the eight are
+    // consecutive.
+    let at = if COLUMNS && len == LANES && group[LANES - 1] as usize == k0 + LANES - 1 {
+        columns.group(k0)
+    } else {
+        None
+    };
     let bond_base = bonds.as_mut_ptr().cast::<f64>();
-    // SAFETY: k < len indexes this chunk's bonds, and each row is a whole `repr(C)` struct of
-    // f64 fields (the const assertions of `PARAMS_AT` and `STATE_AT`).
-    let (prm, st) = unsafe {
-        let at = |off: usize| bond_base.add(off) as *const f64;
-        (
-            L::gather_rows::<PARAMS_ROW>(at(PARAMS_AT), &bond_idx),
-            L::gather_rows::<STATE_ROW>(at(STATE_AT), &bond_idx),
-        )
+    let out = match at {
+        Some(at) => {
+            let pairs: &[[u32; 2]; LANES] = columns.pairs()[k0..k0 + LANES].try_into().unwrap();
+            let idx = source.index_of(pairs);
+            let cols = ColumnGroup { at };
+            let out = bond_kernel_from::<L, _>(&source.gather(&idx), &cols, dt);
+            if out.breaking == 0 {
+                for (f, v) in history_of(&out).into_iter().enumerate() {
+                    // SAFETY: eight consecutive f64 of a column of the chunk's view (`group`),
+                    // which this function borrows mutably.
+                    v.store(unsafe { &mut *cols.row(SHEAR + f) });
+                }
+            } else {
+                write_history_lanes(columns, group, !out.breaking, &out);
+            }
+            out
+        }
+        None => {
+            let (idx, bond_idx) = L::bond_group_setup(source, intact, g, group.len(), bonds);
+            let col_idx: [i32; LANES] =
+                std::array::from_fn(|l| columns.offset(group[l.min(len - 1)] as usize) as i32);
+            let base = columns.base();
+            // SAFETY: k < len indexes this chunk's bonds, and each row is a whole `repr(C)`
+            // struct of f64 fields (the const assertions of `PARAMS_AT`); every column offset
+            // is that of a bond of the view, whose tile holds all fields.
+            let (prm, col) = unsafe {
+                let at = |off: usize| bond_base.add(off) as *const f64;
+                (
+                    L::gather_rows::<PARAMS_ROW>(at(PARAMS_AT), &bond_idx),
+                    |f: usize| L::gather(base.add(f * COLUMN), &col_idx),
+                )
+            };
+            let v3 = |f: usize| V3Lanes {
+                x: col(f),
+                y: col(f + 1),
+                z: col(f + 2),
+            };
+            let input = BondLanes {
+                pair: source.gather(&idx),
+                kn_area: prm[2],
+                ks_area: prm[3],
+                kn_inertia: prm[4],
+                ks_polar: prm[5],
+                inv_area: prm[6],
+                beta_r_over_i: prm[7],
+                beta_r_over_j: prm[8],
+                tensile_strength: prm[9],
+                cohesion: prm[10],
+                tan_friction_angle: prm[11],
+                shear: v3(SHEAR),
+                twist: col(TWIST),
+                bending: v3(BENDING),
+                normal_prev: v3(NORMAL_PREV),
+                rest_distance: col(REST_DISTANCE),
+            };
+            let out = parallel_bond_kernel::<L>(&input, dt);
+            let keep = (((1u16 << group.len()) - 1) as u8) & !out.breaking;
+            write_history_lanes(columns, group, keep, &out);
+            out
+        }
     };
-    let v3 = |r: &[L], f: usize| V3Lanes {
-        x: r[f],
-        y: r[f + 1],
-        z: r[f + 2],
-    };
-    let input = BondLanes {
-        pair: source.gather(&idx),
-        kn_area: prm[2],
-        ks_area: prm[3],
-        kn_inertia: prm[4],
-        ks_polar: prm[5],
-        inv_area: prm[6],
-        beta_r_over_i: prm[7],
-        beta_r_over_j: prm[8],
-        tensile_strength: prm[9],
-        cohesion: prm[10],
-        tan_friction_angle: prm[11],
-        shear: v3(&st, 1),
-        twist: st[4],
-        bending: v3(&st, 5),
-        normal_prev: v3(&st, 8),
-        rest_distance: st[11],
-    };
-    let out = parallel_bond_kernel::<L>(&input, dt);
-    let keep = (((1u16 << group.len()) - 1) as u8) & !out.breaking;
+    forces.store_group(g, out.force_on_j, out.torque_on_i, out.torque_on_j);
+    if out.breaking != 0 {
+        for (l, &k) in group.iter().enumerate() {
+            if out.breaking >> l & 1 == 1 {
+                let mut pf = PairForce::default();
+                let bond = &mut bonds[k as usize];
+                columns.read_history(k as usize, &mut bond.state);
+                broke += per_bond(bond, &mut pf);
+                columns.set_broken(k as usize, bond.broken);
+                if !bond.broken {
+                    columns.write_history(k as usize, &bond.state);
+                }
+                forces.set(g * LANES + l, &pf);
+            }
+        }
+    }
+    broke
+}
+
+/// The new history of the eight lanes, in column order (fields [`SHEAR`] ..= `NORMAL_FORCE`).
+#[inline(always)]
+fn history_of<L: Lanes>(out: &BondLanesOut<L>) -> [L; HISTORY] {
     let (fs, mb, n) = (out.shear, out.bending, out.normal);
-    let row = [
-        out.normal_force,
+    [
         fs.x,
         fs.y,
         fs.z,
@@ -352,25 +482,27 @@ fn run_group<L: Lanes + ChunkSetup>(
         n.x,
         n.y,
         n.z,
-        input.rest_distance,
-    ];
-    // SAFETY: as for the gather; the slices are borrowed mutably by this function and the
-    // masked lanes are distinct bonds (a short group's repeats and breaking bonds are masked
-    // out).
-    unsafe {
-        L::scatter_rows(&row, bond_base.add(STATE_AT), &bond_idx, keep);
+        out.normal_force,
+    ]
+}
+
+/// The new history of the group's lanes whose bit is set in `mask`, bond by bond.
+#[inline(always)]
+fn write_history_lanes<L: Lanes>(
+    columns: &mut ColumnsMut<'_>,
+    group: &[u32],
+    mask: u8,
+    out: &BondLanesOut<L>,
+) {
+    let mut lanes = [[0.0; LANES]; HISTORY];
+    for (a, v) in lanes.iter_mut().zip(history_of(out)) {
+        v.store(a);
     }
-    forces.store_group(g, out.force_on_j, out.torque_on_i, out.torque_on_j);
-    if out.breaking != 0 {
-        for (l, &k) in group.iter().enumerate() {
-            if out.breaking >> l & 1 == 1 {
-                let mut pf = PairForce::default();
-                broke += per_bond(&mut bonds[k as usize], &mut pf);
-                forces.set(g * LANES + l, &pf);
-            }
+    for (l, &k) in group.iter().enumerate() {
+        if mask >> l & 1 == 1 {
+            columns.write_history_values(k as usize, lanes.map(|a| a[l]));
         }
     }
-    broke
 }
 
 #[cfg(test)]
@@ -378,6 +510,7 @@ mod tests {
     use super::*;
     use crate::engine::V3;
     use crate::engine::assign;
+    use crate::engine::bond_columns::BondColumns;
     use crate::engine::bonds::update_bond;
     use crate::engine::contact_batch::tests::unit;
     use crate::engine::contact_batch::{ChunkScratch, with_chunk_scratch};
@@ -491,15 +624,26 @@ mod tests {
         if let Some(m) = missing {
             eprintln!("{m}");
         }
-        for l in lanes {
+        // Chunks aligned with the column tiles, and chunks that start inside a tile (some
+        // groups then cross a tile boundary).
+        for (l, skew) in lanes.into_iter().flat_map(|l| [(l, 0), (l, 45)]) {
             let (mut bonds, mut forces) = (bonds0.clone(), forces0.clone());
+            let mut columns = BondColumns::from_bonds(&bonds);
             let mut got_broke = Vec::new();
             for _ in 0..2 {
                 let mut broke = 0;
+                let mut view = columns.view();
+                let (head, tail) = (&mut bonds[..], &mut forces[..]);
+                let (b0, b1) = head.split_at_mut(skew);
+                let (f0, f1) = tail.split_at_mut(skew);
+                let chunks = b1.chunks_mut(CHUNK).zip(f1.chunks_mut(CHUNK));
+                let mut start = 0;
                 with_chunk_scratch(|scratch| {
                     let ChunkScratch { forces: out, lists } = scratch;
-                    for (b, f) in bonds.chunks_mut(CHUNK).zip(forces.chunks_mut(CHUNK)) {
-                        broke += run_chunk(l, &p, dt, b, out, lists, &per_bond);
+                    for (b, f) in std::iter::once((b0, f0)).chain(chunks) {
+                        let mut cols = view.range(start..start + b.len());
+                        start += b.len();
+                        broke += run_chunk(l, &p, dt, b, &mut cols, out, lists, &per_bond);
                         // The per-bond code's outputs: this step's force for the bonds intact
                         // at its start, zero for those broken before.
                         for (t, &k) in lists.touching().iter().enumerate() {
@@ -512,6 +656,7 @@ mod tests {
                 });
                 got_broke.push(broke);
             }
+            columns.write_rows(&mut bonds);
             assert_eq!(got_broke, expected_broke, "{l:?}");
             assert!(
                 bits(&bonds, &forces) == bits(&expected.0, &expected.1),
