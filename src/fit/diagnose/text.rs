@@ -57,7 +57,7 @@ fn cost(c: &Candidate) -> String {
             if h.pays {
                 "better by more than one standard error"
             } else {
-                "not better by more than one standard error, needed"
+                "more than one standard error better is needed"
             },
             c.delta_aicc
         ),
