@@ -126,7 +126,7 @@ pub fn summarize_test(run: &TestRun, specimen: &Specimen, wall_clock_s: f64) -> 
             _ => None,
         },
         particles: specimen.len(),
-        bonds: run.sim.bonds.bonds().len(),
+        bonds: run.sim.bonds.len(),
         porosity: specimen.porosity,
         consolidation_steps: run.consolidation_steps,
         steps: run.sim.step_count,

@@ -136,7 +136,7 @@ pub(super) fn measure(sim: &mut Simulation, warmup: u64, steps: u64) -> Result<M
         candidates: sim.contacts.slots.len(),
         cross_candidates: sim.contacts.incidence.cross_slots(),
         cross_bonds: sim.bonds.incidence.cross_slots(),
-        all_bonds: sim.bonds.bonds().len(),
+        all_bonds: sim.bonds.len(),
     })
 }
 
