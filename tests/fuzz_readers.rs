@@ -65,7 +65,8 @@ static CONFIG_SEEDS: LazyLock<Vec<Vec<u8>>> = LazyLock::new(|| {
     let full = RunConfig {
         effects: Effect::catalogue()
             .into_iter()
-            .filter(|e| e.kind() != "crack_closure")
+            // One contact-stiffness model per config: Hertz–Mindlin stands for them.
+            .filter(|e| !["crack_closure", "stress_stiffening"].contains(&e.kind().as_str()))
             .collect(),
         specimen_path: Some(PathBuf::from("specimen/spheres.csv")),
         ..RunConfig::embedded_default()

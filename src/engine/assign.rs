@@ -27,6 +27,8 @@ pub struct ContactParams {
     /// Effective radius R̃ = R1R2/(R1+R2) [m] (ball–wall: R_ball), used by the Hertz–Mindlin and
     /// rolling-resistance laws.
     pub effective_radius: f64,
+    /// Contact area πr² [m²] (the area in kn), used by the stress-stiffening law.
+    pub area: f64,
 }
 
 /// Linear contact between two spheres.
@@ -35,13 +37,15 @@ pub fn sphere_contact(mat: &Material, ri: f64, rj: f64) -> ContactParams {
     let r = ri.min(rj);
     // One division per pair (shared by kn and R̃).
     let inv_l = 1.0 / (ri + rj);
-    let kn = PI * r * r * mat.contact_modulus * inv_l;
+    let area = PI * r * r;
+    let kn = area * mat.contact_modulus * inv_l;
     ContactParams {
         kn,
         // Written as a product so the loop-invariant 1/κ* is hoisted out of the contact loop.
         ks: kn * (1.0 / mat.contact_stiffness_ratio),
         friction: mat.friction,
         effective_radius: ri * rj * inv_l,
+        area,
     }
 }
 
@@ -54,6 +58,7 @@ pub fn wall_contact(mat: &Material, r: f64) -> ContactParams {
         ks: kn / mat.contact_stiffness_ratio,
         friction: mat.wall_friction,
         effective_radius: r,
+        area: PI * r * r,
     }
 }
 

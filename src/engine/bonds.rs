@@ -11,6 +11,7 @@ use super::bond_batch::{PerBond, run_chunk};
 use super::bond_columns::{BondColumns, ColumnsMut};
 use super::contact_batch::{BatchLanes, CHUNK, ChunkScratch, with_chunk_scratch};
 use super::geom::pair_geom;
+use super::laws::parallel_bond::{BondResponse, LinearBond};
 use super::laws::{BondState, BreakMode, parallel_bond};
 use super::particles::Particles;
 use serde::{Deserialize, Serialize};
@@ -210,6 +211,18 @@ impl BondStore {
 /// log. Returns 1 if the bond broke in this step.
 #[inline(always)]
 pub fn update_bond(p: &Particles, dt: f64, b: &mut Bond, out: &mut PairForce) -> u32 {
+    update_bond_with(p, dt, b, out, &LinearBond)
+}
+
+/// [`update_bond`] for a bond whose normal response is `r` ([`parallel_bond::update_with`]).
+#[inline(always)]
+pub fn update_bond_with<R: BondResponse>(
+    p: &Particles,
+    dt: f64,
+    b: &mut Bond,
+    out: &mut PairForce,
+    r: &R,
+) -> u32 {
     if b.broken {
         *out = PairForce::default();
         return 0;
@@ -226,7 +239,7 @@ pub fn update_bond(p: &Particles, dt: f64, b: &mut Bond, out: &mut PairForce) ->
         &p.angular_velocity[i],
         &p.angular_velocity[j],
     );
-    let (f, mode) = parallel_bond::update(&g, &b.params, dt, &mut b.state);
+    let (f, mode) = parallel_bond::update_with(&g, &b.params, dt, &mut b.state, r);
     *out = f;
     if mode.is_some() {
         b.broken = true;

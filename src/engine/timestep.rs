@@ -4,7 +4,8 @@
 //! contacts and wall contacts:
 //!   k_t = Σ (k_n + k_s) [N/m],   k_r = Σ (k_s·b² + k_bend + k_twist + k_roll) [N·m/rad],
 //! with the contact law's tangent stiffnesses ([`ContactLaw::tangent_stiffness`]: constant for the
-//! linear law, at the current overlap with a floor for Hertz–Mindlin)
+//! linear law, at the current overlap with a floor for Hertz–Mindlin; bonds with the factor of
+//! [`crate::engine::laws::stress_stiffening`] when that law is in use)
 //! with b the branch length to the contact point. The estimate is
 //!   Δt_crit = min_p min( √(m_p/k_t), √(I_p/k_r) ),
 //! PFC's per-body rule (Itasca PFC docs, "timestep constraints"). For central differences the exact
@@ -59,10 +60,13 @@ pub fn stiffness_sums(
         let (i, j) = (b.i as usize, b.j as usize);
         let p = &b.params;
         let (bi, bj) = branch(i, j);
-        kt[i] += p.kn_area + p.ks_area;
-        kt[j] += p.kn_area + p.ks_area;
-        kr[i] += p.ks_area * bi * bi + p.kn_inertia + p.ks_polar;
-        kr[j] += p.ks_area * bj * bj + p.kn_inertia + p.ks_polar;
+        let f = law
+            .bond_law()
+            .map_or(1.0, |l| l.bond_estimate_factor(p, &b.state));
+        kt[i] += (p.kn_area + p.ks_area) * f;
+        kt[j] += (p.kn_area + p.ks_area) * f;
+        kr[i] += (p.ks_area * bi * bi + p.kn_inertia + p.ks_polar) * f;
+        kr[j] += (p.ks_area * bj * bj + p.kn_inertia + p.ks_polar) * f;
     }
     for w in walls {
         for s in w.slots.iter().filter(|s| s.state.touching) {

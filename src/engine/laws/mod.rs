@@ -8,7 +8,8 @@
 //!
 //! - [`hertz`]: Hertz–Mindlin contact (stiffness grows with the contact force);
 //! - [`closure`]: crack-closure contact (soft until an initial overlap has closed);
-//! - [`rolling`]: rolling resistance added to any contact law.
+//! - [`rolling`]: rolling resistance added to any contact law;
+//! - [`stress_stiffening`]: contacts, and bonds in compression, stiffening with their stress.
 //!
 //! The contact law in use is a [`ContactLaw`]: a normal/shear stiffness model
 //! ([`ContactStiffness`]) plus optional rolling resistance. To add a contact law: write one file
@@ -26,6 +27,7 @@ pub mod hertz;
 pub mod linear;
 pub mod parallel_bond;
 pub mod rolling;
+pub mod stress_stiffening;
 
 use super::PairForce;
 use super::assign::ContactParams;
@@ -37,6 +39,7 @@ pub use hertz::HertzMindlin;
 pub use linear::{ContactState, LinearContact};
 pub use parallel_bond::{BondState, BreakMode};
 pub use rolling::RollingResistance;
+pub use stress_stiffening::StressStiffening;
 
 /// History of a particle–particle contact that only optional effects use (rolling resistance
 /// today), kept apart from the hot [`ContactState`] so that the default law loads one 64-byte
@@ -60,6 +63,9 @@ pub enum ContactStiffness {
     HertzMindlin(HertzMindlin),
     /// Crack closure ([`closure`]): soft until an initial overlap has closed.
     CrackClosure(CrackClosure),
+    /// Stress stiffening ([`stress_stiffening`]): contacts and compressed bonds stiffen with
+    /// their stress (the one contact law that also changes the bonds: [`ContactLaw::bond_law`]).
+    StressStiffening(StressStiffening),
 }
 
 /// The particle–particle (and particle–wall) contact law in use.
@@ -77,6 +83,17 @@ impl ContactLaw {
         stiffness: ContactStiffness::Linear,
         rolling: None,
     };
+
+    /// The stress-dependent bond response that goes with this contact law, if any: the
+    /// stress-stiffening law stiffens the compressed bonds as it does the contacts (the binder
+    /// bridge and the grain contact are one junction). None: the linear parallel bond.
+    #[inline]
+    pub fn bond_law(&self) -> Option<&StressStiffening> {
+        match &self.stiffness {
+            ContactStiffness::StressStiffening(s) => Some(s),
+            _ => None,
+        }
+    }
 
     /// Contact force for one particle–particle pair this step; updates the pair's history
     /// (`aux` only when an effect uses it: it is reset when a contact ends).
@@ -120,6 +137,7 @@ impl ContactLaw {
             ContactStiffness::Linear => LinearContact.force(g, p, dt, state),
             ContactStiffness::HertzMindlin(h) => h.force(g, p, dt, state),
             ContactStiffness::CrackClosure(c) => c.force(g, p, dt, state),
+            ContactStiffness::StressStiffening(s) => s.force(g, p, dt, state),
         }
     }
 
@@ -130,6 +148,7 @@ impl ContactLaw {
             ContactStiffness::Linear => p.ks,
             ContactStiffness::HertzMindlin(h) => h.shear_stiffness(p, state.normal_force),
             ContactStiffness::CrackClosure(c) => c.shear_stiffness(p, state.normal_force),
+            ContactStiffness::StressStiffening(s) => s.shear_stiffness(p, state.normal_force),
         }
     }
 
@@ -144,6 +163,7 @@ impl ContactLaw {
         let (kn, ks) = match &self.stiffness {
             ContactStiffness::Linear | ContactStiffness::CrackClosure(_) => (p.kn, p.ks),
             ContactStiffness::HertzMindlin(h) => h.tangent_stiffness(p, overlap),
+            ContactStiffness::StressStiffening(s) => s.tangent_stiffness(p, overlap),
         };
         let kr = match (&self.rolling, with_rolling) {
             (Some(r), true) => r.stiffness(p, ks),
@@ -165,6 +185,7 @@ impl ContactLaw {
             ContactStiffness::Linear => LinearContact.stored_energy(p, state),
             ContactStiffness::HertzMindlin(h) => h.stored_energy(p, state),
             ContactStiffness::CrackClosure(c) => c.stored_energy(p, state),
+            ContactStiffness::StressStiffening(s) => s.stored_energy(p, state),
         };
         match &self.rolling {
             Some(r) if state.touching && aux.rolling_moment != super::V3::zeros() => {

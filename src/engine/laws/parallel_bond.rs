@@ -101,13 +101,47 @@ fn peak_stresses(p: &BondParams, fn_: f64, fs: &V3, mt: f64, mb: &V3) -> (f64, f
     )
 }
 
-/// Update one bond; returns its force (zero if it broke this step) and the break mode, if any.
+/// How a bond's normal force depends on its stretch d − d₀ [m], and the factor on its other
+/// stiffnesses: the linear bond of this file ([`LinearBond`]) or a stress-dependent one
+/// ([`crate::engine::laws::stress_stiffening`]).
+pub trait BondResponse {
+    /// (F̄n [N], tension positive; factor on k̄sĀ, k̄nĪ and k̄sJ̄ [-]) at stretch `stretch` [m].
+    fn normal(&self, p: &BondParams, stretch: f64) -> (f64, f64);
+}
+
+/// The linear parallel bond: F̄n = k̄nĀ·(d − d₀), factor 1.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct LinearBond;
+
+impl BondResponse for LinearBond {
+    #[inline(always)]
+    fn normal(&self, p: &BondParams, stretch: f64) -> (f64, f64) {
+        (p.kn_area * stretch, 1.0)
+    }
+}
+
+/// Update one linear bond; returns its force (zero if it broke this step) and the break mode,
+/// if any.
 #[inline(always)]
 pub fn update(
     g: &PairGeom,
     p: &BondParams,
     dt: f64,
     s: &mut BondState,
+) -> (PairForce, Option<BreakMode>) {
+    update_with(g, p, dt, s, &LinearBond)
+}
+
+/// Update one bond whose normal response is `r`: the shear force, twisting and bending moments
+/// are incremented with k̄sĀ, k̄sJ̄ and k̄nĪ times `r`'s factor (exactly the linear bond for
+/// [`LinearBond`], whose factor 1 leaves every product unchanged).
+#[inline(always)]
+pub fn update_with<R: BondResponse>(
+    g: &PairGeom,
+    p: &BondParams,
+    dt: f64,
+    s: &mut BondState,
+    r: &R,
 ) -> (PairForce, Option<BreakMode>) {
     let n = g.normal;
     let rot = FrameRotation::new(&s.normal_prev, &n, g.mean_spin_about_normal * dt);
@@ -117,10 +151,10 @@ pub fn update(
     let dtheta_t = dtheta.dot(&n);
     let dtheta_b = dtheta - n * dtheta_t;
 
-    let fn_ = p.kn_area * (g.distance - s.rest_distance);
-    let fs = rotate_with_pair(&s.shear_force, &rot) - du_s * p.ks_area;
-    let mt = s.twisting_moment - p.ks_polar * dtheta_t;
-    let mb = rotate_with_pair(&s.bending_moment, &rot) - dtheta_b * p.kn_inertia;
+    let (fn_, k) = r.normal(p, g.distance - s.rest_distance);
+    let fs = rotate_with_pair(&s.shear_force, &rot) - du_s * (p.ks_area * k);
+    let mt = s.twisting_moment - (p.ks_polar * k) * dtheta_t;
+    let mb = rotate_with_pair(&s.bending_moment, &rot) - dtheta_b * (p.kn_inertia * k);
 
     let (sigma_max, tau_max) = peak_stresses(p, fn_, &fs, mt, &mb);
     s.normal_force = fn_;

@@ -15,7 +15,10 @@ impl Simulation {
             .bonds()
             .iter()
             .filter(|b| !b.broken)
-            .map(|b| b.state.stored_energy(&b.params))
+            .map(|b| match self.contact_law.bond_law() {
+                None => b.state.stored_energy(&b.params),
+                Some(law) => law.bond_energy(&b.params, &b.state),
+            })
             .sum();
         let c = &self.contacts;
         let contacts: f64 = (c.slots.iter().zip(&c.aux).zip(&c.pairs))

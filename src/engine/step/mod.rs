@@ -41,7 +41,7 @@ use super::bonds::BondStore;
 use super::contact_batch::{BatchLanes, ContactKernel};
 use super::contacts::ContactStore;
 use super::grid::NeighborGrid;
-use super::laws::ContactLaw;
+use super::laws::{ContactLaw, stress_stiffening};
 use super::params::{EngineParams, Material};
 use super::particles::Particles;
 use super::timestep;
@@ -187,11 +187,14 @@ impl Simulation {
         let t0 = Instant::now();
         if self.needs_rebuild() {
             self.rebuild();
-            if self.params.timestep.is_some() || self.params.density_scaling {
-                self.check_timestep()?;
-            } else {
-                self.choose_timestep()?;
-            }
+            self.update_timestep()?;
+        } else if self.contact_law.bond_law().is_some()
+            && self
+                .step_count
+                .is_multiple_of(stress_stiffening::RECHECK_STEPS)
+        {
+            // Junctions that stiffen under load: re-estimate without a rebuild.
+            self.update_timestep()?;
         }
         let t1 = Instant::now();
         self.contact_stage();
@@ -226,6 +229,15 @@ impl Simulation {
             )));
         }
         Ok(())
+    }
+
+    /// After a rebuild (or a recheck): choose Δt anew in automatic mode, else check the fixed one.
+    fn update_timestep(&mut self) -> Result<()> {
+        if self.params.timestep.is_some() || self.params.density_scaling {
+            self.check_timestep()
+        } else {
+            self.choose_timestep()
+        }
     }
 
     fn unstable(&self, reason: &str) -> Error {

@@ -5,7 +5,7 @@
 use super::Simulation;
 use crate::engine::PairForce;
 use crate::engine::blocks;
-use crate::engine::bonds::{Bond, bond_block, update_bond};
+use crate::engine::bonds::{Bond, bond_block, update_bond, update_bond_with};
 use crate::engine::contact_batch::{BatchLanes, LinearConstants};
 use crate::engine::contacts::{ContactSlot, contact_block, update_contact_pair};
 use crate::engine::integrate::{ChunkState, IntegrateInputs, IntegrateStats, integrate_chunk};
@@ -68,14 +68,25 @@ impl Simulation {
         let mut torque = std::mem::take(&mut self.particles.torque);
         let p = &self.particles;
         let dt = self.dt;
-        let per_bond = |b: &mut Bond, out: &mut PairForce| update_bond(p, dt, b, out);
-        let lanes = self.batch_lanes;
         let store = &mut self.bonds;
         let (incidence, slots) = store.stage_parts();
-        let newly_broken =
-            blocks::for_each_block(incidence, slots, &mut force, &mut torque, &|block| {
-                bond_block(lanes, p, dt, &per_bond, block)
-            });
+        let newly_broken = match self.contact_law.bond_law() {
+            None => {
+                let per_bond = |b: &mut Bond, out: &mut PairForce| update_bond(p, dt, b, out);
+                let lanes = self.batch_lanes;
+                blocks::for_each_block(incidence, slots, &mut force, &mut torque, &|block| {
+                    bond_block(lanes, p, dt, &per_bond, block)
+                })
+            }
+            Some(law) => {
+                // Stress-dependent bonds run on the per-bond path only.
+                let per_bond =
+                    |b: &mut Bond, out: &mut PairForce| update_bond_with(p, dt, b, out, law);
+                blocks::for_each_block(incidence, slots, &mut force, &mut torque, &|block| {
+                    bond_block(None, p, dt, &per_bond, block)
+                })
+            }
+        };
         self.particles.force = force;
         self.particles.torque = torque;
         if newly_broken > 0 {

@@ -33,6 +33,7 @@ pub mod layer_anisotropy;
 pub mod partial_bonding;
 pub mod rolling_resistance;
 pub mod strength_scatter;
+pub mod stress_stiffening;
 
 use crate::engine::assign::BondParams;
 use crate::engine::laws::ContactLaw;
@@ -140,6 +141,8 @@ effects! {
     BondStiffnessScatter(bond_stiffness_scatter::BondStiffnessScatter),
     /// Contacts soft until an initial overlap has closed ([`crack_closure`]).
     CrackClosure(crack_closure::CrackClosure),
+    /// Contacts and compressed bonds stiffening with their stress ([`stress_stiffening`]).
+    StressStiffening(stress_stiffening::StressStiffening),
 }
 
 impl Effect {
@@ -176,7 +179,8 @@ impl EffectHooks for Effect {
 }
 
 /// Validate a list of effects: each one, no kind twice, and at most one that replaces the
-/// contact stiffness model (Hertz–Mindlin and crack closure are alternatives, not additions).
+/// contact stiffness model (Hertz–Mindlin, crack closure and stress stiffening are alternatives,
+/// not additions).
 pub fn validate_all(effects: &[Effect]) -> Result<()> {
     let sets_stiffness = |e: &Effect| {
         let mut law = ContactLaw::LINEAR;
