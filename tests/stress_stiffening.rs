@@ -250,3 +250,46 @@ fn bad_parameters_are_named() {
         .to_string();
     assert!(e.contains("at most one"), "{e}");
 }
+
+/// The time step of a sphere pressed onto a platen follows the stiffened wall contact: the
+/// estimate √(m/k) with k at twice the contact's force, from the force itself (a wall contact's
+/// overlap is only known as F/kn, which would overstate a stiffened one's many times over).
+#[test]
+fn the_time_step_follows_a_stiffened_wall_contact() {
+    use rockdem::engine::walls::{Wall, WallShape};
+    let mat = common::material(|m| m.contact_stiffness_ratio = 1.3);
+    let eng = common::engine(|e| e.local_damping = 0.0);
+    let overlap = 2e-5;
+    let floor = Wall::new(
+        "floor",
+        WallShape::Plane {
+            point: V3::zeros(),
+            normal: V3::z(),
+        },
+    );
+    let mut sim = SimulationBuilder::new(mat, eng, vec![V3::new(0.0, 0.0, R - overlap)], vec![R])
+        .walls(vec![floor])
+        .effects(&[Effect::StressStiffening(law())])
+        .build()
+        .unwrap();
+    sim.particles.fixed[0] = FIX_VELOCITY | FIX_SPIN;
+    sim.run(60).unwrap();
+    let (kn, area) = (PI * R * mat.contact_modulus, PI * R * R);
+    let (f, _) = closed_form(kn, area, overlap);
+    assert_relative_eq!(
+        sim.walls[0].slots[0].state.normal_force,
+        f,
+        max_relative = 1e-10
+    );
+    let factor = closed_form_factor(2.0 * f / area).max(1.0);
+    assert!(factor > 2.0, "stiffened: {factor}");
+    let (kn, ks) = (kn * factor, kn / 1.3 * factor);
+    let (m, i) = (sim.particles.mass[0], sim.particles.inertia[0]);
+    let expected = (m / (kn + ks)).sqrt().min((i / (ks * R * R)).sqrt());
+    assert_relative_eq!(sim.critical_dt, expected, max_relative = 1e-9);
+}
+
+/// k/k_b = ((σ_s + σ)/(σ_s + σ_m))^n at stress σ [Pa].
+fn closed_form_factor(stress: f64) -> f64 {
+    ((0.5e6 + stress) / 8.5e6).powf(0.7)
+}

@@ -45,11 +45,12 @@ pub fn stiffness_sums(
         (0.5 * (d + rad[i] - rad[j]), 0.5 * (d + rad[j] - rad[i]))
     };
     let touching = contacts.slots.iter().zip(&contacts.pairs);
-    for (_, &[i, j]) in touching.filter(|(s, _)| s.state.touching) {
+    for (s, &[i, j]) in touching.filter(|(s, _)| s.state.touching) {
         let (i, j) = (i as usize, j as usize);
         let p = assign::sphere_contact(mat, rad[i], rad[j]);
         let d = (pos[j] - pos[i]).norm();
-        let (kn, ks, k_roll) = law.tangent_stiffness(&p, rad[i] + rad[j] - d, true);
+        let (kn, ks, k_roll) =
+            law.tangent_stiffness(&p, rad[i] + rad[j] - d, s.state.normal_force, true);
         let (bi, bj) = branch(i, j);
         kt[i] += kn + ks;
         kt[j] += kn + ks;
@@ -72,7 +73,8 @@ pub fn stiffness_sums(
         for s in w.slots.iter().filter(|s| s.state.touching) {
             let i = s.particle as usize;
             let p = assign::wall_contact(mat, rad[i]);
-            let (kn, ks, _) = law.tangent_stiffness(&p, s.state.normal_force / p.kn, false);
+            let f = s.state.normal_force;
+            let (kn, ks, _) = law.tangent_stiffness(&p, f / p.kn, f, false);
             kt[i] += kn + ks;
             kr[i] += ks * rad[i] * rad[i];
         }
@@ -80,7 +82,7 @@ pub fn stiffness_sums(
     for i in 0..n {
         if kt[i] == 0.0 {
             let p = assign::sphere_contact(mat, rad[i], rad[i]);
-            let (kn, ks, k_roll) = law.tangent_stiffness(&p, 0.0, true);
+            let (kn, ks, k_roll) = law.tangent_stiffness(&p, 0.0, 0.0, true);
             kt[i] = kn + ks;
             kr[i] = ks * rad[i] * rad[i] + k_roll;
         }

@@ -152,18 +152,20 @@ impl ContactLaw {
         }
     }
 
-    /// Stiffness for the time-step estimate at `overlap` [m]: (k_n, k_s [N/m], k_roll [N·m/rad]).
-    /// `with_rolling` is false for wall contacts.
+    /// Stiffness for the time-step estimate of a contact at `overlap` [m] carrying normal force
+    /// `normal_force` [N] (its last update): (k_n, k_s [N/m], k_roll [N·m/rad]). `with_rolling`
+    /// is false for wall contacts.
     pub fn tangent_stiffness(
         &self,
         p: &ContactParams,
         overlap: f64,
+        normal_force: f64,
         with_rolling: bool,
     ) -> (f64, f64, f64) {
         let (kn, ks) = match &self.stiffness {
             ContactStiffness::Linear | ContactStiffness::CrackClosure(_) => (p.kn, p.ks),
             ContactStiffness::HertzMindlin(h) => h.tangent_stiffness(p, overlap),
-            ContactStiffness::StressStiffening(s) => s.tangent_stiffness(p, overlap),
+            ContactStiffness::StressStiffening(s) => s.tangent_stiffness(p, normal_force),
         };
         let kr = match (&self.rolling, with_rolling) {
             (Some(r), true) => r.stiffness(p, ks),

@@ -116,9 +116,9 @@ impl StressStiffening {
     }
 
     /// Tangent (k_n, k_s) [N/m] of a contact for the time-step estimate (see the module docs).
-    pub fn tangent_stiffness(&self, p: &ContactParams, overlap: f64) -> (f64, f64) {
-        let (fn_, _) = self.compress(p.kn, p.area, overlap.max(0.0));
-        let factor = self.estimate_factor(p.area, fn_);
+    /// From the force, not the overlap: a wall contact's overlap is only known as F/kn.
+    pub fn tangent_stiffness(&self, p: &ContactParams, normal_force: f64) -> (f64, f64) {
+        let factor = self.estimate_factor(p.area, normal_force);
         (p.kn * factor, p.ks * factor)
     }
 
