@@ -14,11 +14,11 @@
 //!  Simulation::step (step/mod.rs), each step:
 //!   1. neighbour search if moved > skin/2              step/rebuild.rs, grid.rs, contacts.rs
 //!   2. contacts, block by block                        step/stages.rs → blocks.rs
-//!        per pair: geom.rs → assign.rs → laws/{linear,hertz,closure,rolling}.rs  (contacts.rs)
+//!        per pair: geom.rs → assign.rs → laws/{linear,hertz,closure,stress_stiffening,rolling}.rs
 //!        plain linear law, eight at a time:            contact_batch/ (lanes.rs)
 //!   3. bonds, block by block; breaks recorded          step/stages.rs, step/breaks.rs
-//!        per bond: laws/parallel_bond.rs               (bonds.rs)
-//!        eight at a time:                              bond_batch.rs
+//!        per bond: laws/parallel_bond.rs               (bonds.rs; stress_stiffening.rs's bond)
+//!        eight at a time (linear bonds):               bond_batch.rs
 //!   4. particle–wall contacts                          wall_stage.rs (same contact laws)
 //!   5. cross-block sums, damping, central differences  step/stages.rs → integrate.rs
 //!   6. wall motion and stress servo                    walls.rs (move_walls)
@@ -33,9 +33,11 @@
 //! - geometry and assignment: [`grid`] (cell-grid neighbour search with a Verlet skin), [`geom`]
 //!   (pair kinematics, frame rotation), [`assign`] (material pair → contact and bond parameters);
 //! - **the bond law**: [`laws::parallel_bond`] (PFC `linearpbond`, Potyondy & Cundall 2004), run
-//!   per bond by [`bonds::update_bond`] and eight bonds at a time by [`bond_batch`];
+//!   per bond by [`bonds::update_bond`] and eight bonds at a time by [`bond_batch`]; with the
+//!   stress-stiffening contact law its bonds stiffen in compression too
+//!   ([`laws::ContactLaw::bond_law`], per bond only);
 //! - **the contact law**: [`laws`] ([`laws::linear`], [`laws::hertz`], [`laws::closure`],
-//!   [`laws::rolling`]; [`laws::ContactLaw`] picks one), run per pair by
+//!   [`laws::stress_stiffening`], [`laws::rolling`]; [`laws::ContactLaw`] picks one), run per pair by
 //!   [`contacts::update_contact_pair`] and, for the plain linear law, eight pairs at a time by
 //!   [`contact_batch`];
 //! - **walls and their servo**: [`walls`] (shapes, motion, the servo law and [`walls::move_walls`]),
