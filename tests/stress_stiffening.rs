@@ -293,3 +293,42 @@ fn the_time_step_follows_a_stiffened_wall_contact() {
 fn closed_form_factor(stress: f64) -> f64 {
     ((0.5e6 + stress) / 8.5e6).powf(0.7)
 }
+
+/// A bonded block of two engine blocks (1,331 spheres) thrown together: with stress-stiffened
+/// junctions (bonds on the per-bond path, time step re-estimated as they stiffen) the state is
+/// the same bit for bit on one and two threads.
+#[test]
+fn the_same_state_bit_for_bit_on_one_and_two_threads() {
+    let run = |threads: usize| {
+        let (pos, rad) = common::jittered_block(11, R, 21);
+        let mat = common::material(|m| {
+            m.bond_tensile_strength_mpa = 2.0;
+            m.bond_cohesion_mpa = 2.0;
+        });
+        let eng = common::engine(|e| {
+            e.threads = threads;
+            e.local_damping = 0.1;
+        });
+        let mut sim = SimulationBuilder::new(mat, eng, pos, rad)
+            .bonds(BondRule::GapTolerance(0.6 * R))
+            .effects(&[Effect::StressStiffening(law())])
+            .build()
+            .unwrap();
+        let (v, w) = common::random_velocities(sim.particles.len(), 5.0, 3000.0, 9);
+        sim.particles.velocity = v;
+        sim.particles.angular_velocity = w;
+        sim.run(400).unwrap();
+        let p = &sim.particles;
+        let bits: Vec<u64> = (p
+            .position
+            .iter()
+            .chain(&p.velocity)
+            .chain(&p.angular_velocity))
+        .flat_map(|v| v.iter().map(|c| c.to_bits()).collect::<Vec<_>>())
+        .collect();
+        (bits, sim.breaks.len(), sim.dt.to_bits())
+    };
+    let (one, two) = (run(1), run(2));
+    assert!(one.1 > 0, "some bonds broke");
+    assert_eq!(one, two);
+}
