@@ -222,7 +222,7 @@ pub enum Outcome {
     Recalibration,
     /// An effect may help, but not beyond the noise or the cost of its parameter.
     Undecidable(String),
-    /// Every catalogued effect is already in the model.
+    /// No candidate left: each one asked for is in the model, or an alternative to one in it.
     NoCandidate,
 }
 

@@ -155,7 +155,10 @@ pub(super) fn verdict(
             };
             format!("{lead}: {recal}{tail}")
         }
-        Outcome::NoCandidate => format!("every catalogued effect is already in the model; {recal}"),
+        Outcome::NoCandidate => format!(
+            "no candidate effect is left to try (each is in the model or an alternative to one \
+             in it); {recal}"
+        ),
     }
 }
 
@@ -221,4 +224,31 @@ pub fn format_diagnosis(d: &Diagnosis) -> String {
         d.runs, d.cache_hits, d.wall_clock_s
     );
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// With a shortened candidate list, "nothing left" is not "the whole catalogue is in".
+    #[test]
+    fn no_candidate_left_is_not_called_the_whole_catalogue() {
+        let rep = Replicated {
+            per_packing: vec![0.1],
+            mean: 0.1,
+            sd: 0.0,
+            terms: 9,
+            features: Vec::new(),
+        };
+        let base = Fitted {
+            model: RunConfig::default(),
+            parameters: Vec::new(),
+            search_misfit: 0.1,
+            evaluations: 0,
+            replicated: rep.clone(),
+        };
+        let v = verdict(&Outcome::NoCandidate, &rep, &base, false, &[], 3);
+        assert!(v.starts_with("no candidate effect is left to try"), "{v}");
+        assert!(!v.contains("every catalogued"), "{v}");
+    }
 }
