@@ -115,7 +115,8 @@ impl Simulation {
         }
     }
 
-    /// Fixed-step mode: after contacts changed, stop if Δt now exceeds the critical estimate.
+    /// Fixed-step mode: after contacts changed (or junctions stiffened), stop if Δt now exceeds
+    /// the critical estimate.
     pub(super) fn check_timestep(&mut self) -> Result<()> {
         if self.params.density_scaling {
             return self.choose_timestep();
@@ -127,7 +128,7 @@ impl Simulation {
             return Err(Error::Unstable {
                 step: self.step_count,
                 reason: format!(
-                    "new contacts raised the stiffness: the fixed time step exceeds the critical estimate {crit:.4e} s"
+                    "new contacts or stiffening junctions raised the stiffness: the fixed time step exceeds the critical estimate {crit:.4e} s"
                 ),
                 dt_s: self.dt,
                 safe_s: crit * self.params.timestep_safety,
