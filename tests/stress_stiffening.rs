@@ -91,14 +91,18 @@ fn bisect(f: impl Fn(f64) -> f64) -> f64 {
     0.5 * (lo + hi)
 }
 
-/// A bonded pair created at contact, j driven along x at `v` [m/s], both spins held.
-fn driven_bond(v: f64, effects: &[Effect]) -> Simulation {
+/// Two free spheres bonded at contact along x, bonds too strong to break, no damping, time-step
+/// safety `safety`.
+fn bonded_pair(effects: &[Effect], safety: f64) -> Simulation {
     let mat = common::material(|m| {
         m.bond_tensile_strength_mpa = 1e3;
         m.bond_cohesion_mpa = 1e3;
     });
-    let eng = common::engine(|e| e.local_damping = 0.0);
-    let mut sim = SimulationBuilder::new(
+    let eng = common::engine(|e| {
+        e.local_damping = 0.0;
+        e.timestep_safety = safety;
+    });
+    SimulationBuilder::new(
         mat,
         eng,
         vec![V3::zeros(), V3::new(2.0 * R, 0.0, 0.0)],
@@ -107,7 +111,12 @@ fn driven_bond(v: f64, effects: &[Effect]) -> Simulation {
     .bonds(BondRule::Pairs(vec![(0, 1)]))
     .effects(effects)
     .build()
-    .unwrap();
+    .unwrap()
+}
+
+/// A bonded pair created at contact, j driven along x at `v` [m/s], both spins held.
+fn driven_bond(v: f64, effects: &[Effect]) -> Simulation {
+    let mut sim = bonded_pair(effects, 0.8);
     for p in 0..2 {
         sim.particles.fixed[p] = FIX_VELOCITY | FIX_SPIN;
     }
@@ -162,45 +171,27 @@ fn a_bond_stiffens_in_compression_and_is_linear_at_k0_in_tension() {
 }
 
 /// Largest relative change of kinetic + strain energy of a free bonded pair ringing without
-/// damping for `steps` steps at time-step safety `safety`, the smallest Δt ÷ the first one,
-/// and the largest compressive bond force ÷ F_s.
-fn ringing(safety: f64, steps: usize) -> (f64, f64, f64) {
-    let mat = common::material(|m| {
-        m.bond_tensile_strength_mpa = 1e3;
-        m.bond_cohesion_mpa = 1e3;
-    });
-    let eng = common::engine(|e| {
-        e.local_damping = 0.0;
-        e.timestep_safety = safety;
-    });
+/// damping for `steps` steps at time-step safety `safety`, and the largest compressive bond
+/// force ÷ F_s.
+fn ringing(safety: f64, steps: usize) -> (f64, f64) {
     let seating = 0.02e6;
-    let mut sim = SimulationBuilder::new(
-        mat,
-        eng,
-        vec![V3::zeros(), V3::new(2.0 * R, 0.0, 0.0)],
-        vec![R, R],
-    )
-    .bonds(BondRule::Pairs(vec![(0, 1)]))
-    .effects(&[Effect::StressStiffening(StressStiffening {
+    let law = StressStiffening {
         seating_stress_mpa: seating * 1e-6,
         ..law()
-    })])
-    .build()
-    .unwrap();
+    };
+    let mut sim = bonded_pair(&[Effect::StressStiffening(law)], safety);
     sim.particles.velocity[0] = V3::new(1.0, 0.0, 0.0);
     sim.particles.velocity[1] = V3::new(-1.0, 0.0, 0.0);
     let e0 = sim.kinetic_energy() + sim.strain_energy();
-    let dt0 = sim.dt;
-    let (mut dt_min, mut max_force, mut worst) = (dt0, 0.0f64, 0.0f64);
+    let (mut max_force, mut worst) = (0.0f64, 0.0f64);
     for _ in 0..steps {
         sim.step().unwrap();
-        dt_min = dt_min.min(sim.dt);
         max_force = max_force.max(-sim.bonds.bonds()[0].state.normal_force);
         let e = sim.kinetic_energy() + sim.strain_energy();
         worst = worst.max(((e - e0) / e0).abs());
     }
     let f_s = seating * sim.bonds.bonds()[0].params.area;
-    (worst, dt_min / dt0, max_force / f_s)
+    (worst, max_force / f_s)
 }
 
 /// A free bonded pair ringing without damping (compressed first: through the stiffening
@@ -208,8 +199,8 @@ fn ringing(safety: f64, steps: usize) -> (f64, f64, f64) {
 /// error, which falls as the square of the time step.
 #[test]
 fn a_free_bonded_pair_ringing_without_damping_keeps_its_energy() {
-    let (coarse, _, force) = ringing(0.4, 20_000);
-    let (fine, _, _) = ringing(0.1, 80_000);
+    let (coarse, force) = ringing(0.4, 20_000);
+    let (fine, _) = ringing(0.1, 80_000);
     assert!(force > 20.0, "stiffening branch reached: F/F_s = {force}");
     // The energy is read with the half-step velocities of central differences, so it carries an
     // error of order (ω·Δt)² even for an exact law: ~2 % at safety 0.1 here. What a wrong force
