@@ -148,6 +148,34 @@ fn history_round_trips_and_names_a_damaged_line() {
     assert!(err.contains(":3:"), "{err}");
 }
 
+/// Run the rockdem binary in `dir`; its standard output (the command must succeed).
+fn rockdem_in(dir: &std::path::Path, args: &[&str]) -> String {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_rockdem"))
+        .current_dir(dir)
+        .args(args)
+        .output()
+        .unwrap();
+    let (out, err) = (
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr),
+    );
+    assert!(o.status.success(), "{args:?}: {err}");
+    out.into_owned()
+}
+
+/// Per-packing misfits of a `compare --out DIR` run.
+fn per_packing(dir: &std::path::Path) -> Vec<f64> {
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("replicates.json")).unwrap())
+            .unwrap();
+    r["per_packing"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect()
+}
+
 /// `compare --packings 2` on noise-free curves of the model's own first specimen: that packing
 /// matches them exactly (misfit 0), the second, another genesis seed of the same material, does
 /// not (the specimen-to-specimen scatter a difference must beat).
@@ -155,19 +183,7 @@ fn history_round_trips_and_names_a_damaged_line() {
 fn compare_over_packings_measures_the_specimen_scatter() {
     let tmp = tempfile::tempdir().unwrap();
     let config = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/gpm-text-implied.toml");
-    let rockdem = |args: &[&str]| {
-        let o = std::process::Command::new(env!("CARGO_BIN_EXE_rockdem"))
-            .current_dir(tmp.path())
-            .args(args)
-            .output()
-            .unwrap();
-        let (out, err) = (
-            String::from_utf8_lossy(&o.stdout),
-            String::from_utf8_lossy(&o.stderr),
-        );
-        assert!(o.status.success(), "{args:?}: {err}");
-        out.into_owned()
-    };
+    let rockdem = |args: &[&str]| rockdem_in(tmp.path(), args);
     let small = ["--scale", "0.3", "--rate", "10"];
     rockdem(
         &[
@@ -202,20 +218,83 @@ fn compare_over_packings_measures_the_specimen_scatter() {
         .concat(),
     );
     assert!(out.contains("misfit over 2 packings"), "{out}");
-    let r: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(tmp.path().join("out/replicates.json")).unwrap(),
-    )
-    .unwrap();
-    let per: Vec<f64> = r["per_packing"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| v.as_f64().unwrap())
-        .collect();
+    let per = per_packing(&tmp.path().join("out"));
     assert_eq!(per.len(), 2);
     assert!(per[0] < 1e-6, "the lab's own specimen: misfit {}", per[0]);
     // A bonded specimen of a few hundred spheres differs from the next by several percent in E
     // and peak.
     assert!(per[1] > 0.01, "another packing: misfit {}", per[1]);
+    let r: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(tmp.path().join("out/replicates.json")).unwrap(),
+    )
+    .unwrap();
     approx::assert_relative_eq!(r["mean"].as_f64().unwrap(), (per[0] + per[1]) / 2.0);
+}
+
+/// A calibrated model runs on the packings it was fitted on. Genesis installs the locked-in
+/// stress at the contact modulus, so a packing made at the fitted modulus is another packing; the
+/// written model names the start's modulus (`specimen.genesis_modulus_gpa`), and `compare` of it
+/// gives the calibration's own misfit, to the last bit.
+#[test]
+fn a_calibrated_model_reproduces_its_misfit() {
+    let tmp = tempfile::tempdir().unwrap();
+    let config = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/gpm-text-implied.toml");
+    let text = std::fs::read_to_string(config).unwrap();
+    let soft = text
+        .replace("contact_modulus_gpa = 1.0", "contact_modulus_gpa = 0.5")
+        .replace("bond_modulus_gpa = 1.0", "bond_modulus_gpa = 0.5");
+    assert_ne!(soft, text, "the config names its moduli");
+    std::fs::write(tmp.path().join("soft.toml"), soft).unwrap();
+    let rockdem = |args: &[&str]| rockdem_in(tmp.path(), args);
+    let small = ["--scale", "0.3", "--rate", "10"];
+    let lab = [
+        "synthesize",
+        config,
+        "--sigma3",
+        "3",
+        "--noise",
+        "0",
+        "--out",
+        "lab.csv",
+    ];
+    rockdem(&[&lab[..], &small].concat());
+    let calibrate = [
+        "calibrate",
+        "soft.toml",
+        "lab.csv",
+        "--params",
+        "material.modulus_gpa",
+        "--budget",
+        "3",
+        "--no-history",
+        "--out",
+        "cal",
+        "--write",
+        "fitted.toml",
+    ];
+    rockdem(&[&calibrate[..], &small].concat());
+    let c: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(tmp.path().join("cal/calibration.json")).unwrap(),
+    )
+    .unwrap();
+    let fitted = RunConfig::from_toml(
+        &std::fs::read_to_string(tmp.path().join("fitted.toml")).unwrap(),
+        "fitted.toml",
+    )
+    .unwrap();
+    assert_eq!(fitted.specimen.genesis_modulus_gpa, Some(0.5));
+    assert_ne!(fitted.material.contact_modulus_gpa, 0.5, "the fit moved E*");
+    let again = [
+        "compare",
+        "fitted.toml",
+        "lab.csv",
+        "--packings",
+        "2",
+        "--no-history",
+        "--out",
+        "cmp",
+    ];
+    rockdem(&again);
+    let per = per_packing(&tmp.path().join("cmp"));
+    assert_eq!(per[0], c["misfit"].as_f64().unwrap(), "the fitted packing");
 }

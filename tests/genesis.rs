@@ -289,6 +289,36 @@ fn same_seed_is_bit_identical_for_any_thread_count_and_other_seeds_differ() {
     assert_ne!(a.spheres.radii, c.spheres.radii);
 }
 
+/// A named genesis modulus fixes the packing whatever the material: a material twice as stiff
+/// with `genesis_modulus_gpa` at the default material's modulus gives the default's specimen bit
+/// for bit; without it genesis runs at the stiffer modulus and gives another packing.
+#[test]
+fn a_named_genesis_modulus_fixes_the_packing_whatever_the_material() {
+    let a = gpm();
+    let stiff = Material {
+        contact_modulus: 2.0 * material().contact_modulus,
+        ..material()
+    };
+    let pinned = SpecimenConfig {
+        genesis_modulus_gpa: Some(MaterialConfig::default().contact_modulus_gpa),
+        ..config(SpecimenKind::Gpm, 11)
+    };
+    let b = generate(&pinned, &stiff, &engine(2)).unwrap();
+    assert_eq!(b.spheres, a.spheres);
+    assert_eq!(b.bonds, a.bonds);
+    assert_eq!(b.config, pinned, "the specimen records its genesis modulus");
+    let c = generate(&config(SpecimenKind::Gpm, 11), &stiff, &engine(2)).unwrap();
+    assert_ne!(c.spheres.positions, a.spheres.positions);
+    for bad in [0.0, -1.0, f64::NAN, 2000.0] {
+        let cfg = SpecimenConfig {
+            genesis_modulus_gpa: Some(bad),
+            ..config(SpecimenKind::Gpm, 11)
+        };
+        let e = generate(&cfg, &material(), &engine(1)).unwrap_err();
+        assert_eq!(field_of(&e), "specimen.genesis_modulus_gpa", "{bad}");
+    }
+}
+
 #[test]
 fn bad_input_names_the_field() {
     // Unknown key, at the top level and in the [psd] table.

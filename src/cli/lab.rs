@@ -193,7 +193,10 @@ impl Setup {
 }
 
 fn setup(a: &LabArgs, command: &str) -> Result<Setup> {
-    let model = a.overrides.read_model(&a.model)?;
+    let mut model = a.overrides.read_model(&a.model)?;
+    // The packings are made once, from this model; every model the command derives from it
+    // names them.
+    model.pin_genesis_modulus();
     let measured = Measurements::read(&a.measured)
         .with_context(|| format!("reading measurements {}", a.measured.display()))?;
     let out = a

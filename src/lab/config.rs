@@ -411,6 +411,16 @@ impl RunConfig {
         Ok(cfg)
     }
 
+    /// Tie the packing to this model's present contact modulus: set
+    /// `specimen.genesis_modulus_gpa` to `material.contact_modulus_gpa` when it is absent (a
+    /// loaded specimen is left alone). A fit calls this on its start model before it varies the
+    /// material, so every model it derives, and writes, names the packings it ran on.
+    pub fn pin_genesis_modulus(&mut self) {
+        if self.specimen_path.is_none() && self.specimen.genesis_modulus_gpa.is_none() {
+            self.specimen.genesis_modulus_gpa = Some(self.material.contact_modulus_gpa);
+        }
+    }
+
     /// The embedded default.
     pub fn embedded_default() -> Self {
         Self::from_toml(DEFAULT_CONFIG, "<embedded gpm-paper.toml>")

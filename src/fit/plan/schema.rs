@@ -391,6 +391,7 @@ impl Plan {
                 );
             }
             m.specimen.scale = self.scale;
+            m.pin_genesis_modulus();
             m.test.axial_strain_rate_per_s = self.loading.axial_strain_rate_per_s;
             m.test.max_axial_strain = self.loading.max_axial_strain;
             m.test.post_peak_drop = self.loading.post_peak_drop;

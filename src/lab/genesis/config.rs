@@ -68,6 +68,14 @@ pub struct SpecimenConfig {
     pub bond_gap_mm: f64,
     /// Random seed (placement and radii); same seed and config → bit-identical specimen.
     pub seed: u64,
+    /// Contact modulus E* the packing is made with [GPa]: genesis installs the locked-in stress
+    /// at this stiffness, which sets the contact overlaps and, through the dynamics of genesis,
+    /// the whole packing. Absent (the default): the material's `contact_modulus_gpa`. A
+    /// calibration writes its start model's modulus here, so that the model it writes runs on
+    /// the packings it was fitted on; the locked-in stress under the fitted material is then
+    /// σ₀ · E*_material / E*_genesis.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub genesis_modulus_gpa: Option<f64>,
 }
 
 impl Default for SpecimenConfig {
@@ -85,6 +93,7 @@ impl Default for SpecimenConfig {
             min_contacts_floater: 3,
             bond_gap_mm: 0.0375,
             seed: 1,
+            genesis_modulus_gpa: None,
         }
     }
 }
@@ -96,13 +105,15 @@ pub const MAX_LOCKED_IN_FRACTION_OF_MODULUS: f64 = 0.002;
 
 /// The locked-in stress must stay below [`MAX_LOCKED_IN_FRACTION_OF_MODULUS`] of E* [Pa].
 pub fn check_locked_in_stress(cfg: &SpecimenConfig, contact_modulus_pa: f64) -> Result<()> {
-    let limit_mpa = MAX_LOCKED_IN_FRACTION_OF_MODULUS * contact_modulus_pa * 1e-6;
+    let limit_mpa =
+        MAX_LOCKED_IN_FRACTION_OF_MODULUS * cfg.genesis_modulus_pa(contact_modulus_pa) * 1e-6;
     if cfg.locked_in_stress_mpa > limit_mpa {
         return Err(invalid(
             "specimen.locked_in_stress_mpa",
             cfg.locked_in_stress_mpa,
             &format!(
-                "at most 0.2 % of material.contact_modulus_gpa ({limit_mpa} MPa here): above it the \
+                "at most 0.2 % of the genesis contact modulus (specimen.genesis_modulus_gpa, else \
+                 material.contact_modulus_gpa; {limit_mpa} MPa here): above it the \
                  packing is pressed so hard that contact overlaps approach a quarter of a radius"
             ),
         ));
@@ -119,6 +130,13 @@ impl SpecimenConfig {
         })?;
         cfg.validate()?;
         Ok(cfg)
+    }
+
+    /// Contact modulus E* of genesis [Pa]: `genesis_modulus_gpa` when set, else the material's
+    /// `contact_modulus_pa`.
+    pub fn genesis_modulus_pa(&self, contact_modulus_pa: f64) -> f64 {
+        self.genesis_modulus_gpa
+            .map_or(contact_modulus_pa, |g| g * 1e9)
     }
 
     /// Vessel diameter after scaling [m].
@@ -194,6 +212,9 @@ impl SpecimenConfig {
             true,
         )?;
         check_range("specimen.scale", self.scale, 0.0, false, 4.0, true)?;
+        if let Some(g) = self.genesis_modulus_gpa {
+            check_range("specimen.genesis_modulus_gpa", g, 0.0, false, 1000.0, true)?;
+        }
         self.psd.validate()?;
         check_range("hpm_radius_mm", self.hpm_radius_mm, 0.0, false, 100.0, true)?;
         let n0 = self.target_porosity;

@@ -186,8 +186,9 @@ fn genesis_params(engine: &EngineParams) -> EngineParams {
     }
 }
 
-/// Generate a specimen (see the module docs for the procedure). `material` supplies the contact
-/// modulus and density; `engine` the threads, Verlet skin and time-step safety.
+/// Generate a specimen (see the module docs for the procedure). `material` supplies the density
+/// and the contact modulus (unless `cfg.genesis_modulus_gpa` is set); `engine` the threads,
+/// Verlet skin and time-step safety.
 pub fn generate(
     cfg: &SpecimenConfig,
     material: &Material,
@@ -195,6 +196,10 @@ pub fn generate(
 ) -> Result<Specimen> {
     cfg.validate()?;
     check_locked_in_stress(cfg, material.contact_modulus)?;
+    let material = &Material {
+        contact_modulus: cfg.genesis_modulus_pa(material.contact_modulus),
+        ..*material
+    };
     let rc = 0.5 * cfg.vessel_diameter_m();
     let h = cfg.vessel_height_m();
     let n = cfg.particle_count();
