@@ -327,14 +327,35 @@ fn run_chunk_in<L: Lanes + ChunkSetup>(
     // while the kernel works (listed first, the chunk's bonds were fetched one after another
     // and then read again from a farther cache). The groups are those of the finished list, in
     // order: entries 8g .. 8g + 8 of the intact bonds.
+    // Eight intact bonds in a row (almost every stretch of a chunk) are listed at once; a stretch
+    // with a broken bond, and the chunk's last few bonds, one at a time. Listing adds at most
+    // eight entries, so at most one group is complete after each stretch, and a group only
+    // changes the broken flags of its own bonds, which are listed already.
     let (mut ni, mut nb, mut g, mut broke) = (0, 0, 0, 0);
-    for k in 0..len {
-        let is_broken = columns.broken()[k];
-        intact[ni] = k as u32;
-        broken[nb] = k as u32;
-        ni += !is_broken as usize;
-        nb += is_broken as usize;
-        if ni == (g + 1) * LANES {
+    let mut k = 0;
+    while k < len {
+        let stretch: Option<&[bool; LANES]> = columns
+            .broken()
+            .get(k..k + LANES)
+            .map(|b| b.try_into().expect("a range of LANES flags is LANES flags"));
+        match stretch {
+            Some(b) if u64::from_le_bytes(b.map(u8::from)) == 0 => {
+                for (l, e) in intact[ni..ni + LANES].iter_mut().enumerate() {
+                    *e = (k + l) as u32;
+                }
+                ni += LANES;
+                k += LANES;
+            }
+            _ => {
+                let is_broken = columns.broken()[k];
+                intact[ni] = k as u32;
+                broken[nb] = k as u32;
+                ni += !is_broken as usize;
+                nb += is_broken as usize;
+                k += 1;
+            }
+        }
+        if ni >= (g + 1) * LANES {
             columns.prefetch(k + COLUMNS_AHEAD);
             broke += run_group::<L, true>(
                 &source, dt, bonds, columns, forces, intact, g, LANES, per_bond,
@@ -390,7 +411,7 @@ fn run_group<L: Lanes + ChunkSetup, const COLUMNS: bool>(
     let out = match at {
         Some(at) => {
             let pairs: &[[u32; 2]; LANES] = columns.pairs()[k0..k0 + LANES].try_into().unwrap();
-            let idx = source.index_of(pairs);
+            let idx = L::pair_index(source, pairs);
             let cols = ColumnGroup { at };
             let out = bond_kernel_from::<L, _>(&source.gather(&idx), &cols, dt);
             if out.breaking == 0 {

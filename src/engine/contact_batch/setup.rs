@@ -1,6 +1,6 @@
 //! The index work around the batched kernels ([`ChunkSetup`]): the overlap pass of a contact chunk
 //! and the set-up of each group of eight lanes, scalar for [`Portable`] lanes and in vector
-//! registers for AVX-512 lanes. Both give the same lists and indices; they move no floating-point
+//! registers for AVX-512 lanes (and, for eight consecutive pairs, for AVX2 lanes). Both give the same lists and indices; they move no floating-point
 //! value, so they cannot change a result.
 
 use super::{CHUNK, PairIndex, ParticleSource};
@@ -54,6 +54,13 @@ pub(crate) trait ChunkSetup {
         (idx, slot_idx, was_touching)
     }
 
+    /// The lane indices of eight consecutive pairs `(i, j)`, each checked below the particle
+    /// count (scalar by default; split in vector registers on x86-64 SIMD lanes).
+    #[inline(always)]
+    fn pair_index(source: &ParticleSource<'_>, pairs: &[[u32; 2]; LANES]) -> PairIndex {
+        source.index_of(pairs)
+    }
+
     /// Lane set-up of the bond stage for entries `8g .. 8g + len` of the list of intact bonds
     /// (`len` ≤ 8; a short group repeats its last entry): the pairs' particle indices and each
     /// bond's offset in f64 units (k · size of a bond / 8).
@@ -104,10 +111,64 @@ fn overlap_pass_scalar(
     (n_touching, n_separated)
 }
 
-/// AVX2 lanes keep the scalar set-up and overlap pass: without AVX-512's masked compares and
-/// compress-stores, the index work does not gain from 256-bit registers.
+/// AVX2 lanes keep the scalar set-up and overlap pass (without AVX-512's masked compares and
+/// compress-stores, that index work does not gain from 256-bit registers); only the indices of
+/// eight consecutive pairs are split in registers ([`pair_index_avx2`]).
 #[cfg(target_arch = "x86_64")]
-impl ChunkSetup for crate::engine::lanes::Avx2 {}
+impl ChunkSetup for crate::engine::lanes::Avx2 {
+    #[inline(always)]
+    fn pair_index(source: &ParticleSource<'_>, pairs: &[[u32; 2]; LANES]) -> PairIndex {
+        // SAFETY: `Avx2` lanes exist after the CPU check and run inside avx2 code.
+        unsafe { pair_index_avx2(source, pairs) }
+    }
+}
+
+/// The indices of eight consecutive `(i, j)` pairs: two 256-bit loads, split into the i and the j
+/// words (in-lane shuffle, then a 64-bit permute and a lane blend), checked below the particle
+/// count and tripled for the 3-vector rows. The same values as [`ParticleSource::index_of`].
+///
+/// # Safety
+/// AVX2 must be available.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn pair_index_avx2(source: &ParticleSource<'_>, pairs: &[[u32; 2]; LANES]) -> PairIndex {
+    use std::arch::x86_64::*;
+    assert!(
+        source.n > 0 && source.n <= i32::MAX as usize,
+        "pair outside the particle arrays"
+    );
+    // SAFETY: the caller's contract; `pairs` holds sixteen u32 (two 256-bit loads) and every
+    // store writes one local array of eight i32.
+    unsafe {
+        let at = pairs.as_ptr().cast::<__m256i>();
+        // [i0 j0 i1 j1 | i2 j2 i3 j3] → [i0 i1 j0 j1 | i2 i3 j2 j3] → [i0 i1 i2 i3 | j0 j1 j2 j3]
+        let split = |v: __m256i| {
+            _mm256_permute4x64_epi64::<0b11_01_10_00>(_mm256_shuffle_epi32::<0b11_01_10_00>(v))
+        };
+        let (lo, hi) = (
+            split(_mm256_loadu_si256(at)),
+            split(_mm256_loadu_si256(at.add(1))),
+        );
+        let i = _mm256_permute2x128_si256::<0x20>(lo, hi);
+        let j = _mm256_permute2x128_si256::<0x31>(lo, hi);
+        let top = _mm256_max_epu32(i, j);
+        let last = _mm256_set1_epi32((source.n - 1) as i32);
+        let inside = _mm256_cmpeq_epi32(_mm256_min_epu32(top, last), top);
+        assert!(
+            _mm256_movemask_epi8(inside) == -1,
+            "pair outside the particle arrays"
+        );
+        let times3 = |v: __m256i| _mm256_add_epi32(_mm256_slli_epi32::<1>(v), v);
+        let mut idx = PairIndex::default();
+        let store =
+            |dst: &mut [i32; LANES], v: __m256i| _mm256_storeu_si256(dst.as_mut_ptr().cast(), v);
+        store(&mut idx.i1, i);
+        store(&mut idx.j1, j);
+        store(&mut idx.i3, times3(i));
+        store(&mut idx.j3, times3(j));
+        idx
+    }
+}
 
 impl ChunkSetup for Portable {}
 
@@ -204,6 +265,13 @@ mod avx512_setup {
 /// fewer than eight candidates uses the scalar loop.
 #[cfg(target_arch = "x86_64")]
 impl ChunkSetup for crate::engine::lanes::Avx512 {
+    #[inline(always)]
+    fn pair_index(source: &ParticleSource<'_>, pairs: &[[u32; 2]; LANES]) -> PairIndex {
+        // SAFETY: `Avx512` lanes exist after the CPU check and run inside avx512f code, which
+        // implies AVX2.
+        unsafe { pair_index_avx2(source, pairs) }
+    }
+
     /// The set-up in vector registers (no per-lane scalar stores that the gathers would then
     /// have to wait for): slot numbers loaded eight at a time, the pairs gathered as 64-bit
     /// (i, j) words and split, `state.touching` gathered as the low byte of a 32-bit word.

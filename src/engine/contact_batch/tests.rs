@@ -315,3 +315,43 @@ fn simd_kernels_are_refused_by_name_on_a_cpu_without_them() {
         Ok(Some(BatchLanes::Portable))
     );
 }
+
+/// The SIMD split of eight consecutive pairs gives the scalar indices, up to the last particle,
+/// and refuses an index past it.
+#[cfg(target_arch = "x86_64")]
+#[test]
+fn simd_pair_indices_equal_the_scalar_ones() {
+    use crate::engine::lanes::{Avx2, Avx512, LANES};
+    let n = 1000;
+    let particles = Particles::new(&vec![V3::zeros(); n], &vec![1e-3; n], 2650.0);
+    let source = ParticleSource::new(&particles);
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let same =
+        |a: &PairIndex, b: &PairIndex| a.i1 == b.i1 && a.j1 == b.j1 && a.i3 == b.i3 && a.j3 == b.j3;
+    for round in 0..200 {
+        let mut pairs: [[u32; 2]; LANES] =
+            std::array::from_fn(|_| [rng.random_range(0..n as u32), rng.random_range(0..n as u32)]);
+        if round == 0 {
+            pairs[7] = [0, n as u32 - 1];
+        }
+        let scalar = source.index_of(&pairs);
+        if avx2_available() {
+            assert!(
+                same(&Avx2::pair_index(&source, &pairs), &scalar),
+                "{pairs:?}"
+            );
+        }
+        if avx512_available() {
+            assert!(
+                same(&Avx512::pair_index(&source, &pairs), &scalar),
+                "{pairs:?}"
+            );
+        }
+    }
+    if avx2_available() {
+        let mut pairs = [[0u32, 1]; LANES];
+        pairs[3][1] = n as u32;
+        let r = std::panic::catch_unwind(|| Avx2::pair_index(&source, &pairs));
+        assert!(r.is_err(), "an index past the last particle is refused");
+    }
+}
