@@ -47,6 +47,9 @@ pub(crate) struct PairIndex {
     pub(super) j3: [i32; LANES],
     pub(super) i1: [i32; LANES],
     pub(super) j1: [i32; LANES],
+    /// The largest particle index of any lane (0 when none is set: the default lanes hold
+    /// particle 0).
+    pub(super) top: u32,
 }
 
 /// The particle arrays as flat f64 pointers for lane gathers; built once per chunk, after checking
@@ -92,6 +95,7 @@ impl<'a> ParticleSource<'a> {
         );
         (idx.i1[l], idx.j1[l]) = (i as i32, j as i32);
         (idx.i3[l], idx.j3[l]) = (3 * i as i32, 3 * j as i32);
+        idx.top = idx.top.max(i).max(j);
     }
 
     /// The lane indices of eight pairs (i, j), lane l from `pairs[l]`; panics if one is not a pair
@@ -100,12 +104,37 @@ impl<'a> ParticleSource<'a> {
     pub(crate) fn index_of(&self, pairs: &[[u32; 2]; LANES]) -> PairIndex {
         let top = pairs.iter().fold(0, |m, &[i, j]| m.max(i).max(j));
         assert!((top as usize) < self.n, "pair outside the particle arrays");
-        let mut idx = PairIndex::default();
+        let mut idx = PairIndex {
+            top,
+            ..Default::default()
+        };
         for (l, &[i, j]) in pairs.iter().enumerate() {
             (idx.i1[l], idx.j1[l]) = (i as i32, j as i32);
             (idx.i3[l], idx.j3[l]) = (3 * i as i32, 3 * j as i32);
         }
         idx
+    }
+
+    /// Whether the 3-vectors of `idx` can be read as whole rows: a whole-row load reads the
+    /// 3-vector and the next particle's first component, so only when no lane holds the last
+    /// particle.
+    #[inline(always)]
+    fn wide<L: Lanes>(&self, idx: &PairIndex) -> bool {
+        L::WHOLE_ROWS && (idx.top as usize) + 1 < self.n
+    }
+
+    /// Bit l set when lane l's pair overlaps: d² < (Ri + Rj)², with d = xj − xi and d² summed as
+    /// nalgebra sums it (the test of the overlap pass, `overlap_pass_scalar`).
+    #[inline(always)]
+    pub(super) fn overlapping<L: Lanes>(&self, idx: &PairIndex) -> u8 {
+        assert!(self.n > 0, "no particles to gather from");
+        let wide = self.wide::<L>(idx);
+        // SAFETY: as in `gather`.
+        unsafe {
+            let d = v3_rows::<L>(self.pos, &idx.j3, wide) - v3_rows::<L>(self.pos, &idx.i3, wide);
+            let rsum = L::gather(self.radius, &idx.i1) + L::gather(self.radius, &idx.j1);
+            L::lt(d.norm_squared(), rsum * rsum)
+        }
     }
 
     /// Gather the kinematics of the eight pairs of `idx`.
@@ -114,14 +143,7 @@ impl<'a> ParticleSource<'a> {
         // An index only holds values checked by `set`, or the default 0, which is a particle
         // whenever there is one.
         assert!(self.n > 0, "no particles to gather from");
-        // A whole-row load reads the 3-vector and the next particle's first component, so it is
-        // only used when no lane holds the last particle.
-        let wide = L::WHOLE_ROWS
-            && idx
-                .i1
-                .iter()
-                .chain(&idx.j1)
-                .all(|&k| (k as usize) + 1 < self.n);
+        let wide = self.wide::<L>(idx);
         // SAFETY: every index is below `n` (above), and the arrays hold n V3s and n radii; with
         // `wide`, every index is below n − 1, so four f64 from 3·index are inside the array.
         unsafe {

@@ -111,17 +111,130 @@ fn overlap_pass_scalar(
     (n_touching, n_separated)
 }
 
-/// AVX2 lanes keep the scalar set-up and overlap pass (without AVX-512's masked compares and
-/// compress-stores, that index work does not gain from 256-bit registers); only the indices of
-/// eight consecutive pairs are split in registers ([`pair_index_avx2`]).
+/// AVX2 lanes: the overlap pass eight candidates at a time ([`overlap_pass_avx2`]) and the indices
+/// of eight consecutive pairs split in registers ([`pair_index_avx2`]); the group set-ups stay
+/// scalar (without AVX-512's masked compares and gathers of 32-bit words they do not gain).
 #[cfg(target_arch = "x86_64")]
 impl ChunkSetup for crate::engine::lanes::Avx2 {
+    #[inline(always)]
+    fn overlap_pass(
+        p: &Particles,
+        overlapping: &mut [bool],
+        pairs: &[[u32; 2]],
+        touching: &mut [u32; CHUNK],
+        separated: &mut [u32; CHUNK],
+    ) -> (usize, usize) {
+        // SAFETY: `Avx2` lanes exist after the CPU check and run inside avx2 code.
+        unsafe { overlap_pass_avx2::<Self>(p, overlapping, pairs, touching, separated) }
+    }
+
     #[inline(always)]
     fn pair_index(source: &ParticleSource<'_>, pairs: &[[u32; 2]; LANES]) -> PairIndex {
         // SAFETY: `Avx2` lanes exist after the CPU check and run inside avx2 code.
         unsafe { pair_index_avx2(source, pairs) }
     }
 }
+
+/// The overlap pass eight candidates at a time in AVX2 lanes: the pairs split in registers, the
+/// positions read as whole rows and the radii by index ([`ParticleSource::overlapping`], the
+/// scalar pass's test), the previous flags read as eight bytes, and each list appended with one
+/// permute and one store ([`COMPRESS`]). The tail of fewer than eight candidates uses the scalar
+/// loop.
+///
+/// # Safety
+/// AVX2 must be available.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn overlap_pass_avx2<L: crate::engine::lanes::Lanes>(
+    p: &Particles,
+    overlapping: &mut [bool],
+    pairs: &[[u32; 2]],
+    touching: &mut [u32; CHUNK],
+    separated: &mut [u32; CHUNK],
+) -> (usize, usize) {
+    use std::arch::x86_64::*;
+    let len = overlapping.len();
+    assert!(pairs.len() == len && len <= CHUNK);
+    let source = ParticleSource::new(p);
+    let (mut n_touching, mut n_separated) = (0usize, 0usize);
+    let mut k0 = 0;
+    // Append the lanes of `mask` from `ks` to `list` at `at` (eight entries written; those past
+    // the lanes appended are overwritten later or never read). `at + 8 ≤ k0 + 8 ≤ CHUNK`.
+    let append = |list: &mut [u32; CHUNK], at: usize, ks: __m256i, mask: u8| {
+        let dst: &mut [u32; LANES] = (&mut list[at..at + LANES])
+            .try_into()
+            .expect("eight entries");
+        // SAFETY: the caller's contract (AVX2); the table entry and `dst` hold eight u32.
+        unsafe {
+            let order = _mm256_loadu_si256(COMPRESS[mask as usize].as_ptr().cast());
+            _mm256_storeu_si256(
+                dst.as_mut_ptr().cast(),
+                _mm256_permutevar8x32_epi32(ks, order),
+            );
+        }
+        at + mask.count_ones() as usize
+    };
+    while k0 + LANES <= len {
+        let group: &[[u32; 2]; LANES] = pairs[k0..k0 + LANES].try_into().expect("eight pairs");
+        // SAFETY: the caller's contract; the indices are checked by `pair_index_avx2`.
+        let now = unsafe { source.overlapping::<L>(&pair_index_avx2(&source, group)) };
+        let flags: &mut [bool; LANES] = (&mut overlapping[k0..k0 + LANES])
+            .try_into()
+            .expect("eight flags");
+        let was = bool_bits(flags);
+        // SAFETY: the caller's contract (AVX2).
+        let ks = unsafe {
+            _mm256_add_epi32(
+                _mm256_set1_epi32(k0 as i32),
+                _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7),
+            )
+        };
+        n_touching = append(touching, n_touching, ks, now);
+        n_separated = append(separated, n_separated, ks, !now & was);
+        for (l, f) in flags.iter_mut().enumerate() {
+            *f = now >> l & 1 == 1;
+        }
+        k0 += LANES;
+    }
+    overlap_pass_scalar(
+        p,
+        overlapping,
+        pairs,
+        touching,
+        separated,
+        k0,
+        (n_touching, n_separated),
+    )
+}
+
+/// Bit l set when flag l is: byte l (0 or 1) of the flags read as a little-endian word is moved
+/// to bit 56 + l by the multiplication (byte m of the constant has bit 7 − m set, and no two
+/// products meet in the top byte), and the top byte is kept.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn bool_bits(flags: &[bool; LANES]) -> u8 {
+    (u64::from_le_bytes(flags.map(u8::from)).wrapping_mul(0x0102_0408_1020_4080) >> 56) as u8
+}
+
+/// Entry m: the lanes whose bit is set in m, in increasing order (the rest 0), the permutation
+/// that packs those lanes to the front of a register.
+#[cfg(target_arch = "x86_64")]
+const COMPRESS: [[u32; LANES]; 256] = {
+    let mut t = [[0u32; LANES]; 256];
+    let mut m = 0;
+    while m < 256 {
+        let (mut l, mut at) = (0, 0);
+        while l < LANES {
+            if m >> l & 1 == 1 {
+                t[m][at] = l as u32;
+                at += 1;
+            }
+            l += 1;
+        }
+        m += 1;
+    }
+    t
+};
 
 /// The indices of eight consecutive `(i, j)` pairs: two 256-bit loads, split into the i and the j
 /// words (in-lane shuffle, then a 64-bit permute and a lane blend), checked below the particle
@@ -133,12 +246,7 @@ impl ChunkSetup for crate::engine::lanes::Avx2 {
 #[inline(always)]
 unsafe fn pair_index_avx2(source: &ParticleSource<'_>, pairs: &[[u32; 2]; LANES]) -> PairIndex {
     use std::arch::x86_64::*;
-    assert!(
-        source.n > 0 && source.n <= i32::MAX as usize,
-        "pair outside the particle arrays"
-    );
-    // SAFETY: the caller's contract; `pairs` holds sixteen u32 (two 256-bit loads) and every
-    // store writes one local array of eight i32.
+    // SAFETY: the caller's contract; `pairs` holds sixteen u32 (two 256-bit loads).
     unsafe {
         let at = pairs.as_ptr().cast::<__m256i>();
         // [i0 j0 i1 j1 | i2 j2 i3 j3] → [i0 i1 j0 j1 | i2 i3 j2 j3] → [i0 i1 i2 i3 | j0 j1 j2 j3]
@@ -151,15 +259,42 @@ unsafe fn pair_index_avx2(source: &ParticleSource<'_>, pairs: &[[u32; 2]; LANES]
         );
         let i = _mm256_permute2x128_si256::<0x20>(lo, hi);
         let j = _mm256_permute2x128_si256::<0x31>(lo, hi);
-        let top = _mm256_max_epu32(i, j);
-        let last = _mm256_set1_epi32((source.n - 1) as i32);
-        let inside = _mm256_cmpeq_epi32(_mm256_min_epu32(top, last), top);
+        index_lanes(source, i, j, "")
+    }
+}
+
+/// The lane indices of pairs (i, j) (eight u32 each), checked below the particle count; `what`
+/// names the pairs in the message.
+///
+/// # Safety
+/// AVX2 must be available.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn index_lanes(
+    source: &ParticleSource<'_>,
+    i: std::arch::x86_64::__m256i,
+    j: std::arch::x86_64::__m256i,
+    what: &str,
+) -> PairIndex {
+    use std::arch::x86_64::*;
+    // SAFETY: the caller's contract; register operations and stores into local arrays of eight
+    // i32.
+    unsafe {
+        // The largest of the sixteen indices: across the halves, then the pairs, then neighbours.
+        let m = _mm256_max_epu32(i, j);
+        let m = _mm256_max_epu32(m, _mm256_permute2x128_si256::<1>(m, m));
+        let m = _mm256_max_epu32(m, _mm256_shuffle_epi32::<0b01_00_11_10>(m));
+        let m = _mm256_max_epu32(m, _mm256_shuffle_epi32::<0b10_11_00_01>(m));
+        let top = _mm256_cvtsi256_si32(m) as u32;
         assert!(
-            _mm256_movemask_epi8(inside) == -1,
-            "pair outside the particle arrays"
+            (top as usize) < source.n,
+            "{what}pair outside the particle arrays"
         );
         let times3 = |v: __m256i| _mm256_add_epi32(_mm256_slli_epi32::<1>(v), v);
-        let mut idx = PairIndex::default();
+        let mut idx = PairIndex {
+            top,
+            ..Default::default()
+        };
         let store =
             |dst: &mut [i32; LANES], v: __m256i| _mm256_storeu_si256(dst.as_mut_ptr().cast(), v);
         store(&mut idx.i1, i);
@@ -176,7 +311,7 @@ impl ChunkSetup for Portable {}
 /// inside `#[target_feature(enable = "avx512f")]` code after the CPU check.
 #[cfg(target_arch = "x86_64")]
 mod avx512_setup {
-    use super::{CHUNK, LANES, PairIndex, ParticleSource};
+    use super::{CHUNK, LANES};
     use std::arch::x86_64::*;
 
     /// Entries 8g .. 8g + len of `list` (`len` in 1..=8; the last one repeated in the remaining
@@ -205,33 +340,6 @@ mod avx512_setup {
             let bad = _mm512_mask_cmpge_epu32_mask(0xff, ks, _mm512_set1_epi32(count as i32));
             assert!(bad == 0, "{what} list entry outside the chunk");
             _mm512_castsi512_si256(ks)
-        }
-    }
-
-    /// The lane indices of pairs (i, j), each checked below the particle count.
-    ///
-    /// # Safety
-    /// AVX-512F must be available.
-    #[inline(always)]
-    pub(super) unsafe fn pair_index(
-        source: &ParticleSource<'_>,
-        i: __m256i,
-        j: __m256i,
-        what: &str,
-    ) -> PairIndex {
-        // SAFETY: register operations and stores into local arrays of eight i32.
-        unsafe {
-            let n = _mm512_set1_epi32(source.n as i32);
-            let out_of_range = _mm512_mask_cmpge_epu32_mask(0xff, _mm512_castsi256_si512(i), n)
-                | _mm512_mask_cmpge_epu32_mask(0xff, _mm512_castsi256_si512(j), n);
-            assert!(out_of_range == 0, "{what} pair outside the particle arrays");
-            let mut idx = PairIndex::default();
-            let times3 = |v: __m256i| _mm256_add_epi32(_mm256_slli_epi32::<1>(v), v);
-            store(&mut idx.i1, i);
-            store(&mut idx.j1, j);
-            store(&mut idx.i3, times3(i));
-            store(&mut idx.j3, times3(j));
-            idx
         }
     }
 
@@ -292,13 +400,13 @@ impl ChunkSetup for crate::engine::lanes::Avx512 {
         // SAFETY: only reached through `Avx512` (CPU checked, avx512f code). `list_group` checks
         // every slot number below the slot count before the gathers of `pairs` and of the slots'
         // bytes (4 bytes from `state.touching`, inside the slot by the assertion above);
-        // `pair_index` checks every particle index.
+        // `index_lanes` checks every particle index.
         unsafe {
             let ks = avx512_setup::list_group(touching, g, len, slots.len(), "touching");
             let pr = _mm512_i32gather_epi64::<8>(ks, pairs.as_ptr().cast());
             let i = _mm512_cvtepi64_epi32(pr);
             let j = _mm512_cvtepi64_epi32(_mm512_srli_epi64::<32>(pr));
-            let idx = avx512_setup::pair_index(source, i, j, "contact");
+            let idx = index_lanes(source, i, j, "contact ");
             let bytes = _mm256_mullo_epi32(ks, _mm256_set1_epi32(SLOT_BYTES as i32));
             let flag = _mm256_i32gather_epi32::<1>(
                 slots.as_ptr().cast::<u8>().add(TOUCHING_AT).cast(),
@@ -331,14 +439,14 @@ impl ChunkSetup for crate::engine::lanes::Avx512 {
         const { assert!(BOND_BYTES.is_multiple_of(8)) };
         assert!(bonds.len() * BOND_BYTES < i32::MAX as usize);
         // SAFETY: as in `group_setup`: bond numbers checked below the bond count before the
-        // gathers of the u32 fields `i` and `j`; particle indices checked by `pair_index`.
+        // gathers of the u32 fields `i` and `j`; particle indices checked by `index_lanes`.
         unsafe {
             let ks = avx512_setup::list_group(intact, g, len, bonds.len(), "intact");
             let bytes = _mm256_mullo_epi32(ks, _mm256_set1_epi32(BOND_BYTES as i32));
             let base = bonds.as_ptr().cast::<u8>();
             let i = _mm256_i32gather_epi32::<1>(base.add(I_AT).cast(), bytes);
             let j = _mm256_i32gather_epi32::<1>(base.add(J_AT).cast(), bytes);
-            let idx = avx512_setup::pair_index(source, i, j, "bond");
+            let idx = index_lanes(source, i, j, "bond ");
             (idx, avx512_setup::scaled(ks, BOND_BYTES / 8))
         }
     }
@@ -394,8 +502,7 @@ impl ChunkSetup for crate::engine::lanes::Avx512 {
                     _mm512_i32gather_pd::<8>(j, radius.cast()),
                 );
                 let now = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(d2, _mm512_mul_pd(rsum, rsum));
-                let was_bytes = u64::from_le_bytes(*overlapping.as_ptr().add(k0).cast::<[u8; 8]>());
-                let was = (was_bytes.wrapping_mul(0x0102_0408_1020_4080) >> 56) as u8;
+                let was = bool_bits(&*overlapping.as_ptr().add(k0).cast::<[bool; LANES]>());
                 let sep = !now & was;
                 let ks = _mm512_add_epi32(_mm512_set1_epi32(k0 as i32), lane);
                 _mm512_mask_compressstoreu_epi32(
