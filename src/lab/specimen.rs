@@ -189,7 +189,9 @@ impl LineCounter {
 }
 
 /// Write `bytes` to `path` through a temporary file in the same directory and an atomic rename, so
-/// an interrupted run never leaves a half-written file.
+/// an interrupted run never leaves a half-written file. The file gets the permissions of one
+/// made by `File::create` (read-write for all, less the umask), not the temporary file's
+/// owner-only ones.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     use std::io::Write;
     let dir = path
@@ -200,9 +202,32 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         path: path.display().to_string(),
         source: e,
     };
-    let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(io)?;
+    let mut builder = tempfile::Builder::new();
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        builder.permissions(std::fs::Permissions::from_mode(0o666));
+    }
+    let mut tmp = builder.tempfile_in(dir).map_err(io)?;
     tmp.write_all(bytes).map_err(io)?;
     tmp.as_file().sync_all().map_err(io)?;
     tmp.persist(path).map_err(|e| io(e.error))?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    /// A written result is as readable as any file the user creates: the same mode as
+    /// `File::create` gives in the same folder (the umask applies to both).
+    #[cfg(unix)]
+    #[test]
+    fn atomic_writes_get_the_permissions_of_a_created_file() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = tempfile::tempdir().unwrap();
+        let (made, written) = (dir.path().join("made"), dir.path().join("written"));
+        std::fs::File::create(&made).unwrap();
+        super::write_atomic(&written, b"x").unwrap();
+        let mode = |p: &std::path::Path| p.metadata().unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode(&written), mode(&made));
+    }
 }
