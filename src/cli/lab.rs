@@ -135,6 +135,10 @@ pub struct WalkArgs {
     /// Most effects added.
     #[arg(long, default_value_t = 2)]
     pub max_effects: usize,
+    /// Packings that no fit uses, on which every step's model is run at the end (genesis seeds
+    /// after those of `--packings`); 0 skips the check [default: as many as --packings].
+    #[arg(long)]
+    pub fresh_packings: Option<usize>,
 }
 
 /// `rockdem calibrate` arguments.
@@ -178,17 +182,21 @@ struct Setup {
 impl Setup {
     /// One evaluator per packing, on the command's executor and cache.
     fn packings(&self, count: usize, jobs: usize) -> Result<Vec<Evaluator>> {
-        Ok(
-            crate::fit::evaluator::packings(
-                &self.model,
-                count,
-                jobs,
-                Some(self.out.join("cache")),
-            )?
-            .into_iter()
-            .map(|e| e.with_executor(self.executor.clone()))
-            .collect::<crate::Result<Vec<_>>>()?,
-        )
+        self.packings_from(0, count, jobs)
+    }
+
+    /// [`Self::packings`] from the genesis seed `first` after the model's on.
+    fn packings_from(&self, first: u64, count: usize, jobs: usize) -> Result<Vec<Evaluator>> {
+        Ok(crate::fit::evaluator::packings_from(
+            &self.model,
+            first,
+            count,
+            jobs,
+            Some(self.out.join("cache")),
+        )?
+        .into_iter()
+        .map(|e| e.with_executor(self.executor.clone()))
+        .collect::<crate::Result<Vec<_>>>()?)
     }
 }
 
@@ -350,7 +358,7 @@ pub fn walk_command(a: &WalkArgs) -> Result<()> {
         sequence_evaluations: a.sequence_evaluations,
         max_effects: a.max_effects,
     };
-    let w = crate::fit::walk::walk(&s.model, &s.measured, &packings, &opts, &|st| {
+    let mut w = crate::fit::walk::walk(&s.model, &s.measured, &packings, &opts, &|st| {
         eprintln!(
             "walk: {}: misfit {:.4} +- {:.4}",
             st.name, st.misfit.mean, st.misfit.sd
@@ -359,6 +367,25 @@ pub fn walk_command(a: &WalkArgs) -> Result<()> {
             eprint!("{t}");
         }
     })?;
+    let loaded = s.model.specimen_path.is_some();
+    if loaded && a.fresh_packings.is_none() {
+        eprintln!(
+            "walk: the model loads its one specimen from a file: no fresh packing to check on"
+        );
+    }
+    let fresh = a
+        .fresh_packings
+        .unwrap_or(if loaded { 0 } else { d.packings });
+    if fresh > 0 {
+        let packs = s.packings_from(d.packings as u64, fresh, d.lab.jobs)?;
+        crate::fit::walk::check_on_fresh(&mut w, &s.measured, &packs)?;
+        for st in &w.fresh {
+            eprintln!(
+                "walk, fresh packings: {}: misfit {:.4} +- {:.4}",
+                st.name, st.misfit.mean, st.misfit.sd
+            );
+        }
+    }
     crate::fit::walk::write(&w, &s.out)?;
     println!("{}", crate::fit::walk::report(&w));
     println!("report: {}", s.out.join("report.md").display());

@@ -42,13 +42,32 @@ pub fn packings(
     jobs: usize,
     cache_dir: Option<PathBuf>,
 ) -> Result<Vec<Evaluator>> {
+    packings_from(model, 0, count, jobs, cache_dir)
+}
+
+/// [`packings`] from genesis seed `model.specimen.seed + first` on: `first` = the number of
+/// packings a fit used gives packings it never saw.
+pub fn packings_from(
+    model: &RunConfig,
+    first: u64,
+    count: usize,
+    jobs: usize,
+    cache_dir: Option<PathBuf>,
+) -> Result<Vec<Evaluator>> {
+    if first > 0 && model.specimen_path.is_some() {
+        bail!(
+            "packings after the first were asked for (e.g. --fresh-packings), but the model loads \
+             its one specimen from a file (`specimen_path`): remove `specimen_path` to generate \
+             packings"
+        );
+    }
     if count > 1 && model.specimen_path.is_some() {
         bail!(
             "{count} packings were asked for, but the model loads its one specimen from a file \
              (`specimen_path`); use one packing, or remove `specimen_path` to generate packings"
         );
     }
-    (0..count.max(1) as u64)
+    (first..first + count.max(1) as u64)
         .map(|k| {
             let mut m = model.clone();
             m.specimen.seed = model.specimen.seed.wrapping_add(k);

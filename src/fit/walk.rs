@@ -128,6 +128,28 @@ pub struct Walk {
     pub packings: usize,
     /// Steps in order.
     pub steps: Vec<WalkStep>,
+    /// The same steps' models on packings that no fit used ([`check_on_fresh`]; empty when
+    /// not asked for).
+    pub fresh: Vec<WalkStep>,
+    /// Genesis seeds of the fresh packings.
+    pub fresh_seeds: Vec<u64>,
+}
+
+/// Run every step's model on `fresh` packings, which no fit of the walk used: the fits choose
+/// strengths and stiffnesses on their own packings, so their misfit there is optimistic by about
+/// what a new packing changes. Diagnoses and sequences are not repeated.
+pub fn check_on_fresh(w: &mut Walk, measured: &Measurements, fresh: &[Evaluator]) -> Result<()> {
+    w.fresh = w
+        .steps
+        .iter()
+        .map(|st| {
+            let mut f = step(&st.name, &st.model, measured, fresh)?;
+            f.kept = st.kept;
+            Ok(f)
+        })
+        .collect::<Result<_>>()?;
+    w.fresh_seeds = fresh.iter().map(|e| e.specimen().seed).collect();
+    Ok(())
 }
 
 fn step(
@@ -302,6 +324,8 @@ pub fn walk(
         measured_friction_angle_deg: mc.as_ref().map(|m| m.friction_angle_deg),
         packings: packings.len(),
         steps,
+        fresh: Vec::new(),
+        fresh_seeds: Vec::new(),
     })
 }
 
@@ -341,46 +365,19 @@ pub fn report(w: &Walk) -> String {
         w.measured_friction_angle_deg
             .map_or("–".into(), |c| format!("{c:.1}"))
     );
-    let _ = writeln!(s, "| step | misfit | c [MPa] | φ [°] | kept |");
-    let _ = writeln!(s, "|---|---|---|---|---|");
-    for st in &w.steps {
+    tables(&mut s, &w.steps);
+    if !w.fresh.is_empty() {
+        let seeds: Vec<String> = w.fresh_seeds.iter().map(|k| k.to_string()).collect();
         let _ = writeln!(
             s,
-            "| {} | {:.4} ± {:.4} | {} | {} | {} |",
-            st.name,
-            st.misfit.mean,
-            st.misfit.sd,
-            pm(st.cohesion_mpa, 2),
-            pm(st.friction_angle_deg, 1),
-            if st.kept { "yes" } else { "no (did not help)" }
+            "\n## On fresh packings\n\nEvery step's model on {} packings that no fit used \
+             (genesis seeds {}); means ± sd over them. The fits chose their parameters on the \
+             packings above, so the misfit there is optimistic by about what a new packing \
+             changes.\n",
+            w.fresh_seeds.len(),
+            seeds.join(", ")
         );
-    }
-    let _ = writeln!(
-        s,
-        "\n| step | σ3 [MPa] | q_peak [MPa] | error | E [GPa] | error | ν | error |"
-    );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
-    for st in &w.steps {
-        for a in &st.at {
-            let nu_err = match a.measured_poisson {
-                Some(m) if a.poisson_ratio.mean.is_finite() => {
-                    format!("{:+.3}", a.poisson_ratio.mean - m)
-                }
-                _ => "–".into(),
-            };
-            let _ = writeln!(
-                s,
-                "| {} | {} | {} | {} | {} | {} | {} | {} |",
-                st.name,
-                a.confining_mpa,
-                pm(a.peak_deviatoric_stress_mpa, 2),
-                pct(a.peak_deviatoric_stress_mpa.mean, a.measured_peak_mpa),
-                pm(a.youngs_modulus_gpa, 2),
-                pct(a.youngs_modulus_gpa.mean, a.measured_youngs_gpa),
-                pm(a.poisson_ratio, 3),
-                nu_err
-            );
-        }
+        tables(&mut s, &w.fresh);
     }
     let _ = writeln!(s, "\n## The diagnosis at each step\n");
     for st in &w.steps {
@@ -408,6 +405,51 @@ pub fn report(w: &Walk) -> String {
          `overlay-poisson.svg` (model and lab against σ3); models: `step-<n>.toml`."
     );
     s
+}
+
+/// The misfit table and the per-σ3 table of `steps`.
+fn tables(s: &mut String, steps: &[WalkStep]) {
+    let _ = writeln!(s, "| step | misfit | c [MPa] | φ [°] | kept |");
+    let _ = writeln!(s, "|---|---|---|---|---|");
+    for st in steps {
+        let _ = writeln!(
+            s,
+            "| {} | {:.4} ± {:.4} | {} | {} | {} |",
+            st.name,
+            st.misfit.mean,
+            st.misfit.sd,
+            pm(st.cohesion_mpa, 2),
+            pm(st.friction_angle_deg, 1),
+            if st.kept { "yes" } else { "no (did not help)" }
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\n| step | σ3 [MPa] | q_peak [MPa] | error | E [GPa] | error | ν | error |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
+    for st in steps {
+        for a in &st.at {
+            let nu_err = match a.measured_poisson {
+                Some(m) if a.poisson_ratio.mean.is_finite() => {
+                    format!("{:+.3}", a.poisson_ratio.mean - m)
+                }
+                _ => "–".into(),
+            };
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} | {} | {} | {} |",
+                st.name,
+                a.confining_mpa,
+                pm(a.peak_deviatoric_stress_mpa, 2),
+                pct(a.peak_deviatoric_stress_mpa.mean, a.measured_peak_mpa),
+                pm(a.youngs_modulus_gpa, 2),
+                pct(a.youngs_modulus_gpa.mean, a.measured_youngs_gpa),
+                pm(a.poisson_ratio, 3),
+                nu_err
+            );
+        }
+    }
 }
 
 /// Write `walk.json`, `report.md`, the plots and the step models into `out`.
@@ -540,8 +582,25 @@ mod tests {
                 mk("as given", 0.9, true),
                 mk("+ x, re-calibrated", 0.95, false),
             ],
+            fresh: Vec::new(),
+            fresh_seeds: Vec::new(),
+        };
+        assert!(
+            !report(&w).contains("fresh packings"),
+            "no section when none ran"
+        );
+        let w = Walk {
+            fresh: vec![mk("as given", 0.97, true)],
+            fresh_seeds: vec![3, 4],
+            ..w
         };
         let r = report(&w);
+        assert!(
+            r.contains("## On fresh packings")
+                && r.contains("on 2 packings that no fit used (genesis seeds 3, 4)"),
+            "{r}"
+        );
+        assert!(r.contains("| as given | 0.9700 ± 0.0000 |"), "{r}");
         assert!(!r.to_lowercase().contains("nan"), "{r}");
         assert!(r.contains("| as given | 0.9000 ± 0.0000 |"), "{r}");
         assert!(r.contains("no (did not help)"));
