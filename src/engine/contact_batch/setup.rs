@@ -1,6 +1,7 @@
 //! The index work around the batched kernels ([`ChunkSetup`]): the overlap pass of a contact chunk
 //! and the set-up of each group of eight lanes, scalar for [`Portable`] lanes and in vector
-//! registers for AVX-512 lanes (and, for eight consecutive pairs, for AVX2 lanes). Both give the same lists and indices; they move no floating-point
+//! registers for the SIMD lanes (AVX2: the overlap pass and the indices of eight consecutive
+//! pairs; AVX-512: all of it). All give the same lists and indices; they move no floating-point
 //! value, so they cannot change a result.
 
 use super::{CHUNK, PairIndex, ParticleSource};
@@ -237,8 +238,9 @@ const COMPRESS: [[u32; LANES]; 256] = {
 };
 
 /// The indices of eight consecutive `(i, j)` pairs: two 256-bit loads, split into the i and the j
-/// words (in-lane shuffle, then a 64-bit permute and a lane blend), checked below the particle
-/// count and tripled for the 3-vector rows. The same values as [`ParticleSource::index_of`].
+/// words (an in-lane shuffle, a 64-bit permute, then a 128-bit lane permute), checked below the
+/// particle count and tripled for the 3-vector rows. The same values as
+/// [`ParticleSource::index_of`].
 ///
 /// # Safety
 /// AVX2 must be available.

@@ -326,8 +326,9 @@ fn simd_pair_indices_equal_the_scalar_ones() {
     let particles = Particles::new(&vec![V3::zeros(); n], &vec![1e-3; n], 2650.0);
     let source = ParticleSource::new(&particles);
     let mut rng = ChaCha8Rng::seed_from_u64(5);
-    let same =
-        |a: &PairIndex, b: &PairIndex| a.i1 == b.i1 && a.j1 == b.j1 && a.i3 == b.i3 && a.j3 == b.j3;
+    let same = |a: &PairIndex, b: &PairIndex| {
+        a.i1 == b.i1 && a.j1 == b.j1 && a.i3 == b.i3 && a.j3 == b.j3 && a.top == b.top
+    };
     for round in 0..200 {
         let mut pairs: [[u32; 2]; LANES] =
             std::array::from_fn(|_| [rng.random_range(0..n as u32), rng.random_range(0..n as u32)]);
