@@ -163,6 +163,22 @@ fn rockdem_in(dir: &std::path::Path, args: &[&str]) -> String {
     out.into_owned()
 }
 
+/// Noise-free curves of `config` at σ3 = 3 MPa, written to `dir/lab.csv` with the run settings
+/// `small`.
+fn synthesize_lab(dir: &std::path::Path, config: &str, small: &[&str]) {
+    let lab = [
+        "synthesize",
+        config,
+        "--sigma3",
+        "3",
+        "--noise",
+        "0",
+        "--out",
+        "lab.csv",
+    ];
+    rockdem_in(dir, &[&lab[..], small].concat());
+}
+
 /// Per-packing misfits of a `compare --out DIR` run.
 fn per_packing(dir: &std::path::Path) -> Vec<f64> {
     let r: serde_json::Value =
@@ -185,22 +201,7 @@ fn compare_over_packings_measures_the_specimen_scatter() {
     let config = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/gpm-text-implied.toml");
     let rockdem = |args: &[&str]| rockdem_in(tmp.path(), args);
     let small = ["--scale", "0.3", "--rate", "10"];
-    rockdem(
-        &[
-            &[
-                "synthesize",
-                config,
-                "--sigma3",
-                "3",
-                "--noise",
-                "0",
-                "--out",
-                "lab.csv",
-            ][..],
-            &small,
-        ]
-        .concat(),
-    );
+    synthesize_lab(tmp.path(), config, &small);
     let out = rockdem(
         &[
             &[
@@ -247,17 +248,7 @@ fn a_calibrated_model_reproduces_its_misfit() {
     std::fs::write(tmp.path().join("soft.toml"), soft).unwrap();
     let rockdem = |args: &[&str]| rockdem_in(tmp.path(), args);
     let small = ["--scale", "0.3", "--rate", "10"];
-    let lab = [
-        "synthesize",
-        config,
-        "--sigma3",
-        "3",
-        "--noise",
-        "0",
-        "--out",
-        "lab.csv",
-    ];
-    rockdem(&[&lab[..], &small].concat());
+    synthesize_lab(tmp.path(), config, &small);
     let calibrate = [
         "calibrate",
         "soft.toml",

@@ -192,9 +192,7 @@ unsafe fn overlap_pass_avx2<L: crate::engine::lanes::Lanes>(
         };
         n_touching = append(touching, n_touching, ks, now);
         n_separated = append(separated, n_separated, ks, !now & was);
-        for (l, f) in flags.iter_mut().enumerate() {
-            *f = now >> l & 1 == 1;
-        }
+        set_bool_bits(flags, now);
         k0 += LANES;
     }
     overlap_pass_scalar(
@@ -215,6 +213,20 @@ unsafe fn overlap_pass_avx2<L: crate::engine::lanes::Lanes>(
 #[inline(always)]
 fn bool_bits(flags: &[bool; LANES]) -> u8 {
     (u64::from_le_bytes(flags.map(u8::from)).wrapping_mul(0x0102_0408_1020_4080) >> 56) as u8
+}
+
+/// Flag l set to bit l of `mask` (the inverse of [`bool_bits`]), as eight bytes from a table.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn set_bool_bits(flags: &mut [bool; LANES], mask: u8) {
+    // SAFETY: eight bytes of the borrowed array, written unaligned; each byte of a table entry
+    // is 0 or 1, a valid `bool`.
+    unsafe {
+        std::ptr::write_unaligned(
+            (flags as *mut [bool; LANES]).cast::<u64>(),
+            BITS_TO_BOOL_BYTES[mask as usize].to_le(),
+        )
+    }
 }
 
 /// Entry m: the lanes whose bit is set in m, in increasing order (the rest 0), the permutation
@@ -519,8 +531,7 @@ impl ChunkSetup for crate::engine::lanes::Avx512 {
                 );
                 n_touching += now.count_ones() as usize;
                 n_separated += sep.count_ones() as usize;
-                *overlapping.as_mut_ptr().add(k0).cast::<[u8; 8]>() =
-                    BITS_TO_BOOL_BYTES[now as usize].to_le_bytes();
+                set_bool_bits(&mut *overlapping.as_mut_ptr().add(k0).cast(), now);
                 k0 += 8;
             }
         }
