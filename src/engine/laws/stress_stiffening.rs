@@ -39,23 +39,74 @@ use serde::{Deserialize, Serialize};
 /// Steps between two time-step estimates while the law is in use.
 pub const RECHECK_STEPS: u64 = 50;
 
-/// Stress-stiffening law parameters (SI).
+/// The law's three parameters (SI), as they are serialized.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+struct Parameters {
+    seating_stress_pa: f64,
+    matched_stress_pa: f64,
+    exponent: f64,
+}
+
+/// Stress-stiffening law (SI): σ_s, σ_m and n, and k₀/k_b, computed once from them (a `powf` of
+/// constants that every junction update would otherwise repeat). Serialized as the three
+/// parameters alone.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(from = "Parameters", into = "Parameters")]
 pub struct StressStiffening {
-    /// Seating stress σ_s [Pa], > 0: where the stiffening sets in.
-    pub seating_stress_pa: f64,
-    /// Matched stress σ_m [Pa], ≥ 0: where the junction has the base stiffness.
-    pub matched_stress_pa: f64,
-    /// Exponent n [-], in [0, 1).
-    pub exponent: f64,
+    seating_stress_pa: f64,
+    matched_stress_pa: f64,
+    exponent: f64,
+    zero_stress_ratio: f64,
+}
+
+impl From<Parameters> for StressStiffening {
+    fn from(p: Parameters) -> Self {
+        Self::new(p.seating_stress_pa, p.matched_stress_pa, p.exponent)
+    }
+}
+
+impl From<StressStiffening> for Parameters {
+    fn from(s: StressStiffening) -> Self {
+        Self {
+            seating_stress_pa: s.seating_stress_pa,
+            matched_stress_pa: s.matched_stress_pa,
+            exponent: s.exponent,
+        }
+    }
 }
 
 impl StressStiffening {
+    /// The law with seating stress σ_s [Pa] (> 0: where the stiffening sets in), matched stress
+    /// σ_m [Pa] (≥ 0: where the junction has the base stiffness) and exponent n [-] in [0, 1).
+    pub fn new(seating_stress_pa: f64, matched_stress_pa: f64, exponent: f64) -> Self {
+        let s = seating_stress_pa;
+        Self {
+            seating_stress_pa,
+            matched_stress_pa,
+            exponent,
+            zero_stress_ratio: (s / (s + matched_stress_pa)).powf(exponent),
+        }
+    }
+
+    /// Seating stress σ_s [Pa].
+    pub fn seating_stress_pa(&self) -> f64 {
+        self.seating_stress_pa
+    }
+
+    /// Matched stress σ_m [Pa].
+    pub fn matched_stress_pa(&self) -> f64 {
+        self.matched_stress_pa
+    }
+
+    /// Exponent n [-].
+    pub fn exponent(&self) -> f64 {
+        self.exponent
+    }
+
     /// k₀/k_b = (σ_s/(σ_s + σ_m))^n [-].
     #[inline]
     pub fn zero_stress_ratio(&self) -> f64 {
-        let s = self.seating_stress_pa;
-        (s / (s + self.matched_stress_pa)).powf(self.exponent)
+        self.zero_stress_ratio
     }
 
     /// A junction of base stiffness `k_b` [N/m] and area `area` [m²] compressed by δ ≥ 0 [m]:
@@ -172,11 +223,9 @@ mod tests {
     use super::*;
     use approx::assert_relative_eq;
 
-    const LAW: StressStiffening = StressStiffening {
-        seating_stress_pa: 2e6,
-        matched_stress_pa: 1e7,
-        exponent: 0.6,
-    };
+    fn law() -> StressStiffening {
+        StressStiffening::new(2e6, 1e7, 0.6)
+    }
 
     /// The closed form solves dF/dδ = k_b((σ_s + F/A)/(σ_s + σ_m))^n: a fine central difference
     /// of F(δ) gives the stated tangent, the tangent is k_b at σ_m, and the integral of F gives
@@ -187,45 +236,53 @@ mod tests {
         let tangent = |f: f64| k_b * ((2e6 + f / area) / 1.2e7).powf(0.6);
         for delta in [1e-8, 2e-7, 1e-6, 5e-6] {
             let h = delta * 1e-5;
-            let (f, factor) = LAW.compress(k_b, area, delta);
-            let slope = (LAW.compress(k_b, area, delta + h).0
-                - LAW.compress(k_b, area, delta - h).0)
+            let (f, factor) = law().compress(k_b, area, delta);
+            let slope = (law().compress(k_b, area, delta + h).0
+                - law().compress(k_b, area, delta - h).0)
                 / (2.0 * h);
             assert_relative_eq!(slope, tangent(f), max_relative = 1e-6);
             assert_relative_eq!(factor * k_b, tangent(f), max_relative = 1e-12);
-            assert_relative_eq!(LAW.factor(area, f), factor, max_relative = 1e-12);
+            assert_relative_eq!(law().factor(area, f), factor, max_relative = 1e-12);
             let steps = 20_000;
             let integral: f64 = (0..steps)
                 .map(|k| {
-                    LAW.compress(k_b, area, (k as f64 + 0.5) * delta / steps as f64)
+                    law()
+                        .compress(k_b, area, (k as f64 + 0.5) * delta / steps as f64)
                         .0
                 })
                 .sum::<f64>()
                 * delta
                 / steps as f64;
             assert_relative_eq!(
-                LAW.normal_energy(k_b, area, f),
+                law().normal_energy(k_b, area, f),
                 integral,
                 max_relative = 1e-6
             );
         }
-        assert_relative_eq!(LAW.factor(area, 1e7 * area), 1.0, max_relative = 1e-12);
+        assert_relative_eq!(law().factor(area, 1e7 * area), 1.0, max_relative = 1e-12);
     }
 
     /// Far above σ_s the stiffness grows as F^n; n = 0 is the linear law.
     #[test]
     fn stiffness_grows_as_force_to_the_n_and_n_zero_is_linear() {
         let (k_b, area) = (1e6, 1e-7);
-        let (f1, s1) = LAW.compress(k_b, area, 1e-3);
-        let (f2, s2) = LAW.compress(k_b, area, 4e-3);
+        let (f1, s1) = law().compress(k_b, area, 1e-3);
+        let (f2, s2) = law().compress(k_b, area, 4e-3);
         assert_relative_eq!((s2 / s1).ln() / (f2 / f1).ln(), 0.6, max_relative = 1e-3);
-        let linear = StressStiffening {
-            exponent: 0.0,
-            ..LAW
-        };
+        let linear = StressStiffening::new(2e6, 1e7, 0.0);
         let (f, s) = linear.compress(k_b, area, 3e-7);
         assert_relative_eq!(f, k_b * 3e-7, max_relative = 1e-12);
         assert_eq!(s, 1.0);
+    }
+
+    /// The law is serialized as its three parameters, and read back with k₀/k_b recomputed.
+    #[test]
+    fn serialized_as_its_parameters_with_the_ratio_recomputed() {
+        let json = serde_json::to_string(&law()).unwrap();
+        assert!(!json.contains("zero_stress_ratio"), "{json}");
+        let back: StressStiffening = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, law());
+        assert_eq!(back.zero_stress_ratio(), (2e6f64 / 1.2e7).powf(0.6));
     }
 
     /// A stretched bond is linear at the zero-stress stiffness; a compressed one follows the
@@ -237,10 +294,10 @@ mod tests {
             1e-3,
             1e-3,
         );
-        let c0 = LAW.zero_stress_ratio();
-        assert_eq!(LAW.normal(&p, 1e-7), (c0 * p.kn_area * 1e-7, c0));
-        let (f, s) = LAW.normal(&p, -1e-6);
-        let (c, factor) = LAW.compress(p.kn_area, p.area, 1e-6);
+        let c0 = law().zero_stress_ratio();
+        assert_eq!(law().normal(&p, 1e-7), (c0 * p.kn_area * 1e-7, c0));
+        let (f, s) = law().normal(&p, -1e-6);
+        let (c, factor) = law().compress(p.kn_area, p.area, 1e-6);
         assert_eq!((f, s), (-c, factor));
         assert!(c > c0 * p.kn_area * 1e-6 && factor > c0);
     }

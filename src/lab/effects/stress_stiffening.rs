@@ -71,11 +71,11 @@ impl EffectHooks for StressStiffening {
     }
 
     fn contact_law(&self, law: &mut ContactLaw) {
-        law.stiffness = ContactStiffness::StressStiffening(Law {
-            seating_stress_pa: self.seating_stress_mpa * 1e6,
-            matched_stress_pa: self.matched_stress_mpa * 1e6,
-            exponent: self.exponent,
-        });
+        law.stiffness = ContactStiffness::StressStiffening(Law::new(
+            self.seating_stress_mpa * 1e6,
+            self.matched_stress_mpa * 1e6,
+            self.exponent,
+        ));
     }
 }
 
