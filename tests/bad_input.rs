@@ -780,6 +780,21 @@ fn lab_command_cases() -> Vec<Case> {
             &[&["--calibration-evaluations"], &["1 to"]],
         ),
         case(
+            "walk --finish-scale 0",
+            &["walk", "model.toml", "lab.csv", "--finish-scale", "0"],
+            &[&["--finish-scale"], &["(0, 4]"]],
+        ),
+        case(
+            "walk --finish-evaluations 1",
+            &["walk", "model.toml", "lab.csv", "--finish-evaluations", "1"],
+            &[&["--finish-evaluations"], &["2 to 100000"], &["or 0"]],
+        ),
+        case(
+            "walk --finish-scale too small for the particles",
+            &["walk", "model.toml", "lab.csv", "--finish-scale", "0.05"],
+            &[&["--finish-scale 0.05"], &["diameter_mm"], &["scale 0.05"]],
+        ),
+        case(
             "walk --sequence-evaluations 1",
             &[
                 "walk",
@@ -867,6 +882,38 @@ fn loaded_specimen_cases() -> Vec<Case> {
                 "compare", "cfg.toml", "lab.csv", "--scale", "0.5", "--out", "o",
             ],
             &[&["--scale"], &["specimen_path"]],
+        )
+        .file("cfg.toml", loaded.clone())
+        .file("spheres.csv", spheres_file(&lattice(6)))
+        .file("lab.csv", lab),
+        case(
+            "walk --finish-scale with a loaded specimen",
+            &[
+                "walk",
+                "cfg.toml",
+                "lab.csv",
+                "--finish-scale",
+                "1",
+                "--out",
+                "o",
+            ],
+            &[&["--finish-scale 1"], &["specimen_path"]],
+        )
+        .file("cfg.toml", loaded.clone())
+        .file("spheres.csv", spheres_file(&lattice(6)))
+        .file("lab.csv", lab),
+        case(
+            "walk --fresh-packings with a loaded specimen",
+            &[
+                "walk",
+                "cfg.toml",
+                "lab.csv",
+                "--fresh-packings",
+                "2",
+                "--out",
+                "o",
+            ],
+            &[&["--fresh-packings 2"], &["specimen_path"]],
         )
         .file("cfg.toml", loaded)
         .file("spheres.csv", spheres_file(&lattice(6)))

@@ -139,6 +139,14 @@ pub struct WalkArgs {
     /// after those of `--packings`); 0 skips the check [default: as many as --packings].
     #[arg(long)]
     pub fresh_packings: Option<usize>,
+    /// After the walk: re-run every step's model at this specimen scale (e.g. 1, full size, after
+    /// a search at a reduced --scale) on packings of the same seeds, and re-calibrate the last
+    /// kept model there by the calibration sequence.
+    #[arg(long, value_parser = crate::cli::args::scale)]
+    pub finish_scale: Option<f64>,
+    /// Evaluations of the calibration sequence at --finish-scale; 0 only re-runs the steps.
+    #[arg(long, default_value_t = 6, value_parser = crate::cli::args::sequence_budget)]
+    pub finish_evaluations: usize,
 }
 
 /// `rockdem calibrate` arguments.
@@ -187,8 +195,23 @@ impl Setup {
 
     /// [`Self::packings`] from the genesis seed `first` after the model's on.
     fn packings_from(&self, first: u64, count: usize, jobs: usize) -> Result<Vec<Evaluator>> {
+        self.packings_in(&self.model, first, count, jobs)
+    }
+
+    /// [`Self::packings`] of `model` (the command's model with another specimen scale, say).
+    fn packings_of(&self, model: &RunConfig, count: usize, jobs: usize) -> Result<Vec<Evaluator>> {
+        self.packings_in(model, 0, count, jobs)
+    }
+
+    fn packings_in(
+        &self,
+        model: &RunConfig,
+        first: u64,
+        count: usize,
+        jobs: usize,
+    ) -> Result<Vec<Evaluator>> {
         Ok(crate::fit::evaluator::packings_from(
-            &self.model,
+            model,
             first,
             count,
             jobs,
@@ -346,10 +369,38 @@ pub fn diagnose_command(a: &DiagnoseArgs) -> Result<()> {
     Ok(())
 }
 
+/// The walk's checks after the fits, refused before any work when the model cannot take them:
+/// `--finish-scale` needs a model valid at that scale, and it and `--fresh-packings` need
+/// generated packings (a loaded specimen is one packing of one size).
+fn check_walk_args(a: &WalkArgs, model: &RunConfig) -> Result<()> {
+    let loaded = model.specimen_path.is_some();
+    if let (true, Some(n @ 1..)) = (loaded, a.fresh_packings) {
+        anyhow::bail!(
+            "--fresh-packings {n}: the model loads its one specimen from a file \
+             (`specimen_path`); remove `specimen_path` to generate packings, or use 0"
+        );
+    }
+    let Some(scale) = a.finish_scale else {
+        return Ok(());
+    };
+    if loaded {
+        anyhow::bail!(
+            "--finish-scale {scale}: the model loads its one specimen from a file \
+             (`specimen_path`), which has one size; remove `specimen_path` to generate packings \
+             at another scale"
+        );
+    }
+    let mut m = model.clone();
+    m.specimen.scale = scale;
+    m.validate()
+        .with_context(|| format!("--finish-scale {scale}"))?;
+    Ok(())
+}
+
 /// `rockdem walk`.
 pub fn walk_command(a: &WalkArgs) -> Result<()> {
     let d = &a.diagnose;
-    check_diagnose_args(d)?;
+    check_walk_args(a, &check_diagnose_args(d)?)?;
     let s = setup(&d.lab, "walk")?;
     let packings = s.packings(d.packings, d.lab.jobs)?;
     let opts = crate::fit::walk::WalkOptions {
@@ -385,6 +436,27 @@ pub fn walk_command(a: &WalkArgs) -> Result<()> {
                 st.name, st.misfit.mean, st.misfit.sd
             );
         }
+    }
+    if let Some(scale) = a.finish_scale {
+        let mut m = s.model.clone();
+        m.specimen.scale = scale;
+        let packs = s.packings_of(&m, d.packings, d.lab.jobs)?;
+        crate::fit::walk::finish_at_scale(
+            &mut w,
+            &s.measured,
+            &packs,
+            scale,
+            a.finish_evaluations,
+            &|st| {
+                eprintln!(
+                    "walk, scale {scale}: {}: misfit {:.4} +- {:.4}",
+                    st.name, st.misfit.mean, st.misfit.sd
+                );
+                if let Some(t) = &st.sequence_table {
+                    eprint!("{t}");
+                }
+            },
+        )?;
     }
     crate::fit::walk::write(&w, &s.out)?;
     println!("{}", crate::fit::walk::report(&w));

@@ -15,18 +15,23 @@
 //!    reported as not helping and is not kept. When no effect is diagnosed, the diagnosis's own
 //!    re-fit of the base is the last step if it lowered the misfit.
 //!
+//! 5. optionally, **at another scale** ([`finish_at_scale`], e.g. full size after a search on
+//!    reduced specimens): every step's model re-run there, and the last kept one re-calibrated
+//!    there by the calibration sequence.
+//!
 //! Every step is run on the same packings (genesis seeds) and reported as mean ± sd: the misfit,
 //! q_peak, E and ν at each σ3 with their errors, and the Mohr–Coulomb c and φ of each packing's
 //! peaks ([`crate::lab::curve::mohr_coulomb`]). Outputs: `walk.json`, `report.md`, `misfit.svg` (the
-//! error history), `overlay-<quantity>.svg` (model and lab values against σ3) and one
-//! `step-<n>.toml` per step. Runs are cached in `<out>/cache`: the same command again resumes.
+//! error history), `overlay-<quantity>.svg` (model and lab values against σ3), one
+//! `step-<n>.toml` per step and `finish.toml` (the last kept model at the other scale). Runs
+//! are cached in `<out>/cache`: the same command again resumes.
 //!
 //! The packings are made once, from the starting model, and every step is tested on them (common
 //! random numbers: steps differ by their parameters only). Genesis depends on the material (the
-//! servo walls bring the packing to its locked-in stress through the contact stiffness), so a
-//! `step-<n>.toml` run on its own regenerates its packings and gives results that differ by the
-//! packing scatter (for the reconstructed step 2 at scale 0.35: misfit 0.457 on its own packing
-//! against 0.467 on the walk's).
+//! servo walls bring the packing to its locked-in stress through the contact stiffness), so every
+//! model the walk writes names the modulus its packings were made at
+//! (`specimen.genesis_modulus_gpa`), and `rockdem run` or `compare` of a `step-<n>.toml`
+//! reproduces the walk's results on the same seeds.
 
 use crate::error::Result;
 use crate::fit::diagnose::{
@@ -133,6 +138,60 @@ pub struct Walk {
     pub fresh: Vec<WalkStep>,
     /// Genesis seeds of the fresh packings.
     pub fresh_seeds: Vec<u64>,
+    /// The steps' models at another specimen scale, then the last kept one re-calibrated there
+    /// ([`finish_at_scale`]; empty when not asked for).
+    pub finish: Vec<WalkStep>,
+    /// The scale of [`Walk::finish`].
+    pub finish_scale: Option<f64>,
+}
+
+/// Name of the step [`finish_at_scale`] adds when its sequence lowers the misfit.
+pub const FINISH_STEP: &str = "re-calibrated at this scale";
+
+/// Re-run every step's model at specimen scale `scale` on `packings` (made at that scale from
+/// the same genesis seeds and modulus as the walk's), then re-calibrate the last kept model there
+/// by the calibration sequence ([`crate::fit::sequence`]: E*, κ*, bond strengths, μ with φ̄ and
+/// σ̄c against the mean E, ν, peak and σ1–σ3 slope) within `evaluations` evaluations (0: none).
+///
+/// A reduced specimen holds the same spheres in a smaller cylinder, so its moduli and peaks are
+/// not those of the full-size specimen (fewer spheres across, a larger share at the walls): the
+/// search runs where runs are cheap, and the scale the results are wanted at sets the final
+/// moduli and strengths, which the sequence corrects in a few evaluations. Effect parameters are
+/// held at their values from the walk. The re-calibrated step is added when it lowers the mean
+/// misfit of the last kept model at that scale.
+pub fn finish_at_scale(
+    w: &mut Walk,
+    measured: &Measurements,
+    packings: &[Evaluator],
+    scale: f64,
+    evaluations: usize,
+    progress: &dyn Fn(&WalkStep),
+) -> Result<()> {
+    let at_scale = |m: &RunConfig| {
+        let mut m = m.clone();
+        m.specimen.scale = scale;
+        m
+    };
+    w.finish_scale = Some(scale);
+    w.finish.clear();
+    for st in &w.steps {
+        let mut f = step(&st.name, &at_scale(&st.model), measured, packings)?;
+        f.kept = st.kept;
+        progress(&f);
+        w.finish.push(f);
+    }
+    let last = w.finish.iter().rposition(|st| st.kept);
+    let (Some(last), true) = (last, evaluations > 0) else {
+        return Ok(());
+    };
+    let start = w.finish[last].model.clone();
+    let s = scored_sequence(&start, measured, packings, evaluations)?;
+    let mut st = step(FINISH_STEP, &s.sequence.model, measured, packings)?;
+    st.sequence_table = Some(format_sequence(&s.sequence));
+    st.kept = s.kept();
+    progress(&st);
+    w.finish.push(st);
+    Ok(())
 }
 
 /// Run every step's model on `fresh` packings, which no fit of the walk used: the fits choose
@@ -326,6 +385,8 @@ pub fn walk(
         steps,
         fresh: Vec::new(),
         fresh_seeds: Vec::new(),
+        finish: Vec::new(),
+        finish_scale: None,
     })
 }
 
@@ -379,13 +440,24 @@ pub fn report(w: &Walk) -> String {
         );
         tables(&mut s, &w.fresh);
     }
+    if let Some(scale) = w.finish_scale {
+        let _ = writeln!(
+            s,
+            "\n## At specimen scale {scale}\n\nEvery step's model at scale {scale}, on packings of \
+             the same genesis seeds made at that scale; then the last kept model re-calibrated \
+             there by the calibration sequence (`{FINISH_STEP}`, model `finish.toml`; effect \
+             parameters held). Means ± sd over {} packings.\n",
+            w.packings
+        );
+        tables(&mut s, &w.finish);
+    }
     let _ = writeln!(s, "\n## The diagnosis at each step\n");
     for st in &w.steps {
         if let Some(d) = &st.diagnosis {
             let _ = writeln!(s, "- **{}**: {d}", st.name);
         }
     }
-    for st in &w.steps {
+    for st in w.steps.iter().chain(&w.finish) {
         if let Some(t) = &st.sequence_table {
             let _ = writeln!(
                 s,
@@ -461,6 +533,9 @@ pub fn write(w: &Walk, out: &Path) -> Result<()> {
     put("report.md", &report(w))?;
     for (k, st) in w.steps.iter().enumerate() {
         put(&format!("step-{k}.toml"), &toml::to_string(&st.model)?)?;
+    }
+    if let Some(st) = w.finish.iter().rfind(|st| st.kept) {
+        put("finish.toml", &toml::to_string(&st.model)?)?;
     }
     let history: Vec<(f64, f64)> = w
         .steps
@@ -584,9 +659,11 @@ mod tests {
             ],
             fresh: Vec::new(),
             fresh_seeds: Vec::new(),
+            finish: Vec::new(),
+            finish_scale: None,
         };
         assert!(
-            !report(&w).contains("fresh packings"),
+            !report(&w).contains("fresh packings") && !report(&w).contains("## At specimen scale"),
             "no section when none ran"
         );
         let w = Walk {
@@ -622,5 +699,32 @@ mod tests {
         }
         let json = std::fs::read_to_string(dir.path().join("walk.json")).unwrap();
         assert!(!json.contains("NaN"));
+        assert!(!dir.path().join("finish.toml").exists());
+        // At another scale: the section, its rows and the last kept model written.
+        let mut full = mk(FINISH_STEP, 0.5, true);
+        full.model.specimen.scale = 1.0;
+        let w = Walk {
+            finish: vec![mk("as given", 0.8, true), full, mk("late", 0.7, false)],
+            finish_scale: Some(1.0),
+            ..w
+        };
+        let r = report(&w);
+        assert!(r.contains("## At specimen scale 1\n"), "{r}");
+        assert!(
+            r.contains(&format!("| {FINISH_STEP} | 0.5000 ± 0.0000 |")),
+            "{r}"
+        );
+        assert!(
+            r.contains(&format!("### The calibration sequence (`{FINISH_STEP}`)")),
+            "{r}"
+        );
+        write(&w, dir.path()).unwrap();
+        let kept: RunConfig =
+            toml::from_str(&std::fs::read_to_string(dir.path().join("finish.toml")).unwrap())
+                .unwrap();
+        assert_eq!(
+            kept.specimen.scale, 1.0,
+            "the last kept model, not the last one"
+        );
     }
 }
