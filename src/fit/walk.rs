@@ -145,20 +145,22 @@ pub struct Walk {
     pub finish_scale: Option<f64>,
 }
 
-/// Name of the step [`finish_at_scale`] adds when its sequence lowers the misfit.
-pub const FINISH_STEP: &str = "re-calibrated at this scale";
+/// Suffix of the steps [`finish_at_scale`] adds: a model re-calibrated at that scale.
+pub const FINISH_SUFFIX: &str = "re-calibrated at this scale";
 
 /// Re-run every step's model at specimen scale `scale` on `packings` (made at that scale from
-/// the same genesis seeds and modulus as the walk's), then re-calibrate the last kept model there
-/// by the calibration sequence ([`crate::fit::sequence`]: E*, κ*, bond strengths, μ with φ̄ and
-/// σ̄c against the mean E, ν, peak and σ1–σ3 slope) within `evaluations` evaluations (0: none).
+/// the same genesis seeds and modulus as the walk's). Then re-calibrate there, by the calibration
+/// sequence ([`crate::fit::sequence`]: E*, κ*, bond strengths, μ with φ̄ and σ̄c against the mean
+/// E, ν, peak and σ1–σ3 slope) within `evaluations` evaluations (0: none), the last kept model of
+/// every set of effects: the calibrated base, and each model with an effect added. So an effect is
+/// judged at that scale against the base re-calibrated there too.
 ///
 /// A reduced specimen holds the same spheres in a smaller cylinder, so its moduli and peaks are
 /// not those of the full-size specimen (fewer spheres across, a larger share at the walls): the
 /// search runs where runs are cheap, and the scale the results are wanted at sets the final
 /// moduli and strengths, which the sequence corrects in a few evaluations. Effect parameters are
-/// held at their values from the walk. The re-calibrated step is added when it lowers the mean
-/// misfit of the last kept model at that scale.
+/// held at their values from the walk. A re-calibrated model is kept when it lowers the mean
+/// misfit of the model it started from.
 pub fn finish_at_scale(
     w: &mut Walk,
     measured: &Measurements,
@@ -180,18 +182,41 @@ pub fn finish_at_scale(
         progress(&f);
         w.finish.push(f);
     }
-    let last = w.finish.iter().rposition(|st| st.kept);
-    let (Some(last), true) = (last, evaluations > 0) else {
+    if evaluations == 0 {
         return Ok(());
-    };
-    let start = w.finish[last].model.clone();
-    let s = scored_sequence(&start, measured, packings, evaluations)?;
-    let mut st = step(FINISH_STEP, &s.sequence.model, measured, packings)?;
-    st.sequence_table = Some(format_sequence(&s.sequence));
-    st.kept = s.kept();
-    progress(&st);
-    w.finish.push(st);
+    }
+    for k in last_of_each_effect_set(&w.steps) {
+        let start = w.finish[k].model.clone();
+        let s = scored_sequence(&start, measured, packings, evaluations)?;
+        let name = format!("{}: {FINISH_SUFFIX}", w.steps[k].name);
+        let mut st = step(&name, &s.sequence.model, measured, packings)?;
+        st.sequence_table = Some(format_sequence(&s.sequence));
+        st.kept = s.kept();
+        progress(&st);
+        w.finish.push(st);
+    }
     Ok(())
+}
+
+/// Indices of the kept steps that are the last kept one with their list of effects.
+fn last_of_each_effect_set(steps: &[WalkStep]) -> Vec<usize> {
+    let kept: Vec<usize> = (0..steps.len()).filter(|&k| steps[k].kept).collect();
+    kept.iter()
+        .enumerate()
+        .filter(|&(i, &k)| {
+            kept.get(i + 1)
+                .is_none_or(|&next| steps[next].model.effects != steps[k].model.effects)
+        })
+        .map(|(_, &k)| k)
+        .collect()
+}
+
+/// The kept model with the lowest mean misfit at the finishing scale (`finish.toml`).
+fn best_finish(w: &Walk) -> Option<&WalkStep> {
+    w.finish
+        .iter()
+        .filter(|st| st.kept && st.misfit.mean.is_finite())
+        .min_by(|a, b| a.misfit.mean.total_cmp(&b.misfit.mean))
 }
 
 /// Run every step's model on `fresh` packings, which no fit of the walk used: the fits choose
@@ -444,10 +469,12 @@ pub fn report(w: &Walk) -> String {
         let _ = writeln!(
             s,
             "\n## At specimen scale {scale}\n\nEvery step's model at scale {scale}, on packings of \
-             the same genesis seeds made at that scale; then the last kept model re-calibrated \
-             there by the calibration sequence (`{FINISH_STEP}`, model `finish.toml`; effect \
-             parameters held). Means ± sd over {} packings.\n",
-            w.packings
+             the same genesis seeds made at that scale. Then the last kept model of every set of \
+             effects re-calibrated there by the calibration sequence (`…: {FINISH_SUFFIX}`; \
+             effect parameters held). Means ± sd over {} packings. `finish.toml` is the kept \
+             model with the lowest misfit here{}.\n",
+            w.packings,
+            best_finish(w).map_or(String::new(), |b| format!(": `{}`", b.name))
         );
         tables(&mut s, &w.finish);
     }
@@ -534,7 +561,7 @@ pub fn write(w: &Walk, out: &Path) -> Result<()> {
     for (k, st) in w.steps.iter().enumerate() {
         put(&format!("step-{k}.toml"), &toml::to_string(&st.model)?)?;
     }
-    if let Some(st) = w.finish.iter().rfind(|st| st.kept) {
+    if let Some(st) = best_finish(w) {
         put("finish.toml", &toml::to_string(&st.model)?)?;
     }
     let history: Vec<(f64, f64)> = w
@@ -700,8 +727,9 @@ mod tests {
         let json = std::fs::read_to_string(dir.path().join("walk.json")).unwrap();
         assert!(!json.contains("NaN"));
         assert!(!dir.path().join("finish.toml").exists());
-        // At another scale: the section, its rows and the last kept model written.
-        let mut full = mk(FINISH_STEP, 0.5, true);
+        // At another scale: the section, its rows and the kept model of least misfit written.
+        let finished = format!("calibrated: {FINISH_SUFFIX}");
+        let mut full = mk(&finished, 0.5, true);
         full.model.specimen.scale = 1.0;
         let w = Walk {
             finish: vec![mk("as given", 0.8, true), full, mk("late", 0.7, false)],
@@ -711,20 +739,51 @@ mod tests {
         let r = report(&w);
         assert!(r.contains("## At specimen scale 1\n"), "{r}");
         assert!(
-            r.contains(&format!("| {FINISH_STEP} | 0.5000 ± 0.0000 |")),
+            r.contains(&format!("| {finished} | 0.5000 ± 0.0000 |"))
+                && r.contains(&format!("lowest misfit here: `{finished}`")),
             "{r}"
         );
         assert!(
-            r.contains(&format!("### The calibration sequence (`{FINISH_STEP}`)")),
+            r.contains(&format!("### The calibration sequence (`{finished}`)")),
             "{r}"
         );
         write(&w, dir.path()).unwrap();
         let kept: RunConfig =
             toml::from_str(&std::fs::read_to_string(dir.path().join("finish.toml")).unwrap())
                 .unwrap();
-        assert_eq!(
-            kept.specimen.scale, 1.0,
-            "the last kept model, not the last one"
-        );
+        assert_eq!(kept.specimen.scale, 1.0, "the kept model of least misfit");
+    }
+
+    /// The models re-calibrated at another scale: the last kept one of every set of effects.
+    #[test]
+    fn the_last_kept_model_of_every_effect_set_is_re_calibrated() {
+        let effect = crate::lab::effects::Effect::catalogue()[0].clone();
+        let mk = |effects: usize, kept: bool| {
+            let mut model = RunConfig::default();
+            model.effects = vec![effect.clone(); effects];
+            WalkStep {
+                name: String::new(),
+                model,
+                misfit: replicated(0.1),
+                at: Vec::new(),
+                cohesion_mpa: spread(&[]),
+                friction_angle_deg: spread(&[]),
+                diagnosis: None,
+                diagnosis_table: None,
+                sequence_table: None,
+                kept,
+            }
+        };
+        let steps = [
+            mk(0, true),
+            mk(0, false),
+            mk(0, true),
+            mk(1, true),
+            mk(2, false),
+        ];
+        assert_eq!(last_of_each_effect_set(&steps), vec![2, 3]);
+        assert_eq!(last_of_each_effect_set(&steps[..1]), vec![0]);
+        let all_kept = [mk(0, true), mk(1, true), mk(1, true), mk(2, true)];
+        assert_eq!(last_of_each_effect_set(&all_kept), vec![0, 2, 3]);
     }
 }
