@@ -758,21 +758,20 @@ mod tests {
     #[test]
     fn the_last_kept_model_of_every_effect_set_is_re_calibrated() {
         let effect = crate::lab::effects::Effect::catalogue()[0].clone();
-        let mk = |effects: usize, kept: bool| {
-            let mut model = RunConfig::default();
-            model.effects = vec![effect.clone(); effects];
-            WalkStep {
-                name: String::new(),
-                model,
-                misfit: replicated(0.1),
-                at: Vec::new(),
-                cohesion_mpa: spread(&[]),
-                friction_angle_deg: spread(&[]),
-                diagnosis: None,
-                diagnosis_table: None,
-                sequence_table: None,
-                kept,
-            }
+        let mk = |effects: usize, kept: bool| WalkStep {
+            name: String::new(),
+            model: RunConfig {
+                effects: vec![effect.clone(); effects],
+                ..RunConfig::default()
+            },
+            misfit: replicated(0.1),
+            at: Vec::new(),
+            cohesion_mpa: spread(&[]),
+            friction_angle_deg: spread(&[]),
+            diagnosis: None,
+            diagnosis_table: None,
+            sequence_table: None,
+            kept,
         };
         let steps = [
             mk(0, true),
