@@ -145,8 +145,12 @@ pub struct Walk {
     pub finish_scale: Option<f64>,
 }
 
-/// Suffix of the steps [`finish_at_scale`] adds: a model re-calibrated at that scale.
-pub const FINISH_SUFFIX: &str = "re-calibrated at this scale";
+/// Name of a step [`finish_at_scale`] adds: the walk step `name` re-calibrated at `scale` (the
+/// step's own ", re-calibrated" dropped).
+pub fn finish_name(name: &str, scale: f64) -> String {
+    let stem = name.strip_suffix(", re-calibrated").unwrap_or(name);
+    format!("{stem}, re-calibrated at scale {scale}")
+}
 
 /// Re-run every step's model at specimen scale `scale` on `packings` (made at that scale from
 /// the same genesis seeds and modulus as the walk's). Then re-calibrate there, by the calibration
@@ -188,7 +192,7 @@ pub fn finish_at_scale(
     for k in last_of_each_effect_set(&w.steps) {
         let start = w.finish[k].model.clone();
         let s = scored_sequence(&start, measured, packings, evaluations)?;
-        let name = format!("{}: {FINISH_SUFFIX}", w.steps[k].name);
+        let name = finish_name(&w.steps[k].name, scale);
         let mut st = step(&name, &s.sequence.model, measured, packings)?;
         st.sequence_table = Some(format_sequence(&s.sequence));
         st.kept = s.kept();
@@ -470,9 +474,9 @@ pub fn report(w: &Walk) -> String {
             s,
             "\n## At specimen scale {scale}\n\nEvery step's model at scale {scale}, on packings of \
              the same genesis seeds made at that scale. Then the last kept model of every set of \
-             effects re-calibrated there by the calibration sequence (`…: {FINISH_SUFFIX}`; \
-             effect parameters held). Means ± sd over {} packings. `finish.toml` is the kept \
-             model with the lowest misfit here{}.\n",
+             effects re-calibrated there by the calibration sequence (`…, re-calibrated at scale \
+             {scale}`; effect parameters held). Means ± sd over {} packings. `finish.toml` is the \
+             kept model with the lowest misfit here{}.\n",
             w.packings,
             best_finish(w).map_or(String::new(), |b| format!(": `{}`", b.name))
         );
@@ -501,7 +505,17 @@ pub fn report(w: &Walk) -> String {
     let _ = writeln!(
         s,
         "\nPlots: `misfit.svg` (error history), `overlay-peak.svg`, `overlay-youngs.svg`, \
-         `overlay-poisson.svg` (model and lab against σ3); models: `step-<n>.toml`."
+         `overlay-poisson.svg` (model and lab against σ3){}; models: `step-<n>.toml`{}.",
+        if w.finish_scale.is_some() {
+            ", and the same with `finish-` in front for the steps at another scale"
+        } else {
+            ""
+        },
+        if best_finish(w).is_some() {
+            ", `finish.toml`"
+        } else {
+            ""
+        }
     );
     s
 }
@@ -564,21 +578,30 @@ pub fn write(w: &Walk, out: &Path) -> Result<()> {
     if let Some(st) = best_finish(w) {
         put("finish.toml", &toml::to_string(&st.model)?)?;
     }
-    let history: Vec<(f64, f64)> = w
-        .steps
+    plots(&w.steps, "", "", out)?;
+    if let Some(scale) = w.finish_scale {
+        plots(&w.finish, "finish-", &format!(" at scale {scale}"), out)?;
+    }
+    Ok(())
+}
+
+/// `<prefix>misfit.svg` (the error history of `steps`) and `<prefix>overlay-<quantity>.svg`
+/// (their model values and the lab's against σ3); `what` ends the titles.
+fn plots(steps: &[WalkStep], prefix: &str, what: &str, out: &Path) -> Result<()> {
+    let history: Vec<(f64, f64)> = steps
         .iter()
         .enumerate()
         .map(|(k, st)| (k as f64, st.misfit.mean))
         .collect();
     let band = |sign: f64| -> Vec<(f64, f64)> {
-        w.steps
+        steps
             .iter()
             .enumerate()
             .map(|(k, st)| (k as f64, st.misfit.mean + sign * st.misfit.sd))
             .collect()
     };
     Plot::new(
-        "Misfit at each step of the walk",
+        format!("Misfit at each step of the walk{what}"),
         "step",
         "misfit (mean over packings)",
     )
@@ -587,14 +610,14 @@ pub fn write(w: &Walk, out: &Path) -> Result<()> {
     .with(Series::line("mean - sd", band(-1.0)).dashed())
     .from_zero()
     .note(
-        w.steps
+        steps
             .iter()
             .enumerate()
             .map(|(k, s)| format!("{k}: {}", s.name))
             .collect::<Vec<_>>()
             .join("; "),
     )
-    .write(&out.join("misfit.svg"))?;
+    .write(&out.join(format!("{prefix}misfit.svg")))?;
     type Pick = fn(&AtSigma3) -> (Spread, Option<f64>);
     let quantities: [(&str, &str, Pick); 3] = [
         ("peak", "peak deviatoric stress [MPa]", |a| {
@@ -608,19 +631,19 @@ pub fn write(w: &Walk, out: &Path) -> Result<()> {
         }),
     ];
     for (file, label, pick) in quantities {
-        let Some(first) = w.steps.first() else { break };
+        let Some(first) = steps.first() else { break };
         let lab: Vec<(f64, f64)> = first
             .at
             .iter()
             .filter_map(|a| Some((a.confining_mpa, pick(a).1?)))
             .collect();
         let mut plot = Plot::new(
-            format!("{label}: model steps and lab"),
+            format!("{label}: model steps{what} and lab"),
             "sigma3 [MPa]",
             label,
         )
         .with(Series::scatter("lab", lab).color("black"));
-        for st in &w.steps {
+        for st in steps {
             let pts = st
                 .at
                 .iter()
@@ -629,7 +652,7 @@ pub fn write(w: &Walk, out: &Path) -> Result<()> {
             plot = plot.with(Series::line_markers(st.name.clone(), pts));
         }
         plot.from_zero()
-            .write(&out.join(format!("overlay-{file}.svg")))?;
+            .write(&out.join(format!("{prefix}overlay-{file}.svg")))?;
     }
     Ok(())
 }
@@ -728,7 +751,12 @@ mod tests {
         assert!(!json.contains("NaN"));
         assert!(!dir.path().join("finish.toml").exists());
         // At another scale: the section, its rows and the kept model of least misfit written.
-        let finished = format!("calibrated: {FINISH_SUFFIX}");
+        let finished = finish_name("calibrated", 1.0);
+        assert_eq!(finished, "calibrated, re-calibrated at scale 1");
+        assert_eq!(
+            finish_name("+ x, re-calibrated", 0.5),
+            "+ x, re-calibrated at scale 0.5"
+        );
         let mut full = mk(&finished, 0.5, true);
         full.model.specimen.scale = 1.0;
         let w = Walk {
@@ -748,6 +776,9 @@ mod tests {
             "{r}"
         );
         write(&w, dir.path()).unwrap();
+        for f in ["finish-misfit.svg", "finish-overlay-youngs.svg"] {
+            assert!(dir.path().join(f).is_file(), "{f}");
+        }
         let kept: RunConfig =
             toml::from_str(&std::fs::read_to_string(dir.path().join("finish.toml")).unwrap())
                 .unwrap();
