@@ -140,8 +140,9 @@ pub struct WalkArgs {
     #[arg(long)]
     pub fresh_packings: Option<usize>,
     /// After the walk: re-run every step's model at this specimen scale (e.g. 1, full size, after
-    /// a search at a reduced --scale) on packings of the same seeds, and re-calibrate the last
-    /// kept model there by the calibration sequence.
+    /// a search at a reduced --scale) on packings of the same seeds, and re-calibrate there, by
+    /// the calibration sequence, the last kept model of every set of effects (the calibrated base
+    /// and each model with an effect added).
     #[arg(long, value_parser = crate::cli::args::scale)]
     pub finish_scale: Option<f64>,
     /// Evaluations of the calibration sequence at --finish-scale; 0 only re-runs the steps.

@@ -16,14 +16,15 @@
 //!    re-fit of the base is the last step if it lowered the misfit.
 //!
 //! 5. optionally, **at another scale** ([`finish_at_scale`], e.g. full size after a search on
-//!    reduced specimens): every step's model re-run there, and the last kept one re-calibrated
-//!    there by the calibration sequence.
+//!    reduced specimens): every step's model re-run there, and the last kept model of every set
+//!    of effects re-calibrated there by the calibration sequence.
 //!
 //! Every step is run on the same packings (genesis seeds) and reported as mean ± sd: the misfit,
 //! q_peak, E and ν at each σ3 with their errors, and the Mohr–Coulomb c and φ of each packing's
 //! peaks ([`crate::lab::curve::mohr_coulomb`]). Outputs: `walk.json`, `report.md`, `misfit.svg` (the
 //! error history), `overlay-<quantity>.svg` (model and lab values against σ3), one
-//! `step-<n>.toml` per step and `finish.toml` (the last kept model at the other scale). Runs
+//! `step-<n>.toml` per step; at another scale also `finish-misfit.svg`,
+//! `finish-overlay-<quantity>.svg` and `finish.toml` (the kept model of least misfit there). Runs
 //! are cached in `<out>/cache`: the same command again resumes.
 //!
 //! The packings are made once, from the starting model, and every step is tested on them (common
@@ -138,7 +139,7 @@ pub struct Walk {
     pub fresh: Vec<WalkStep>,
     /// Genesis seeds of the fresh packings.
     pub fresh_seeds: Vec<u64>,
-    /// The steps' models at another specimen scale, then the last kept one re-calibrated there
+    /// The steps' models at another specimen scale, then the models re-calibrated there
     /// ([`finish_at_scale`]; empty when not asked for).
     pub finish: Vec<WalkStep>,
     /// The scale of [`Walk::finish`].
