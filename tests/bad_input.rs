@@ -864,28 +864,29 @@ fn lab_command_cases() -> Vec<Case> {
     cases
 }
 
-/// `--scale` where the config loads its specimen from a file.
+/// `--scale` and the walk's checks at other scales or packings where the config loads its
+/// specimen from a file.
 fn loaded_specimen_cases() -> Vec<Case> {
     let lab = "confining_mpa,axial_strain,deviatoric_stress_mpa\n3,0.001,1\n3,0.002,2\n3,0.003,3\n";
     let loaded = format!("specimen_path = \"spheres.csv\"\n{BASE}");
-    vec![
+    let with_files = |c: Case| {
+        c.file("cfg.toml", loaded.clone())
+            .file("spheres.csv", spheres_file(&lattice(6)))
+            .file("lab.csv", lab)
+    };
+    [
         case(
             "--scale with a loaded specimen",
             &["run", "cfg.toml", "--scale", "0.5", "--out", "o"],
             &[&["--scale"], &["specimen_path"]],
-        )
-        .file("cfg.toml", loaded.clone())
-        .file("spheres.csv", spheres_file(&lattice(6))),
+        ),
         case(
             "compare --scale with a loaded specimen",
             &[
                 "compare", "cfg.toml", "lab.csv", "--scale", "0.5", "--out", "o",
             ],
             &[&["--scale"], &["specimen_path"]],
-        )
-        .file("cfg.toml", loaded.clone())
-        .file("spheres.csv", spheres_file(&lattice(6)))
-        .file("lab.csv", lab),
+        ),
         case(
             "walk --finish-scale with a loaded specimen",
             &[
@@ -898,10 +899,7 @@ fn loaded_specimen_cases() -> Vec<Case> {
                 "o",
             ],
             &[&["--finish-scale 1"], &["specimen_path"]],
-        )
-        .file("cfg.toml", loaded.clone())
-        .file("spheres.csv", spheres_file(&lattice(6)))
-        .file("lab.csv", lab),
+        ),
         case(
             "walk --fresh-packings with a loaded specimen",
             &[
@@ -914,11 +912,11 @@ fn loaded_specimen_cases() -> Vec<Case> {
                 "o",
             ],
             &[&["--fresh-packings 2"], &["specimen_path"]],
-        )
-        .file("cfg.toml", loaded)
-        .file("spheres.csv", spheres_file(&lattice(6)))
-        .file("lab.csv", lab),
+        ),
     ]
+    .into_iter()
+    .map(with_files)
+    .collect()
 }
 
 /// Output paths that must never be written: files, foreign folders, results of other configs.

@@ -199,11 +199,7 @@ impl Setup {
         self.packings_in(&self.model, first, count, jobs)
     }
 
-    /// [`Self::packings`] of `model` (the command's model with another specimen scale, say).
-    fn packings_of(&self, model: &RunConfig, count: usize, jobs: usize) -> Result<Vec<Evaluator>> {
-        self.packings_in(model, 0, count, jobs)
-    }
-
+    /// [`Self::packings_from`] of `model` (the command's model at another specimen scale, say).
     fn packings_in(
         &self,
         model: &RunConfig,
@@ -398,6 +394,20 @@ fn check_walk_args(a: &WalkArgs, model: &RunConfig) -> Result<()> {
     Ok(())
 }
 
+/// Progress of the walk on the terminal: each step's misfit under `label`, and the table of its
+/// calibration sequence when it has one.
+fn print_step(label: &str) -> impl Fn(&crate::fit::walk::WalkStep) + '_ {
+    move |st| {
+        eprintln!(
+            "{label}: {}: misfit {:.4} +- {:.4}",
+            st.name, st.misfit.mean, st.misfit.sd
+        );
+        if let Some(t) = &st.sequence_table {
+            eprint!("{t}");
+        }
+    }
+}
+
 /// `rockdem walk`.
 pub fn walk_command(a: &WalkArgs) -> Result<()> {
     let d = &a.diagnose;
@@ -410,15 +420,8 @@ pub fn walk_command(a: &WalkArgs) -> Result<()> {
         sequence_evaluations: a.sequence_evaluations,
         max_effects: a.max_effects,
     };
-    let mut w = crate::fit::walk::walk(&s.model, &s.measured, &packings, &opts, &|st| {
-        eprintln!(
-            "walk: {}: misfit {:.4} +- {:.4}",
-            st.name, st.misfit.mean, st.misfit.sd
-        );
-        if let Some(t) = &st.sequence_table {
-            eprint!("{t}");
-        }
-    })?;
+    let mut w =
+        crate::fit::walk::walk(&s.model, &s.measured, &packings, &opts, &print_step("walk"))?;
     let loaded = s.model.specimen_path.is_some();
     if loaded && a.fresh_packings.is_none() {
         eprintln!(
@@ -430,34 +433,17 @@ pub fn walk_command(a: &WalkArgs) -> Result<()> {
         .unwrap_or(if loaded { 0 } else { d.packings });
     if fresh > 0 {
         let packs = s.packings_from(d.packings as u64, fresh, d.lab.jobs)?;
-        crate::fit::walk::check_on_fresh(&mut w, &s.measured, &packs)?;
-        for st in &w.fresh {
-            eprintln!(
-                "walk, fresh packings: {}: misfit {:.4} +- {:.4}",
-                st.name, st.misfit.mean, st.misfit.sd
-            );
-        }
+        let progress = print_step("walk, fresh packings");
+        crate::fit::walk::check_on_fresh(&mut w, &s.measured, &packs, &progress)?;
     }
     if let Some(scale) = a.finish_scale {
         let mut m = s.model.clone();
         m.specimen.scale = scale;
-        let packs = s.packings_of(&m, d.packings, d.lab.jobs)?;
-        crate::fit::walk::finish_at_scale(
-            &mut w,
-            &s.measured,
-            &packs,
-            scale,
-            a.finish_evaluations,
-            &|st| {
-                eprintln!(
-                    "walk, scale {scale}: {}: misfit {:.4} +- {:.4}",
-                    st.name, st.misfit.mean, st.misfit.sd
-                );
-                if let Some(t) = &st.sequence_table {
-                    eprint!("{t}");
-                }
-            },
-        )?;
+        let packs = s.packings_in(&m, 0, d.packings, d.lab.jobs)?;
+        let label = format!("walk, scale {scale}");
+        let progress = print_step(&label);
+        let n = a.finish_evaluations;
+        crate::fit::walk::finish_at_scale(&mut w, &s.measured, &packs, scale, n, &progress)?;
     }
     crate::fit::walk::write(&w, &s.out)?;
     println!("{}", crate::fit::walk::report(&w));

@@ -174,19 +174,8 @@ pub fn finish_at_scale(
     evaluations: usize,
     progress: &dyn Fn(&WalkStep),
 ) -> Result<()> {
-    let at_scale = |m: &RunConfig| {
-        let mut m = m.clone();
-        m.specimen.scale = scale;
-        m
-    };
     w.finish_scale = Some(scale);
-    w.finish.clear();
-    for st in &w.steps {
-        let mut f = step(&st.name, &at_scale(&st.model), measured, packings)?;
-        f.kept = st.kept;
-        progress(&f);
-        w.finish.push(f);
-    }
+    w.finish = rerun(&w.steps, Some(scale), measured, packings, progress)?;
     if evaluations == 0 {
         return Ok(());
     }
@@ -227,18 +216,39 @@ fn best_finish(w: &Walk) -> Option<&WalkStep> {
 /// Run every step's model on `fresh` packings, which no fit of the walk used: the fits choose
 /// strengths and stiffnesses on their own packings, so their misfit there is optimistic by about
 /// what a new packing changes. Diagnoses and sequences are not repeated.
-pub fn check_on_fresh(w: &mut Walk, measured: &Measurements, fresh: &[Evaluator]) -> Result<()> {
-    w.fresh = w
-        .steps
-        .iter()
-        .map(|st| {
-            let mut f = step(&st.name, &st.model, measured, fresh)?;
-            f.kept = st.kept;
-            Ok(f)
-        })
-        .collect::<Result<_>>()?;
+pub fn check_on_fresh(
+    w: &mut Walk,
+    measured: &Measurements,
+    fresh: &[Evaluator],
+    progress: &dyn Fn(&WalkStep),
+) -> Result<()> {
+    w.fresh = rerun(&w.steps, None, measured, fresh, progress)?;
     w.fresh_seeds = fresh.iter().map(|e| e.specimen().seed).collect();
     Ok(())
+}
+
+/// Every step's model (at specimen scale `scale`, when given) run again on `packings`, named and
+/// kept as in the walk.
+fn rerun(
+    steps: &[WalkStep],
+    scale: Option<f64>,
+    measured: &Measurements,
+    packings: &[Evaluator],
+    progress: &dyn Fn(&WalkStep),
+) -> Result<Vec<WalkStep>> {
+    steps
+        .iter()
+        .map(|st| {
+            let mut model = st.model.clone();
+            if let Some(scale) = scale {
+                model.specimen.scale = scale;
+            }
+            let mut f = step(&st.name, &model, measured, packings)?;
+            f.kept = st.kept;
+            progress(&f);
+            Ok(f)
+        })
+        .collect()
 }
 
 fn step(
