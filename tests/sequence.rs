@@ -123,7 +123,7 @@ fn an_effect_parameter_is_moved_with_the_base_directions() {
     let axis = EffectAxis::of(&start, rolling).unwrap();
     assert!(axis.scale, "mu_r is a positive log-scale parameter");
     let scope = Scope {
-        effect: Some(axis.clone()),
+        effects: vec![axis.clone()],
         every_property: true,
     };
     let s = sequence_in(&start, &measured, &evals, 10, &scope).unwrap();
@@ -179,4 +179,158 @@ fn an_effect_parameter_is_moved_with_the_base_directions() {
         mu0 * best.coordinates[k].exp(),
         max_relative = 1e-12
     );
+}
+
+/// The start with the catalogue's stress stiffening (n = 0.5, σ_s = 1 MPa) and a "lab" with
+/// n = 0.8 and σ_s = 0.2 MPa: E grows more with σ3 in the lab.
+fn stiffened_start_and_lab(scale: f64) -> (RunConfig, RunConfig) {
+    let mut start = start_model();
+    start.specimen.scale = scale;
+    start.effects.push(
+        rockdem::lab::effects::Effect::catalogue()
+            .into_iter()
+            .find(|e| e.kind() == "stress_stiffening")
+            .expect("catalogued"),
+    );
+    let mut truth = start.clone();
+    set_parameter(&mut truth, "effects.stress_stiffening.exponent", 0.8).unwrap();
+    set_parameter(
+        &mut truth,
+        "effects.stress_stiffening.seating_stress_mpa",
+        0.2,
+    )
+    .unwrap();
+    (start, truth)
+}
+
+/// Every fit parameter of an effect as a direction: each is probed alone in turn (half its trust
+/// radius, from the point the earlier probes left), and the result is the last accepted point.
+#[test]
+fn every_fit_parameter_of_an_effect_is_probed_alone_in_turn() {
+    use rockdem::fit::sequence::{EffectAxis, Scope, sequence_in};
+    assert!(EffectAxis::all_of(&start_model()).unwrap().is_empty());
+    let (start, truth) = stiffened_start_and_lab(0.3);
+    let axes = EffectAxis::all_of(&start).unwrap();
+    let names: Vec<&str> = axes.iter().map(|a| a.parameter.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "effects.stress_stiffening.exponent",
+            "effects.stress_stiffening.seating_stress_mpa"
+        ]
+    );
+    assert!(!axes[0].scale && axes[1].scale, "n is shifted, σ_s scaled");
+    approx::assert_relative_eq!(axes[0].trust, (0.9 - 0.05) / 4.0, max_relative = 1e-12);
+    approx::assert_relative_eq!(axes[1].trust, 3f64.ln(), max_relative = 1e-12);
+
+    let evals = packings(&start, 1, 0, None).unwrap();
+    let measured = lab_data(&truth, &evals[0]);
+    let scope = Scope {
+        effects: axes.clone(),
+        every_property: true,
+    };
+    let s = sequence_in(&start, &measured, &evals, 4, &scope).unwrap();
+    eprintln!("{}", format_sequence(&s));
+    let col = |p: &str| {
+        s.directions
+            .iter()
+            .position(|d| matches!(d, Direction::Effect(a) if a.parameter == p))
+            .expect("the axis is a direction")
+    };
+    let (kn, ks) = (col(names[0]), col(names[1]));
+    let only = |x: &[f64], k: &[usize]| {
+        x.iter()
+            .enumerate()
+            .all(|(i, v)| k.contains(&i) || *v == 0.0)
+    };
+    let first = &s.points[1];
+    assert!(only(&first.coordinates, &[kn]));
+    approx::assert_relative_eq!(
+        first.coordinates[kn],
+        0.5 * axes[0].trust,
+        max_relative = 1e-12
+    );
+    let second = &s.points[2].coordinates;
+    assert!(only(second, &[kn, ks]));
+    approx::assert_relative_eq!(second[ks], 0.5 * axes[1].trust, max_relative = 1e-12);
+    let left = if first.accepted {
+        first.coordinates[kn]
+    } else {
+        0.0
+    };
+    assert_eq!(
+        second[kn], left,
+        "the second probe starts where the first left"
+    );
+    assert!(s.rms <= s.start_rms);
+    let best = s.points.iter().rfind(|p| p.accepted).unwrap();
+    approx::assert_relative_eq!(
+        get_parameter(&s.model, names[1]).unwrap(),
+        get_parameter(&start, names[1]).unwrap() * best.coordinates[ks].exp(),
+        max_relative = 1e-12
+    );
+}
+
+/// The walk's finish at another scale: a model with an effect is re-calibrated with every fit
+/// parameter of its effects moved and the growth of E with σ3 matched; the linear base on the base
+/// directions alone.
+#[test]
+fn the_finish_at_another_scale_moves_the_effect_parameters_too() {
+    use rockdem::fit::walk::{Walk, finish_at_scale, step};
+    let (stiffened, truth) = stiffened_start_and_lab(0.35);
+    let mut linear = stiffened.clone();
+    linear.effects.clear();
+    let evals = packings(&stiffened, 1, 0, None).unwrap();
+    let measured = lab_data(&truth, &evals[0]);
+    let steps = vec![
+        step("calibrated", &linear, &measured, &evals).unwrap(),
+        step(
+            "+ stress_stiffening, re-calibrated",
+            &stiffened,
+            &measured,
+            &evals,
+        )
+        .unwrap(),
+    ];
+    let mut w = Walk {
+        measured: "lab".into(),
+        measured_cohesion_mpa: None,
+        measured_friction_angle_deg: None,
+        packings: 1,
+        steps,
+        fresh: Vec::new(),
+        fresh_seeds: Vec::new(),
+        finish: Vec::new(),
+        finish_scale: None,
+    };
+    finish_at_scale(&mut w, &measured, &evals, 0.35, 3, &|_| {}).unwrap();
+    let names: Vec<&str> = w.finish.iter().map(|st| st.name.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "calibrated",
+            "+ stress_stiffening, re-calibrated",
+            "calibrated, re-calibrated at scale 0.35",
+            "+ stress_stiffening, re-calibrated at scale 0.35"
+        ]
+    );
+    let table = |k: usize| {
+        w.finish[k]
+            .sequence_table
+            .clone()
+            .expect("a sequence table")
+    };
+    assert!(
+        !table(2).contains("effects.") && !table(2).contains("E growth"),
+        "{}",
+        table(2)
+    );
+    for p in ["exponent", "seating_stress_mpa"] {
+        assert!(
+            table(3).contains(&format!("effects.stress_stiffening.{p}")),
+            "{}",
+            table(3)
+        );
+    }
+    assert!(table(3).contains("E growth with σ3"), "{}", table(3));
 }

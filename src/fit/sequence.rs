@@ -242,6 +242,21 @@ impl EffectAxis {
         })
     }
 
+    /// The axes of every fit parameter of every effect in `model`, in the model's order.
+    pub fn all_of(model: &RunConfig) -> Result<Vec<Self>> {
+        model
+            .effects
+            .iter()
+            .flat_map(|e| {
+                e.get()
+                    .parameters()
+                    .into_iter()
+                    .map(move |p| format!("effects.{}.{}", e.kind(), p.name))
+            })
+            .map(|p| Self::of(model, &p))
+            .collect()
+    }
+
     fn probe(&self) -> f64 {
         0.5 * self.trust
     }
@@ -440,8 +455,8 @@ fn properties(dirs: &[Direction]) -> Vec<Property> {
 /// What a sequence moves and matches beyond the base directions and their properties.
 #[derive(Debug, Clone, Default)]
 pub struct Scope {
-    /// An effect's fit parameter, moved beside the base directions.
-    pub effect: Option<EffectAxis>,
+    /// Effect fit parameters, moved beside the base directions.
+    pub effects: Vec<EffectAxis>,
     /// Match every property the measurements hold, also those no base direction moves (E
     /// growth with σ3): sequences whose results are compared need the same residuals.
     pub every_property: bool,
@@ -462,12 +477,13 @@ pub fn sequence(
     sequence_in(model, measured, packings, evaluations, &Scope::default())
 }
 
-/// [`sequence`] with the directions and properties of `scope`. An effect's column of J has no
-/// prior: the first evaluation after the start moves the effect alone by half its trust radius,
-/// and the column is that step's finite difference (the point is accepted if it is better). A
-/// property no base direction is matched to takes part only when that probe shows the effect can
-/// remove a quarter of its residual within the trust radius; otherwise it is listed in
-/// [`Sequence::left_out`] and neither steps nor acceptance use it.
+/// [`sequence`] with the directions and properties of `scope`. An effect axis's column of J has
+/// no prior: the first evaluations after the start move each effect axis alone in turn, by half
+/// its trust radius, and its column is that step's finite difference (the point is accepted, and
+/// the next probe starts from it, if it is better). A property no base direction is matched to
+/// takes part only when a probe shows its axis can remove a quarter of its residual within the
+/// trust radius; otherwise it is listed in [`Sequence::left_out`] and neither steps nor
+/// acceptance use it.
 pub fn sequence_in(
     model: &RunConfig,
     measured: &Measurements,
@@ -476,7 +492,7 @@ pub fn sequence_in(
     scope: &Scope,
 ) -> Result<Sequence> {
     let mut dirs = directions(model, measured);
-    dirs.extend(scope.effect.iter().cloned().map(Direction::Effect));
+    dirs.extend(scope.effects.iter().cloned().map(Direction::Effect));
     let props = if scope.every_property {
         Property::ALL
             .into_iter()
@@ -666,7 +682,18 @@ pub fn scored_sequence(
     packings: &[Evaluator],
     evaluations: usize,
 ) -> Result<Scored> {
-    let sequence = sequence(model, measured, packings, evaluations)?;
+    scored_sequence_in(model, measured, packings, evaluations, &Scope::default())
+}
+
+/// [`scored_sequence`] with the directions and properties of `scope` ([`sequence_in`]).
+pub fn scored_sequence_in(
+    model: &RunConfig,
+    measured: &Measurements,
+    packings: &[Evaluator],
+    evaluations: usize,
+    scope: &Scope,
+) -> Result<Scored> {
+    let sequence = sequence_in(model, measured, packings, evaluations, scope)?;
     let mean =
         |m: &RunConfig| crate::fit::diagnose::replicate(m, measured, packings).map(|r| r.mean);
     Ok(Scored {

@@ -40,7 +40,9 @@ use crate::fit::diagnose::{
     format_diagnosis, replicate,
 };
 use crate::fit::evaluator::Evaluator;
-use crate::fit::sequence::{Scored, format_sequence, scored_sequence};
+use crate::fit::sequence::{
+    EffectAxis, Scope, Scored, format_sequence, scored_sequence, scored_sequence_in,
+};
 use crate::lab::curve::mohr_coulomb;
 use crate::lab::measured::Measurements;
 use crate::lab::study::RunConfig;
@@ -163,9 +165,12 @@ pub fn finish_name(name: &str, scale: f64) -> String {
 /// A reduced specimen holds the same spheres in a smaller cylinder, so its moduli and peaks are
 /// not those of the full-size specimen (fewer spheres across, a larger share at the walls): the
 /// search runs where runs are cheap, and the scale the results are wanted at sets the final
-/// moduli and strengths, which the sequence corrects in a few evaluations. Effect parameters are
-/// held at their values from the walk. A re-calibrated model is kept when it lowers the mean
-/// misfit of the model it started from.
+/// moduli and strengths, which the sequence corrects in a few evaluations. The scale changes what
+/// the effects do as well (the walk's stress-stiffened model on the GPM: E(9)/E(3) 1.93 at scale
+/// 0.35, 1.82 at full size), so a model with effects has every fit parameter of its effects moved
+/// too, each probed alone first, and is matched on every property the lab holds, the growth of E
+/// with σ3 among them ([`Scope`]). A re-calibrated model is kept when it lowers the mean misfit
+/// of the model it started from.
 pub fn finish_at_scale(
     w: &mut Walk,
     measured: &Measurements,
@@ -181,7 +186,12 @@ pub fn finish_at_scale(
     }
     for k in last_of_each_effect_set(&w.steps) {
         let start = w.finish[k].model.clone();
-        let s = scored_sequence(&start, measured, packings, evaluations)?;
+        let effects = EffectAxis::all_of(&start)?;
+        let scope = Scope {
+            every_property: !effects.is_empty(),
+            effects,
+        };
+        let s = scored_sequence_in(&start, measured, packings, evaluations, &scope)?;
         let name = finish_name(&w.steps[k].name, scale);
         let mut st = step(&name, &s.sequence.model, measured, packings)?;
         st.sequence_table = Some(format_sequence(&s.sequence));
@@ -251,7 +261,9 @@ fn rerun(
         .collect()
 }
 
-fn step(
+/// The step `name`: `model` run on every packing at the measured confinements, and its misfit,
+/// peaks, moduli, ν, c and φ over them (kept; no diagnosis or sequence yet).
+pub fn step(
     name: &str,
     model: &RunConfig,
     measured: &Measurements,
@@ -486,7 +498,8 @@ pub fn report(w: &Walk) -> String {
             "\n## At specimen scale {scale}\n\nEvery step's model at scale {scale}, on packings of \
              the same genesis seeds made at that scale. Then the last kept model of every set of \
              effects re-calibrated there by the calibration sequence (`…, re-calibrated at scale \
-             {scale}`; effect parameters held). Means ± sd over {} packings. `finish.toml` is the \
+             {scale}`; a model with effects has their fit parameters moved too and is matched on the \
+             growth of E with σ3 as well). Means ± sd over {} packings. `finish.toml` is the \
              kept model with the lowest misfit here{}.\n",
             w.packings,
             best_finish(w).map_or(String::new(), |b| format!(": `{}`", b.name))

@@ -574,7 +574,10 @@ pub fn diagnose(
                 return Ok(m.clone());
             }
             let scope = Scope {
-                effect: effect.map(|p| EffectAxis::of(m, p)).transpose()?,
+                effects: effect
+                    .map(|p| EffectAxis::of(m, p))
+                    .into_iter()
+                    .collect::<Result<_>>()?,
                 every_property: true,
             };
             let search = &packings[..1];

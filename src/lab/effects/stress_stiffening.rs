@@ -9,8 +9,14 @@
 //! Signature in a triaxial series: Young's modulus rising with σ3 as a power of the mean stress,
 //! concave-up start of the curve; peaks and friction angle little changed (strengths are stresses).
 //!
-//! Only the exponent is fitted: with σ_s well below the junction stresses of a confined test,
-//! σ_s and σ_m only rescale the stiffness, which the base moduli already fit.
+//! Fit parameters: the exponent first (the one the diagnosis fits beside the base), then σ_s.
+//! σ_m only rescales the stiffness, which the base moduli already fit. σ_s does not: between two
+//! junction stresses σa < σb the stiffness grows by ((σ_s + σb)/(σ_s + σa))^n, the full power law
+//! (σb/σa)^n only for σ_s ≪ σa. So with n at the top of its range a lower σ_s still raises the
+//! growth of E with σ3 (the GPM at full size, one packing, n = 0.9: E(9)/E(3) 1.82 at
+//! σ_s = 1 MPa, 1.91 at 0.25 MPa, with ν at 3 MPa 0.24 → 0.28: the lightly loaded lateral
+//! junctions are the softer ones). Its range, 0.02–5 MPa (log scale), runs from a fifth of the
+//! genesis' locked-in stress of 0.1 MPa to below the junction stresses of a confined test.
 //!
 //! Decks: YADE — not mapped (JCFpm contacts and bonds are linear); LIGGGHTS — not mapped (no
 //! stress-dependent bond in the deck); the decks keep linear junctions and say so.
@@ -92,13 +98,22 @@ impl PhysicalEffect for StressStiffening {
     }
 
     fn parameters(&self) -> Vec<FitParameter> {
-        vec![FitParameter {
-            name: "exponent",
-            value: self.exponent,
-            lower: 0.05,
-            upper: 0.9,
-            log_scale: false,
-        }]
+        vec![
+            FitParameter {
+                name: "exponent",
+                value: self.exponent,
+                lower: 0.05,
+                upper: 0.9,
+                log_scale: false,
+            },
+            FitParameter {
+                name: "seating_stress_mpa",
+                value: self.seating_stress_mpa,
+                lower: 0.02,
+                upper: 5.0,
+                log_scale: true,
+            },
+        ]
     }
 
     fn set_parameter(&mut self, name: &str, value: f64) -> Result<()> {
