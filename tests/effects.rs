@@ -496,6 +496,22 @@ fn every_catalogued_effect_validates_describes_itself_and_has_a_fit_parameter() 
         e.get_mut().set_parameter(p[0].name, mid).unwrap();
         assert_eq!(e.get().parameters()[0].value, mid);
         assert!(e.get_mut().set_parameter("no_such", 1.0).is_err());
+        // Every fit parameter's whole search range is valid, and a log-scale one is positive.
+        for (k, fp) in p.iter().enumerate() {
+            assert!(fp.lower < fp.upper, "{}.{}", e.kind(), fp.name);
+            assert!(!fp.log_scale || fp.lower > 0.0, "{}.{}", e.kind(), fp.name);
+            for v in [fp.lower, fp.upper] {
+                let mut at = e.clone();
+                at.get_mut().set_parameter(fp.name, v).unwrap();
+                assert_eq!(
+                    at.get().parameters()[k].value,
+                    v,
+                    "{}.{}",
+                    e.kind(),
+                    fp.name
+                );
+            }
+        }
     }
 }
 

@@ -142,10 +142,12 @@ pub struct WalkArgs {
     /// After the walk: re-run every step's model at this specimen scale (e.g. 1, full size, after
     /// a search at a reduced --scale) on packings of the same seeds, and re-calibrate there, by
     /// the calibration sequence, the last kept model of every set of effects (the calibrated base
-    /// and each model with an effect added).
+    /// and each model with an effect added; its effects' fit parameters move too, and E growth
+    /// with σ3 is matched).
     #[arg(long, value_parser = crate::cli::args::scale)]
     pub finish_scale: Option<f64>,
-    /// Evaluations of the calibration sequence at --finish-scale; 0 only re-runs the steps.
+    /// Evaluations of the calibration sequence at --finish-scale, the start included (a model with
+    /// effects spends one on probing each effect fit parameter); 0 only re-runs the steps.
     #[arg(long, default_value_t = 6, value_parser = crate::cli::args::sequence_budget)]
     pub finish_evaluations: usize,
 }
