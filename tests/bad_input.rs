@@ -790,6 +790,11 @@ fn lab_command_cases() -> Vec<Case> {
             &[&["--finish-evaluations"], &["2 to 100000"], &["or 0"]],
         ),
         case(
+            "walk --finish-effects without --finish-scale",
+            &["walk", "model.toml", "lab.csv", "--finish-effects"],
+            &[&["--finish-effects"], &["--finish-scale"]],
+        ),
+        case(
             "walk --finish-scale too small for the particles",
             &["walk", "model.toml", "lab.csv", "--finish-scale", "0.05"],
             &[&["--finish-scale 0.05"], &["diameter_mm"], &["scale 0.05"]],

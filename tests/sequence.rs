@@ -271,11 +271,11 @@ fn every_fit_parameter_of_an_effect_is_probed_alone_in_turn() {
     );
 }
 
-/// The walk's finish at another scale: a model with an effect is re-calibrated with every fit
-/// parameter of its effects moved and the growth of E with σ3 matched; the linear base on the base
-/// directions alone.
+/// The walk's finish at another scale: asked to, it re-calibrates a model with an effect with
+/// every fit parameter of its effects moved and the growth of E with σ3 matched, the linear base
+/// on the base directions alone; by default it holds the effect parameters.
 #[test]
-fn the_finish_at_another_scale_moves_the_effect_parameters_too() {
+fn the_finish_at_another_scale_moves_the_effect_parameters_when_asked() {
     use rockdem::fit::walk::{Walk, finish_at_scale, step};
     let (stiffened, truth) = stiffened_start_and_lab(0.35);
     let mut linear = stiffened.clone();
@@ -302,8 +302,20 @@ fn the_finish_at_another_scale_moves_the_effect_parameters_too() {
         fresh_seeds: Vec::new(),
         finish: Vec::new(),
         finish_scale: None,
+        finish_moved_effects: false,
     };
-    finish_at_scale(&mut w, &measured, &evals, 0.35, 3, &|_| {}).unwrap();
+    let held = {
+        let mut w = w.clone();
+        finish_at_scale(&mut w, &measured, &evals, 0.35, 2, false, &|_| {}).unwrap();
+        w.finish
+    };
+    let table = held[3].sequence_table.clone().expect("a sequence table");
+    assert!(
+        !table.contains("effects.") && !table.contains("E growth"),
+        "{table}"
+    );
+    finish_at_scale(&mut w, &measured, &evals, 0.35, 3, true, &|_| {}).unwrap();
+    assert!(w.finish_moved_effects);
     let names: Vec<&str> = w.finish.iter().map(|st| st.name.as_str()).collect();
     assert_eq!(
         names,

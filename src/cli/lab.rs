@@ -142,14 +142,17 @@ pub struct WalkArgs {
     /// After the walk: re-run every step's model at this specimen scale (e.g. 1, full size, after
     /// a search at a reduced --scale) on packings of the same seeds, and re-calibrate there, by
     /// the calibration sequence, the last kept model of every set of effects (the calibrated base
-    /// and each model with an effect added; its effects' fit parameters move too, and E growth
-    /// with σ3 is matched).
+    /// and each model with an effect added; effect parameters held).
     #[arg(long, value_parser = crate::cli::args::scale)]
     pub finish_scale: Option<f64>,
-    /// Evaluations of the calibration sequence at --finish-scale, the start included (a model with
-    /// effects spends one on probing each effect fit parameter); 0 only re-runs the steps.
+    /// Evaluations of the calibration sequence at --finish-scale, the start included; 0 only
+    /// re-runs the steps.
     #[arg(long, default_value_t = 6, value_parser = crate::cli::args::sequence_budget)]
     pub finish_evaluations: usize,
+    /// At --finish-scale, move the fit parameters of a model's effects too (one probe evaluation
+    /// each) and match the growth of E with σ3 as well.
+    #[arg(long, requires = "finish_scale")]
+    pub finish_effects: bool,
 }
 
 /// `rockdem calibrate` arguments.
@@ -444,8 +447,8 @@ pub fn walk_command(a: &WalkArgs) -> Result<()> {
         let packs = s.packings_in(&m, 0, d.packings, d.lab.jobs)?;
         let label = format!("walk, scale {scale}");
         let progress = print_step(&label);
-        let n = a.finish_evaluations;
-        crate::fit::walk::finish_at_scale(&mut w, &s.measured, &packs, scale, n, &progress)?;
+        let (n, moved) = (a.finish_evaluations, a.finish_effects);
+        crate::fit::walk::finish_at_scale(&mut w, &s.measured, &packs, scale, n, moved, &progress)?;
     }
     crate::fit::walk::write(&w, &s.out)?;
     println!("{}", crate::fit::walk::report(&w));

@@ -146,6 +146,9 @@ pub struct Walk {
     pub finish: Vec<WalkStep>,
     /// The scale of [`Walk::finish`].
     pub finish_scale: Option<f64>,
+    /// Whether the re-calibrations at [`Walk::finish_scale`] moved the effects' fit parameters.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub finish_moved_effects: bool,
 }
 
 /// Name of a step [`finish_at_scale`] adds: the walk step `name` re-calibrated at `scale` (the
@@ -165,28 +168,35 @@ pub fn finish_name(name: &str, scale: f64) -> String {
 /// A reduced specimen holds the same spheres in a smaller cylinder, so its moduli and peaks are
 /// not those of the full-size specimen (fewer spheres across, a larger share at the walls): the
 /// search runs where runs are cheap, and the scale the results are wanted at sets the final
-/// moduli and strengths, which the sequence corrects in a few evaluations. The scale changes what
-/// the effects do as well (the walk's stress-stiffened model on the GPM: E(9)/E(3) 1.93 at scale
-/// 0.35, 1.82 at full size), so a model with effects has every fit parameter of its effects moved
-/// too, each probed alone first, and is matched on every property the lab holds, the growth of E
-/// with σ3 among them ([`Scope`]). A re-calibrated model is kept when it lowers the mean misfit
-/// of the model it started from.
+/// moduli and strengths, which the sequence corrects in a few evaluations. Effect parameters are
+/// held at their values from the walk, unless `move_effects`: then a model with effects has
+/// every fit parameter of its effects moved too, each probed alone first (one evaluation each),
+/// and is matched on every property the lab holds, the growth of E with σ3 among them
+/// ([`Scope`]); the scale changes what the effects do as well (the walk's stress-stiffened model
+/// on the GPM: E(9)/E(3) 1.93 at scale 0.35, 1.82 at full size). A re-calibrated model is kept
+/// when it lowers the mean misfit of the model it started from.
 pub fn finish_at_scale(
     w: &mut Walk,
     measured: &Measurements,
     packings: &[Evaluator],
     scale: f64,
     evaluations: usize,
+    move_effects: bool,
     progress: &dyn Fn(&WalkStep),
 ) -> Result<()> {
     w.finish_scale = Some(scale);
+    w.finish_moved_effects = move_effects;
     w.finish = rerun(&w.steps, Some(scale), measured, packings, progress)?;
     if evaluations == 0 {
         return Ok(());
     }
     for k in last_of_each_effect_set(&w.steps) {
         let start = w.finish[k].model.clone();
-        let effects = EffectAxis::all_of(&start)?;
+        let effects = if move_effects {
+            EffectAxis::all_of(&start)?
+        } else {
+            Vec::new()
+        };
         let scope = Scope {
             every_property: !effects.is_empty(),
             effects,
@@ -439,6 +449,7 @@ pub fn walk(
         fresh_seeds: Vec::new(),
         finish: Vec::new(),
         finish_scale: None,
+        finish_moved_effects: false,
     })
 }
 
@@ -498,9 +509,14 @@ pub fn report(w: &Walk) -> String {
             "\n## At specimen scale {scale}\n\nEvery step's model at scale {scale}, on packings of \
              the same genesis seeds made at that scale. Then the last kept model of every set of \
              effects re-calibrated there by the calibration sequence (`…, re-calibrated at scale \
-             {scale}`; a model with effects has their fit parameters moved too and is matched on the \
-             growth of E with σ3 as well). Means ± sd over {} packings. `finish.toml` is the \
-             kept model with the lowest misfit here{}.\n",
+             {scale}`; {}). Means ± sd over {} packings. `finish.toml` is the kept model with the \
+             lowest misfit here{}.\n",
+            if w.finish_moved_effects {
+                "the fit parameters of a model's effects moved too, and the growth of E with σ3 \
+                 matched as well"
+            } else {
+                "effect parameters held"
+            },
             w.packings,
             best_finish(w).map_or(String::new(), |b| format!(": `{}`", b.name))
         );
@@ -735,6 +751,7 @@ mod tests {
             fresh_seeds: Vec::new(),
             finish: Vec::new(),
             finish_scale: None,
+            finish_moved_effects: false,
         };
         assert!(
             !report(&w).contains("fresh packings") && !report(&w).contains("## At specimen scale"),
@@ -786,6 +803,7 @@ mod tests {
         let w = Walk {
             finish: vec![mk("as given", 0.8, true), full, mk("late", 0.7, false)],
             finish_scale: Some(1.0),
+            finish_moved_effects: false,
             ..w
         };
         let r = report(&w);
