@@ -15,8 +15,9 @@
 //! (σb/σa)^n only for σ_s ≪ σa. So with n at the top of its range a lower σ_s still raises the
 //! growth of E with σ3, up to where σ_s no longer matters (the GPM at full size, one packing,
 //! n = 0.9: E(9)/E(3) 1.82 at σ_s = 1 MPa, 1.91 at 0.25 and at 0.05 MPa, with ν at 3 MPa
-//! 0.24 → 0.28: the lightly loaded lateral junctions are the softer ones). Its range, 0.02–5 MPa (log scale), runs from a fifth of the
-//! genesis' locked-in stress of 0.1 MPa to below the junction stresses of a confined test.
+//! 0.24 → 0.28, presumably as the lightly loaded lateral junctions soften most). Its range,
+//! 0.02–5 MPa (log scale), runs from a fifth of the genesis' locked-in stress of 0.1 MPa to below
+//! the junction stresses of a confined test.
 //!
 //! Decks: YADE — not mapped (JCFpm contacts and bonds are linear); LIGGGHTS — not mapped (no
 //! stress-dependent bond in the deck); the decks keep linear junctions and say so.
