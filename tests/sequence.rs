@@ -292,18 +292,7 @@ fn the_finish_at_another_scale_moves_the_effect_parameters_when_asked() {
         )
         .unwrap(),
     ];
-    let mut w = Walk {
-        measured: "lab".into(),
-        measured_cohesion_mpa: None,
-        measured_friction_angle_deg: None,
-        packings: 1,
-        steps,
-        fresh: Vec::new(),
-        fresh_seeds: Vec::new(),
-        finish: Vec::new(),
-        finish_scale: None,
-        finish_moved_effects: false,
-    };
+    let mut w = Walk::of_steps(&measured, 1, steps);
     let held = {
         let mut w = w.clone();
         finish_at_scale(&mut w, &measured, &evals, 0.35, 2, false, &|_| {}).unwrap();

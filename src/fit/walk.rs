@@ -151,6 +151,35 @@ pub struct Walk {
     pub finish_moved_effects: bool,
 }
 
+impl Walk {
+    /// A walk of `steps` on `packings` packings against `measured` (its Mohr–Coulomb c and φ
+    /// from the measured peaks), before any fresh-packing check or finish.
+    pub fn of_steps(measured: &Measurements, packings: usize, steps: Vec<WalkStep>) -> Self {
+        let peaks: Vec<(f64, f64)> = measured
+            .confinements_mpa()
+            .iter()
+            .filter_map(|&s| {
+                let q = measured.summary_at(s)?.peak_deviatoric_stress_mpa?;
+                Some((s, s + q))
+            })
+            .collect();
+        let (x, y): (Vec<f64>, Vec<f64>) = peaks.into_iter().unzip();
+        let mc = mohr_coulomb(&x, &y);
+        Walk {
+            measured: measured.name.clone(),
+            measured_cohesion_mpa: mc.as_ref().map(|m| m.cohesion_mpa),
+            measured_friction_angle_deg: mc.as_ref().map(|m| m.friction_angle_deg),
+            packings,
+            steps,
+            fresh: Vec::new(),
+            fresh_seeds: Vec::new(),
+            finish: Vec::new(),
+            finish_scale: None,
+            finish_moved_effects: false,
+        }
+    }
+}
+
 /// Name of a step [`finish_at_scale`] adds: the walk step `name` re-calibrated at `scale` (the
 /// step's own ", re-calibrated" dropped).
 pub fn finish_name(name: &str, scale: f64) -> String {
@@ -429,28 +458,7 @@ pub fn walk(
             }
         }
     }
-    let peaks: Vec<(f64, f64)> = measured
-        .confinements_mpa()
-        .iter()
-        .filter_map(|&s| {
-            let q = measured.summary_at(s)?.peak_deviatoric_stress_mpa?;
-            Some((s, s + q))
-        })
-        .collect();
-    let (x, y): (Vec<f64>, Vec<f64>) = peaks.into_iter().unzip();
-    let mc = mohr_coulomb(&x, &y);
-    Ok(Walk {
-        measured: measured.name.clone(),
-        measured_cohesion_mpa: mc.as_ref().map(|m| m.cohesion_mpa),
-        measured_friction_angle_deg: mc.as_ref().map(|m| m.friction_angle_deg),
-        packings: packings.len(),
-        steps,
-        fresh: Vec::new(),
-        fresh_seeds: Vec::new(),
-        finish: Vec::new(),
-        finish_scale: None,
-        finish_moved_effects: false,
-    })
+    Ok(Walk::of_steps(measured, packings.len(), steps))
 }
 
 fn pct(model: f64, measured: Option<f64>) -> String {
