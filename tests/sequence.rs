@@ -273,10 +273,12 @@ fn every_fit_parameter_of_an_effect_is_probed_alone_in_turn() {
 
 /// The walk's finish at another scale: asked to, it re-calibrates a model with an effect with
 /// every fit parameter of its effects moved and the growth of E with σ3 matched, the linear base
-/// on the base directions alone; by default it holds the effect parameters.
+/// on the base directions alone; by default it holds the effect parameters. The re-calibrated
+/// models, and they alone, are then run on a packing that no fit used.
 #[test]
 fn the_finish_at_another_scale_moves_the_effect_parameters_when_asked() {
-    use rockdem::fit::walk::{Walk, finish_at_scale, step};
+    use rockdem::fit::evaluator::packings_from;
+    use rockdem::fit::walk::{Walk, check_finish_on_fresh, finish_at_scale, step};
     let (stiffened, truth) = stiffened_start_and_lab(0.35);
     let mut linear = stiffened.clone();
     linear.effects.clear();
@@ -296,6 +298,18 @@ fn the_finish_at_another_scale_moves_the_effect_parameters_when_asked() {
     let held = {
         let mut w = w.clone();
         finish_at_scale(&mut w, &measured, &evals, 0.35, 2, false, &|_| {}).unwrap();
+        // On a packing no fit used: the re-calibrated models alone, run there as they are.
+        let fresh = packings_from(&stiffened, 1, 1, 0, None).unwrap();
+        check_finish_on_fresh(&mut w, &measured, &fresh, &|_| {}).unwrap();
+        assert_eq!(w.finish_fresh.len(), 2);
+        for (again, fitted) in w.finish_fresh.iter().zip(&w.finish[2..]) {
+            assert_eq!(again.name, fitted.name);
+            assert_eq!(again.model, fitted.model);
+            let direct = step(&fitted.name, &fitted.model, &measured, &fresh).unwrap();
+            assert_eq!(again.misfit.mean.to_bits(), direct.misfit.mean.to_bits());
+        }
+        assert_eq!(w.fresh_seeds, [fresh[0].specimen().seed]);
+        assert_ne!(w.fresh_seeds, [evals[0].specimen().seed]);
         w.finish
     };
     let table = held[3].sequence_table.clone().expect("a sequence table");

@@ -136,7 +136,8 @@ pub struct WalkArgs {
     #[arg(long, default_value_t = 2)]
     pub max_effects: usize,
     /// Packings that no fit uses, on which every step's model is run at the end (genesis seeds
-    /// after those of `--packings`); 0 skips the check [default: as many as --packings].
+    /// after those of `--packings`), and with --finish-scale the models re-calibrated there, on
+    /// packings of those seeds at that scale; 0 skips the check [default: as many as --packings].
     #[arg(long)]
     pub fresh_packings: Option<usize>,
     /// After the walk: re-run every step's model at this specimen scale (e.g. 1, full size, after
@@ -449,6 +450,12 @@ pub fn walk_command(a: &WalkArgs) -> Result<()> {
         let progress = print_step(&label);
         let (n, moved) = (a.finish_evaluations, a.finish_effects);
         crate::fit::walk::finish_at_scale(&mut w, &s.measured, &packs, scale, n, moved, &progress)?;
+        if fresh > 0 && n > 0 {
+            let packs = s.packings_in(&m, d.packings as u64, fresh, d.lab.jobs)?;
+            let label = format!("{label}, fresh packings");
+            let progress = print_step(&label);
+            crate::fit::walk::check_finish_on_fresh(&mut w, &s.measured, &packs, &progress)?;
+        }
     }
     crate::fit::walk::write(&w, &s.out)?;
     println!("{}", crate::fit::walk::report(&w));

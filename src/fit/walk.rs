@@ -149,6 +149,10 @@ pub struct Walk {
     /// Whether the re-calibrations at [`Walk::finish_scale`] moved the effects' fit parameters.
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub finish_moved_effects: bool,
+    /// The models re-calibrated at [`Walk::finish_scale`] on packings of that scale that no fit
+    /// used ([`check_finish_on_fresh`]; genesis seeds [`Walk::fresh_seeds`]).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub finish_fresh: Vec<WalkStep>,
 }
 
 impl Walk {
@@ -176,6 +180,7 @@ impl Walk {
             finish: Vec::new(),
             finish_scale: None,
             finish_moved_effects: false,
+            finish_fresh: Vec::new(),
         }
     }
 }
@@ -273,6 +278,25 @@ pub fn check_on_fresh(
 ) -> Result<()> {
     w.fresh = rerun(&w.steps, None, measured, fresh, progress)?;
     w.fresh_seeds = fresh.iter().map(|e| e.specimen().seed).collect();
+    Ok(())
+}
+
+/// Run the models re-calibrated by [`finish_at_scale`] on `fresh` packings of the finishing
+/// scale that no fit used: their sequences chose moduli and strengths on the walk's packings at
+/// that scale. The steps' models merely re-run there were fitted on no packing of that scale, so
+/// they are not repeated. Call after [`finish_at_scale`]; without re-calibrated models it runs
+/// nothing.
+pub fn check_finish_on_fresh(
+    w: &mut Walk,
+    measured: &Measurements,
+    fresh: &[Evaluator],
+    progress: &dyn Fn(&WalkStep),
+) -> Result<()> {
+    let fitted = w.finish.get(w.steps.len()..).unwrap_or_default();
+    w.finish_fresh = rerun(fitted, None, measured, fresh, progress)?;
+    if w.fresh_seeds.is_empty() {
+        w.fresh_seeds = fresh.iter().map(|e| e.specimen().seed).collect();
+    }
     Ok(())
 }
 
@@ -529,6 +553,18 @@ pub fn report(w: &Walk) -> String {
             best_finish(w).map_or(String::new(), |b| format!(": `{}`", b.name))
         );
         tables(&mut s, &w.finish);
+        if !w.finish_fresh.is_empty() {
+            let seeds: Vec<String> = w.fresh_seeds.iter().map(|k| k.to_string()).collect();
+            let _ = writeln!(
+                s,
+                "\n### On fresh packings at scale {scale}\n\nThe models re-calibrated at scale \
+                 {scale}, on {} packings of that scale that no fit used (genesis seeds {}); \
+                 means ± sd over them.\n",
+                seeds.len(),
+                seeds.join(", ")
+            );
+            tables(&mut s, &w.finish_fresh);
+        }
     }
     let _ = writeln!(s, "\n## The diagnosis at each step\n");
     for st in &w.steps {
@@ -760,6 +796,7 @@ mod tests {
             finish: Vec::new(),
             finish_scale: None,
             finish_moved_effects: false,
+            finish_fresh: Vec::new(),
         };
         assert!(
             !report(&w).contains("fresh packings") && !report(&w).contains("## At specimen scale"),
@@ -824,6 +861,22 @@ mod tests {
         assert!(
             r.contains(&format!("### The calibration sequence (`{finished}`)")),
             "{r}"
+        );
+        assert!(!r.contains("### On fresh packings at scale"), "{r}");
+        let w = Walk {
+            finish_fresh: vec![mk(&finished, 0.6, true)],
+            ..w
+        };
+        let r = report(&w);
+        assert!(
+            r.contains("### On fresh packings at scale 1\n")
+                && r.contains("on 2 packings of that scale that no fit used (genesis seeds 3, 4)")
+                && r.contains(&format!("| {finished} | 0.6000 ± 0.0000 |")),
+            "{r}"
+        );
+        assert!(
+            r.contains(&format!("lowest misfit here: `{finished}`")),
+            "finish.toml is chosen on the fitted packings, not the fresh ones: {r}"
         );
         write(&w, dir.path()).unwrap();
         for f in ["finish-misfit.svg", "finish-overlay-youngs.svg"] {
