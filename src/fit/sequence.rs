@@ -24,15 +24,18 @@
 //!   and φ̄ = 50° both left φ at 25° until σ̄c went from 13 to 60 MPa (φ 34°).
 //!
 //! **Properties** r, each matched by the directions named:
-//! - r_E = ln(Ē_model / Ē_lab) ← `modulus`;
+//! - r_E = ⟨ln(E_model / E_lab)⟩ over the tests ← `modulus`;
 //! - r_ν = (ν̄_model − ν̄_lab) / 0.25 ([`crate::fit::misfit::POISSON_SCALE`]) ← `stiffness_ratio`;
-//! - r_q = ln(q̄_model / q̄_lab) ← `strength`;
+//! - r_q = ⟨ln(q_model / q_lab)⟩ over the tests ← `strength`;
 //! - r_b = (b_model − b_lab) / b_lab, b the least-squares slope of σ1 = a + b·σ3 over the peaks
 //!   (two σ3 at least; b = (1 + sin φ)/(1 − sin φ)) ← `friction`, `failure_mode`.
 //!
-//! Bars are means over the tests where both lab and model have the value, compared as the misfit
-//! compares them ([`crate::fit::misfit::summaries_at`]); r is the mean of each residual over the
-//! packings. A property the measurements lack, and the directions matched to it, are left out.
+//! Bars and ⟨⟩ are means over the tests where both lab and model have the value, compared as the
+//! misfit compares them ([`crate::fit::misfit::summaries_at`]); r is the mean of each residual
+//! over the packings. E and the peak are matched test by test, as the misfit's relative errors
+//! take them: when E grows with σ3 less than the lab's, the mean log ratio spreads the errors
+//! about zero, where the ratio of the means would leave the lowest σ3, whose E is smallest, off
+//! by most of the difference. A property the measurements lack, and the directions matched to it, are left out.
 //!
 //! **Iteration.** A quasi-Newton (Broyden) iteration from a physics prior for J = ∂r/∂x: each
 //! direction moves its own property at its nominal rate, and nothing else:
@@ -76,11 +79,11 @@ pub const TOLERANCE: f64 = 0.01;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Property {
-    /// Mean Young's modulus: r = ln(Ē_model / Ē_lab).
+    /// Young's modulus: r = ⟨ln(E_model / E_lab)⟩ over the tests.
     Modulus,
     /// Mean Poisson's ratio: r = (ν̄_model − ν̄_lab) / 0.25.
     Poisson,
-    /// Mean peak deviatoric stress: r = ln(q̄_model / q̄_lab).
+    /// Peak deviatoric stress: r = ⟨ln(q_model / q_lab)⟩ over the tests.
     Peak,
     /// Slope b of σ1 = a + b·σ3 over the peaks: r = (b_model − b_lab) / b_lab.
     Slope,
@@ -152,13 +155,12 @@ impl Property {
                 )
             })
         };
-        let log_ratio = |(l, m): (f64, f64)| (l > 0.0 && m > 0.0).then(|| (m / l).ln());
         match self {
-            Property::Modulus => log_ratio(means(both(|x| x.youngs_modulus_gpa))?),
+            Property::Modulus => mean_log_ratio(&both(|x| x.youngs_modulus_gpa)),
             Property::Poisson => {
                 means(both(|x| x.poisson_ratio)).map(|(l, m)| (m - l) / POISSON_SCALE)
             }
-            Property::Peak => log_ratio(means(both(|x| x.peak_deviatoric_stress_mpa))?),
+            Property::Peak => mean_log_ratio(&both(|x| x.peak_deviatoric_stress_mpa)),
             Property::Slope => {
                 let peaks = both(|x| x.peak_deviatoric_stress_mpa);
                 let s3: Vec<f64> = peaks.iter().map(|p| p.0).collect();
@@ -186,6 +188,17 @@ impl Property {
             }
         }
     }
+}
+
+/// Mean over the tests of ln(model / lab), from (σ3, lab, model) triples; None without a test or
+/// with a value ≤ 0. The misfit takes each test's relative error, so a direction that scales a
+/// property at every σ3 alike lowers the misfit most where this mean is zero. The log of the
+/// ratio of the means would weight the tests at high σ3, where the values are largest, more.
+fn mean_log_ratio(v: &[(f64, f64, f64)]) -> Option<f64> {
+    if v.is_empty() || v.iter().any(|p| p.1 <= 0.0 || p.2 <= 0.0) {
+        return None;
+    }
+    Some(v.iter().map(|p| (p.2 / p.1).ln()).sum::<f64>() / v.len() as f64)
 }
 
 /// How a direction moves one parameter with its coordinate x.
@@ -886,6 +899,32 @@ pub fn format_sequence(s: &Sequence) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// E matched test by test: a model whose E grows less with σ3 than the lab's, scaled so that
+    /// its residual is zero, has relative errors about zero, the lowest σ3 within the spread.
+    /// Matching the mean E instead leaves the lowest σ3 off by most of the difference.
+    #[test]
+    fn e_and_the_peak_are_matched_by_the_mean_log_ratio_of_the_tests() {
+        let lab = [(3.0, 2.93), (6.0, 4.73), (9.0, 6.06)];
+        let shape = [3.22, 4.58, 5.86]; // E(9)/E(3) 1.82 against the lab's 2.07
+        let triples = |f: f64| -> Vec<(f64, f64, f64)> {
+            lab.iter()
+                .zip(shape)
+                .map(|(&(s, l), m)| (s, l, f * m))
+                .collect()
+        };
+        let r0 = mean_log_ratio(&triples(1.0)).unwrap();
+        let at_zero = triples((-r0).exp());
+        approx::assert_abs_diff_eq!(mean_log_ratio(&at_zero).unwrap(), 0.0, epsilon = 1e-12);
+        let err = |v: &[(f64, f64, f64)], k: usize| v[k].2 / v[k].1 - 1.0;
+        assert!(err(&at_zero, 0) > 0.0 && err(&at_zero, 2) < 0.0);
+        assert!(err(&at_zero, 0) < 0.10 && err(&at_zero, 2) > -0.10);
+        let lab_sum: f64 = lab.iter().map(|p| p.1).sum();
+        let by_means = triples(lab_sum / shape.iter().sum::<f64>());
+        assert!(err(&by_means, 0) > 0.10, "{}", err(&by_means, 0));
+        assert!(mean_log_ratio(&[]).is_none());
+        assert!(mean_log_ratio(&[(3.0, 2.0, 0.0)]).is_none());
+    }
 
     /// A linear model r = A·x − b is solved in one Newton step once J = A.
     #[test]
