@@ -308,8 +308,8 @@ fn the_finish_at_another_scale_moves_the_effect_parameters_when_asked() {
             let direct = step(&fitted.name, &fitted.model, &measured, &fresh).unwrap();
             assert_eq!(again.misfit.mean.to_bits(), direct.misfit.mean.to_bits());
         }
-        assert_eq!(w.fresh_seeds, [fresh[0].specimen().seed]);
-        assert_ne!(w.fresh_seeds, [evals[0].specimen().seed]);
+        assert_eq!(w.finish_fresh_seeds, [fresh[0].specimen().seed]);
+        assert_ne!(w.finish_fresh_seeds, [evals[0].specimen().seed]);
         w.finish
     };
     let table = held[3].sequence_table.clone().expect("a sequence table");

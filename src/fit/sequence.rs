@@ -35,7 +35,8 @@
 //! over the packings. E and the peak are matched test by test, as the misfit's relative errors
 //! take them: when E grows with σ3 less than the lab's, the mean log ratio spreads the errors
 //! about zero, where the ratio of the means would leave the lowest σ3, whose E is smallest, off
-//! by most of the difference. A property the measurements lack, and the directions matched to it, are left out.
+//! by most of the difference. A property the measurements lack, and the directions matched to
+//! it, are left out.
 //!
 //! **Iteration.** A quasi-Newton (Broyden) iteration from a physics prior for J = ∂r/∂x: each
 //! direction moves its own property at its nominal rate, and nothing else:

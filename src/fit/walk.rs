@@ -150,9 +150,12 @@ pub struct Walk {
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub finish_moved_effects: bool,
     /// The models re-calibrated at [`Walk::finish_scale`] on packings of that scale that no fit
-    /// used ([`check_finish_on_fresh`]; genesis seeds [`Walk::fresh_seeds`]).
+    /// used ([`check_finish_on_fresh`]).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub finish_fresh: Vec<WalkStep>,
+    /// Genesis seeds of the packings of [`Walk::finish_fresh`].
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub finish_fresh_seeds: Vec<u64>,
 }
 
 impl Walk {
@@ -181,6 +184,7 @@ impl Walk {
             finish_scale: None,
             finish_moved_effects: false,
             finish_fresh: Vec::new(),
+            finish_fresh_seeds: Vec::new(),
         }
     }
 }
@@ -294,9 +298,7 @@ pub fn check_finish_on_fresh(
 ) -> Result<()> {
     let fitted = w.finish.get(w.steps.len()..).unwrap_or_default();
     w.finish_fresh = rerun(fitted, None, measured, fresh, progress)?;
-    if w.fresh_seeds.is_empty() {
-        w.fresh_seeds = fresh.iter().map(|e| e.specimen().seed).collect();
-    }
+    w.finish_fresh_seeds = fresh.iter().map(|e| e.specimen().seed).collect();
     Ok(())
 }
 
@@ -554,7 +556,7 @@ pub fn report(w: &Walk) -> String {
         );
         tables(&mut s, &w.finish);
         if !w.finish_fresh.is_empty() {
-            let seeds: Vec<String> = w.fresh_seeds.iter().map(|k| k.to_string()).collect();
+            let seeds: Vec<String> = w.finish_fresh_seeds.iter().map(|k| k.to_string()).collect();
             let _ = writeln!(
                 s,
                 "\n### On fresh packings at scale {scale}\n\nThe models re-calibrated at scale \
@@ -797,6 +799,7 @@ mod tests {
             finish_scale: None,
             finish_moved_effects: false,
             finish_fresh: Vec::new(),
+            finish_fresh_seeds: Vec::new(),
         };
         assert!(
             !report(&w).contains("fresh packings") && !report(&w).contains("## At specimen scale"),
@@ -865,6 +868,7 @@ mod tests {
         assert!(!r.contains("### On fresh packings at scale"), "{r}");
         let w = Walk {
             finish_fresh: vec![mk(&finished, 0.6, true)],
+            finish_fresh_seeds: vec![3, 4],
             ..w
         };
         let r = report(&w);
