@@ -124,7 +124,7 @@ pub struct WalkStep {
 }
 
 /// The whole walk.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Default, Serialize)]
 pub struct Walk {
     /// Measurement set name.
     pub measured: String,
@@ -178,13 +178,7 @@ impl Walk {
             measured_friction_angle_deg: mc.as_ref().map(|m| m.friction_angle_deg),
             packings,
             steps,
-            fresh: Vec::new(),
-            fresh_seeds: Vec::new(),
-            finish: Vec::new(),
-            finish_scale: None,
-            finish_moved_effects: false,
-            finish_fresh: Vec::new(),
-            finish_fresh_seeds: Vec::new(),
+            ..Walk::default()
         }
     }
 }
@@ -793,13 +787,7 @@ mod tests {
                 mk("as given", 0.9, true),
                 mk("+ x, re-calibrated", 0.95, false),
             ],
-            fresh: Vec::new(),
-            fresh_seeds: Vec::new(),
-            finish: Vec::new(),
-            finish_scale: None,
-            finish_moved_effects: false,
-            finish_fresh: Vec::new(),
-            finish_fresh_seeds: Vec::new(),
+            ..Walk::default()
         };
         assert!(
             !report(&w).contains("fresh packings") && !report(&w).contains("## At specimen scale"),
