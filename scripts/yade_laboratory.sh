@@ -3,10 +3,13 @@
 #
 #   scripts/yade_laboratory.sh OUT [--scale S] [--packings P] [--evaluations N] [--sequence N]
 #                              [--finalists N] [--cases "partial_bonding strength_scatter ..."]
+#                              [--no-cracks]
 #
 # For every case, YADE JCFpm runs rockdem's deck of the truth (configs/gpm-text-implied.toml plus
 # the hidden effect in YADE's own terms) at sigma3 = 3 and 9 MPa (`rockdem synthesize --engine
-# yade`), and `rockdem diagnose` starts from the model a user would write: E* and E-bar* 25 % high,
+# yade --cracks`: the curves carry YADE's tensile and shear bond breaks, and the misfit compares
+# the tensile fraction of the cracks at the peak; --no-cracks leaves them out), and `rockdem
+# diagnose` starts from the model a user would write: E* and E-bar* 25 % high,
 # c-bar and sigma-bar_c 10 % high, no effect. Cases:
 #   partial_bonding, strength_scatter, layer_anisotropy, bond_stiffness_scatter  (hidden effects)
 #   clean     no effect, and the model is the truth's base (nothing to find, nothing to re-fit)
@@ -26,6 +29,7 @@ evaluations=12
 sequence=6
 finalists=3
 resume=0
+cracks=--cracks
 cases="partial_bonding strength_scatter layer_anisotropy bond_stiffness_scatter clean mis_set"
 out=""
 while [[ $# -gt 0 ]]; do
@@ -37,6 +41,7 @@ while [[ $# -gt 0 ]]; do
         --finalists) finalists=$2; shift 2 ;;
         --cases) cases=$2; shift 2 ;;
         --resume) resume=1; shift ;;
+        --no-cracks) cracks=""; shift ;;
         -h|--help) awk 'NR > 1 && !/^#/ {exit} NR > 1' "$0"; exit 0 ;;
         -*) echo "yade_laboratory.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
         *) out=$1; shift ;;
@@ -103,7 +108,7 @@ for c in $cases; do
     if [[ ! -f "$dir/lab.csv" ]]; then
         echo "== $c: YADE plays the laboratory (scale $scale, sigma3 3 and 9 MPa)"
         "$rockdem" synthesize "$dir/truth.toml" --engine yade --sigma3 3,9 --scale "$scale" \
-            --rate 10 --seed "$seed" --out "$dir/lab.csv.part" --work "$dir/yade"
+            --rate 10 --seed "$seed" $cracks --out "$dir/lab.csv.part" --work "$dir/yade"
         mv "$dir/lab.csv.part" "$dir/lab.csv"
     fi
     echo "== $c: diagnose"
@@ -123,14 +128,15 @@ for c in $cases; do
         --packings "$packings" --no-history --out "$dir/truth-compare" > /dev/null
 done
 
-python3 - "$out" "$scale" "$packings" "$evaluations" "$sequence" "$finalists" $cases <<'PY'
+python3 - "$out" "$scale" "$packings" "$evaluations" "$sequence" "$finalists" "${cracks:-no}" $cases <<'PY'
 import json, sys, pathlib
 out = pathlib.Path(sys.argv[1]); scale, packings, evaluations, sequence, finalists = sys.argv[2:7]
-cases = sys.argv[7:]
+cracks = "" if sys.argv[7] == "--cracks" else " --no-cracks"
+cases = sys.argv[8:]
 head = [f"# YADE JCFpm as the laboratory: scale {scale}, sigma3 3 and 9 MPa, 10/s, {packings} packings",
         "",
         f"`scripts/yade_laboratory.sh OUT --scale {scale} --packings {packings} --evaluations {evaluations} "
-        f"--sequence {sequence} --finalists {finalists} --cases \"{' '.join(cases)}\"`; every case's truth, "
+        f"--sequence {sequence} --finalists {finalists}{cracks} --cases \"{' '.join(cases)}\"`; every case's truth, "
         "model, YADE curves and diagnosis are in its folder.",
         ""]
 rows = head + ["| case | outcome | hidden effect's rank (finalists / screening) | misfit as given | re-calibrated | best candidate | truth in rockdem (noise level) | diagnosed ÷ noise |",

@@ -415,6 +415,7 @@ fn yade_plays_the_laboratory_with_a_hidden_effect() {
             1,
             60,
             "YADE JCFpm curves",
+            true,
         )
         .unwrap();
         let text = std::fs::read_to_string(&file).unwrap();
@@ -425,6 +426,23 @@ fn yade_plays_the_laboratory_with_a_hidden_effect() {
             .and_then(|s| s.peak_deviatoric_stress_mpa)
             .expect("a peak from the YADE curve");
         assert!(q.is_finite() && q > 1.0, "{name}: YADE peak {q} MPa");
+        // The crack counts are YADE's bond breaks since the start of loading: cumulative, the
+        // tensile ones a part of all (the reader checks that), and some by the end of the test.
+        let counts: Vec<(f64, f64)> = measured.curves[0]
+            .points
+            .iter()
+            .map(|p| (p.cracks.unwrap(), p.tensile_cracks.unwrap()))
+            .collect();
+        assert!(
+            counts
+                .windows(2)
+                .all(|w| w[1].0 >= w[0].0 && w[1].1 >= w[0].1),
+            "{name}: crack counts fall along the curve"
+        );
+        assert!(
+            counts[counts.len() - 1].0 > 0.0,
+            "{name}: YADE broke no bond"
+        );
         assert!(
             work.join("s3-3").join("yade").is_dir(),
             "{name}: the YADE run folder"

@@ -462,6 +462,57 @@ fn duplicate_test_id_across_files() {
     );
 }
 
+/// `tensile_cracks` is read beside `cracks`, and is refused above the row's crack count, below
+/// zero, or without a crack count on its row; a common other name is pointed to it.
+#[test]
+fn tensile_cracks_are_a_part_of_the_cracks() {
+    let msg = expect_err(
+        "t.csv",
+        "confining_mpa,axial_strain,deviatoric_stress_mpa,cracks,cracks_tensile\n",
+        MeasuredErrorKind::UnknownColumn,
+        1,
+        "cracks_tensile",
+    );
+    assert!(msg.contains("did you mean `tensile_cracks`"), "{msg}");
+    let head = "test_id,confining_mpa,axial_strain,deviatoric_stress_mpa,cracks,tensile_cracks\n";
+    let dir = tempfile::tempdir().unwrap();
+    let ok = write(
+        dir.path(),
+        "ok.csv",
+        &format!("{head}A,3,0,0,0,0\nA,3,0.001,1,4,1\nA,3,0.002,2,10,\n"),
+    );
+    let m = Measurements::read(&ok).unwrap();
+    let p = &m.curves[0].points;
+    assert_eq!((p[1].cracks, p[1].tensile_cracks), (Some(4.0), Some(1.0)));
+    assert_eq!((p[2].cracks, p[2].tensile_cracks), (Some(10.0), None));
+    let msg = expect_err(
+        "t.csv",
+        &format!("{head}A,3,0,0,0,0\nA,3,0.001,1,4,5\nA,3,0.002,2,10,5\n"),
+        MeasuredErrorKind::OutOfRange,
+        3,
+        "tensile_cracks",
+    );
+    assert!(
+        msg.contains("tensile_cracks 5") && msg.contains("0 to the row's cracks (4)"),
+        "{msg}"
+    );
+    expect_err(
+        "t.csv",
+        &format!("{head}A,3,0,0,0,-1\nA,3,0.001,1,4,1\nA,3,0.002,2,10,5\n"),
+        MeasuredErrorKind::OutOfRange,
+        2,
+        "tensile_cracks",
+    );
+    let msg = expect_err(
+        "t.csv",
+        &format!("{head}A,3,0,0,0,0\nA,3,0.001,1,,1\nA,3,0.002,2,10,5\n"),
+        MeasuredErrorKind::OutOfRange,
+        3,
+        "tensile_cracks",
+    );
+    assert!(msg.contains("without a cracks value"), "{msg}");
+}
+
 #[test]
 fn other_bad_cases() {
     // Ragged row.
@@ -598,6 +649,7 @@ fn derived_summary_on_piecewise_linear_curve() {
             lateral_strain: Some(lat),
             volumetric_strain: None,
             cracks: None,
+            tensile_cracks: None,
         });
         text.push_str(&format!("P,6,{eps:e},{q:e},{lat:e}\n"));
     }

@@ -621,6 +621,11 @@ pub struct SynthesizeArgs {
     /// Curves CSV to write.
     #[arg(long)]
     pub out: PathBuf,
+    /// Also write each point's crack counts (`cracks`, `tensile_cracks`: bond breaks since the
+    /// start of loading, without noise), as acoustic emission with a moment-tensor split would
+    /// give them; the misfit then compares the tensile fraction of the cracks at the peak.
+    #[arg(long)]
+    pub cracks: bool,
 }
 
 /// The engine of `rockdem synthesize`.
@@ -660,7 +665,7 @@ pub fn synthesize_command(a: &SynthesizeArgs) -> Result<()> {
         }
     };
     crate::lab::simulate::write_synthetic_curves_of(
-        &a.out, &tests, a.noise, a.seed, a.points, source,
+        &a.out, &tests, a.noise, a.seed, a.points, source, a.cracks,
     )?;
     println!(
         "{} curve(s) ({source}), {} points each, noise {} x peak: {}",

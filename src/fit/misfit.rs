@@ -10,6 +10,16 @@
 //! equal to the truth differs only by the measurement noise ([`summaries_at`]). Each available
 //! term is squared; the misfit is the root of their mean over terms and tests (dimensionless;
 //! 0.05 ≈ "5 % off on average").
+//!
+//! Where the measured curve counts its cracks and the tensile ones (`cracks`, `tensile_cracks`),
+//! one more term: the tensile fraction f_t = n_t/n of the cracks up to the measured peak strain,
+//! model minus measured, divided by [`TENSILE_FRACTION_SCALE`]. The model's counts are its bond
+//! breaks since the start of axial loading (tensile and shear, [`crate::lab::curve::CurvePoint`]);
+//! a model with no break by then is as far from the lab as any fraction can be,
+//! max(f_t, 1 − f_t). The fraction, not the count: an acoustic-emission count has no absolute
+//! scale, and bond counts differ between specimens, while the mode of the cracks is what sets
+//! bond strengths apart from stiffness and friction (a base re-fitted with a low σ̄c breaks its
+//! bonds in tension where the truth breaks them in shear).
 
 use crate::lab::measured::{MeasuredSummary, Measurements};
 use crate::lab::simulate::ModelTest;
@@ -22,6 +32,12 @@ pub const STRAIN_AT_PEAK_WEIGHT: f64 = 0.5;
 /// A Poisson's-ratio difference of this size counts like a 100 % relative error in the misfit (ν is
 /// a small ratio of small strains, the least certain of the derived properties).
 pub const POISSON_SCALE: f64 = 0.25;
+
+/// A difference of this size in the tensile fraction of the cracks (a number in [0, 1]) counts
+/// like a 100 % relative error: half its range. Two engines on the same specimen differ by about
+/// 0.05 (rockdem and YADE JCFpm, `reports/crossval-gpm-full/`), which is then a 10 % term, the
+/// size of the other errors a calibrated model leaves.
+pub const TENSILE_FRACTION_SCALE: f64 = 0.5;
 
 /// Errors of one test (None where the measurement lacks the quantity).
 #[derive(Debug, Clone, Default, Serialize)]
@@ -40,6 +56,8 @@ pub struct TestErrors {
     pub modulus_rel: Option<f64>,
     /// model − measured ν [-].
     pub poisson_abs: Option<f64>,
+    /// model − measured tensile fraction of the cracks up to the measured peak strain [-].
+    pub tensile_fraction_abs: Option<f64>,
 }
 
 impl TestErrors {
@@ -51,6 +69,8 @@ impl TestErrors {
             self.strain_at_peak_rel.map(|x| x * STRAIN_AT_PEAK_WEIGHT),
             self.modulus_rel,
             self.poisson_abs.map(|d| d / POISSON_SCALE),
+            self.tensile_fraction_abs
+                .map(|d| d / TENSILE_FRACTION_SCALE),
         ]
         .into_iter()
         .flatten()
@@ -106,6 +126,7 @@ pub fn as_measured(
             lateral_strain: p.lateral_strain.map(|_| model.lateral_at(p.axial_strain)),
             volumetric_strain: None,
             cracks: None,
+            tensile_cracks: None,
         })
         .collect();
     crate::lab::measured::MeasuredCurve {
@@ -149,6 +170,27 @@ pub fn summaries_at(
     }
 }
 
+/// Model − measured tensile fraction of the cracks up to the last point of `pre` (the measured
+/// curve up to its peak) that counts both, or max(f_t, 1 − f_t) where the model has no break by
+/// then; None where the measurement counts no crack there.
+fn tensile_fraction_error(
+    t: &ModelTest,
+    pre: &[crate::lab::measured::MeasuredPoint],
+) -> Option<f64> {
+    let (at, n, nt) = pre.iter().rev().find_map(|p| {
+        let (n, nt) = (p.cracks?, p.tensile_cracks?);
+        (n > 0.0).then_some((p.axial_strain, n, nt))
+    })?;
+    let lab = nt / n;
+    let (tensile, shear) = t.cracks_at(at);
+    let total = tensile + shear;
+    Some(if total == 0 {
+        lab.max(1.0 - lab)
+    } else {
+        tensile as f64 / total as f64 - lab
+    })
+}
+
 /// Errors of simulated tests against the measurements (matched by σ3).
 pub fn misfit(measured: &Measurements, model: &[ModelTest]) -> Misfit {
     let mut tests = Vec::new();
@@ -183,6 +225,7 @@ pub fn misfit(measured: &Measurements, model: &[ModelTest]) -> Misfit {
                 .sqrt();
             e.curve_rmse_mpa = Some(rmse);
             e.curve_rmse_rel = (peak > 0.0).then(|| rmse / peak);
+            e.tensile_fraction_abs = tensile_fraction_error(t, pre);
         }
         if let Some((s, ms)) = pair {
             let nan = f64::NAN;
@@ -212,5 +255,99 @@ pub fn misfit(measured: &Measurements, model: &[ModelTest]) -> Misfit {
         total,
         terms: terms.len(),
         tests,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lab::curve::CurvePoint;
+    use approx::assert_abs_diff_eq;
+
+    /// A linear model curve, q = 10 GPa·ε up to ε = 0.01, with `cracks(ε)` breaks.
+    fn model(cracks: impl Fn(f64) -> (u64, u64)) -> ModelTest {
+        let curve = (0..=20)
+            .map(|k| {
+                let e = 0.0005 * k as f64;
+                let (t, s) = cracks(e);
+                CurvePoint {
+                    step: k,
+                    time_s: 0.0,
+                    axial_strain: e,
+                    lateral_strain: -0.2 * e,
+                    volumetric_strain: 0.6 * e,
+                    deviatoric_stress_mpa: 10_000.0 * e,
+                    axial_stress_mpa: 10_000.0 * e + 3.0,
+                    confining_stress_mpa: 3.0,
+                    cracks_tensile: t,
+                    cracks_shear: s,
+                    unbalanced_force_ratio: 0.0,
+                }
+            })
+            .collect();
+        ModelTest::from_curve(3.0, curve, cracks(0.01))
+    }
+
+    fn lab(text: &str) -> Measurements {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("lab.csv");
+        std::fs::write(&path, text).unwrap();
+        Measurements::read(&path).unwrap()
+    }
+
+    /// The tensile fraction of the cracks up to the measured peak is one more term, (f_model −
+    /// f_lab) ÷ [`TENSILE_FRACTION_SCALE`]; the counts themselves do not enter, and without
+    /// `tensile_cracks` there is no such term.
+    #[test]
+    fn the_tensile_fraction_of_the_cracks_at_the_peak_is_compared() {
+        // Lab: peak 100 MPa at ε = 0.01 (then softening); 40 cracks by the peak, 10 tensile.
+        let rows = |tensile: bool| {
+            let mut s = String::from(if tensile {
+                "confining_mpa,axial_strain,deviatoric_stress_mpa,cracks,tensile_cracks\n"
+            } else {
+                "confining_mpa,axial_strain,deviatoric_stress_mpa,cracks\n"
+            });
+            for (e, q, n, nt) in [
+                (0.0025, 25.0, 0, 0),
+                (0.005, 50.0, 4, 1),
+                (0.0075, 75.0, 20, 5),
+                (0.01, 100.0, 40, 10),
+                (0.0125, 80.0, 90, 30),
+            ] {
+                s.push_str(&format!("3,{e},{q},{n}"));
+                if tensile {
+                    s.push_str(&format!(",{nt}"));
+                }
+                s.push('\n');
+            }
+            s
+        };
+        // The model: three times as many breaks, half of them tensile (f = 0.5 against 0.25).
+        let m = model(|e| {
+            let n = (12_000.0 * e) as u64;
+            (n / 2, n - n / 2)
+        });
+        let with = misfit(&lab(&rows(true)), std::slice::from_ref(&m));
+        let d = with.tests[0]
+            .tensile_fraction_abs
+            .expect("a crack-mode term");
+        assert_abs_diff_eq!(d, 0.5 - 0.25, epsilon = 1e-12);
+        let without = misfit(&lab(&rows(false)), std::slice::from_ref(&m));
+        assert_eq!(without.tests[0].tensile_fraction_abs, None);
+        assert_eq!(with.terms, without.terms + 1);
+        let sum_sq = |f: &Misfit| f.total * f.total * f.terms as f64;
+        assert_abs_diff_eq!(
+            sum_sq(&with) - sum_sq(&without),
+            (d / TENSILE_FRACTION_SCALE).powi(2),
+            epsilon = 1e-9
+        );
+        // A model that has broken nothing by the lab's peak is as far off as any mix can be.
+        let intact = model(|_| (0, 0));
+        let f = misfit(&lab(&rows(true)), &[intact]);
+        assert_abs_diff_eq!(
+            f.tests[0].tensile_fraction_abs.unwrap(),
+            0.75,
+            epsilon = 1e-12
+        );
     }
 }

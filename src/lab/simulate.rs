@@ -74,6 +74,15 @@ impl ModelTest {
     pub fn stress_at(&self, e: f64) -> f64 {
         interpolate(&self.curve, e, |p| p.deviatoric_stress_mpa)
     }
+
+    /// (tensile, shear) bond breaks since the start of loading, at the last recorded point at or
+    /// before axial strain `e` (none before the first point; counts are steps, not interpolated).
+    pub fn cracks_at(&self, e: f64) -> (u64, u64) {
+        let k = self.curve.partition_point(|p| p.axial_strain <= e);
+        k.checked_sub(1).map_or((0, 0), |k| {
+            (self.curve[k].cracks_tensile, self.curve[k].cracks_shear)
+        })
+    }
 }
 
 pub(crate) fn interpolate(c: &[CurvePoint], e: f64, f: impl Fn(&CurvePoint) -> f64) -> f64 {
@@ -214,11 +223,13 @@ pub fn write_synthetic_curves(
     seed: u64,
     points: usize,
 ) -> Result<()> {
-    write_synthetic_curves_of(path, tests, noise_rel, seed, points, "model curves")
+    write_synthetic_curves_of(path, tests, noise_rel, seed, points, "model curves", false)
 }
 
 /// [`write_synthetic_curves`] with the source of the curves named in the file's first line (e.g.
-/// "YADE JCFpm curves").
+/// "YADE JCFpm curves"), and with `cracks` also each point's bond breaks since the start of
+/// loading ([`ModelTest::cracks_at`]) as the `cracks` and `tensile_cracks` columns (counts, no
+/// noise).
 pub fn write_synthetic_curves_of(
     path: &std::path::Path,
     tests: &[ModelTest],
@@ -226,13 +237,15 @@ pub fn write_synthetic_curves_of(
     seed: u64,
     points: usize,
     source: &str,
+    cracks: bool,
 ) -> Result<()> {
     use rand::SeedableRng;
     use rand_distr_free::normal;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let mut out = format!(
         "# synthetic measurements written by rockdem ({source} + Gaussian noise)\n\
-         test_id,confining_mpa,axial_strain,deviatoric_stress_mpa,lateral_strain\n",
+         test_id,confining_mpa,axial_strain,deviatoric_stress_mpa,lateral_strain{}\n",
+        if cracks { ",cracks,tensile_cracks" } else { "" }
     );
     for t in tests {
         if t.curve.len() < 2 {
@@ -247,9 +260,14 @@ pub fn write_synthetic_curves_of(
             let lat = t.lateral_at(e);
             let lat = lat + noise_rel * lat.abs() * normal(&mut rng);
             out.push_str(&format!(
-                "s3_{},{},{:.9e},{:.9e},{:.9e}\n",
+                "s3_{},{},{:.9e},{:.9e},{:.9e}",
                 t.confining_mpa, t.confining_mpa, e, q, lat
             ));
+            if cracks {
+                let (tensile, shear) = t.cracks_at(e);
+                out.push_str(&format!(",{},{tensile}", tensile + shear));
+            }
+            out.push('\n');
         }
     }
     crate::lab::specimen::write_atomic(path, out.as_bytes())?;

@@ -307,6 +307,13 @@ pub fn features(
     );
     add("curve shape (RMSE)", m.rms(|t| t.curve_rmse_rel));
     add("E rising with sigma3", e_slope(measured, model));
+    add(
+        "tensile fraction of the cracks",
+        m.rms(|t| {
+            t.tensile_fraction_abs
+                .map(|d| d / crate::fit::misfit::TENSILE_FRACTION_SCALE)
+        }),
+    );
     v
 }
 

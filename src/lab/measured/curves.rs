@@ -59,6 +59,7 @@ pub(super) fn parse_curves(
         let lateral = t.number(line, cells, LATERAL)?;
         let volumetric = t.number(line, cells, VOLUMETRIC)?;
         let cracks = t.number(line, cells, CRACKS)?;
+        let tensile_cracks = t.number(line, cells, TENSILE_CRACKS)?;
         t.check_confining(line, confining)?;
         t.check_deviatoric(line, q)?;
         t.check_strain(line, AXIAL, Some(axial))?;
@@ -72,12 +73,14 @@ pub(super) fn parse_curves(
                 format!("negative crack count {c}"),
             ));
         }
+        check_tensile_cracks(t, line, cracks, tensile_cracks)?;
         let point = MeasuredPoint {
             axial_strain: axial,
             deviatoric_stress_mpa: q,
             lateral_strain: lateral,
             volumetric_strain: volumetric,
             cracks,
+            tensile_cracks,
         };
         match tests.iter_mut().find(|(c, _)| c.curve.test_id == test_id) {
             Some((c, prev_line)) => {
@@ -169,4 +172,32 @@ pub(super) fn parse_curves(
         out.push(c);
     }
     Ok(out)
+}
+
+/// `tensile_cracks` is a part of `cracks`: given only beside it, ≥ 0 and ≤ it.
+fn check_tensile_cracks(
+    t: &Table,
+    line: usize,
+    cracks: Option<f64>,
+    tensile: Option<f64>,
+) -> Result<(), MeasuredError> {
+    let Some(n) = tensile else { return Ok(()) };
+    let out = |msg: String| {
+        Err(t.err(
+            MeasuredErrorKind::OutOfRange,
+            line,
+            Some(TENSILE_CRACKS),
+            msg,
+        ))
+    };
+    match cracks {
+        None => out(format!(
+            "tensile_cracks {n} without a cracks value on the same row (tensile_cracks is the \
+             part of cracks that opened in tension)"
+        )),
+        Some(c) if n < 0.0 || n > c => out(format!(
+            "tensile_cracks {n} is out of range: allowed 0 to the row's cracks ({c})"
+        )),
+        Some(_) => Ok(()),
+    }
 }

@@ -33,6 +33,7 @@ pub(super) const DEVIATORIC: &str = "deviatoric_stress_mpa";
 pub(super) const LATERAL: &str = "lateral_strain";
 pub(super) const VOLUMETRIC: &str = "volumetric_strain";
 pub(super) const CRACKS: &str = "cracks";
+pub(super) const TENSILE_CRACKS: &str = "tensile_cracks";
 pub(super) const PEAK: &str = "peak_deviatoric_stress_mpa";
 pub(super) const YOUNGS: &str = "youngs_modulus_gpa";
 pub(super) const POISSON: &str = "poisson_ratio";
@@ -47,6 +48,7 @@ pub(super) const COLUMNS: &[(&str, Belongs)] = &[
     (LATERAL, Belongs::Curves),
     (VOLUMETRIC, Belongs::Curves),
     (CRACKS, Belongs::Curves),
+    (TENSILE_CRACKS, Belongs::Curves),
     (PEAK, Belongs::Summary),
     (YOUNGS, Belongs::Summary),
     (POISSON, Belongs::Summary),
@@ -132,6 +134,8 @@ pub(super) const ALIASES: &[(&str, &str)] = &[
     ("ae", CRACKS),
     ("ae_count", CRACKS),
     ("crack_count", CRACKS),
+    ("cracks_tensile", TENSILE_CRACKS),
+    ("tensile_crack_count", TENSILE_CRACKS),
     ("peak", PEAK),
     ("peak_strength", PEAK),
     ("ucs", PEAK),

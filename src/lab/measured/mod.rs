@@ -34,8 +34,11 @@
 //! | `lateral_strain`        | no       | –         | lateral strain (negative when the specimen bulges) |
 //! | `volumetric_strain`     | no       | –         | volumetric strain ε_a + 2ε_l                     |
 //! | `cracks`                | no       | count     | cumulative crack / acoustic-emission count, ≥ 0  |
+//! | `tensile_cracks`        | no²      | count     | the part of `cracks` that opened in tension, 0 ≤ it ≤ `cracks` |
 //!
 //! ¹ Without a `test_id` column the whole file is one test whose id is the file stem.
+//! ² Only beside `cracks`. Where both are given at the measured peak, the misfit compares the
+//! tensile fraction of the cracks there ([`crate::fit::misfit`]).
 //!
 //! Optional columns may have empty cells (not measured at that point); required ones may not.
 //! A test needs at least 3 points. |strain| > 0.5 is rejected as "probably percent"; the values

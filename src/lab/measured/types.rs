@@ -16,6 +16,8 @@ pub struct MeasuredPoint {
     pub volumetric_strain: Option<f64>,
     /// Cumulative crack / acoustic-emission count.
     pub cracks: Option<f64>,
+    /// Cumulative count of the cracks that opened in tension (a part of `cracks`).
+    pub tensile_cracks: Option<f64>,
 }
 
 /// One measured test: a stress–strain curve at one confining stress.

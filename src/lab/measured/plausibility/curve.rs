@@ -357,6 +357,7 @@ mod tests {
             lateral_strain: None,
             volumetric_strain: None,
             cracks: None,
+            tensile_cracks: None,
         };
         // No point inside 4.8–7.2: the segment 1–2 carries the chord.
         let coarse = [p(0.0, 0.0), p(0.001, 2.0), p(0.003, 10.0), p(0.004, 12.0)];
