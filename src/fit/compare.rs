@@ -178,6 +178,16 @@ pub fn compare(measured: &Measurements, model_name: &str, model: &[ModelTest]) -
             ms.poisson_ratio.unwrap_or(nan),
             false,
         );
+        if let Some((lab, model)) = measured.curve_at(s3).and_then(|c| {
+            crate::fit::misfit::tensile_fractions(t, crate::fit::misfit::up_to_peak(c))
+        }) {
+            push(
+                format!("tensile fraction of the cracks up to the peak [-] at sigma3 = {s3} MPa"),
+                Some(lab),
+                model.unwrap_or(nan),
+                false,
+            );
+        }
     }
     // Across tests: E-vs-σ3 slope and Mohr–Coulomb.
     let pairs: Vec<(f64, f64, f64, f64, f64)> = model
@@ -264,6 +274,8 @@ fn severity(p: &PropertyError) -> f64 {
         p.error.abs()
     } else if p.property.starts_with("Poisson") {
         p.error.abs() / 0.1
+    } else if p.property.starts_with("tensile fraction") {
+        p.error.abs() / crate::fit::misfit::TENSILE_FRACTION_SCALE
     } else if p.property.contains("phi") {
         p.error.abs() / 10.0
     } else {

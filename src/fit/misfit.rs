@@ -170,25 +170,47 @@ pub fn summaries_at(
     }
 }
 
-/// Model − measured tensile fraction of the cracks up to the last point of `pre` (the measured
-/// curve up to its peak) that counts both, or max(f_t, 1 − f_t) where the model has no break by
-/// then; None where the measurement counts no crack there.
-fn tensile_fraction_error(
+/// The tensile fraction of the cracks, measured and model, at the last point of `pre` (the
+/// measured curve up to its peak) that counts both kinds: None where the measurement counts no
+/// crack there; the model's None where it has no break by then.
+pub fn tensile_fractions(
     t: &ModelTest,
     pre: &[crate::lab::measured::MeasuredPoint],
-) -> Option<f64> {
+) -> Option<(f64, Option<f64>)> {
     let (at, n, nt) = pre.iter().rev().find_map(|p| {
         let (n, nt) = (p.cracks?, p.tensile_cracks?);
         (n > 0.0).then_some((p.axial_strain, n, nt))
     })?;
-    let lab = nt / n;
     let (tensile, shear) = t.cracks_at(at);
     let total = tensile + shear;
-    Some(if total == 0 {
-        lab.max(1.0 - lab)
-    } else {
-        tensile as f64 / total as f64 - lab
-    })
+    Some((nt / n, (total > 0).then(|| tensile as f64 / total as f64)))
+}
+
+/// The measured curve up to its (first) largest deviatoric stress.
+pub fn up_to_peak(
+    c: &crate::lab::measured::MeasuredCurve,
+) -> &[crate::lab::measured::MeasuredPoint] {
+    let peak = c
+        .points
+        .iter()
+        .map(|p| p.deviatoric_stress_mpa)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let k = c
+        .points
+        .iter()
+        .position(|p| p.deviatoric_stress_mpa == peak)
+        .unwrap_or(c.points.len() - 1);
+    &c.points[..=k]
+}
+
+/// Model − measured tensile fraction of the cracks ([`tensile_fractions`]), or max(f_t, 1 − f_t)
+/// where the model has no break by then.
+fn tensile_fraction_error(
+    t: &ModelTest,
+    pre: &[crate::lab::measured::MeasuredPoint],
+) -> Option<f64> {
+    let (lab, model) = tensile_fractions(t, pre)?;
+    Some(model.map_or(lab.max(1.0 - lab), |m| m - lab))
 }
 
 /// Errors of simulated tests against the measurements (matched by σ3).
@@ -203,20 +225,11 @@ pub fn misfit(measured: &Measurements, model: &[ModelTest]) -> Misfit {
             ..Default::default()
         };
         if let Some(c) = measured.curve_at(s3) {
-            let peak = c
-                .points
-                .iter()
-                .map(|p| p.deviatoric_stress_mpa)
-                .fold(f64::NEG_INFINITY, f64::max);
             // Up to the measured peak: the post-peak branch of a small bonded specimen is chaotic
             // (it follows the order in which bonds break), so it is reported by `compare` per
             // phase but kept out of the misfit that diagnosis and calibration minimise.
-            let kpeak = c
-                .points
-                .iter()
-                .position(|p| p.deviatoric_stress_mpa == peak)
-                .unwrap_or(c.points.len() - 1);
-            let pre = &c.points[..=kpeak];
+            let pre = up_to_peak(c);
+            let peak = pre[pre.len() - 1].deviatoric_stress_mpa;
             let rmse = (pre
                 .iter()
                 .map(|p| (t.stress_at(p.axial_strain) - p.deviatoric_stress_mpa).powi(2))
@@ -341,6 +354,14 @@ mod tests {
             (d / TENSILE_FRACTION_SCALE).powi(2),
             epsilon = 1e-9
         );
+        // `compare` lists both fractions.
+        let c = crate::fit::compare::compare(&lab(&rows(true)), "m", std::slice::from_ref(&m));
+        let p = c
+            .properties
+            .iter()
+            .find(|p| p.property.starts_with("tensile fraction"))
+            .expect("the crack mode in compare");
+        assert_eq!((p.measured, p.model), (0.25, 0.5));
         // A model that has broken nothing by the lab's peak is as far off as any mix can be.
         let intact = model(|_| (0, 0));
         let f = misfit(&lab(&rows(true)), &[intact]);
