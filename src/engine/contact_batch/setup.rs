@@ -383,8 +383,8 @@ mod avx512_setup {
 
 /// Eight candidates per iteration: positions and radii gathered by index, the comparison
 /// d² < (Ri + Rj)² in one register (d² as the scalar code sums it; the scalar code's extra `0 +`
-/// cannot change the comparison), the two index lists written with compress-stores. The tail of
-/// fewer than eight candidates uses the scalar loop.
+/// cannot change the comparison), the two index lists appended by a compress in a register and a
+/// store of eight entries. The tail of fewer than eight candidates uses the scalar loop.
 #[cfg(target_arch = "x86_64")]
 impl ChunkSetup for crate::engine::lanes::Avx512 {
     #[inline(always)]
@@ -484,8 +484,8 @@ impl ChunkSetup for crate::engine::lanes::Avx512 {
         let mut k0 = 0;
         // SAFETY (whole block): only reached through `Avx512`, which exists after the CPU check
         // and is used inside `#[target_feature(enable = "avx512f")]` code; every pair index is
-        // checked against the particle count before the gathers; the compress-stores write at most
-        // 8 entries at offsets below k0 + 8 ≤ len ≤ CHUNK.
+        // checked against the particle count before the gathers; the stores of the packed lists
+        // write 8 entries at offsets below k0 + 8 ≤ len ≤ CHUNK.
         unsafe {
             let even = _mm512_set_epi32(0, 0, 0, 0, 0, 0, 0, 0, 14, 12, 10, 8, 6, 4, 2, 0);
             let odd = _mm512_set_epi32(0, 0, 0, 0, 0, 0, 0, 0, 15, 13, 11, 9, 7, 5, 3, 1);
@@ -519,15 +519,17 @@ impl ChunkSetup for crate::engine::lanes::Avx512 {
                 let was = bool_bits(&*overlapping.as_ptr().add(k0).cast::<[bool; LANES]>());
                 let sep = !now & was;
                 let ks = _mm512_add_epi32(_mm512_set1_epi32(k0 as i32), lane);
-                _mm512_mask_compressstoreu_epi32(
+                // Compress in a register, then one plain store of eight entries: the
+                // memory form of `vpcompressd` is microcoded on AMD Zen 4/5.
+                let packed_touching = _mm512_maskz_compress_epi32(now as u16, ks);
+                let packed_separated = _mm512_maskz_compress_epi32(sep as u16, ks);
+                _mm256_storeu_si256(
                     touching.as_mut_ptr().add(n_touching).cast(),
-                    now as u16,
-                    ks,
+                    _mm512_castsi512_si256(packed_touching),
                 );
-                _mm512_mask_compressstoreu_epi32(
+                _mm256_storeu_si256(
                     separated.as_mut_ptr().add(n_separated).cast(),
-                    sep as u16,
-                    ks,
+                    _mm512_castsi512_si256(packed_separated),
                 );
                 n_touching += now.count_ones() as usize;
                 n_separated += sep.count_ones() as usize;
