@@ -3,14 +3,16 @@
 #
 #   scripts/yade_laboratory.sh OUT [--scale S] [--packings P] [--evaluations N] [--sequence N]
 #                              [--finalists N] [--cases "partial_bonding strength_scatter ..."]
-#                              [--no-cracks]
+#                              [--no-cracks] [--no-known]
 #
 # For every case, YADE JCFpm runs rockdem's deck of the truth (configs/gpm-text-implied.toml plus
 # the hidden effect in YADE's own terms) at sigma3 = 3 and 9 MPa (`rockdem synthesize --engine
 # yade --cracks`: the curves carry YADE's tensile and shear bond breaks, and the misfit compares
 # the tensile fraction of the cracks at the peak; --no-cracks leaves them out), and `rockdem
 # diagnose` starts from the model a user would write: E* and E-bar* 25 % high,
-# c-bar and sigma-bar_c 10 % high, no effect. Cases:
+# c-bar and sigma-bar_c 10 % high, no effect. Where the user knows a setting of the specimens
+# (the layer thickness they were printed with), the candidate of that kind is given it
+# (OUT/<case>/known.toml, `diagnose --candidate-settings`; --no-known leaves it out). Cases:
 #   partial_bonding, strength_scatter, layer_anisotropy, bond_stiffness_scatter  (hidden effects)
 #   clean     no effect, and the model is the truth's base (nothing to find, nothing to re-fit)
 #   mis_set   no effect, the user's guess (only a re-calibration is needed)
@@ -30,6 +32,7 @@ sequence=6
 finalists=3
 resume=0
 cracks=--cracks
+known=1
 cases="partial_bonding strength_scatter layer_anisotropy bond_stiffness_scatter clean mis_set"
 out=""
 while [[ $# -gt 0 ]]; do
@@ -42,6 +45,7 @@ while [[ $# -gt 0 ]]; do
         --cases) cases=$2; shift 2 ;;
         --resume) resume=1; shift ;;
         --no-cracks) cracks=""; shift ;;
+        --no-known) known=0; shift ;;
         -h|--help) awk 'NR > 1 && !/^#/ {exit} NR > 1' "$0"; exit 0 ;;
         -*) echo "yade_laboratory.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
         *) out=$1; shift ;;
@@ -80,6 +84,15 @@ effect_block() {
     esac
 }
 
+# What the user knows of the specimens before any test, as candidate settings (`diagnose
+# --candidate-settings`): the layers they were printed in. Strengths and scatters are unknown.
+known_block() {
+    case "$1" in
+        layer_anisotropy) printf '[[effects]]\nkind = "layer_anisotropy"\nlayer_thickness_mm = 1.5\nlayer_normal = [0.0, 0.0, 1.0]\n' ;;
+        *) ;;
+    esac
+}
+
 # The user's guess: E*, E-bar* x 1.25; c-bar, sigma-bar_c x 1.1 (the base's values are 1 GPa and
 # 10 MPa).
 guess() {
@@ -111,10 +124,15 @@ for c in $cases; do
             --rate 10 --seed "$seed" $cracks --out "$dir/lab.csv.part" --work "$dir/yade"
         mv "$dir/lab.csv.part" "$dir/lab.csv"
     fi
+    settings=()
+    if [[ $known == 1 && -n "$(known_block "$c")" ]]; then
+        known_block "$c" > "$dir/known.toml"
+        settings=(--candidate-settings "$dir/known.toml")
+    fi
     echo "== $c: diagnose"
     "$rockdem" diagnose "$dir/model.toml" "$dir/lab.csv" --scale "$scale" --rate 10 \
         --packings "$packings" --evaluations "$evaluations" --finalists "$finalists" \
-        --effect-sequence-evaluations "$sequence" --no-history --out "$dir/diagnosis"
+        --effect-sequence-evaluations "$sequence" --no-history "${settings[@]}" --out "$dir/diagnosis"
 done
 
 # The noise level of every case: rockdem's model of the truth (the base and the hidden effect at

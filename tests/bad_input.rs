@@ -831,6 +831,64 @@ fn lab_command_cases() -> Vec<Case> {
             ],
         ),
         case(
+            "diagnose --candidate-settings with a misspelt key",
+            &[
+                "diagnose",
+                "model.toml",
+                "lab.csv",
+                "--candidate-settings",
+                "known.toml",
+            ],
+            &[&["known.toml"], &["layer_thikness_mm"]],
+        )
+        .file(
+            "known.toml",
+            "[[effects]]\nkind = \"layer_anisotropy\"\nlayer_thikness_mm = 1.5\n",
+        ),
+        case(
+            "diagnose --candidate-settings out of range",
+            &[
+                "diagnose",
+                "model.toml",
+                "lab.csv",
+                "--candidate-settings",
+                "known.toml",
+            ],
+            &[&["known.toml"], &["layer_thickness_mm"], &["-2"]],
+        )
+        .file(
+            "known.toml",
+            "[[effects]]\nkind = \"layer_anisotropy\"\nlayer_thickness_mm = -2.0\n",
+        ),
+        case(
+            "diagnose --candidate-settings for a kind left out by --effects",
+            &[
+                "diagnose",
+                "model.toml",
+                "lab.csv",
+                "--effects",
+                "partial_bonding",
+                "--candidate-settings",
+                "known.toml",
+            ],
+            &[&["layer_anisotropy"], &["not among the candidates"]],
+        )
+        .file(
+            "known.toml",
+            "[[effects]]\nkind = \"layer_anisotropy\"\nlayer_thickness_mm = 1.5\n",
+        ),
+        case(
+            "diagnose --candidate-settings missing",
+            &[
+                "diagnose",
+                "model.toml",
+                "lab.csv",
+                "--candidate-settings",
+                "nowhere.toml",
+            ],
+            &[&["nowhere.toml"]],
+        ),
+        case(
             "calibrate --budget 0",
             &["calibrate", "model.toml", "lab.csv", "--budget", "0"],
             &[&["--budget"], &["1 to"]],

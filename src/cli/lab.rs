@@ -117,6 +117,11 @@ pub struct DiagnoseArgs {
     /// Each candidate's sequence is its screening. 0: CMA-ES alone, screened by one generation.
     #[arg(long, default_value_t = 8, value_parser = crate::cli::args::sequence_budget)]
     pub effect_sequence_evaluations: usize,
+    /// TOML file of `[[effects]]` blocks, as in a model, that replace the catalogue's default
+    /// settings of their candidates, e.g. the layer thickness a specimen was printed with. Each
+    /// candidate's fit parameter starts at its block's value.
+    #[arg(long, value_name = "FILE")]
+    pub candidate_settings: Option<std::path::PathBuf>,
 }
 
 /// `rockdem walk` arguments.
@@ -344,23 +349,30 @@ fn check_diagnose_args(a: &DiagnoseArgs) -> Result<RunConfig> {
     Ok(model)
 }
 
-fn diagnose_options(a: &DiagnoseArgs) -> DiagnoseOptions {
-    DiagnoseOptions {
+fn diagnose_options(a: &DiagnoseArgs) -> Result<DiagnoseOptions> {
+    let settings = match &a.candidate_settings {
+        Some(path) => crate::fit::diagnose::settings::read(path)?,
+        None => Vec::new(),
+    };
+    crate::fit::diagnose::settings::check(&settings, &a.effects)?;
+    Ok(DiagnoseOptions {
         refit: a.refit.clone(),
         evaluations: a.evaluations,
         finalists: a.finalists,
         candidates: a.effects.clone(),
+        settings,
         seed: 1,
         sequence_evaluations: a.effect_sequence_evaluations,
-    }
+    })
 }
 
 /// `rockdem diagnose`.
 pub fn diagnose_command(a: &DiagnoseArgs) -> Result<()> {
     check_diagnose_args(a)?;
+    let opts = diagnose_options(a)?;
     let s = setup(&a.lab, "diagnose")?;
     let packings = s.packings(a.packings, a.lab.jobs)?;
-    let d = diagnose(&s.model, &s.measured, &packings, &diagnose_options(a))?;
+    let d = diagnose(&s.model, &s.measured, &packings, &opts)?;
     let text = format_diagnosis(&d);
     println!("{text}");
     crate::lab::specimen::write_atomic(&s.out.join("diagnosis.txt"), text.as_bytes())?;
@@ -418,11 +430,12 @@ fn print_step(label: &str) -> impl Fn(&crate::fit::walk::WalkStep) + '_ {
 pub fn walk_command(a: &WalkArgs) -> Result<()> {
     let d = &a.diagnose;
     check_walk_args(a, &check_diagnose_args(d)?)?;
+    let diagnose = diagnose_options(d)?;
     let s = setup(&d.lab, "walk")?;
     let packings = s.packings(d.packings, d.lab.jobs)?;
     let opts = crate::fit::walk::WalkOptions {
         evaluations: a.calibration_evaluations,
-        diagnose: diagnose_options(d),
+        diagnose,
         sequence_evaluations: a.sequence_evaluations,
         max_effects: a.max_effects,
     };

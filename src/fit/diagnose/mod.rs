@@ -10,7 +10,8 @@
 //!    of several parameters (friction up and strengths down) that a few CMA-ES generations
 //!    cannot.
 //! 2. **Each candidate** (every effect of [`Effect::catalogue`] not yet in the model and
-//!    compatible with it, [`crate::lab::effects::validate_all`]) is switched
+//!    compatible with it, [`crate::lab::effects::validate_all`]; at the settings of
+//!    [`settings`] where the user gives them, else at the catalogue's) is switched
 //!    on and its first fit parameter is fitted *together with the same base parameters*, from the
 //!    same start, with the same budget, polish and seed. A fitted effect parameter can always land
 //!    on a lucky realisation, and base parameters can absorb much of what an effect does: only
@@ -83,6 +84,9 @@ pub struct DiagnoseOptions {
     pub finalists: usize,
     /// Candidate effect kinds (empty: the whole catalogue).
     pub candidates: Vec<String>,
+    /// Candidates' settings that replace the catalogue's defaults of their kinds
+    /// ([`settings`]): what is known of an effect, such as the printed layer thickness.
+    pub settings: Vec<Effect>,
     /// CMA-ES seed.
     pub seed: u64,
     /// Evaluations of the calibration sequence that starts every fit (0: CMA-ES alone, with a
@@ -105,6 +109,7 @@ impl Default for DiagnoseOptions {
             evaluations: 25,
             finalists: 2,
             candidates: Vec::new(),
+            settings: Vec::new(),
             seed: 1,
             sequence_evaluations: 0,
         }
@@ -561,6 +566,7 @@ pub fn diagnose(
             bail!("candidate effect `{k}` is not in the catalogue");
         }
     }
+    settings::check(&opts.settings, &opts.candidates)?;
     let given = replicate(model, measured, packings)?;
     let fit_on = |measured: &Measurements,
                   m: &RunConfig,
@@ -619,6 +625,7 @@ pub fn diagnose(
     let mut screened: Vec<Screened> = Vec::new();
     let mut setups = Vec::new();
     for proto in Effect::catalogue() {
+        let proto = settings::prototype(proto, &opts.settings);
         let kind = proto.kind();
         let wanted = opts.candidates.is_empty() || opts.candidates.contains(&kind);
         if !wanted || model.effects.iter().any(|e| e.kind() == kind) {
@@ -752,6 +759,7 @@ fn outcome(candidates: &[Candidate]) -> Outcome {
 }
 
 pub mod held_out;
+pub mod settings;
 mod text;
 pub use held_out::HeldOut;
 use held_out::paired_gain;
