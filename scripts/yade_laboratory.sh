@@ -3,7 +3,7 @@
 #
 #   scripts/yade_laboratory.sh OUT [--scale S] [--packings P] [--evaluations N] [--sequence N]
 #                              [--finalists N] [--cases "partial_bonding strength_scatter ..."]
-#                              [--no-cracks] [--no-known]
+#                              [--no-cracks] [--no-known] [--plan]
 #
 # For every case, YADE JCFpm runs rockdem's deck of the truth (configs/gpm-text-implied.toml plus
 # the hidden effect in YADE's own terms) at sigma3 = 3 and 9 MPa (`rockdem synthesize --engine
@@ -21,7 +21,9 @@
 # first) and in the screening, the misfits, and the noise level: rockdem's model of the truth
 # against YADE's curves over the same packings (`rockdem compare --packings`). OUT must not
 # exist (nothing is overwritten); a case whose diagnosis.json exists is skipped, so a stopped run
-# is resumed by running it again with --resume.
+# is resumed by running it again with --resume. Each case's lab noise has its own seed, the same
+# whichever cases run with it (partial_bonding 11 ... mis_set 16, the order above); --plan prints
+# the cases and their seeds and runs nothing.
 set -euo pipefail
 
 repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -33,6 +35,7 @@ finalists=3
 resume=0
 cracks=--cracks
 known=1
+plan=0
 cases="partial_bonding strength_scatter layer_anisotropy bond_stiffness_scatter clean mis_set"
 out=""
 while [[ $# -gt 0 ]]; do
@@ -46,6 +49,7 @@ while [[ $# -gt 0 ]]; do
         --resume) resume=1; shift ;;
         --no-cracks) cracks=""; shift ;;
         --no-known) known=0; shift ;;
+        --plan) plan=1; shift ;;
         -h|--help) awk 'NR > 1 && !/^#/ {exit} NR > 1' "$0"; exit 0 ;;
         -*) echo "yade_laboratory.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
         *) out=$1; shift ;;
@@ -59,13 +63,24 @@ fi
 if [[ $resume == 1 && -e "$out" && ! -f "$out/.yade-laboratory" ]]; then
     fail "'$out' was not made by this script; nothing is written there"
 fi
-command -v yade >/dev/null || fail "yade not found on PATH (scripts/setup.sh installs it)"
+all_cases="partial_bonding strength_scatter layer_anisotropy bond_stiffness_scatter clean mis_set"
+# The seed of a case's lab noise: 11 + its place in the list of all cases.
+noise_seed() {
+    local k=11 c
+    for c in $all_cases; do
+        [[ $c == "$1" ]] && { echo $k; return; }
+        k=$((k + 1))
+    done
+    fail "unknown case '$1' (allowed: $all_cases)"
+}
 for c in $cases; do
-    case "$c" in
-        partial_bonding|strength_scatter|layer_anisotropy|bond_stiffness_scatter|clean|mis_set) ;;
-        *) fail "unknown case '$c' (allowed: partial_bonding strength_scatter layer_anisotropy bond_stiffness_scatter clean mis_set)" ;;
-    esac
+    noise_seed "$c" >/dev/null
 done
+if [[ $plan == 1 ]]; then
+    for c in $cases; do echo "$c noise seed $(noise_seed "$c")"; done
+    exit 0
+fi
+command -v yade >/dev/null || fail "yade not found on PATH (scripts/setup.sh installs it)"
 mkdir -p "$out"
 touch "$out/.yade-laboratory"
 
@@ -103,9 +118,8 @@ guess() {
         -e 's/^name = .*/name = "user-guess"/' "$base"
 }
 
-seed=10
 for c in $cases; do
-    seed=$((seed + 1))
+    seed=$(noise_seed "$c")
     dir="$out/$c"
     if [[ -f "$dir/diagnosis/diagnosis.json" ]]; then
         echo "== $c: done, skipped"

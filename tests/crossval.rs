@@ -487,3 +487,27 @@ fn yade_laboratory_refuses_an_effect_its_deck_lacks() {
         work.display()
     );
 }
+
+/// A case's lab noise has the same seed whichever cases run with it, and `--plan` writes nothing
+/// and needs no YADE.
+#[test]
+fn yade_laboratory_seeds_a_case_by_its_name_not_its_place_in_the_list() {
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/scripts/yade_laboratory.sh");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("lab");
+    let plan = |cases: &str| {
+        let o = std::process::Command::new("bash")
+            .arg(script)
+            .arg(&out)
+            .args(["--cases", cases, "--plan"])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8(o.stdout).unwrap()
+    };
+    let alone = plan("bond_stiffness_scatter");
+    let second = plan("layer_anisotropy bond_stiffness_scatter");
+    assert_eq!(alone.trim(), "bond_stiffness_scatter noise seed 14");
+    assert_eq!(second.lines().nth(1), Some(alone.trim()));
+    assert!(!out.exists(), "--plan wrote {}", out.display());
+}
