@@ -520,7 +520,7 @@ impl ChunkSetup for crate::engine::lanes::Avx512 {
                 let sep = !now & was;
                 let ks = _mm512_add_epi32(_mm512_set1_epi32(k0 as i32), lane);
                 // Compress in a register, then one plain store of eight entries: the memory
-                // form of `vpcompressd` is microcoded on AMD Zen 4 (on Zen 5 both forms time
+                // form of `vpcompressd` is slow on AMD Zen 4 (on Zen 5 both forms time
                 // the same, docs/benchmarks.md).
                 let packed_touching = _mm512_maskz_compress_epi32(now as u16, ks);
                 let packed_separated = _mm512_maskz_compress_epi32(sep as u16, ks);
