@@ -349,12 +349,12 @@ fn check_diagnose_args(a: &DiagnoseArgs) -> Result<RunConfig> {
     Ok(model)
 }
 
-fn diagnose_options(a: &DiagnoseArgs) -> Result<DiagnoseOptions> {
+fn diagnose_options(a: &DiagnoseArgs, model: &RunConfig) -> Result<DiagnoseOptions> {
     let settings = match &a.candidate_settings {
         Some(path) => crate::fit::diagnose::settings::read(path)?,
         None => Vec::new(),
     };
-    crate::fit::diagnose::settings::check(&settings, &a.effects)?;
+    crate::fit::diagnose::settings::check(&settings, &a.effects, &model.effects)?;
     Ok(DiagnoseOptions {
         refit: a.refit.clone(),
         evaluations: a.evaluations,
@@ -368,8 +368,8 @@ fn diagnose_options(a: &DiagnoseArgs) -> Result<DiagnoseOptions> {
 
 /// `rockdem diagnose`.
 pub fn diagnose_command(a: &DiagnoseArgs) -> Result<()> {
-    check_diagnose_args(a)?;
-    let opts = diagnose_options(a)?;
+    let model = check_diagnose_args(a)?;
+    let opts = diagnose_options(a, &model)?;
     let s = setup(&a.lab, "diagnose")?;
     let packings = s.packings(a.packings, a.lab.jobs)?;
     let d = diagnose(&s.model, &s.measured, &packings, &opts)?;
@@ -429,8 +429,9 @@ fn print_step(label: &str) -> impl Fn(&crate::fit::walk::WalkStep) + '_ {
 /// `rockdem walk`.
 pub fn walk_command(a: &WalkArgs) -> Result<()> {
     let d = &a.diagnose;
-    check_walk_args(a, &check_diagnose_args(d)?)?;
-    let diagnose = diagnose_options(d)?;
+    let model = check_diagnose_args(d)?;
+    check_walk_args(a, &model)?;
+    let diagnose = diagnose_options(d, &model)?;
     let s = setup(&d.lab, "walk")?;
     let packings = s.packings(d.packings, d.lab.jobs)?;
     let opts = crate::fit::walk::WalkOptions {

@@ -566,7 +566,9 @@ pub fn diagnose(
             bail!("candidate effect `{k}` is not in the catalogue");
         }
     }
-    settings::check(&opts.settings, &opts.candidates)?;
+    // Not against the model's effects: a walk adds effects the settings may name, and those are
+    // then the model's, skipped as candidates below.
+    settings::check(&opts.settings, &opts.candidates, &[])?;
     let given = replicate(model, measured, packings)?;
     let fit_on = |measured: &Measurements,
                   m: &RunConfig,

@@ -53,11 +53,18 @@ pub fn read(path: &Path) -> Result<Vec<Effect>> {
     parse(&text, &path.display().to_string())
 }
 
-/// Every kind given settings must be a candidate (`candidates` empty: the whole catalogue).
-pub fn check(settings: &[Effect], candidates: &[String]) -> Result<()> {
+/// Every kind given settings must be a candidate (`candidates` empty: the whole catalogue) and
+/// not an effect the model already has (`in_model`), where the settings would not be used.
+pub fn check(settings: &[Effect], candidates: &[String], in_model: &[Effect]) -> Result<()> {
     for k in settings.iter().map(Effect::kind) {
         if !candidates.is_empty() && !candidates.contains(&k) {
             bail!("candidate settings are given for `{k}`, which is not among the candidates");
+        }
+        if in_model.iter().any(|e| e.kind() == k) {
+            bail!(
+                "candidate settings are given for `{k}`, which the model already has (its \
+                 settings are the model's)"
+            );
         }
     }
     Ok(())
@@ -127,10 +134,13 @@ mod tests {
         );
         refused("effect = 1\n", &["settings.toml", "effect"]);
         let s = parse("[[effects]]\nkind = \"strength_scatter\"\n", "t").unwrap();
-        let e = check(&s, &["partial_bonding".into()])
+        let e = check(&s, &["partial_bonding".into()], &[])
             .unwrap_err()
             .to_string();
         assert!(e.contains("strength_scatter") && e.contains("not among the candidates"));
-        assert!(check(&s, &[]).is_ok() && check(&s, &["strength_scatter".into()]).is_ok());
+        let e = check(&s, &[], &s).unwrap_err().to_string();
+        assert!(e.contains("strength_scatter") && e.contains("already has"));
+        assert!(check(&s, &[], &[]).is_ok());
+        assert!(check(&s, &["strength_scatter".into()], &[]).is_ok());
     }
 }
