@@ -878,6 +878,25 @@ fn lab_command_cases() -> Vec<Case> {
             "[[effects]]\nkind = \"layer_anisotropy\"\nlayer_thickness_mm = 1.5\n",
         ),
         case(
+            "diagnose --candidate-settings for an effect the model has",
+            &[
+                "diagnose",
+                "layered.toml",
+                "lab.csv",
+                "--candidate-settings",
+                "known.toml",
+            ],
+            &[&["layer_anisotropy"], &["already has"]],
+        )
+        .file(
+            "layered.toml",
+            format!("{BASE}\n[[effects]]\nkind = \"layer_anisotropy\"\n"),
+        )
+        .file(
+            "known.toml",
+            "[[effects]]\nkind = \"layer_anisotropy\"\nlayer_thickness_mm = 1.5\n",
+        ),
+        case(
             "diagnose --candidate-settings missing",
             &[
                 "diagnose",
