@@ -36,7 +36,8 @@ resume=0
 cracks=--cracks
 known=1
 plan=0
-cases="partial_bonding strength_scatter layer_anisotropy bond_stiffness_scatter clean mis_set"
+all_cases="partial_bonding strength_scatter layer_anisotropy bond_stiffness_scatter clean mis_set"
+cases=$all_cases
 out=""
 while [[ $# -gt 0 ]]; do
     case "$1" in
@@ -63,7 +64,6 @@ fi
 if [[ $resume == 1 && -e "$out" && ! -f "$out/.yade-laboratory" ]]; then
     fail "'$out' was not made by this script; nothing is written there"
 fi
-all_cases="partial_bonding strength_scatter layer_anisotropy bond_stiffness_scatter clean mis_set"
 # The seed of a case's lab noise: 11 + its place in the list of all cases.
 noise_seed() {
     local k=11 c

@@ -32,17 +32,8 @@ struct SettingsFile {
 pub fn parse(text: &str, origin: &str) -> Result<Vec<Effect>> {
     let file: SettingsFile =
         toml::from_str(text).map_err(|e| err!("candidate settings {origin}: {e}"))?;
-    for (k, e) in file.effects.iter().enumerate() {
-        if file.effects[..k].iter().any(|o| o.kind() == e.kind()) {
-            bail!(
-                "candidate settings {origin}: effect `{}` is named twice (once per kind)",
-                e.kind()
-            );
-        }
-        e.get()
-            .validate()
-            .with_context(|| format!("candidate settings {origin}, effect `{}`", e.kind()))?;
-    }
+    crate::lab::effects::validate_each_once(&file.effects)
+        .with_context(|| format!("candidate settings {origin}"))?;
     Ok(file.effects)
 }
 

@@ -199,13 +199,18 @@ pub fn validate_all(effects: &[Effect]) -> Result<()> {
             "at most one effect that replaces the contact stiffness model",
         ));
     }
+    validate_each_once(effects)
+}
+
+/// Validate each effect of a list, and that no kind is named twice.
+pub fn validate_each_once(effects: &[Effect]) -> Result<()> {
     for (k, e) in effects.iter().enumerate() {
         e.get().validate()?;
         if effects[..k].iter().any(|o| o.kind() == e.kind()) {
             return Err(invalid(
                 "effects.kind",
                 e.kind(),
-                "each effect at most once per model",
+                "each effect at most once (this one is named twice)",
             ));
         }
     }
