@@ -180,7 +180,10 @@ for c in cases:
         continue
     d = json.loads(f.read_text())
     o = d["outcome"]
-    outcome = o["outcome"] + (f" ({o['effect']})" if o.get("effect") else "")
+    # "effect" is one kind, or for "not_told_apart" a list of kinds (the lowest misfit first).
+    kinds = o.get("effect") or []
+    kinds = [kinds] if isinstance(kinds, str) else kinds
+    outcome = o["outcome"] + (f" ({', '.join(kinds)})" if kinds else "")
     fin = [x["kind"] for x in d["candidates"]]
     scr = [x["kind"] for x in d["screened"]]
     rank = lambda l: (str(l.index(c) + 1) if c in l else "–")
@@ -189,7 +192,8 @@ for c in cases:
     best = d["candidates"][0] if d["candidates"] else None
     best_s = f"{best['kind']} {r(best['fitted']['replicated'])}" if best else "–"
     # The diagnosed model: the named effect's fit, else the re-calibrated base.
-    named = [x for x in d["candidates"] if x["kind"] == o.get("effect")] if o["outcome"] == "effect" else []
+    found = o["outcome"] in ("effect", "not_told_apart")
+    named = [x for x in d["candidates"] if found and x["kind"] == kinds[0]]
     diagnosed = named[0]["fitted"]["replicated"] if named else d["recalibrated"]["replicated"]
     t = out / c / "truth-compare" / "replicates.json"
     noise = json.loads(t.read_text()) if t.exists() else None

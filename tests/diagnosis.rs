@@ -134,8 +134,8 @@ fn run_diagnosis_with(
     (d, case.noise_level)
 }
 
-/// Diagnose the hidden effect: no other effect may be named; when the hidden one is, the
-/// diagnosed model must reach the noise level.
+/// Diagnose the hidden effect: no other effect may be named, and effects not told apart must
+/// include it; when the hidden one is named, the diagnosed model must reach the noise level.
 fn run_loop(name: &str, hidden: Effect, seed: u64) {
     let (d, noise_level) = run_diagnosis(name, &with_effect(hidden.clone()), seed);
     let rank = d.candidates.iter().position(|c| c.kind == hidden.kind());
@@ -146,6 +146,13 @@ fn run_loop(name: &str, hidden: Effect, seed: u64) {
         d.candidates.len(),
         d.runs
     );
+    if let Outcome::NotToldApart(kinds) = &d.outcome {
+        assert!(
+            kinds.contains(&hidden.kind()),
+            "{name}: the effects not told apart leave out the hidden one: {}",
+            d.verdict
+        );
+    }
     if let Outcome::Effect(k) = &d.outcome {
         assert_eq!(
             k,

@@ -45,7 +45,10 @@
 //!      for equal Gaussian errors). ΔAICc is reported in both cases.
 //!    - *verdict*: an effect *explains* the data when both hold; when a candidate gains more than
 //!      one standard error but fails either test, the question is *undecidable* at this noise
-//!      level; otherwise the data are *explained by re-calibration alone*.
+//!      level; otherwise the data are *explained by re-calibration alone*. An effect that
+//!      explains is named alone only when it also beats, by the same t, every other candidate
+//!      that gains more than one standard error; otherwise the effects are *not told apart*
+//!      ([`outcome`]).
 //! 5. **Words.** A verdict states what the winning effect measurably changed: the error features
 //!    ([`features`]) it lowered and raised, relative to the re-calibrated base, never a catalogue
 //!    description.
@@ -227,6 +230,10 @@ pub enum Outcome {
     Recalibration,
     /// An effect may help, but not beyond the noise or the cost of its parameter.
     Undecidable(String),
+    /// The first effect explains what re-calibration cannot, but the data do not tell it apart
+    /// from the others listed (lowest mean misfit first): each of them also gains more than one
+    /// standard error over the base, and the first does not beat it beyond the noise.
+    NotToldApart(Vec<String>),
     /// No candidate left: each one asked for is in the model, or an alternative to one in it.
     NoCandidate,
 }
@@ -259,9 +266,9 @@ pub struct Diagnosis {
 }
 
 impl Diagnosis {
-    /// True when an effect explains the data.
+    /// True when an effect explains the data (named alone or among others not told apart).
     pub fn found(&self) -> bool {
-        matches!(self.outcome, Outcome::Effect(_))
+        matches!(self.outcome, Outcome::Effect(_) | Outcome::NotToldApart(_))
     }
 }
 
@@ -731,39 +738,12 @@ pub fn diagnose(
     })
 }
 
-/// Gain in standard errors (the gain itself with one packing).
-fn z(c: &Candidate) -> f64 {
-    if c.gain_se > 0.0 {
-        c.gain / c.gain_se
-    } else {
-        c.gain
-    }
-}
-
-fn most_significant<'a>(candidates: impl Iterator<Item = &'a Candidate>) -> Option<&'a Candidate> {
-    candidates.max_by(|a, b| z(a).total_cmp(&z(b)))
-}
-
-fn outcome(candidates: &[Candidate]) -> Outcome {
-    if candidates.is_empty() {
-        return Outcome::NoCandidate;
-    }
-    if let Some(c) = candidates.iter().find(|c| c.status == Status::Explains) {
-        return Outcome::Effect(c.kind.clone());
-    }
-    let undecided = candidates
-        .iter()
-        .filter(|c| c.status == Status::Undecidable);
-    match most_significant(undecided) {
-        Some(c) => Outcome::Undecidable(c.kind.clone()),
-        None => Outcome::Recalibration,
-    }
-}
-
 pub mod held_out;
+mod outcome;
 pub mod settings;
 mod text;
 pub use held_out::HeldOut;
 use held_out::paired_gain;
+use outcome::{outcome, z};
 pub use text::format_diagnosis;
 use text::verdict;

@@ -125,6 +125,39 @@ pub(super) fn verdict(
                 changed(&c.features)
             )
         }
+        Outcome::NotToldApart(kinds) => {
+            let w = find(&kinds[0]);
+            let rivals = kinds[1..]
+                .iter()
+                .map(|k| {
+                    let r = find(k);
+                    let (l, se) = super::outcome::lead(w, r);
+                    format!(
+                        "{k} ({:.4} ± {:.4}; {} lower by {l:.4} ± {se:.4}, {:.1} standard errors \
+                         of {:.1} needed)",
+                        r.fitted.replicated.mean,
+                        r.fitted.replicated.sd,
+                        w.kind,
+                        if se > 0.0 { l / se } else { l },
+                        w.t_critical
+                    )
+                })
+                .collect::<Vec<_>>()
+                .join("; ");
+            format!(
+                "not told apart: {} explains what re-calibration cannot (misfit {:.4} ± {:.4} \
+                 against {:.4} ± {:.4}, {:.1} standard errors; {}), but the data do not tell it \
+                 apart from {rivals}; {}",
+                w.kind,
+                w.fitted.replicated.mean,
+                w.fitted.replicated.sd,
+                b.mean,
+                b.sd,
+                z(w),
+                cost(w),
+                changed(&w.features)
+            )
+        }
         Outcome::Undecidable(k) => {
             let c = find(k);
             let t_needed = c.t_critical;
@@ -139,7 +172,7 @@ pub(super) fn verdict(
             )
         }
         Outcome::Recalibration => {
-            let tail = most_significant(candidates.iter())
+            let tail = super::outcome::most_significant(candidates.iter())
                 .map(|c| {
                     format!(
                         "; no effect removes more than one standard error of the packing scatter \

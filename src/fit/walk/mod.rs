@@ -9,7 +9,8 @@
 //!    ([`crate::fit::calibrate::default_parameters`]: E* and Ē* together, c̄, σ̄c, κ*, μ, φ̄)
 //!    fitted by CMA-ES and polished ([`crate::fit::diagnose::fit_parameters`]);
 //! 4. **diagnose** the calibrated model ([`crate::fit::diagnose::diagnose`]); when an effect explains
-//!    what re-calibration cannot, add it with its fitted values and **re-calibrate** every
+//!    what re-calibration cannot (alone, or first of effects the data do not tell apart, which the
+//!    step's label then names), add it with its fitted values and **re-calibrate** every
 //!    micro-parameter together with the effect's parameter (sequence, then CMA-ES); then diagnose
 //!    again, up to `max_effects` effects. An effect whose re-calibrated model does not lower the mean misfit is
 //!    reported as not helping and is not kept. When no effect is diagnosed, the diagnosis's own
@@ -438,20 +439,28 @@ pub fn walk(
         let last = steps.len() - 1;
         steps[last].diagnosis = Some(d.verdict.clone());
         steps[last].diagnosis_table = Some(format_diagnosis(&d));
-        match &d.outcome {
-            Outcome::Effect(kind) if added < opts.max_effects => {
+        let named = match &d.outcome {
+            Outcome::Effect(kind) => Some((kind, &[][..])),
+            Outcome::NotToldApart(kinds) => Some((&kinds[0], &kinds[1..])),
+            _ => None,
+        };
+        match named {
+            Some((kind, alternatives)) if added < opts.max_effects => {
                 let c = d
                     .candidates
                     .iter()
                     .find(|c| &c.kind == kind)
                     .expect("winner");
                 let recal = calibrate(&c.fitted.model)?;
-                let mut s = step(
-                    &format!("+ {kind}, re-calibrated"),
-                    &recal,
-                    measured,
-                    packings,
-                )?;
+                let label = if alternatives.is_empty() {
+                    format!("+ {kind}, re-calibrated")
+                } else {
+                    format!(
+                        "+ {kind} (not told apart from {}), re-calibrated",
+                        alternatives.join(", ")
+                    )
+                };
+                let mut s = step(&label, &recal, measured, packings)?;
                 s.kept = s.misfit.mean < steps[last].misfit.mean;
                 let kept = s.kept;
                 push(&mut steps, s);
