@@ -107,6 +107,12 @@ fn bench_json_reports_the_named_fields_and_identical_thread_counts() {
         assert_eq!(v["steps"], 60);
         assert!(v["us_per_particle_step"].as_f64().unwrap() > 0.0);
         assert_eq!(v["deterministic"], true, "{mode}: threads disagree");
+        for run in v["runs"].as_array().unwrap() {
+            let fastest = run["fastest_us_per_particle_step"].as_f64().unwrap();
+            let median = run["us_per_particle_step"].as_f64().unwrap();
+            assert!(fastest > 0.0 && fastest <= median, "{mode}: {run}");
+        }
+        assert!(v["speedup_fastest"].as_f64().unwrap() > 0.0, "{mode}: {v}");
         let bonds = v["bonds_per_particle"].as_f64().unwrap();
         if mode == "--bonded" {
             assert_eq!(v["bonds"], expected_bonds);

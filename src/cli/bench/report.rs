@@ -74,6 +74,10 @@ pub struct RunReport {
     pub us_per_particle_step: f64,
     /// µs per particle-step of every repeat, in run order.
     pub repeats_us_per_particle_step: Vec<f64>,
+    /// µs per particle-step of the fastest repeat: the least disturbed one on a shared machine
+    /// (interference only ever adds time; Chen & Revels 2016, "Robust benchmarking in noisy
+    /// environments").
+    pub fastest_us_per_particle_step: f64,
     /// Particle-steps per second (median repeat).
     pub particle_steps_per_second: f64,
     /// Per-stage times of the median repeat.
@@ -156,8 +160,11 @@ pub struct BenchReport {
     pub stages: Stages,
     /// One entry per thread count, in the order given.
     pub runs: Vec<RunReport>,
-    /// µs/particle-step with 1 thread ÷ with the largest thread count (absent without both).
+    /// µs/particle-step with 1 thread ÷ with the largest thread count, medians of the repeats
+    /// (absent without both).
     pub speedup: Option<f64>,
+    /// The same ratio of the fastest repeats.
+    pub speedup_fastest: Option<f64>,
     /// True when every thread count gave bit-identical states.
     pub deterministic: bool,
     /// Resident memory added by building the first simulation, per particle [bytes].
@@ -202,10 +209,12 @@ pub(super) fn bench_report(
     let deterministic = hashes.iter().all(|&h| h == hashes[0]);
     let one = runs.iter().find(|r| r.threads == 1);
     let most = runs.iter().max_by_key(|r| r.threads).expect("non-empty");
-    let speedup = match one {
-        Some(o) if most.threads > 1 => Some(o.us_per_particle_step / most.us_per_particle_step),
+    let ratio = |f: fn(&RunReport) -> f64| match one {
+        Some(o) if most.threads > 1 => Some(f(o) / f(most)),
         _ => None,
     };
+    let speedup = ratio(|r| r.us_per_particle_step);
+    let speedup_fastest = ratio(|r| r.fastest_us_per_particle_step);
     let first = &runs[0];
     BenchReport {
         specimen: cx.specimen.clone(),
@@ -233,6 +242,7 @@ pub(super) fn bench_report(
         us_per_particle_step: first.us_per_particle_step,
         stages: first.stages,
         speedup,
+        speedup_fastest,
         deterministic,
         rss_bytes_per_particle: rss_per_particle,
         precompression,
@@ -277,6 +287,7 @@ fn summarize(
         wall_s: m.wall_s,
         us_per_particle_step: us(m.wall_s),
         repeats_us_per_particle_step: reps.iter().map(|r| us(r.0)).collect(),
+        fastest_us_per_particle_step: us(reps[order[0]].0),
         particle_steps_per_second: ps / m.wall_s,
         stages: Stages {
             neighbor_search: st(t.neighbor_search_s),
@@ -461,7 +472,11 @@ fn print_stages(r: &BenchReport) {
 fn print_summary(r: &BenchReport) {
     if let Some(s) = r.speedup {
         let most = r.runs.iter().map(|x| x.threads).max().unwrap_or(1);
-        println!("speedup {most} threads vs 1: {s:.2}x");
+        let fastest = r
+            .speedup_fastest
+            .map(|f| format!(", {f:.2}x (fastest repeats)"))
+            .unwrap_or_default();
+        println!("speedup {most} threads vs 1: {s:.2}x (medians){fastest}");
     }
     if r.deterministic {
         println!(
