@@ -147,7 +147,8 @@ pub(super) fn verdict(
             format!(
                 "not told apart: {} explains what re-calibration cannot (misfit {:.4} ± {:.4} \
                  against {:.4} ± {:.4}, {:.1} standard errors; {}), but the data do not tell it \
-                 apart from {rivals}; {}",
+                 apart from {rivals} (naming one takes more packings, or tests in which these \
+                 effects differ); {}",
                 w.kind,
                 w.fitted.replicated.mean,
                 w.fitted.replicated.sd,
