@@ -57,6 +57,7 @@ pub mod blocks;
 pub mod bond_batch;
 pub mod bond_columns;
 pub mod bonds;
+pub mod busy;
 pub mod contact_batch;
 pub mod contacts;
 pub mod effect;

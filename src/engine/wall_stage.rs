@@ -16,6 +16,7 @@
 
 use super::V3;
 use super::assign;
+use super::busy::{BusyClock, BusyStage};
 use super::geom::PairGeom;
 use super::laws::ContactLaw;
 use super::params::Material;
@@ -38,6 +39,7 @@ struct Inputs<'a> {
     law: ContactLaw,
     dt: f64,
     geometry: [Option<WallGeometry>; MAX_WALLS],
+    busy: &'a BusyClock,
 }
 
 /// One range of particles with its share of every wall's slots.
@@ -94,6 +96,7 @@ pub fn wall_stage(
     material: &Material,
     law: ContactLaw,
     dt: f64,
+    busy: &BusyClock,
 ) {
     assert!(walls.len() <= MAX_WALLS, "at most {MAX_WALLS} walls");
     let mut geometry = [None; MAX_WALLS];
@@ -115,6 +118,7 @@ pub fn wall_stage(
         law,
         dt,
         geometry,
+        busy,
     };
     let all = WallRange {
         first: 0,
@@ -145,7 +149,9 @@ pub fn wall_stage(
 fn split_run(inputs: &Inputs, range: WallRange) {
     let n = range.force.len();
     if n < 2 || range.slot_count() <= MIN_SLOTS_PER_TASK {
-        return run_range(inputs, range);
+        return inputs
+            .busy
+            .time(BusyStage::Walls, || run_range(inputs, range));
     }
     let (a, b) = range.split_at(n / 2);
     rayon::join(|| split_run(inputs, a), || split_run(inputs, b));
@@ -280,6 +286,7 @@ mod tests {
         assert!(walls0.iter().map(|w| w.slots.len()).sum::<usize>() > 2 * MIN_SLOTS_PER_TASK);
         // Serial reference.
         let (mut ref_walls, mut ref_p) = (walls0.clone(), p0.clone());
+        let busy = BusyClock::default();
         for _ in 0..3 {
             let inputs = Inputs {
                 position: &ref_p.position,
@@ -290,6 +297,7 @@ mod tests {
                 law,
                 dt,
                 geometry: [None; MAX_WALLS],
+                busy: &busy,
             };
             let (mut f, mut t) = (ref_p.force.clone(), ref_p.torque.clone());
             let mut sums = Vec::new();
@@ -338,7 +346,14 @@ mod tests {
             let (mut walls, mut p) = (walls0.clone(), p0.clone());
             pool.install(|| {
                 for _ in 0..3 {
-                    wall_stage(&mut walls, &mut p, &material, law, dt);
+                    wall_stage(
+                        &mut walls,
+                        &mut p,
+                        &material,
+                        law,
+                        dt,
+                        &BusyClock::default(),
+                    );
                 }
             });
             // `assert!` rather than `assert_eq!`: a failure should not print 1,728 vectors.

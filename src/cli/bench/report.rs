@@ -6,6 +6,11 @@
 //! stage time / t [-]; "other" = t − Σ stage times (≥ 0); coordination = 2·touching/N [-];
 //! run-queue wait share = wait time/(t·threads) [-]; speed-up = (µs/p-step at 1 thread) /
 //! (µs/p-step at the largest thread count).
+//!
+//! The parallel stages (contacts, bonds, walls, integrate) also report their busy time B, the
+//! run time of their tasks summed over the T threads ([`crate::engine::busy`]), against their
+//! wall time W: parallel efficiency e = B/(T·W), and between the largest thread count and 1
+//! thread the work inflation B_T/B_1, so that their speed-up W_1/W_T = T·e_T/(e_1·B_T/B_1).
 
 use super::timing::{Measurement, Timed};
 use super::{BenchArgs, Mode};
@@ -21,6 +26,26 @@ pub struct StageTime {
     pub us_per_particle_step: f64,
     /// Fraction of the wall time of the timed steps [-].
     pub share: f64,
+    /// Run time of the stage's tasks summed over threads, µs per particle-step (parallel
+    /// stages only).
+    pub busy_us_per_particle_step: Option<f64>,
+    /// Busy time ÷ (threads × stage time) [-] (parallel stages only).
+    pub parallel_efficiency: Option<f64>,
+}
+
+/// How the parallel stages together scale from 1 thread to the largest thread count.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Scaling {
+    /// Threads of the compared run.
+    pub threads: usize,
+    /// Stage time with 1 thread ÷ with `threads` [-].
+    pub speedup: f64,
+    /// Parallel efficiency B/(T·W) with `threads` [-].
+    pub efficiency: f64,
+    /// Parallel efficiency with 1 thread [-] (below 1 by the fork–join bookkeeping).
+    pub efficiency_one_thread: f64,
+    /// Busy time with `threads` ÷ with 1 thread: the same work taking longer [-].
+    pub work_inflation: f64,
 }
 
 /// Per-stage times of the timed steps (from [`Simulation::timers`](crate::engine::Simulation::timers)).
@@ -165,6 +190,8 @@ pub struct BenchReport {
     pub speedup: Option<f64>,
     /// The same ratio of the fastest repeats.
     pub speedup_fastest: Option<f64>,
+    /// The parallel stages' speed-up split into efficiency and work inflation (median repeats).
+    pub scaling: Option<Scaling>,
     /// True when every thread count gave bit-identical states.
     pub deterministic: bool,
     /// Resident memory added by building the first simulation, per particle [bytes].
@@ -215,6 +242,10 @@ pub(super) fn bench_report(
     };
     let speedup = ratio(|r| r.us_per_particle_step);
     let speedup_fastest = ratio(|r| r.fastest_us_per_particle_step);
+    let scaling = match one {
+        Some(o) if most.threads > 1 => Some(scaling(o, most)),
+        _ => None,
+    };
     let first = &runs[0];
     BenchReport {
         specimen: cx.specimen.clone(),
@@ -243,6 +274,7 @@ pub(super) fn bench_report(
         stages: first.stages,
         speedup,
         speedup_fastest,
+        scaling,
         deterministic,
         rss_bytes_per_particle: rss_per_particle,
         precompression,
@@ -265,11 +297,16 @@ fn summarize(
     let m = reps[order[(reps.len() - 1) / 2]].1;
     let ps = steps as f64 * n as f64;
     let us = |s: f64| s / ps * 1e6;
-    let st = |s: f64| StageTime {
+    let timed = |s: f64, busy: Option<f64>| StageTime {
         seconds: s,
         us_per_particle_step: us(s),
         share: if m.wall_s > 0.0 { s / m.wall_s } else { 0.0 },
+        busy_us_per_particle_step: busy.map(us),
+        parallel_efficiency: busy
+            .filter(|&b| b > 0.0 && s > 0.0)
+            .map(|b| b / (threads as f64 * s)),
     };
+    let st = |s: f64| timed(s, None);
     let t = &m.timers;
     let covered = t.neighbor_search_s + t.contacts_s + t.bonds_s + t.walls_s + t.integrate_s;
     RunReport {
@@ -291,10 +328,10 @@ fn summarize(
         particle_steps_per_second: ps / m.wall_s,
         stages: Stages {
             neighbor_search: st(t.neighbor_search_s),
-            contacts: st(t.contacts_s),
-            bonds: st(t.bonds_s),
-            walls: st(t.walls_s),
-            integrate: st(t.integrate_s),
+            contacts: timed(t.contacts_s, Some(t.contacts_busy_s)),
+            bonds: timed(t.bonds_s, Some(t.bonds_busy_s)),
+            walls: timed(t.walls_s, Some(t.walls_busy_s)),
+            integrate: timed(t.integrate_s, Some(t.integrate_busy_s)),
             other: st((m.wall_s - covered).max(0.0)),
             rebuilds: t.rebuilds,
         },
@@ -303,6 +340,27 @@ fn summarize(
             .sched
             .map(|x| x.runqueue_wait_s / (m.wall_s * threads as f64)),
         state_hash: format!("{hash:016x}"),
+    }
+}
+
+/// The parallel stages of `run` against those of `one` (1 thread): see the module docs.
+fn scaling(one: &RunReport, run: &RunReport) -> Scaling {
+    let sum = |r: &RunReport, f: fn(&StageTime) -> f64| {
+        let s = &r.stages;
+        [s.contacts, s.bonds, s.walls, s.integrate]
+            .iter()
+            .map(f)
+            .sum::<f64>()
+    };
+    let busy = |r: &RunReport| sum(r, |s| s.busy_us_per_particle_step.unwrap_or(0.0));
+    let us = |r: &RunReport| sum(r, |s| s.us_per_particle_step);
+    let efficiency = |r: &RunReport| busy(r) / (r.threads as f64 * us(r));
+    Scaling {
+        threads: run.threads,
+        speedup: us(one) / us(run),
+        efficiency: efficiency(run),
+        efficiency_one_thread: efficiency(one),
+        work_inflation: busy(run) / busy(one),
     }
 }
 
@@ -442,7 +500,7 @@ fn print_runs(r: &BenchReport) {
 fn print_stages(r: &BenchReport) {
     print!("{:<16}", "stage");
     for run in &r.runs {
-        print!(" {:>20}", format!("{} thr: us/p-step %", run.threads));
+        print!(" {:>26}", format!("{} thr: us/p-step % eff", run.threads));
     }
     println!();
     type Getter = fn(&Stages) -> StageTime;
@@ -458,8 +516,11 @@ fn print_stages(r: &BenchReport) {
         print!("{name:<16}");
         for run in &r.runs {
             let s = get(&run.stages);
+            let eff = s
+                .parallel_efficiency
+                .map_or("–".into(), |e| format!("{:.0}%", 100.0 * e));
             print!(
-                " {:>13.4} {:>5.1}%",
+                " {:>13.4} {:>5.1}% {eff:>5}",
                 s.us_per_particle_step,
                 100.0 * s.share
             );
@@ -477,6 +538,12 @@ fn print_summary(r: &BenchReport) {
             .map(|f| format!(", {f:.2}x (fastest repeats)"))
             .unwrap_or_default();
         println!("speedup {most} threads vs 1: {s:.2}x (medians){fastest}");
+        if let Some(c) = r.scaling {
+            println!(
+                "parallel stages: {:.2}x = {} threads x efficiency {:.3} / (1-thread efficiency {:.3} x work inflation {:.3})",
+                c.speedup, c.threads, c.efficiency, c.efficiency_one_thread, c.work_inflation
+            );
+        }
     }
     if r.deterministic {
         println!(

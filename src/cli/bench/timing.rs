@@ -118,6 +118,10 @@ pub(super) fn measure(sim: &mut Simulation, warmup: u64, steps: u64) -> Result<M
         bonds_s: after.bonds_s - before.bonds_s,
         walls_s: after.walls_s - before.walls_s,
         integrate_s: after.integrate_s - before.integrate_s,
+        contacts_busy_s: after.contacts_busy_s - before.contacts_busy_s,
+        bonds_busy_s: after.bonds_busy_s - before.bonds_busy_s,
+        walls_busy_s: after.walls_busy_s - before.walls_busy_s,
+        integrate_busy_s: after.integrate_busy_s - before.integrate_busy_s,
         steps: after.steps - before.steps,
         rebuilds: after.rebuilds - before.rebuilds,
     };

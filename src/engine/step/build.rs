@@ -129,6 +129,7 @@ impl SimulationBuilder {
             pool,
             contact_kernel: ContactKernel::Auto,
             batch_lanes: ContactKernel::Auto.resolve().unwrap_or(None),
+            busy: Default::default(),
         };
         sim.start()
     }

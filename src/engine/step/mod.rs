@@ -38,6 +38,7 @@ pub use state::SimulationState;
 
 use super::V3;
 use super::bonds::BondStore;
+use super::busy::BusyClock;
 use super::contact_batch::{BatchLanes, ContactKernel};
 use super::contacts::ContactStore;
 use super::grid::NeighborGrid;
@@ -65,6 +66,18 @@ pub struct StageTimers {
     pub walls_s: f64,
     /// Cross-block force records, damping and integration (with wall motion).
     pub integrate_s: f64,
+    /// Busy time of the contact stage's tasks, summed over threads ([`super::busy`]).
+    #[serde(default)]
+    pub contacts_busy_s: f64,
+    /// Busy time of the bond stage's tasks, summed over threads.
+    #[serde(default)]
+    pub bonds_busy_s: f64,
+    /// Busy time of the wall stage's tasks, summed over threads.
+    #[serde(default)]
+    pub walls_busy_s: f64,
+    /// Busy time of the integrate stage's tasks, summed over threads (without wall motion).
+    #[serde(default)]
+    pub integrate_busy_s: f64,
     /// Steps timed.
     pub steps: u64,
     /// Neighbour-list rebuilds.
@@ -110,6 +123,7 @@ pub struct Simulation {
     pool: Arc<rayon::ThreadPool>,
     contact_kernel: ContactKernel,
     batch_lanes: Option<BatchLanes>,
+    busy: BusyClock,
 }
 
 impl Simulation {
@@ -215,6 +229,11 @@ impl Simulation {
         tm.bonds_s += (t3 - t2).as_secs_f64();
         tm.walls_s += (t4 - t3).as_secs_f64();
         tm.integrate_s += (t5 - t4).as_secs_f64();
+        let [c, b, w, i] = self.busy.take();
+        tm.contacts_busy_s += c;
+        tm.bonds_busy_s += b;
+        tm.walls_busy_s += w;
+        tm.integrate_busy_s += i;
         tm.steps += 1;
         if !stats.finite {
             return Err(self.unstable("a particle position or velocity became NaN or infinite"));

@@ -6,6 +6,7 @@ use super::Simulation;
 use crate::engine::PairForce;
 use crate::engine::blocks;
 use crate::engine::bonds::{Bond, bond_block, update_bond, update_bond_with};
+use crate::engine::busy::BusyStage;
 use crate::engine::contact_batch::{BatchLanes, LinearConstants};
 use crate::engine::contacts::{ContactSlot, contact_block, update_contact_pair};
 use crate::engine::integrate::{ChunkState, IntegrateInputs, IntegrateStats, integrate_chunk};
@@ -43,6 +44,7 @@ impl Simulation {
             update_contact_pair(p, mat, &law, dt, slot, out, overlapping, pair)
         };
         let constants = LinearConstants::new(mat, dt);
+        let busy = &self.busy;
         let c = &mut self.contacts;
         let slots = (
             c.slots.as_mut_slice(),
@@ -52,7 +54,9 @@ impl Simulation {
             c.incidence.records(&mut c.cross_records),
         );
         blocks::for_each_block(&c.incidence, slots, &mut force, &mut torque, &|block| {
-            contact_block(batched, p, &constants, &per_pair, block);
+            busy.time(BusyStage::Contacts, || {
+                contact_block(batched, p, &constants, &per_pair, block)
+            });
             0
         });
         self.particles.force = force;
@@ -68,6 +72,7 @@ impl Simulation {
         let mut torque = std::mem::take(&mut self.particles.torque);
         let p = &self.particles;
         let dt = self.dt;
+        let busy = &self.busy;
         let store = &mut self.bonds;
         let (incidence, slots) = store.stage_parts();
         let newly_broken = match self.contact_law.bond_law() {
@@ -75,7 +80,9 @@ impl Simulation {
                 let per_bond = |b: &mut Bond, out: &mut PairForce| update_bond(p, dt, b, out);
                 let lanes = self.batch_lanes;
                 blocks::for_each_block(incidence, slots, &mut force, &mut torque, &|block| {
-                    bond_block(lanes, p, dt, &per_bond, block)
+                    busy.time(BusyStage::Bonds, || {
+                        bond_block(lanes, p, dt, &per_bond, block)
+                    })
                 })
             }
             Some(law) => {
@@ -83,7 +90,9 @@ impl Simulation {
                 let per_bond =
                     |b: &mut Bond, out: &mut PairForce| update_bond_with(p, dt, b, out, law);
                 blocks::for_each_block(incidence, slots, &mut force, &mut torque, &|block| {
-                    bond_block(None, p, dt, &per_bond, block)
+                    busy.time(BusyStage::Bonds, || {
+                        bond_block(None, p, dt, &per_bond, block)
+                    })
                 })
             }
         };
@@ -103,6 +112,7 @@ impl Simulation {
             &self.material,
             self.contact_law,
             self.dt,
+            &self.busy,
         );
     }
 
@@ -118,7 +128,7 @@ impl Simulation {
             fixed: &p.fixed,
             pos_at_build: &self.pos_at_build,
         };
-        let (contacts, bonds) = (&self.contacts, &self.bonds);
+        let (contacts, bonds, busy) = (&self.contacts, &self.bonds, &self.busy);
         p.position
             .par_chunks_mut(INTEGRATE_CHUNK)
             .zip(p.velocity.par_chunks_mut(INTEGRATE_CHUNK))
@@ -130,23 +140,25 @@ impl Simulation {
             )
             .enumerate()
             .map(|(c, (((x, v), w), (f, t)))| {
-                let first = c * INTEGRATE_CHUNK;
-                for (l, (f, t)) in f.iter_mut().zip(t.iter_mut()).enumerate() {
-                    let k = first + l;
-                    contacts
-                        .incidence
-                        .gather_cross(k, &contacts.cross_records, f, t);
-                    bonds.incidence.gather_cross(k, &bonds.cross_records, f, t);
-                }
-                let chunk = ChunkState {
-                    first,
-                    x,
-                    v,
-                    w,
-                    f,
-                    t,
-                };
-                integrate_chunk(lanes, &inputs, chunk)
+                busy.time(BusyStage::Integrate, || {
+                    let first = c * INTEGRATE_CHUNK;
+                    for (l, (f, t)) in f.iter_mut().zip(t.iter_mut()).enumerate() {
+                        let k = first + l;
+                        contacts
+                            .incidence
+                            .gather_cross(k, &contacts.cross_records, f, t);
+                        bonds.incidence.gather_cross(k, &bonds.cross_records, f, t);
+                    }
+                    let chunk = ChunkState {
+                        first,
+                        x,
+                        v,
+                        w,
+                        f,
+                        t,
+                    };
+                    integrate_chunk(lanes, &inputs, chunk)
+                })
             })
             .reduce(|| IntegrateStats::NONE, IntegrateStats::merge)
     }

@@ -112,6 +112,7 @@ impl Simulation {
             pool,
             contact_kernel: ContactKernel::Auto,
             batch_lanes: ContactKernel::Auto.resolve().unwrap_or(None),
+            busy: Default::default(),
         })
     }
 }
