@@ -116,7 +116,9 @@ fn bench_json_reports_the_named_fields_and_identical_thread_counts() {
         // A stage's tasks run inside its wall time on its threads: busy ≤ threads × wall.
         for run in v["runs"].as_array().unwrap() {
             for stage in ["contacts", "walls", "integrate"] {
-                let e = run["stages"][stage]["parallel_efficiency"].as_f64().unwrap();
+                let e = run["stages"][stage]["parallel_efficiency"]
+                    .as_f64()
+                    .unwrap();
                 assert!(e > 0.0 && e <= 1.0, "{mode}, {stage}: efficiency {e}");
             }
         }
@@ -124,7 +126,10 @@ fn bench_json_reports_the_named_fields_and_identical_thread_counts() {
         assert_eq!(scaling["threads"], 2, "{mode}: {v}");
         let e = scaling["efficiency"].as_f64().unwrap();
         assert!(e > 0.0 && e <= 1.0, "{mode}: {scaling}");
-        assert!(scaling["work_inflation"].as_f64().unwrap() > 0.0, "{mode}: {scaling}");
+        assert!(
+            scaling["work_inflation"].as_f64().unwrap() > 0.0,
+            "{mode}: {scaling}"
+        );
         let bonds = v["bonds_per_particle"].as_f64().unwrap();
         if mode == "--bonded" {
             assert_eq!(v["bonds"], expected_bonds);

@@ -439,27 +439,14 @@ pub fn walk(
         let last = steps.len() - 1;
         steps[last].diagnosis = Some(d.verdict.clone());
         steps[last].diagnosis_table = Some(format_diagnosis(&d));
-        let named = match &d.outcome {
-            Outcome::Effect(kind) => Some((kind, &[][..])),
-            Outcome::NotToldApart(kinds) => Some((&kinds[0], &kinds[1..])),
-            _ => None,
-        };
-        match named {
-            Some((kind, alternatives)) if added < opts.max_effects => {
+        match added_effect(&d.outcome) {
+            Some((kind, label)) if added < opts.max_effects => {
                 let c = d
                     .candidates
                     .iter()
-                    .find(|c| &c.kind == kind)
+                    .find(|c| c.kind == kind)
                     .expect("winner");
                 let recal = calibrate(&c.fitted.model)?;
-                let label = if alternatives.is_empty() {
-                    format!("+ {kind}, re-calibrated")
-                } else {
-                    format!(
-                        "+ {kind} (not told apart from {}), re-calibrated",
-                        alternatives.join(", ")
-                    )
-                };
                 let mut s = step(&label, &recal, measured, packings)?;
                 s.kept = s.misfit.mean < steps[last].misfit.mean;
                 let kept = s.kept;
@@ -490,9 +477,52 @@ pub fn walk(
     Ok(Walk::of_steps(measured, packings.len(), steps))
 }
 
+/// The effect a diagnosis has the walk add, and the label of its step: the one named, or the
+/// first of those not told apart (the others named in the label).
+fn added_effect(outcome: &Outcome) -> Option<(&str, String)> {
+    let (kind, others) = match outcome {
+        Outcome::Effect(kind) => (kind, &[][..]),
+        Outcome::NotToldApart(kinds) => kinds.split_first()?,
+        _ => return None,
+    };
+    let label = if others.is_empty() {
+        format!("+ {kind}, re-calibrated")
+    } else {
+        format!(
+            "+ {kind} (not told apart from {}), re-calibrated",
+            others.join(", ")
+        )
+    };
+    Some((kind, label))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_walk_adds_the_named_effect_or_the_first_not_told_apart_and_says_so() {
+        let named = Outcome::Effect("partial_bonding".into());
+        assert_eq!(
+            added_effect(&named),
+            Some(("partial_bonding", "+ partial_bonding, re-calibrated".into()))
+        );
+        let tie = Outcome::NotToldApart(vec!["strength_scatter".into(), "hertz_stiffness".into()]);
+        let (kind, label) = added_effect(&tie).unwrap();
+        assert_eq!(kind, "strength_scatter");
+        assert_eq!(
+            label,
+            "+ strength_scatter (not told apart from hertz_stiffness), re-calibrated"
+        );
+        for none in [
+            Outcome::Recalibration,
+            Outcome::Undecidable("strength_scatter".into()),
+            Outcome::NoCandidate,
+            Outcome::NotToldApart(Vec::new()),
+        ] {
+            assert_eq!(added_effect(&none), None, "{none:?}");
+        }
+    }
 
     fn replicated(mean: f64) -> Replicated {
         Replicated {
