@@ -4,9 +4,9 @@
 //! times), the parallel efficiency is B / (T·W): the rest is threads waiting, for the other
 //! threads' last task (imbalance) or for a fork to be picked up (synchronisation). The busy time
 //! of the same steps on 1 thread, B₁, gives the work inflation B / B₁: the same arithmetic taking
-//! longer when more threads share the caches, the memory bus or a virtual machine's host. The
-//! speed-up is then W₁ / W = T · (B / (T·W)) · (B₁ / B) (with B₁ = W₁ on one thread): efficiency
-//! and inflation are its two losses.
+//! longer when more threads share the caches, the memory bus or a virtual machine's host. With
+//! e₁ = B₁/W₁ (close to 1) the speed-up is W₁/W = T · (B/(T·W)) / (e₁ · B/B₁): efficiency and
+//! inflation are its two losses.
 //!
 //! Each task adds its run time to one relaxed atomic counter per stage, a handful of additions per
 //! step; which thread ran a task never enters a result.
