@@ -165,7 +165,7 @@ mod tests {
             v.starts_with("not told apart: strength_scatter explains"),
             "{v}"
         );
-        let lead_words = format!("strength_scatter lower by {l:.4} ± {se:.4}");
+        let lead_words = format!("the lead of strength_scatter {l:+.4} ± {se:.4}");
         assert!(v.contains(&lead_words), "{v}");
         assert!(!v.contains("crack_closure"), "{v}");
     }

@@ -133,8 +133,8 @@ pub(super) fn verdict(
                     let r = find(k);
                     let (l, se) = super::outcome::lead(w, r);
                     format!(
-                        "{k} ({:.4} ± {:.4}; {} lower by {l:.4} ± {se:.4}, {:.1} standard errors \
-                         of {:.1} needed)",
+                        "{k} ({:.4} ± {:.4}; the lead of {} {l:+.4} ± {se:.4}, {:.1} standard \
+                         errors of {:.1} needed)",
                         r.fitted.replicated.mean,
                         r.fitted.replicated.sd,
                         w.kind,
