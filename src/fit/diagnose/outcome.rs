@@ -17,13 +17,14 @@
 
 use super::{Candidate, Outcome, Status, paired_gain};
 
+/// A difference `d` in units of its standard error `se` (`d` itself without one).
+pub(super) fn in_se(d: f64, se: f64) -> f64 {
+    if se > 0.0 { d / se } else { d }
+}
+
 /// Gain in standard errors (the gain itself with one packing).
 pub(super) fn z(c: &Candidate) -> f64 {
-    if c.gain_se > 0.0 {
-        c.gain / c.gain_se
-    } else {
-        c.gain
-    }
+    in_se(c.gain, c.gain_se)
 }
 
 pub(super) fn most_significant<'a>(

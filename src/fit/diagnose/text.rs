@@ -109,21 +109,25 @@ pub(super) fn verdict(
             .find(|c| c.kind == k)
             .expect("a candidate")
     };
+    // What an effect that explains removed, against the re-calibrated base.
+    let explains = |c: &Candidate| {
+        format!(
+            "{} explains what re-calibration cannot: with {} the misfit is {:.4} ± {:.4} against \
+             {:.4} ± {:.4} for the re-calibrated base ({:.1} standard errors; {})",
+            c.kind,
+            names(&c.fitted.parameters),
+            c.fitted.replicated.mean,
+            c.fitted.replicated.sd,
+            b.mean,
+            b.sd,
+            z(c),
+            cost(c),
+        )
+    };
     match outcome {
         Outcome::Effect(k) => {
             let c = find(k);
-            format!(
-                "{k} explains what re-calibration cannot: with {} the misfit is {:.4} ± {:.4} against \
-                 {:.4} ± {:.4} for the re-calibrated base ({:.1} standard errors; {}); {}",
-                names(&c.fitted.parameters),
-                c.fitted.replicated.mean,
-                c.fitted.replicated.sd,
-                b.mean,
-                b.sd,
-                z(c),
-                cost(c),
-                changed(&c.features)
-            )
+            format!("{}; {}", explains(c), changed(&c.features))
         }
         Outcome::NotToldApart(kinds) => {
             let w = find(&kinds[0]);
@@ -138,24 +142,16 @@ pub(super) fn verdict(
                         r.fitted.replicated.mean,
                         r.fitted.replicated.sd,
                         w.kind,
-                        if se > 0.0 { l / se } else { l },
+                        super::outcome::in_se(l, se),
                         w.t_critical
                     )
                 })
                 .collect::<Vec<_>>()
                 .join("; ");
             format!(
-                "not told apart: {} explains what re-calibration cannot (misfit {:.4} ± {:.4} \
-                 against {:.4} ± {:.4}, {:.1} standard errors; {}), but the data do not tell it \
-                 apart from {rivals} (naming one takes more packings, or tests in which these \
-                 effects differ); {}",
-                w.kind,
-                w.fitted.replicated.mean,
-                w.fitted.replicated.sd,
-                b.mean,
-                b.sd,
-                z(w),
-                cost(w),
+                "not told apart: {}, but the data do not tell it apart from {rivals} (naming one \
+                 takes more packings, or tests in which these effects differ); {}",
+                explains(w),
                 changed(&w.features)
             )
         }
