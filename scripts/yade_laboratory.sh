@@ -3,7 +3,7 @@
 #
 #   scripts/yade_laboratory.sh OUT [--scale S] [--packings P] [--evaluations N] [--sequence N]
 #                              [--finalists N] [--cases "partial_bonding strength_scatter ..."]
-#                              [--no-cracks] [--no-known] [--plan]
+#                              [--no-cracks] [--no-known] [--cycles "E1 E2 ..."] [--plan]
 #
 # For every case, YADE JCFpm runs rockdem's deck of the truth (configs/gpm-text-implied.toml plus
 # the hidden effect in YADE's own terms) at sigma3 = 3 and 9 MPa (`rockdem synthesize --engine
@@ -21,7 +21,9 @@
 # first) and in the screening, the misfits, and the noise level: rockdem's model of the truth
 # against YADE's curves over the same packings (`rockdem compare --packings`). OUT must not
 # exist (nothing is overwritten); a case whose diagnosis.json exists is skipped, so a stopped run
-# is resumed by running it again with --resume. Each case's lab noise has its own seed, the same
+# is resumed by running it again with --resume. --cycles runs every test, in YADE and in every
+# model, with unload-reload cycles at these axial strains, unloading to 30 % of q (the lab's
+# protocol, so the user's model has it too); the misfit then compares the unloading moduli. Each case's lab noise has its own seed, the same
 # whichever cases run with it (partial_bonding 11 ... mis_set 16, the order above); --plan prints
 # the cases and their seeds and runs nothing.
 set -euo pipefail
@@ -35,6 +37,7 @@ finalists=3
 resume=0
 cracks=--cracks
 known=1
+cycles=""
 plan=0
 all_cases="partial_bonding strength_scatter layer_anisotropy bond_stiffness_scatter clean mis_set"
 cases=$all_cases
@@ -50,6 +53,7 @@ while [[ $# -gt 0 ]]; do
         --resume) resume=1; shift ;;
         --no-cracks) cracks=""; shift ;;
         --no-known) known=0; shift ;;
+        --cycles) cycles=$2; shift 2 ;;
         --plan) plan=1; shift ;;
         -h|--help) awk 'NR > 1 && !/^#/ {exit} NR > 1' "$0"; exit 0 ;;
         -*) echo "yade_laboratory.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
@@ -108,6 +112,12 @@ known_block() {
     esac
 }
 
+# The lab's unload-reload cycles (--cycles), as a TOML table for the truth and the model alike.
+cycles_block() {
+    [[ -n "$cycles" ]] || return 0
+    printf '\n[test.unload_reload]\nat_axial_strain = [%s]\nto_fraction = 0.3\n' "$(echo $cycles | sed 's/ /, /g')"
+}
+
 # The user's guess: E*, E-bar* x 1.25; c-bar, sigma-bar_c x 1.1 (the base's values are 1 GPa and
 # 10 MPa).
 guess() {
@@ -126,11 +136,11 @@ for c in $cases; do
         continue
     fi
     mkdir -p "$dir"
-    { sed -e "s/^name = .*/name = \"truth-$c\"/" "$base"; effect_block "$c"; } > "$dir/truth.toml"
+    { sed -e "s/^name = .*/name = \"truth-$c\"/" "$base"; effect_block "$c"; cycles_block; } > "$dir/truth.toml"
     if [[ $c == clean ]]; then
-        sed -e 's/^name = .*/name = "user-guess"/' "$base" > "$dir/model.toml"
+        { sed -e 's/^name = .*/name = "user-guess"/' "$base"; cycles_block; } > "$dir/model.toml"
     else
-        guess > "$dir/model.toml"
+        { guess; cycles_block; } > "$dir/model.toml"
     fi
     if [[ ! -f "$dir/lab.csv" ]]; then
         echo "== $c: YADE plays the laboratory (scale $scale, sigma3 3 and 9 MPa)"
@@ -160,15 +170,16 @@ for c in $cases; do
         --packings "$packings" --no-history --out "$dir/truth-compare" > /dev/null
 done
 
-python3 - "$out" "$scale" "$packings" "$evaluations" "$sequence" "$finalists" "${cracks:-no}" $cases <<'PY'
+python3 - "$out" "$scale" "$packings" "$evaluations" "$sequence" "$finalists" "${cracks:-no}" "${cycles:-none}" $cases <<'PY'
 import json, sys, pathlib
 out = pathlib.Path(sys.argv[1]); scale, packings, evaluations, sequence, finalists = sys.argv[2:7]
 cracks = "" if sys.argv[7] == "--cracks" else " --no-cracks"
-cases = sys.argv[8:]
+cycles = "" if sys.argv[8] == "none" else f' --cycles "{sys.argv[8]}"'
+cases = sys.argv[9:]
 head = [f"# YADE JCFpm as the laboratory: scale {scale}, sigma3 3 and 9 MPa, 10/s, {packings} packings",
         "",
         f"`scripts/yade_laboratory.sh OUT --scale {scale} --packings {packings} --evaluations {evaluations} "
-        f"--sequence {sequence} --finalists {finalists}{cracks} --cases \"{' '.join(cases)}\"`; every case's truth, "
+        f"--sequence {sequence} --finalists {finalists}{cracks}{cycles} --cases \"{' '.join(cases)}\"`; every case's truth, "
         "model, YADE curves and diagnosis are in its folder.",
         ""]
 rows = head + ["| case | outcome | hidden effect's rank (finalists / screening) | misfit as given | re-calibrated | best candidate | truth in rockdem (noise level) | diagnosed ÷ noise |",

@@ -238,6 +238,8 @@ fn setup(a: &LabArgs, command: &str) -> Result<Setup> {
     model.pin_genesis_modulus();
     let measured = Measurements::read(&a.measured)
         .with_context(|| format!("reading measurements {}", a.measured.display()))?;
+    crate::fit::misfit::check_protocol(&measured, &model.test)
+        .with_context(|| format!("{} against {}", a.model.display(), a.measured.display()))?;
     let out = a
         .out
         .clone()

@@ -442,6 +442,12 @@ fn meshes(rc: f64, h: f64, nst: usize) -> (Vec<DeckFile>, Vec<MeshRef>, Vec<(f64
 pub fn deck(s: &DeckSetup<'_>, o: &LiggghtsOptions) -> Result<Deck> {
     o.validate()?;
     super::check_protocol(s.test, s.sigma3_mpa)?;
+    if s.test.unload_reload.is_some() {
+        crate::bail!(
+            "test.unload_reload: the LIGGGHTS deck loads at one constant platen speed and has no \
+             unload–reload cycles; run the cycles in rockdem or in the YADE deck"
+        );
+    }
     if s.material.bonded {
         bail!(
             "LIGGGHTS-PUBLIC has no bond model: the LIGGGHTS deck is for the unbonded specimen (material.bonded = false)"

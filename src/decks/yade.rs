@@ -233,6 +233,22 @@ fn params(s: &DeckSetup<'_>, o: &YadeOptions) -> String {
     f("POST_PEAK_DROP", num(t.post_peak_drop));
     f("POST_PEAK_WINDOW", num(t.post_peak_window_strain));
     f("RECORD_EVERY_STRAIN", num(t.record_every_strain));
+    let cycles = t.unload_reload.as_ref();
+    f(
+        "UNLOAD_AT",
+        format!(
+            "[{}]",
+            cycles
+                .map(|c| c
+                    .at_axial_strain
+                    .iter()
+                    .map(|&e| num(e))
+                    .collect::<Vec<_>>())
+                .unwrap_or_default()
+                .join(", ")
+        ),
+    );
+    f("UNLOAD_TO", num(cycles.map_or(0.0, |c| c.to_fraction)));
     f("CONSOLIDATION_TOLERANCE", num(t.consolidation_tolerance));
     f("CONSOLIDATION_UFR", num(t.consolidation_unbalanced_ratio));
     f(

@@ -290,6 +290,7 @@ def start_loading():
 	O.bodies[top].state.vel = Vector3(0, 0, -v)
 	S['peak'], S['below_since'] = -float('inf'), None
 	S['next'] = 0.0
+	S['cycle'] = {'phase': 'loading', 'started': 0}
 	global CURVE
 	CURVE = open(fpath('curve.csv'), 'w')
 	CURVE.write('step,time_s,axial_strain,lateral_strain,volumetric_strain,deviatoric_stress_mpa,'
@@ -314,6 +315,43 @@ def record():
 	if q > S['peak']:
 		S['peak'] = q
 	return ea, q
+
+
+def set_platens(sign):
+	v = sign * 0.5 * STRAIN_RATE * S['h0']
+	O.bodies[bot].state.vel = Vector3(0, 0, v)
+	O.bodies[top].state.vel = Vector3(0, 0, -v)
+
+
+def q_now():
+	return 0.5 * (S['sb'] + S['st']) / 1e6 - S['ss'] / 1e6
+
+
+def cycle_step(ea):
+	# rockdem's unload-reload cycles (src/lab/cycles.rs): at each UNLOAD_AT strain the platens reverse
+	# until q <= UNLOAD_TO x q at the reversal, then reload; past the reversal strain loading goes on
+	c = S['cycle']
+	if c['phase'] == 'loading':
+		if c['started'] < len(UNLOAD_AT) and ea >= UNLOAD_AT[c['started']]:
+			c['started'] += 1
+			c.update(phase='unloading', top=ea, top_q=q_now(), last=ea)
+			record()
+			set_platens(-1)
+			return 'turn'
+		return 'load'
+	if c['phase'] == 'unloading':
+		if q_now() <= UNLOAD_TO * c['top_q'] or ea <= 0:
+			c.update(phase='reloading', last=ea)
+			record()
+			set_platens(1)
+			return 'turn'
+	elif ea > c['top']:
+		c['phase'] = 'loading'
+		return 'load'
+	if abs(ea - c['last']) + 1e-15 >= RECORD_EVERY_STRAIN:
+		c['last'] = ea
+		record()
+	return 'hold'
 
 
 def finish(reason):
@@ -376,6 +414,8 @@ def control_step():
 				     'unbalanced force %.3g)' % (S['cons_steps'], S['sb'] / 1e6, S['st'] / 1e6, S['ss'] / 1e6, unbalancedForce()))
 		return
 	ea = (S['h0'] - S['h']) / S['h0']
+	if UNLOAD_AT and cycle_step(ea) != 'load':
+		return
 	if ea + 1e-15 < S['next']:
 		return
 	ea, q = record()

@@ -188,6 +188,22 @@ pub fn compare(measured: &Measurements, model_name: &str, model: &[ModelTest]) -
                 false,
             );
         }
+        for (k, lab) in measured
+            .curve_at(s3)
+            .map_or(&[][..], |c| &c.loops[..])
+            .iter()
+            .enumerate()
+        {
+            push(
+                format!(
+                    "unloading modulus (loop at axial strain {:.4}) [GPa] at sigma3 = {s3} MPa",
+                    lab.top_strain
+                ),
+                Some(lab.unloading_modulus_gpa),
+                t.loops.get(k).map_or(nan, |l| l.unloading_modulus_gpa),
+                true,
+            );
+        }
     }
     // Across tests: E-vs-σ3 slope and Mohr–Coulomb.
     let pairs: Vec<(f64, f64, f64, f64, f64)> = model

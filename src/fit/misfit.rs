@@ -20,6 +20,13 @@
 //! scale, and bond counts differ between specimens, while the mode of the cracks is what sets
 //! bond strengths apart from stiffness and friction (a base re-fitted with a low σ̄c breaks its
 //! bonds in tension where the truth breaks them in shear).
+//!
+//! Where the measured curve has unload–reload loops ([`crate::lab::cycles`]), one more term: the
+//! relative error of the unloading modulus E_ur, RMS over the loops, the model's k-th loop against
+//! the lab's k-th (a loop the model lacks counts as a 100 % error). The model must run the same
+//! cycles (`[test.unload_reload]`, checked before any run by [`check_protocol`]). Breakage lowers
+//! the unloading modulus by what it leaves broken, stiffness scatter does not, so the term tells
+//! apart effects that the loading branch alone confuses.
 
 use crate::lab::measured::{MeasuredSummary, Measurements};
 use crate::lab::simulate::ModelTest;
@@ -58,6 +65,9 @@ pub struct TestErrors {
     pub poisson_abs: Option<f64>,
     /// model − measured tensile fraction of the cracks up to the measured peak strain [-].
     pub tensile_fraction_abs: Option<f64>,
+    /// Relative error of the unloading moduli, RMS over the measured unload–reload loops [-].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub unloading_modulus_rel: Option<f64>,
 }
 
 impl TestErrors {
@@ -71,6 +81,7 @@ impl TestErrors {
             self.poisson_abs.map(|d| d / POISSON_SCALE),
             self.tensile_fraction_abs
                 .map(|d| d / TENSILE_FRACTION_SCALE),
+            self.unloading_modulus_rel,
         ]
         .into_iter()
         .flatten()
@@ -133,6 +144,7 @@ pub fn as_measured(
         test_id: format!("model {}", like.test_id),
         confining_mpa: like.confining_mpa,
         points,
+        loops: model.loops.clone(),
         source: like.source.clone(),
     }
 }
@@ -213,6 +225,75 @@ fn tensile_fraction_error(
     Some(model.map_or(lab.max(1.0 - lab), |m| m - lab))
 }
 
+/// RMS over the measured unload–reload loops of the relative error of the model's unloading
+/// modulus in the same loop (the k-th of each); a loop the model lacks (it stopped before) counts
+/// as a 100 % error. None without measured loops.
+fn unloading_modulus_error(t: &ModelTest, c: &crate::lab::measured::MeasuredCurve) -> Option<f64> {
+    if c.loops.is_empty() {
+        return None;
+    }
+    let sq: f64 = c
+        .loops
+        .iter()
+        .enumerate()
+        .map(|(k, lab)| {
+            t.loops
+                .get(k)
+                .and_then(|m| rel(m.unloading_modulus_gpa, Some(lab.unloading_modulus_gpa)))
+                .unwrap_or(1.0)
+                .powi(2)
+        })
+        .sum();
+    Some((sq / c.loops.len() as f64).sqrt())
+}
+
+/// Before any run: measured unload–reload loops need the model to run cycles near the same
+/// strains (`[test.unload_reload]`), as many as the test with the most loops. A reversal
+/// strain matches a loop whose top lies within [`REVERSAL_STRAIN_TOLERANCE`] of it (the lab
+/// turns at the first recorded point past its target).
+pub fn check_protocol(
+    measured: &Measurements,
+    test: &crate::lab::protocol::TestConfig,
+) -> crate::error::Result<()> {
+    let Some(c) = measured.curves.iter().max_by_key(|c| c.loops.len()) else {
+        return Ok(());
+    };
+    if c.loops.is_empty() {
+        return Ok(());
+    }
+    let tops: Vec<f64> = c.loops.iter().map(|l| l.top_strain).collect();
+    let at = test
+        .unload_reload
+        .as_ref()
+        .map(|u| u.at_axial_strain.clone())
+        .unwrap_or_default();
+    let given = match &test.unload_reload {
+        Some(_) => format!("{at:?}"),
+        None => "absent".to_string(),
+    };
+    let fits = at.len() >= tops.len()
+        && tops
+            .iter()
+            .zip(&at)
+            .all(|(t, a)| (t - a).abs() <= REVERSAL_STRAIN_TOLERANCE * a);
+    if fits {
+        return Ok(());
+    }
+    Err(crate::error::invalid(
+        "test.unload_reload.at_axial_strain",
+        given,
+        &format!(
+            "the reversal strains of the measured loops (test `{}` unloads at {tops:?}, each \
+             within {} % of it), so that the model runs the lab's cycles",
+            c.test_id,
+            REVERSAL_STRAIN_TOLERANCE * 100.0
+        ),
+    ))
+}
+
+/// Relative distance within which a measured loop's top matches a reversal strain of the model.
+pub const REVERSAL_STRAIN_TOLERANCE: f64 = 0.1;
+
 /// Errors of simulated tests against the measurements (matched by σ3).
 pub fn misfit(measured: &Measurements, model: &[ModelTest]) -> Misfit {
     let mut tests = Vec::new();
@@ -239,6 +320,7 @@ pub fn misfit(measured: &Measurements, model: &[ModelTest]) -> Misfit {
             e.curve_rmse_mpa = Some(rmse);
             e.curve_rmse_rel = (peak > 0.0).then(|| rmse / peak);
             e.tensile_fraction_abs = tensile_fraction_error(t, pre);
+            e.unloading_modulus_rel = unloading_modulus_error(t, c);
         }
         if let Some((s, ms)) = pair {
             let nan = f64::NAN;

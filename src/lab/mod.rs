@@ -5,7 +5,7 @@
 //! |---|---|
 //! | [`config`] | the study schema ([`config::RunConfig`]; units in every name) and its validation to SI types |
 //! | [`genesis`], [`specimen`], [`specimen_check`] | packings: generated, read and written, checked |
-//! | [`protocol`] | triaxial and UCS tests: servo-controlled confinement, then axial loading |
+//! | [`protocol`], [`cycles`] | triaxial and UCS tests: servo-controlled confinement, then axial loading, with unload–reload cycles |
 //! | [`effects`] | the catalogue of optional physical effects (one file each) |
 //! | [`curve`] | properties of a stress–strain curve (peak, E50, ν, cracks) |
 //! | [`measured`] | laboratory data: format, reader, plausibility checks |
@@ -19,6 +19,7 @@
 
 pub mod config;
 pub mod curve;
+pub mod cycles;
 pub mod effects;
 pub mod genesis;
 pub mod interrupt;

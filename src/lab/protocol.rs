@@ -21,6 +21,7 @@ use crate::engine::{Simulation, SimulationBuilder, V3};
 use crate::error::{Error, Result, check_range, invalid};
 use crate::lab::config::{EngineParams, Material};
 use crate::lab::curve::CurvePoint;
+use crate::lab::cycles::{Cycles, Turn, UnloadReload};
 use crate::lab::genesis::Specimen;
 use serde::{Deserialize, Serialize};
 
@@ -67,6 +68,9 @@ pub struct TestConfig {
     pub servo_max_speed_m_s: f64,
     /// Platen seating stress for UCS [MPa].
     pub ucs_seating_stress_mpa: f64,
+    /// Unload–reload cycles during loading ([`crate::lab::cycles`]); none when absent.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub unload_reload: Option<UnloadReload>,
 }
 
 impl Default for TestConfig {
@@ -85,6 +89,7 @@ impl Default for TestConfig {
             servo_relaxation: 0.2,
             servo_max_speed_m_s: 0.2,
             ucs_seating_stress_mpa: 0.1,
+            unload_reload: None,
         }
     }
 }
@@ -194,6 +199,9 @@ impl TestConfig {
             100.0,
             true,
         )?;
+        if let Some(c) = &self.unload_reload {
+            c.validate(self.max_axial_strain)?;
+        }
         Ok(())
     }
 
@@ -266,6 +274,7 @@ pub struct TestRun {
     peak_q_mpa: f64,
     peak_strain: f64,
     below_since_strain: Option<f64>,
+    cycles: Cycles,
 }
 
 const CHECK_EVERY: u64 = 100;
@@ -274,7 +283,8 @@ const CHECK_EVERY: u64 = 100;
 #[derive(Debug, Clone, Serialize, Deserialize)]
 struct TestRunState {
     sim: crate::engine::step::SimulationState,
-    config: TestConfig,
+    /// The protocol as JSON: it has optional fields, which bincode cannot skip.
+    config_json: String,
     sigma3_pa: f64,
     phase: Phase,
     curve: Vec<CurvePoint>,
@@ -285,16 +295,17 @@ struct TestRunState {
     peak_q_mpa: f64,
     peak_strain: f64,
     below_since_strain: Option<f64>,
+    cycles: Cycles,
 }
 
 /// Layout of the simulation state inside a checkpoint, raised when its fields change (2: contact
 /// history split into pairs, hot history and effect history; 3: the bond state without the peak
-/// stresses, which are recomputed from it).
-const CHECKPOINT_LAYOUT: u32 = 3;
+/// stresses, which are recomputed from it; 4: the protocol as JSON and the unload–reload state).
+const CHECKPOINT_LAYOUT: u32 = 4;
 
 /// `rockdem-v{results version}-ckpt{layout}`: a checkpoint is resumed only by an engine with the
 /// same arithmetic ([`crate::engine::RESULTS_VERSION`]) and the same state layout.
-const CHECKPOINT_MAGIC: &[u8; 16] = b"rockdem-v3-ckpt3";
+const CHECKPOINT_MAGIC: &[u8; 16] = b"rockdem-v3-ckpt4";
 const _: () = assert!(CHECKPOINT_MAGIC[15] == b'0' + CHECKPOINT_LAYOUT as u8);
 
 impl TestRun {
@@ -400,6 +411,7 @@ impl TestRun {
             peak_q_mpa: f64::NEG_INFINITY,
             peak_strain: 0.0,
             below_since_strain: None,
+            cycles: Cycles::default(),
         })
     }
 
@@ -408,7 +420,8 @@ impl TestRun {
     pub fn checkpoint(&self, key: u64) -> Result<Vec<u8>> {
         let state = TestRunState {
             sim: self.sim.save_state(),
-            config: self.config.clone(),
+            config_json: serde_json::to_string(&self.config)
+                .map_err(|e| Error::Setup(format!("checkpoint encoding failed: {e}")))?,
             sigma3_pa: self.sigma3_pa,
             phase: self.phase,
             curve: self.curve.clone(),
@@ -419,6 +432,7 @@ impl TestRun {
             peak_q_mpa: self.peak_q_mpa,
             peak_strain: self.peak_strain,
             below_since_strain: self.below_since_strain,
+            cycles: self.cycles,
         };
         let mut out = CHECKPOINT_MAGIC.to_vec();
         out.extend_from_slice(&key.to_le_bytes());
@@ -449,7 +463,8 @@ impl TestRun {
             .map_err(|e| Error::Setup(format!("checkpoint is damaged: {e}")))?;
         Ok(Self {
             sim: Simulation::from_state(s.sim, threads)?,
-            config: s.config,
+            config: serde_json::from_str(&s.config_json)
+                .map_err(|e| Error::Setup(format!("checkpoint is damaged: {e}")))?,
             sigma3_pa: s.sigma3_pa,
             phase: s.phase,
             curve: s.curve,
@@ -460,6 +475,7 @@ impl TestRun {
             peak_q_mpa: s.peak_q_mpa,
             peak_strain: s.peak_strain,
             below_since_strain: s.below_since_strain,
+            cycles: s.cycles,
         })
     }
 
@@ -612,9 +628,7 @@ impl TestRun {
                 .map(|k| (p.position[k][0].hypot(p.position[k][1])) + p.radius[k])
                 .fold(0.0, f64::max)
         });
-        let v = 0.5 * self.config.axial_strain_rate_per_s * h0;
-        self.sim.walls[0].motion = WallMotion::Velocity(V3::new(0.0, 0.0, v));
-        self.sim.walls[1].motion = WallMotion::Velocity(V3::new(0.0, 0.0, -v));
+        self.set_platen_speed_from(h0, 1.0);
         if self.sim.walls.len() > 2 {
             self.sim.walls[2].motion = WallMotion::Servo {
                 target_stress_pa: self.sigma3_pa,
@@ -641,6 +655,18 @@ impl TestRun {
         self.next_record_strain = 0.0;
         self.record();
         self.next_record_strain = self.config.record_every_strain;
+    }
+
+    /// Platens closing at ½·ε̇·H₀ each (`sign` +1) or opening (−1).
+    fn set_platen_speed(&mut self, sign: f64) {
+        let h0 = self.load_start.expect("loading").height_m;
+        self.set_platen_speed_from(h0, sign);
+    }
+
+    fn set_platen_speed_from(&mut self, h0: f64, sign: f64) {
+        let v = sign * 0.5 * self.config.axial_strain_rate_per_s * h0;
+        self.sim.walls[0].motion = WallMotion::Velocity(V3::new(0.0, 0.0, v));
+        self.sim.walls[1].motion = WallMotion::Velocity(V3::new(0.0, 0.0, -v));
     }
 
     fn lateral_strain(&self) -> f64 {
@@ -694,6 +720,21 @@ impl TestRun {
 
     fn after_loading_step(&mut self) {
         let ea = self.axial_strain();
+        if let Some(spec) = &self.config.unload_reload {
+            let every = self.config.record_every_strain;
+            let mut cycles = self.cycles;
+            let turn = cycles.advance(spec, ea, every, || self.deviatoric_stress_mpa());
+            self.cycles = cycles;
+            match turn {
+                Turn::Load => {}
+                Turn::Hold => return,
+                Turn::Record => return self.record(),
+                Turn::Reverse(sign) => {
+                    self.record();
+                    return self.set_platen_speed(sign as f64);
+                }
+            }
+        }
         if ea + 1e-15 < self.next_record_strain {
             return;
         }

@@ -8,6 +8,7 @@
 use crate::bail;
 use crate::error::Result;
 use crate::lab::curve::{CurvePoint, curve_properties};
+use crate::lab::cycles::UnloadLoop;
 use crate::lab::genesis::Specimen;
 use crate::lab::measured::MeasuredSummary;
 use crate::lab::protocol::{TestKind, TestRun};
@@ -32,13 +33,23 @@ pub struct ModelTest {
     pub poisson_ratio: f64,
     /// Tensile and shear cracks during loading.
     pub cracks: (u64, u64),
+    /// Unload–reload loops of the recorded curve ([`crate::lab::cycles`]).
+    #[serde(default)]
+    pub loops: Vec<UnloadLoop>,
 }
 
 impl ModelTest {
-    /// A test from its curve: peak, strain at peak, tangent E50 and ν by
-    /// [`crate::lab::curve::curve_properties`] (NaN where the curve gives none), with its
-    /// (tensile, shear) loading cracks.
-    pub fn from_curve(confining_mpa: f64, curve: Vec<CurvePoint>, cracks: (u64, u64)) -> Self {
+    /// A test from its recorded curve: the unload–reload loops, then on the envelope (the curve
+    /// without its loops, [`crate::lab::cycles::envelope`], which is kept) peak, strain at peak,
+    /// tangent E50 and ν by [`crate::lab::curve::curve_properties`] (NaN where the curve gives
+    /// none), with its (tensile, shear) loading cracks.
+    pub fn from_curve(confining_mpa: f64, recorded: Vec<CurvePoint>, cracks: (u64, u64)) -> Self {
+        let loops = crate::lab::cycles::loops(&recorded);
+        let curve = if loops.is_empty() {
+            recorded
+        } else {
+            crate::lab::cycles::envelope(&recorded)
+        };
         let props = curve_properties(&curve);
         let nan = f64::NAN;
         ModelTest {
@@ -49,6 +60,7 @@ impl ModelTest {
             poisson_ratio: props.map(|p| p.poisson_ratio).unwrap_or(nan),
             cracks,
             curve,
+            loops,
         }
     }
 
@@ -214,8 +226,10 @@ pub(crate) fn simulate_with(
 /// Synthetic "lab" curves from simulated tests: each curve resampled at `points` evenly spaced
 /// axial strains from the first to the last simulated strain, with independent Gaussian noise of
 /// standard deviation `noise_rel` × the test's peak on the deviatoric stress and `noise_rel` × the
-/// local magnitude on the lateral strain (a gauge of relative accuracy), seeded. Written as a curves CSV ([`crate::lab::measured`] format)
-/// via a temporary file. Used by the hidden-effect tests and `rockdem synthesize`.
+/// local magnitude on the lateral strain (a gauge of relative accuracy), seeded. Each
+/// unload–reload loop is written where its top falls, as two rows: its top and its bottom (the
+/// bottom without a lateral strain), with the same noise on q. Written as a curves CSV
+/// ([`crate::lab::measured`] format) via a temporary file. Used by the hidden-effect tests and `rockdem synthesize`.
 pub fn write_synthetic_curves(
     path: &std::path::Path,
     tests: &[ModelTest],
@@ -254,20 +268,34 @@ pub fn write_synthetic_curves_of(
         let e0 = t.curve[0].axial_strain.max(0.0);
         let e1 = t.curve[t.curve.len() - 1].axial_strain;
         let peak = t.peak_deviatoric_stress_mpa;
+        let row = |e: f64, q: f64, lat: Option<f64>, (tensile, shear): (u64, u64)| {
+            let lat = lat.map(|l| format!("{l:.9e}")).unwrap_or_default();
+            let mut r = format!(
+                "s3_{},{},{e:.9e},{q:.9e},{lat}",
+                t.confining_mpa, t.confining_mpa
+            );
+            if cracks {
+                r.push_str(&format!(",{},{tensile}", tensile + shear));
+            }
+            r + "\n"
+        };
+        let mut loops = t.loops.iter().peekable();
         for k in 1..=points {
             let e = e0 + (e1 - e0) * k as f64 / points as f64;
+            // A loop whose top lies before this strain: its top and bottom, as recorded.
+            while let Some(l) = loops.next_if(|l| l.top_strain < e) {
+                let at_top = t.cracks_at(l.top_strain);
+                let q_top = l.top_q_mpa + noise_rel * peak * normal(&mut rng);
+                let lat = t.lateral_at(l.top_strain);
+                let lat = lat + noise_rel * lat.abs() * normal(&mut rng);
+                out.push_str(&row(l.top_strain, q_top, Some(lat), at_top));
+                let q_bottom = l.bottom_q_mpa + noise_rel * peak * normal(&mut rng);
+                out.push_str(&row(l.bottom_strain, q_bottom, None, at_top));
+            }
             let q = t.stress_at(e) + noise_rel * peak * normal(&mut rng);
             let lat = t.lateral_at(e);
             let lat = lat + noise_rel * lat.abs() * normal(&mut rng);
-            out.push_str(&format!(
-                "s3_{},{},{:.9e},{:.9e},{:.9e}",
-                t.confining_mpa, t.confining_mpa, e, q, lat
-            ));
-            if cracks {
-                let (tensile, shear) = t.cracks_at(e);
-                out.push_str(&format!(",{},{tensile}", tensile + shear));
-            }
-            out.push('\n');
+            out.push_str(&row(e, q, Some(lat), t.cracks_at(e)));
         }
     }
     crate::lab::specimen::write_atomic(path, out.as_bytes())?;

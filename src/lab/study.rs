@@ -83,13 +83,14 @@ pub fn prepare_specimen_with(
 /// Macro properties, crack statistics and run facts of a finished (or stopped) test: the one place
 /// where a test's summary numbers are derived (`rockdem run`, `reproduce`).
 pub fn summarize_test(run: &TestRun, specimen: &Specimen, wall_clock_s: f64) -> TestSummary {
-    let props: Option<CurveProperties> = curve_properties(&run.curve);
+    let envelope = crate::lab::cycles::envelope(&run.curve);
+    let props: Option<CurveProperties> = curve_properties(&envelope);
     let nan = f64::NAN;
     let (t, s) = run.loading_cracks();
     let total = t + s;
     let pre = props
-        .map(|p| &run.curve[..=p.peak_index])
-        .unwrap_or(&run.curve[..]);
+        .map(|p| &envelope[..=p.peak_index])
+        .unwrap_or(&envelope[..]);
     let ufr_mean = if pre.is_empty() {
         nan
     } else {
@@ -105,7 +106,7 @@ pub fn summarize_test(run: &TestRun, specimen: &Specimen, wall_clock_s: f64) -> 
         confining_mpa: run.sigma3_pa / 1e6,
         peak_deviatoric_stress_mpa: props.map(|p| p.peak_deviatoric_stress_mpa).unwrap_or(nan),
         peak_axial_stress_mpa: props
-            .map(|p| run.curve[p.peak_index].axial_stress_mpa)
+            .map(|p| envelope[p.peak_index].axial_stress_mpa)
             .unwrap_or(nan),
         axial_strain_at_peak: props.map(|p| p.axial_strain_at_peak).unwrap_or(nan),
         youngs_modulus_gpa: e_t,
@@ -115,6 +116,7 @@ pub fn summarize_test(run: &TestRun, specimen: &Specimen, wall_clock_s: f64) -> 
             .map(|p| p.youngs_modulus_secant_0p1pct_strain_gpa)
             .unwrap_or(nan),
         poisson_ratio: props.map(|p| p.poisson_ratio).unwrap_or(nan),
+        unload_reload: crate::lab::cycles::loops(&run.curve),
         cracks_tensile: t,
         cracks_shear: s,
         tensile_crack_fraction: (total > 0).then(|| t as f64 / total as f64),

@@ -326,6 +326,7 @@ pub fn features(
                 .map(|d| d / crate::fit::misfit::TENSILE_FRACTION_SCALE)
         }),
     );
+    add("unloading modulus", m.rms(|t| t.unloading_modulus_rel));
     v
 }
 

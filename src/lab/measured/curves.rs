@@ -102,16 +102,16 @@ pub(super) fn parse_curves(
                     .points
                     .last()
                     .map_or(f64::NEG_INFINITY, |p| p.axial_strain);
-                if axial <= last {
+                if axial == last {
                     return Err(t.err(
                         MeasuredErrorKind::NotIncreasing,
                         line,
                         Some(AXIAL),
                         format!(
-                            "{axial} is not larger than {last} on line {prev_line} (test \
-                             `{test_id}`): axial_strain must be strictly increasing within a \
-                             test (drop repeated points and unload/reload loops; strain is \
-                             compression positive)"
+                            "{axial} repeats the axial strain of line {prev_line} (test \
+                             `{test_id}`): axial_strain must change from point to point (drop \
+                             repeated points; strain is compression positive). It may fall \
+                             only in an unload–reload loop"
                         ),
                     ));
                 }
@@ -125,6 +125,7 @@ pub(super) fn parse_curves(
                         test_id,
                         confining_mpa: confining,
                         points: vec![point],
+                        loops: Vec::new(),
                         source: t.file.clone(),
                     },
                     first_line: line,
@@ -168,10 +169,52 @@ pub(super) fn parse_curves(
                 ),
             ));
         }
+        let c = split_loops(t, c)?;
         check_curve(t, &c, warnings)?;
         out.push(c);
     }
     Ok(out)
+}
+
+/// The loops of a curve whose axial strain falls somewhere ([`crate::lab::cycles`]), each
+/// checked to unload, and the curve cut to its envelope (its points and lines).
+fn split_loops(t: &Table, mut c: CurveAt) -> Result<CurveAt, MeasuredError> {
+    let loops = crate::lab::cycles::loops(&c.curve.points);
+    if loops.is_empty() {
+        return Ok(c);
+    }
+    for l in &loops {
+        if l.bottom_q_mpa >= l.top_q_mpa {
+            let top_line = c.lines[l.top_index];
+            return Err(t.err(
+                MeasuredErrorKind::NotIncreasing,
+                c.lines[l.top_index + 1],
+                Some(AXIAL),
+                format!(
+                    "the axial strain falls after line {top_line} (test `{}`, {} -> {}) but the \
+                     deviatoric stress does not ({} -> {} MPa): only an unload–reload loop may \
+                     take the strain back, and it unloads; otherwise axial_strain must increase \
+                     (compression positive)",
+                    c.curve.test_id, l.top_strain, l.bottom_strain, l.top_q_mpa, l.bottom_q_mpa
+                ),
+            ));
+        }
+    }
+    let on = crate::lab::cycles::envelope_mask(&c.curve.points);
+    let keep = |v: Vec<_>| -> Vec<_> {
+        v.into_iter()
+            .zip(&on)
+            .filter_map(|(x, &k)| k.then_some(x))
+            .collect()
+    };
+    c.curve.points = keep(std::mem::take(&mut c.curve.points));
+    c.lines = on
+        .iter()
+        .zip(&c.lines)
+        .filter_map(|(&k, &l)| k.then_some(l))
+        .collect();
+    c.curve.loops = loops;
+    Ok(c)
 }
 
 /// `tensile_cracks` is a part of `cracks`: given only beside it, ≥ 0 and ≤ it.

@@ -27,8 +27,11 @@ pub struct MeasuredCurve {
     pub test_id: String,
     /// Confining stress σ3, MPa.
     pub confining_mpa: f64,
-    /// Points in file order (axial strain strictly increasing).
+    /// Points in file order, without the unload–reload loops: axial strain strictly increasing
+    /// (the envelope of [`crate::lab::cycles`]).
     pub points: Vec<MeasuredPoint>,
+    /// Unload–reload loops, in order (indices into the curve as written).
+    pub loops: Vec<crate::lab::cycles::UnloadLoop>,
     /// File the curve was read from.
     pub source: PathBuf,
 }

@@ -4,6 +4,7 @@
 use super::RunConfig;
 use crate::error::{Error, Result};
 use crate::lab::curve::MohrCoulombFit;
+use crate::lab::cycles::UnloadLoop;
 use crate::lab::protocol::{StopReason, TestKind};
 use serde::{Deserialize, Serialize};
 
@@ -30,6 +31,10 @@ pub struct TestSummary {
     pub youngs_modulus_secant_0p1pct_strain_gpa: f64,
     /// Poisson's ratio (40–60 % window) [-].
     pub poisson_ratio: f64,
+    /// Unload–reload loops with their unloading moduli ([`crate::lab::cycles`]); absent without
+    /// cycles.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub unload_reload: Vec<UnloadLoop>,
     /// Tensile bond breaks during loading.
     pub cracks_tensile: u64,
     /// Shear bond breaks during loading.
@@ -206,6 +211,16 @@ impl TestSummary {
                      {why}. Values far outside the usual ranges (stiffness ratios, moduli) cause \
                      this too; check the config",
                     self.confining_mpa
+                )));
+            }
+        }
+        for l in &self.unload_reload {
+            let v = l.unloading_modulus_gpa;
+            if !v.is_finite() {
+                return Err(Error::Setup(format!(
+                    "test at σ3 = {} MPa: the unloading modulus of the loop at axial strain {} \
+                     came out as {v}: the loop did not unload",
+                    self.confining_mpa, l.top_strain
                 )));
             }
         }

@@ -15,6 +15,7 @@ use crate::lab::curve::{CurvePoint, curve_properties};
 
 /// The metrics of a curve ([`curve_properties`]) and its loading cracks, if the engine has them.
 pub(super) fn metrics_of(curve: &[CurvePoint], cracks: Option<(u64, u64)>) -> Result<Metrics> {
+    let curve = &crate::lab::cycles::envelope(curve)[..];
     let p =
         curve_properties(curve).ok_or_else(|| err!("the curve has no positive deviatoric peak"))?;
     let (ct, cs, tf) = match cracks {
