@@ -53,6 +53,7 @@ fn model_test(s3: f64, pts: &[(f64, f64, f64)]) -> ModelTest {
         youngs_modulus_gpa: f64::NAN,
         poisson_ratio: f64::NAN,
         cracks: (0, 0),
+        loops: Vec::new(),
     }
 }
 

@@ -459,6 +459,48 @@ fn yade_plays_the_laboratory_with_a_hidden_effect() {
     );
 }
 
+/// The YADE deck runs rockdem's unload–reload cycles: one loop at the given strain, unloaded to
+/// the given fraction of q, and its unloading modulus survives the trip through a lab file.
+/// Physical check: the specimen unloads stiffer than its loading secant to the reversal point.
+#[test]
+fn yade_runs_the_unload_reload_cycles_of_the_protocol() {
+    if !engine_available("yade") {
+        return;
+    }
+    use rockdem::report::crossval::synthesize::yade_tests;
+    let dir = tempfile::tempdir().unwrap();
+    let mut model = yade_lab_model(None);
+    model.test.max_axial_strain = 0.008;
+    model.test.unload_reload = Some(rockdem::lab::cycles::UnloadReload {
+        at_axial_strain: vec![0.004],
+        to_fraction: 0.3,
+    });
+    let work = dir.path().join("cycles.yade");
+    let tests = yade_tests(&model, &[3.0], &work, &rockdem::exec::Executor::Local).unwrap();
+    let l = match &tests[0].loops[..] {
+        [l] => *l,
+        other => panic!("one loop expected, YADE gave {other:?}"),
+    };
+    assert!(
+        l.top_strain >= 0.004 && l.top_strain < 0.004 + 1e-6,
+        "{l:?}"
+    );
+    assert!(l.bottom_q_mpa <= 0.3 * l.top_q_mpa, "{l:?}");
+    let secant = l.top_q_mpa / l.top_strain / 1e3;
+    eprintln!("YADE loop: {l:?}; loading secant {secant:.4} GPa");
+    assert!(l.unloading_modulus_gpa > secant, "{l:?}, secant {secant}");
+    let file = dir.path().join("cycles.csv");
+    rockdem::lab::simulate::write_synthetic_curves_of(&file, &tests, 0.0, 1, 60, "YADE", true)
+        .unwrap();
+    let measured = rockdem::lab::measured::Measurements::read(&file).unwrap();
+    let read = measured.curves[0].loops[0].unloading_modulus_gpa;
+    assert!(
+        (read - l.unloading_modulus_gpa).abs() <= 1e-6 * l.unloading_modulus_gpa,
+        "{read} read back, {} run",
+        l.unloading_modulus_gpa
+    );
+}
+
 /// An effect the YADE deck does not carry is refused by name before any run, and nothing is
 /// written.
 #[test]

@@ -263,6 +263,18 @@ fn decks_refuse_what_they_cannot_express() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("sleeve_segments"), "{e}");
+    let cycled = TestConfig {
+        unload_reload: Some(rockdem::lab::cycles::UnloadReload {
+            at_axial_strain: vec![0.004],
+            to_fraction: 0.3,
+        }),
+        ..test_config()
+    };
+    let unbonded = material(false);
+    let e = decks::liggghts::deck(&setup(sp, &unbonded, &cycled), &LiggghtsOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("test.unload_reload"), "{e}");
 }
 
 #[test]

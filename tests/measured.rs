@@ -312,7 +312,7 @@ fn empty_and_header_only_files() {
 }
 
 #[test]
-fn axial_strain_must_increase() {
+fn axial_strain_must_change_from_point_to_point() {
     let msg = expect_err(
         "t3.csv",
         &format!("{HEAD}A,3,0,0\nA,3,0.001,1\nB,6,0,0\nA,3,0.001,2\nA,3,0.0005,3\n"),
@@ -321,10 +321,44 @@ fn axial_strain_must_increase() {
         "axial_strain",
     );
     assert!(
-        msg.contains("on line 5") && msg.contains("test `A`"),
+        msg.contains("of line 5") && msg.contains("test `A`"),
         "{msg}"
     );
-    assert!(msg.contains("strictly increasing"), "{msg}");
+    assert!(msg.contains("repeats"), "{msg}");
+}
+
+#[test]
+fn falling_strain_is_an_unload_reload_loop_only_when_the_stress_falls_too() {
+    // The strain falls after line 5 while q rises: misordered rows, not a loop.
+    let msg = expect_err(
+        "t4.csv",
+        &format!("{HEAD}A,3,0,0\nA,3,0.001,10\nA,3,0.0008,11\nA,3,0.002,12\n"),
+        MeasuredErrorKind::NotIncreasing,
+        6,
+        "axial_strain",
+    );
+    assert!(
+        msg.contains("after line 5") && msg.contains("unloads"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn an_unload_reload_loop_gives_its_unloading_modulus_and_leaves_the_envelope() {
+    let dir = tempfile::tempdir().unwrap();
+    // Loading at 10 GPa to 20 MPa, unloading at 25 GPa to 5 MPa, reloading, loading on.
+    let text = format!(
+        "{HEAD}A,3,0,0\nA,3,0.001,10\nA,3,0.002,20\nA,3,0.0014,5\nA,3,0.0018,15\n\
+         A,3,0.0025,23\nA,3,0.003,25\n"
+    );
+    let m = Measurements::read(&write(dir.path(), "loop.csv", &text)).unwrap();
+    let c = &m.curves[0];
+    let strains: Vec<f64> = c.points.iter().map(|p| p.axial_strain).collect();
+    assert_eq!(strains, vec![0.0, 0.001, 0.002, 0.0025, 0.003]);
+    assert_eq!(c.loops.len(), 1);
+    let l = c.loops[0];
+    assert!(rel_close(l.unloading_modulus_gpa, 25.0, 1e-12), "{l:?}");
+    assert_eq!((l.top_strain, l.bottom_strain), (0.002, 0.0014));
 }
 
 #[test]
@@ -657,6 +691,7 @@ fn derived_summary_on_piecewise_linear_curve() {
         test_id: "P".into(),
         confining_mpa: 6.0,
         points: pts,
+        loops: Vec::new(),
         source: PathBuf::from("synthetic"),
     };
     let s = curve.derived_summary();

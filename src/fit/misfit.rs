@@ -453,4 +453,66 @@ mod tests {
             epsilon = 1e-12
         );
     }
+
+    /// A lab curve with one loop (top 0.004, 40 MPa; unloading at 20 GPa to 12 MPa) and a model
+    /// loop `e_model` GPa: the relative error of the unloading modulus is one more term, a missing
+    /// model loop counts 100 %, and the model must run the lab's cycles.
+    #[test]
+    fn the_unloading_moduli_of_the_lab_loops_are_compared() {
+        let text = "confining_mpa,axial_strain,deviatoric_stress_mpa\n\
+                    3,0.002,20\n3,0.004,40\n3,0.0026,12\n3,0.0035,30\n3,0.006,55\n3,0.008,60\n\
+                    3,0.01,50\n";
+        let lab = lab(text);
+        assert_abs_diff_eq!(
+            lab.curves[0].loops[0].unloading_modulus_gpa,
+            20.0,
+            epsilon = 1e-9
+        );
+        let with_loop = |e_model: f64| {
+            let mut m = model(|_| (0, 0));
+            m.loops = vec![crate::lab::cycles::UnloadLoop {
+                top_index: 8,
+                top_strain: 0.004,
+                top_q_mpa: 40.0,
+                bottom_strain: 0.004 - 28.0 / (e_model * 1e3),
+                bottom_q_mpa: 12.0,
+                unloading_modulus_gpa: e_model,
+            }];
+            m
+        };
+        let f = misfit(&lab, &[with_loop(25.0)]);
+        assert_abs_diff_eq!(
+            f.tests[0].unloading_modulus_rel.unwrap(),
+            0.25,
+            epsilon = 1e-12
+        );
+        let missing = misfit(&lab, &[model(|_| (0, 0))]);
+        assert_eq!(missing.tests[0].unloading_modulus_rel, Some(1.0));
+        let plain = lab_without_loop();
+        assert_eq!(
+            misfit(&plain, &[with_loop(25.0)]).tests[0].unloading_modulus_rel,
+            None
+        );
+        // The protocol check: no cycles, or cycles elsewhere, are refused before any run.
+        let mut test = crate::lab::protocol::TestConfig::default();
+        let err = check_protocol(&lab, &test).unwrap_err().to_string();
+        assert!(
+            err.contains("test.unload_reload.at_axial_strain") && err.contains("absent"),
+            "{err}"
+        );
+        test.unload_reload = Some(crate::lab::cycles::UnloadReload {
+            at_axial_strain: vec![0.006],
+            to_fraction: 0.3,
+        });
+        assert!(check_protocol(&lab, &test).is_err());
+        test.unload_reload.as_mut().unwrap().at_axial_strain = vec![0.0039];
+        check_protocol(&lab, &test).unwrap();
+        check_protocol(&plain, &crate::lab::protocol::TestConfig::default()).unwrap();
+    }
+
+    fn lab_without_loop() -> Measurements {
+        lab(
+            "confining_mpa,axial_strain,deviatoric_stress_mpa\n3,0.002,20\n3,0.004,40\n3,0.006,55\n",
+        )
+    }
 }

@@ -64,7 +64,7 @@ impl UnloadReload {
             if e <= last {
                 return Err(invalid(
                     "test.unload_reload.at_axial_strain",
-                    &format!("{:?}", self.at_axial_strain),
+                    format!("{:?}", self.at_axial_strain),
                     "strictly increasing strains",
                 ));
             }
@@ -254,7 +254,8 @@ pub fn envelope<P: CurveSample + Clone>(points: &[P]) -> Vec<P> {
     points
         .iter()
         .zip(envelope_mask(points))
-        .filter_map(|(p, on)| on.then(|| p.clone()))
+        .filter(|(_, on)| *on)
+        .map(|(p, _)| p.clone())
         .collect()
 }
 

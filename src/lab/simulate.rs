@@ -228,7 +228,8 @@ pub(crate) fn simulate_with(
 /// standard deviation `noise_rel` × the test's peak on the deviatoric stress and `noise_rel` × the
 /// local magnitude on the lateral strain (a gauge of relative accuracy), seeded. Each
 /// unload–reload loop is written where its top falls, as two rows: its top and its bottom (the
-/// bottom without a lateral strain), with the same noise on q. Written as a curves CSV
+/// bottom without a lateral strain), with the same noise on q; a top at a sampled strain is that
+/// sample. Written as a curves CSV
 /// ([`crate::lab::measured`] format) via a temporary file. Used by the hidden-effect tests and `rockdem synthesize`.
 pub fn write_synthetic_curves(
     path: &std::path::Path,
@@ -282,8 +283,10 @@ pub fn write_synthetic_curves_of(
         let mut loops = t.loops.iter().peekable();
         for k in 1..=points {
             let e = e0 + (e1 - e0) * k as f64 / points as f64;
+            // Strains that print alike (10 significant digits) are one point.
+            let same = |x: f64| (x - e).abs() <= 1e-8 * e.abs();
             // A loop whose top lies before this strain: its top and bottom, as recorded.
-            while let Some(l) = loops.next_if(|l| l.top_strain < e) {
+            while let Some(l) = loops.next_if(|l| l.top_strain < e && !same(l.top_strain)) {
                 let at_top = t.cracks_at(l.top_strain);
                 let q_top = l.top_q_mpa + noise_rel * peak * normal(&mut rng);
                 let lat = t.lateral_at(l.top_strain);
@@ -296,6 +299,11 @@ pub fn write_synthetic_curves_of(
             let lat = t.lateral_at(e);
             let lat = lat + noise_rel * lat.abs() * normal(&mut rng);
             out.push_str(&row(e, q, Some(lat), t.cracks_at(e)));
+            // A loop at this very strain turns at this point.
+            if let Some(l) = loops.next_if(|l| same(l.top_strain)) {
+                let q_bottom = l.bottom_q_mpa + noise_rel * peak * normal(&mut rng);
+                out.push_str(&row(l.bottom_strain, q_bottom, None, t.cracks_at(e)));
+            }
         }
     }
     crate::lab::specimen::write_atomic(path, out.as_bytes())?;

@@ -201,13 +201,11 @@ fn split_loops(t: &Table, mut c: CurveAt) -> Result<CurveAt, MeasuredError> {
         }
     }
     let on = crate::lab::cycles::envelope_mask(&c.curve.points);
-    let keep = |v: Vec<_>| -> Vec<_> {
-        v.into_iter()
-            .zip(&on)
-            .filter_map(|(x, &k)| k.then_some(x))
-            .collect()
-    };
-    c.curve.points = keep(std::mem::take(&mut c.curve.points));
+    c.curve.points = std::mem::take(&mut c.curve.points)
+        .into_iter()
+        .zip(&on)
+        .filter_map(|(x, &k)| k.then_some(x))
+        .collect();
     c.lines = on
         .iter()
         .zip(&c.lines)

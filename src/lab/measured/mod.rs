@@ -29,7 +29,7 @@
 //! |-------------------------|----------|-----------|--------------------------------------------------|
 //! | `test_id`               | no¹      | text      | test (specimen) name                             |
 //! | `confining_mpa`         | yes      | MPa       | confining stress σ3, constant within a test, 0–500 |
-//! | `axial_strain`          | yes      | –         | axial strain, strictly increasing within a test  |
+//! | `axial_strain`          | yes      | –         | axial strain, increasing within a test³          |
 //! | `deviatoric_stress_mpa` | yes      | MPa       | deviatoric stress q = σ1 − σ3                    |
 //! | `lateral_strain`        | no       | –         | lateral strain (negative when the specimen bulges) |
 //! | `volumetric_strain`     | no       | –         | volumetric strain ε_a + 2ε_l                     |
@@ -39,6 +39,10 @@
 //! ¹ Without a `test_id` column the whole file is one test whose id is the file stem.
 //! ² Only beside `cracks`. Where both are given at the measured peak, the misfit compares the
 //! tensile fraction of the cracks there ([`crate::fit::misfit`]).
+//! ³ It may fall only in an unload–reload loop, where q falls with it ([`crate::lab::cycles`]):
+//! the loop's unloading modulus is kept ([`MeasuredCurve::loops`]) and the points up to where
+//! the strain again exceeds the reversal are left out of the curve (its envelope). Repeated
+//! strains are rejected.
 //!
 //! Optional columns may have empty cells (not measured at that point); required ones may not.
 //! A test needs at least 3 points. |strain| > 0.5 is rejected as "probably percent"; the values
