@@ -196,3 +196,50 @@ fn cycles_in_a_config_are_checked_by_name_before_any_run() {
             .contains("unload_reload")
     );
 }
+
+/// `rockdem run` with cycles: the loop is in `curve.csv`, its unloading modulus in the test's
+/// `summary.json` and in `report.txt`; a study without cycles writes no such key.
+#[test]
+fn a_study_reports_each_loop_and_a_study_without_cycles_does_not_mention_them() {
+    use rockdem::lab::observe::Silent;
+    use rockdem::lab::study::{RunConfig, run_study};
+    let tmp = tempfile::tempdir().unwrap();
+    let mut cfg = RunConfig::default();
+    cfg.specimen.scale = 0.3;
+    cfg.test = TestConfig {
+        confining_mpa: vec![3.0],
+        axial_strain_rate_per_s: 10.0,
+        ..cycled(0.003)
+    };
+    cfg.output.vtk_at_peak_and_end = false;
+    let out = tmp.path().join("cycled");
+    let r = run_study(&cfg, &out, false, false, &Silent).unwrap();
+    let l = &r.summary.tests[0].unload_reload;
+    assert_eq!(l.len(), 1);
+    assert!(l[0].unloading_modulus_gpa.is_finite() && l[0].unloading_modulus_gpa > 0.0);
+    let json = std::fs::read_to_string(out.join("sigma3_3mpa/summary.json")).unwrap();
+    assert!(json.contains("\"unloading_modulus_gpa\""), "{json}");
+    let report = std::fs::read_to_string(out.join("report.txt")).unwrap();
+    assert!(
+        report.contains("unload–reload at σ3 = 3.00 MPa"),
+        "{report}"
+    );
+    let curve = std::fs::read_to_string(out.join("sigma3_3mpa/curve.csv")).unwrap();
+    let strains: Vec<f64> = curve
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(2).unwrap().parse().unwrap())
+        .collect();
+    assert!(
+        strains.windows(2).any(|w| w[1] < w[0]),
+        "the loop is in curve.csv"
+    );
+
+    cfg.test.unload_reload = None;
+    let plain = tmp.path().join("plain");
+    run_study(&cfg, &plain, false, false, &Silent).unwrap();
+    for f in ["summary.json", "sigma3_3mpa/summary.json", "report.txt"] {
+        let text = std::fs::read_to_string(plain.join(f)).unwrap();
+        assert!(!text.contains("unload"), "{f} mentions cycles");
+    }
+}

@@ -670,6 +670,27 @@ pub fn format_report(s: &StudySummary) -> String {
         o,
         "E50t / E50s: tangent / secant at 50 % of q_peak; E0.1%: secant at 0.1 % axial strain (small-strain stiffness)"
     );
+    for t in s.tests.iter().filter(|t| !t.unload_reload.is_empty()) {
+        let loops: Vec<String> = t
+            .unload_reload
+            .iter()
+            .map(|l| {
+                format!(
+                    "at ε = {:.3} % from q = {:.2} to {:.2} MPa: E_ur = {:.3} GPa",
+                    100.0 * l.top_strain,
+                    l.top_q_mpa,
+                    l.bottom_q_mpa,
+                    l.unloading_modulus_gpa
+                )
+            })
+            .collect();
+        let _ = writeln!(
+            o,
+            "unload–reload at σ3 = {:.2} MPa: {}",
+            t.confining_mpa,
+            loops.join("; ")
+        );
+    }
     if let Some(mc) = &s.mohr_coulomb {
         let _ = writeln!(
             o,
