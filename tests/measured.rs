@@ -343,6 +343,23 @@ fn falling_strain_is_an_unload_reload_loop_only_when_the_stress_falls_too() {
     );
 }
 
+/// Regression: the point count was checked before the loops were cut out, so a curve of two
+/// points and a loop was read as a curve of two points.
+#[test]
+fn a_curve_needs_three_points_outside_its_loops() {
+    let msg = expect_err(
+        "t5.csv",
+        &format!("{HEAD}A,3,0,0\nA,3,0.002,10\nA,3,0.001,2\n"),
+        MeasuredErrorKind::TooFewPoints,
+        4,
+        "axial_strain",
+    );
+    assert!(
+        msg.contains("2 points outside its unload–reload loops"),
+        "{msg}"
+    );
+}
+
 #[test]
 fn an_unload_reload_loop_gives_its_unloading_modulus_and_leaves_the_envelope() {
     let dir = tempfile::tempdir().unwrap();

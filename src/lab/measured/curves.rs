@@ -138,6 +138,7 @@ pub(super) fn parse_curves(
     }
     let mut out = Vec::with_capacity(tests.len());
     for (c, _) in tests {
+        let c = split_loops(t, c)?;
         let n = c.curve.points.len();
         if n < 3 {
             return Err(t.err(
@@ -145,9 +146,14 @@ pub(super) fn parse_curves(
                 c.first_line,
                 Some(AXIAL),
                 format!(
-                    "test `{}` (starting here) has {n} point{}; a curve needs at least 3",
+                    "test `{}` (starting here) has {n} point{}{}; a curve needs at least 3",
                     c.curve.test_id,
-                    if n == 1 { "" } else { "s" }
+                    if n == 1 { "" } else { "s" },
+                    if c.curve.loops.is_empty() {
+                        ""
+                    } else {
+                        " outside its unload–reload loops"
+                    }
                 ),
             ));
         }
@@ -169,7 +175,6 @@ pub(super) fn parse_curves(
                 ),
             ));
         }
-        let c = split_loops(t, c)?;
         check_curve(t, &c, warnings)?;
         out.push(c);
     }
@@ -193,7 +198,7 @@ fn split_loops(t: &Table, mut c: CurveAt) -> Result<CurveAt, MeasuredError> {
                 format!(
                     "the axial strain falls after line {top_line} (test `{}`, {} -> {}) but the \
                      deviatoric stress does not ({} -> {} MPa): only an unload–reload loop may \
-                     take the strain back, and it unloads; otherwise axial_strain must increase \
+                     take the strain back, and it unloads; otherwise axial_strain must be increasing \
                      (compression positive)",
                     c.curve.test_id, l.top_strain, l.bottom_strain, l.top_q_mpa, l.bottom_q_mpa
                 ),
