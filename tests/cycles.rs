@@ -243,3 +243,33 @@ fn a_study_reports_each_loop_and_a_study_without_cycles_does_not_mention_them() 
         assert!(!text.contains("unload"), "{f} mentions cycles");
     }
 }
+
+/// A model's loops travel through a lab file (`synthesize`): read back, each loop has the
+/// model's unloading modulus, and the model misfits its own noise-free curves by nothing in that
+/// term.
+#[test]
+fn loops_written_as_lab_curves_read_back_with_their_moduli() {
+    use rockdem::lab::simulate::{ModelTest, write_synthetic_curves};
+    let model = ModelTest::from_curve(3.0, curve().to_vec(), (0, 0));
+    assert_eq!(model.loops.len(), 1);
+    assert!(
+        model
+            .curve
+            .windows(2)
+            .all(|w| w[1].axial_strain > w[0].axial_strain),
+        "the model's curve is its envelope"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("lab.csv");
+    write_synthetic_curves(&file, std::slice::from_ref(&model), 0.0, 1, 40).unwrap();
+    let lab = rockdem::lab::measured::Measurements::read(&file).unwrap();
+    let read = lab.curves[0].loops[0].unloading_modulus_gpa;
+    let made = model.loops[0].unloading_modulus_gpa;
+    // The file keeps 10 significant digits.
+    assert!(
+        (read - made).abs() <= 1e-8 * made,
+        "{read} read, {made} made"
+    );
+    let m = rockdem::fit::misfit::misfit(&lab, std::slice::from_ref(&model));
+    assert!(m.tests[0].unloading_modulus_rel.unwrap() < 1e-8);
+}
