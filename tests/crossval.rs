@@ -486,6 +486,9 @@ fn yade_runs_the_unload_reload_cycles_of_the_protocol() {
         "{l:?}"
     );
     assert!(l.bottom_q_mpa <= 0.3 * l.top_q_mpa, "{l:?}");
+    // The cross-validation beside it reports both engines' unloading moduli.
+    let report = std::fs::read_to_string(work.join("s3-3").join("crossval.txt")).unwrap();
+    assert!(report.contains("unloading_modulus_gpa_loop1"), "{report}");
     let secant = l.top_q_mpa / l.top_strain / 1e3;
     eprintln!("YADE loop: {l:?}; loading secant {secant:.4} GPa");
     assert!(l.unloading_modulus_gpa > secant, "{l:?}, secant {secant}");

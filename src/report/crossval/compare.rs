@@ -15,6 +15,7 @@ use crate::lab::curve::{CurvePoint, curve_properties};
 
 /// The metrics of a curve ([`curve_properties`]) and its loading cracks, if the engine has them.
 pub(super) fn metrics_of(curve: &[CurvePoint], cracks: Option<(u64, u64)>) -> Result<Metrics> {
+    let first_loop = crate::lab::cycles::loops(curve).first().copied();
     let curve = &crate::lab::cycles::envelope(curve)[..];
     let p =
         curve_properties(curve).ok_or_else(|| err!("the curve has no positive deviatoric peak"))?;
@@ -40,6 +41,7 @@ pub(super) fn metrics_of(curve: &[CurvePoint], cracks: Option<(u64, u64)>) -> Re
         cracks_tensile: ct,
         cracks_shear: cs,
         tensile_crack_fraction: tf,
+        unloading_modulus_gpa: first_loop.map(|l| l.unloading_modulus_gpa),
     })
 }
 
@@ -140,6 +142,11 @@ fn compare(
             (at + as_) as f64,
             tol.crack_count_rel,
         ));
+    }
+    // Reported, not judged: the two bond laws unload differently after partial breakage.
+    if let (Some(ru), Some(au)) = (r.unloading_modulus_gpa, a.unloading_modulus_gpa) {
+        c.metrics
+            .push(rel("unloading_modulus_gpa_loop1", ru, au, None));
     }
     let judged: Vec<bool> = c.metrics.iter().filter_map(|m| m.pass).collect();
     c.verdict = if judged.iter().all(|&p| p) {

@@ -126,6 +126,10 @@ pub struct Metrics {
     pub cracks_shear: Option<u64>,
     /// Tensile share of loading cracks.
     pub tensile_crack_fraction: Option<f64>,
+    /// Unloading modulus of the first unload–reload loop [GPa] ([`crate::lab::cycles`]); None
+    /// without cycles.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub unloading_modulus_gpa: Option<f64>,
 }
 
 /// One engine run.
