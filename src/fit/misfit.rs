@@ -24,9 +24,10 @@
 //! Where the measured curve has unload–reload loops ([`crate::lab::cycles`]), one more term: the
 //! relative error of the unloading modulus E_ur, RMS over the loops, the model's k-th loop against
 //! the lab's k-th (a loop the model lacks counts as a 100 % error). The model must run the same
-//! cycles (`[test.unload_reload]`, checked before any run by [`check_protocol`]). Breakage lowers
-//! the unloading modulus by what it leaves broken, stiffness scatter does not, so the term tells
-//! apart effects that the loading branch alone confuses.
+//! cycles (`[test.unload_reload]`, checked before any run by [`check_protocol`]). The term tells
+//! apart effects that the loading branch alone confuses: a strength-scatter and a
+//! stiffness-scatter model fitted to the same loading curves differ by 16–25 % in E_ur
+//! (`reports/yade-laboratory-cycles/matrix.md`).
 
 use crate::lab::measured::{MeasuredSummary, Measurements};
 use crate::lab::simulate::ModelTest;
