@@ -2,37 +2,27 @@
 //! loop unloads the specimen stiffer than it loaded, a checkpoint inside a loop resumes to the
 //! same bits, and measured loops reach the misfit.
 
-use rockdem::lab::config::{EngineConfig, EngineParams, Material, MaterialConfig};
+use rockdem::lab::config::{EngineParams, Material};
 use rockdem::lab::curve::CurvePoint;
 use rockdem::lab::cycles::{UnloadReload, loops};
-use rockdem::lab::genesis::{Specimen, SpecimenConfig, generate};
+use rockdem::lab::genesis::Specimen;
 use rockdem::lab::protocol::{TestConfig, TestRun};
 use std::sync::OnceLock;
 
+mod common;
+
 fn material() -> Material {
-    MaterialConfig::default().validate().unwrap()
+    common::material(|_| {})
 }
 
 fn engine() -> EngineParams {
-    EngineConfig {
-        threads: 2,
-        ..Default::default()
-    }
-    .validate()
-    .unwrap()
+    common::engine(|e| e.threads = 2)
 }
 
-/// A reduced GPM specimen (scale 0.35, ~300 particles), generated once per binary.
+/// The reduced GPM specimen of `tests/lab_tests.rs`, generated once per binary.
 fn specimen() -> &'static Specimen {
     static S: OnceLock<Specimen> = OnceLock::new();
-    S.get_or_init(|| {
-        let cfg = SpecimenConfig {
-            scale: 0.35,
-            seed: 5,
-            ..Default::default()
-        };
-        generate(&cfg, &material(), &engine()).unwrap()
-    })
+    S.get_or_init(|| common::reduced_gpm(0.35, 5))
 }
 
 const AT: f64 = 0.0015;

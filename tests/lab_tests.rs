@@ -4,11 +4,13 @@
 
 use rockdem::fit::evaluator::Evaluator;
 use rockdem::lab::config::{EngineConfig, EngineParams, Material, MaterialConfig};
-use rockdem::lab::genesis::{Specimen, SpecimenConfig, generate};
+use rockdem::lab::genesis::{Specimen, SpecimenConfig};
 use rockdem::lab::observe::{Observer, Phase, Silent, TestProgress};
 use rockdem::lab::protocol::{TestConfig, TestKind, TestRun};
 use rockdem::lab::study::{RunConfig, run_study};
 use std::sync::OnceLock;
+
+mod common;
 
 fn material() -> Material {
     MaterialConfig::default().validate().unwrap()
@@ -26,14 +28,7 @@ fn engine(threads: usize) -> EngineParams {
 /// A reduced GPM specimen (scale 0.35: ≈ 9 × 18 mm, ~300 particles), generated once per binary.
 fn specimen() -> &'static Specimen {
     static S: OnceLock<Specimen> = OnceLock::new();
-    S.get_or_init(|| {
-        let cfg = SpecimenConfig {
-            scale: 0.35,
-            seed: 5,
-            ..Default::default()
-        };
-        generate(&cfg, &material(), &engine(2)).unwrap()
-    })
+    S.get_or_init(|| common::reduced_gpm(0.35, 5))
 }
 
 fn test_config(rate: f64, max_strain: f64) -> TestConfig {

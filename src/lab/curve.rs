@@ -545,25 +545,27 @@ pub fn mohr_coulomb(sigma3_mpa: &[f64], sigma1_mpa: &[f64]) -> Option<MohrCoulom
     })
 }
 
+/// (ε_a [-], q [MPa], ε_l [-]) as a curve sample, for the unit tests of curve procedures.
+#[cfg(test)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct P(pub f64, pub f64, pub Option<f64>);
+
+#[cfg(test)]
+impl CurveSample for P {
+    fn axial_strain(&self) -> f64 {
+        self.0
+    }
+    fn deviatoric_stress_mpa(&self) -> f64 {
+        self.1
+    }
+    fn lateral_strain(&self) -> Option<f64> {
+        self.2
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// (ε_a, q, ε_l) as a sample.
-    #[derive(Clone, Copy)]
-    struct P(f64, f64, Option<f64>);
-
-    impl CurveSample for P {
-        fn axial_strain(&self) -> f64 {
-            self.0
-        }
-        fn deviatoric_stress_mpa(&self) -> f64 {
-            self.1
-        }
-        fn lateral_strain(&self) -> Option<f64> {
-            self.2
-        }
-    }
 
     fn close(a: Option<f64>, b: f64) -> bool {
         a.is_some_and(|a| (a - b).abs() <= 1e-9 * b.abs().max(1.0))

@@ -264,28 +264,21 @@ mod tests {
     use super::*;
     use approx::assert_relative_eq;
 
-    #[derive(Clone, Debug, PartialEq)]
-    struct P(f64, f64);
-    impl CurveSample for P {
-        fn axial_strain(&self) -> f64 {
-            self.0
-        }
-        fn deviatoric_stress_mpa(&self) -> f64 {
-            self.1
-        }
-        fn lateral_strain(&self) -> Option<f64> {
-            None
-        }
+    use crate::lab::curve::P as S;
+
+    /// (ε_a, q) without a lateral strain.
+    fn pt(e: f64, q: f64) -> S {
+        S(e, q, None)
     }
 
     /// Load at 10 GPa to ε = 0.002, unload at 20 GPa to 30 % of q, reload, load on.
-    fn looped() -> Vec<P> {
-        let mut c: Vec<P> = (0..=4)
-            .map(|k| P(5e-4 * k as f64, 5.0 * k as f64))
+    fn looped() -> Vec<S> {
+        let mut c: Vec<S> = (0..=4)
+            .map(|k| pt(5e-4 * k as f64, 5.0 * k as f64))
             .collect();
         // 20 MPa at 0.002; unloading at 20 GPa to 6 MPa: ε falls by 14/20000 = 7e-4.
-        c.extend([P(1.65e-3, 13.0), P(1.3e-3, 6.0)]);
-        c.extend([P(1.65e-3, 13.0), P(2.0e-3, 19.5), P(2.5e-3, 23.0)]);
+        c.extend([pt(1.65e-3, 13.0), pt(1.3e-3, 6.0)]);
+        c.extend([pt(1.65e-3, 13.0), pt(2.0e-3, 19.5), pt(2.5e-3, 23.0)]);
         c
     }
 
@@ -304,7 +297,7 @@ mod tests {
         let e = envelope(&c);
         let strains: Vec<f64> = e.iter().map(|p| p.0).collect();
         assert_eq!(strains, vec![0.0, 5e-4, 1e-3, 1.5e-3, 2e-3, 2.5e-3]);
-        let plain: Vec<P> = c[..5].to_vec();
+        let plain: Vec<S> = c[..5].to_vec();
         assert_eq!(envelope(&plain), plain);
         assert!(loops(&plain).is_empty());
     }

@@ -106,3 +106,15 @@ pub fn loop_model(
     m.test.post_peak_drop = 0.15;
     m
 }
+
+/// The reduced GPM specimen of the lab-protocol tests: `scale` of the 25 × 50 mm cylinder (0.35:
+/// ≈ 9 × 18 mm, ~300 particles), genesis `seed`, the default material, made on 2 threads.
+pub fn reduced_gpm(scale: f64, seed: u64) -> rockdem::lab::genesis::Specimen {
+    let cfg = rockdem::lab::genesis::SpecimenConfig {
+        scale,
+        seed,
+        ..Default::default()
+    };
+    rockdem::lab::genesis::generate(&cfg, &material(|_| {}), &engine(|e| e.threads = 2))
+        .expect("the reduced specimen generates")
+}
