@@ -5,9 +5,9 @@
 #                              [--finalists N] [--cases "partial_bonding strength_scatter ..."]
 #                              [--no-cracks] [--no-known] [--cycles "E1 E2 ..."] [--plan]
 #
-# For every case, YADE JCFpm runs rockdem's deck of the truth (configs/gpm-text-implied.toml plus
-# the hidden effect in YADE's own terms) at sigma3 = 3 and 9 MPa (`rockdem synthesize --engine
-# yade --cracks`: the curves carry YADE's tensile and shear bond breaks, and the misfit compares
+# For every case, YADE JCFpm runs rockdem's deck of the truth (configs/gpm-text-implied.toml with
+# moment-free bonds, OUT/base.toml, plus the hidden effect in YADE's own terms) at sigma3 = 3
+# and 9 MPa (`rockdem synthesize --engine yade --cracks`: the curves carry YADE's tensile and shear bond breaks, and the misfit compares
 # the tensile fraction of the cracks at the peak; --no-cracks leaves them out), and `rockdem
 # diagnose` starts from the model a user would write: E* and E-bar* 25 % high,
 # c-bar and sigma-bar_c 10 % high, no effect. Where the user knows a setting of the specimens
@@ -90,7 +90,16 @@ touch "$out/.yade-laboratory"
 
 ( cd "$repo" && cargo build --release --quiet )
 rockdem="${CARGO_TARGET_DIR:-$repo/target}/release/rockdem"
-base="$repo/configs/gpm-text-implied.toml"
+# The base model: configs/gpm-text-implied.toml with bonds that carry no moment (beta-bar = 0,
+# no bending or twisting stiffness), the model both engines run: JCFpm transmits no bond moment,
+# and `synthesize --engine yade` refuses a truth whose bonds carry one.
+base="$out/base.toml"
+if [[ ! -f "$base" ]]; then
+    sed -e 's/^moment_contribution_factor = .*/moment_contribution_factor = 0.0  # beta-bar: JCFpm bonds carry no moment\nbond_moment_stiffness = false/' \
+        "$repo/configs/gpm-text-implied.toml" > "$base.part"
+    grep -q '^bond_moment_stiffness = false' "$base.part" || fail "configs/gpm-text-implied.toml: no moment_contribution_factor line to replace"
+    mv "$base.part" "$base"
+fi
 
 # The hidden effect of a case, as a TOML block.
 effect_block() {

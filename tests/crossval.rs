@@ -375,6 +375,9 @@ fn yade_lab_model(effect: Option<rockdem::lab::effects::Effect>) -> RunConfig {
     )
     .unwrap();
     m.specimen.scale = 0.3;
+    // The model both engines run: JCFpm's bonds carry no moment.
+    m.material.bond_moment_stiffness = false;
+    m.material.moment_contribution_factor = 0.0;
     m.test.confining_mpa = vec![3.0];
     m.test.axial_strain_rate_per_s = 10.0;
     m.effects.extend(effect);
@@ -524,6 +527,34 @@ fn yade_laboratory_refuses_an_effect_its_deck_lacks() {
     .to_string();
     assert!(
         e.contains("rolling_resistance") && e.contains("does not carry"),
+        "{e}"
+    );
+    assert!(
+        !work.exists(),
+        "a refused synthesis left {}",
+        work.display()
+    );
+}
+
+/// A model whose bonds carry moments is refused by name before any run: YADE's curves would be
+/// those of the moment-free model, not of this one.
+#[test]
+fn yade_laboratory_refuses_a_model_with_bond_moments() {
+    let mut model = yade_lab_model(None);
+    model.material.bond_moment_stiffness = true;
+    model.material.moment_contribution_factor = 1.0;
+    let dir = tempfile::tempdir().unwrap();
+    let work = dir.path().join("lab.yade");
+    let e = rockdem::report::crossval::synthesize::yade_tests(
+        &model,
+        &[3.0],
+        &work,
+        &rockdem::exec::Executor::Local,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("material.bond_moment_stiffness = true") && e.contains("allowed"),
         "{e}"
     );
     assert!(

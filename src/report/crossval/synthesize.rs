@@ -4,7 +4,9 @@
 //! The hidden effect travels in YADE's own terms, per contact from rockdem's installed bonds
 //! ([`crate::lab::effects::DeckSupport`]): bonds left out (partial bonding), per-bond strengths
 //! (strength scatter, layer anisotropy) and stiffnesses (bond-stiffness scatter). An effect the
-//! deck does not carry is refused before any run, so no lab curve silently lacks it. The curves
+//! deck does not carry is refused before any run, so no lab curve silently lacks it, and so is a
+//! model whose bonds carry moments (`bond_moment_stiffness`): JCFpm transmits none, and its curves
+//! would belong to the moment-free model (physics notes §2). The curves
 //! are YADE's, with JCFpm's contact law (one spring, one Mohr–Coulomb limit; physics notes §2), so
 //! a rockdem model fitted to them meets a truth from another engine.
 
@@ -42,6 +44,15 @@ pub fn yade_tests(
          (partial_bonding, strength_scatter, bond_stiffness_scatter, layer_anisotropy) or \
          --engine rockdem",
         unmapped.join(", ")
+    );
+    crate::ensure!(
+        !model.material.bond_moment_stiffness,
+        "synthesize --engine yade: material.bond_moment_stiffness = true (moment_contribution_factor \
+         = {}): rockdem's bond carries bending and twisting moments, YADE JCFpm carries none, so \
+         YADE's curves would be those of another model than this one; set \
+         material.bond_moment_stiffness = false and material.moment_contribution_factor = 0 \
+         (allowed for --engine yade: false), the model both engines run",
+        model.material.moment_contribution_factor
     );
     crate::ensure!(
         model.material.bonded,
