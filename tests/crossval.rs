@@ -387,7 +387,7 @@ fn yade_lab_model(effect: Option<rockdem::lab::effects::Effect>) -> RunConfig {
 /// YADE plays the laboratory (`rockdem synthesize --engine yade`): its curves are written and
 /// read back as a user's measurement file, and a hidden effect travels in YADE's own terms.
 /// Physical check: with 30 % of the bonds left out the YADE specimen is weaker. Measured at this
-/// size: 6.57 MPa without, 5.30 MPa with (−19 %); asked: at least 10 % weaker.
+/// size: 6.80 MPa without, 5.30 MPa with (−22 %); asked: at least 10 % weaker.
 #[test]
 fn yade_plays_the_laboratory_with_a_hidden_effect() {
     if !engine_available("yade") {
