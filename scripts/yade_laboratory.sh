@@ -7,11 +7,12 @@
 #
 # For every case, YADE JCFpm runs rockdem's deck of the truth (configs/gpm-text-implied.toml with
 # moment-free bonds, OUT/base.toml, plus the hidden effect in YADE's own terms) at sigma3 = 3
-# and 9 MPa (`rockdem synthesize --engine yade --cracks`: the curves carry YADE's tensile and shear bond breaks, and the misfit compares
-# the tensile fraction of the cracks at the peak; --no-cracks leaves them out), and `rockdem
-# diagnose` starts from the model a user would write: E* and E-bar* 25 % high,
-# c-bar and sigma-bar_c 10 % high, no effect. Where the user knows a setting of the specimens
-# (the layer thickness they were printed with), the candidate of that kind is given it
+# and 9 MPa (`rockdem synthesize --engine yade --cracks`: the curves carry YADE's tensile and
+# shear bond breaks, and the misfit compares the tensile fraction of the cracks at the peak;
+# --no-cracks leaves them out), and `rockdem diagnose` starts from the model a user would write:
+# E* and E-bar* 25 % high, c-bar and sigma-bar_c 10 % high, no effect. Where the user knows a
+# setting of the specimens (the layer thickness they were printed with), the candidate of that
+# kind is given it
 # (OUT/<case>/known.toml, `diagnose --candidate-settings`; --no-known leaves it out). Cases:
 #   partial_bonding, strength_scatter, layer_anisotropy, bond_stiffness_scatter  (hidden effects)
 #   clean     no effect, and the model is the truth's base (nothing to find, nothing to re-fit)
@@ -83,6 +84,9 @@ done
 if [[ $plan == 1 ]]; then
     for c in $cases; do echo "$c noise seed $(noise_seed "$c")"; done
     exit 0
+fi
+if [[ -e "$out" && ! -f "$out/base.toml" ]] && compgen -G "$out/*/truth.toml" > /dev/null; then
+    fail "'$out' holds cases made without OUT/base.toml (their truth's bonds carried moments, which YADE drops); give a new folder"
 fi
 command -v yade >/dev/null || fail "yade not found on PATH (scripts/setup.sh installs it)"
 mkdir -p "$out"

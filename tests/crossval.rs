@@ -564,6 +564,31 @@ fn yade_laboratory_refuses_a_model_with_bond_moments() {
     );
 }
 
+/// A folder whose cases were made before the base had moment-free bonds is not resumed: its
+/// truths carried moments that YADE dropped, and a mixed matrix would compare two laboratories.
+#[test]
+fn yade_laboratory_does_not_resume_a_folder_of_moment_carrying_truths() {
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/scripts/yade_laboratory.sh");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("lab");
+    std::fs::create_dir_all(out.join("clean")).unwrap();
+    std::fs::write(out.join(".yade-laboratory"), "").unwrap();
+    std::fs::write(out.join("clean").join("truth.toml"), "name = \"old\"\n").unwrap();
+    let o = std::process::Command::new("bash")
+        .arg(script)
+        .arg(&out)
+        .args(["--resume", "--cases", "clean"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "resumed: {err}");
+    assert!(
+        err.contains("base.toml") && err.contains("new folder"),
+        "{err}"
+    );
+    assert!(!out.join("base.toml").exists(), "wrote into the old folder");
+}
+
 /// A case's lab noise has the same seed whichever cases run with it, and `--plan` writes nothing
 /// and needs no YADE.
 #[test]

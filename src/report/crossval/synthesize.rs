@@ -5,8 +5,8 @@
 //! ([`crate::lab::effects::DeckSupport`]): bonds left out (partial bonding), per-bond strengths
 //! (strength scatter, layer anisotropy) and stiffnesses (bond-stiffness scatter). An effect the
 //! deck does not carry is refused before any run, so no lab curve silently lacks it, and so is a
-//! model whose bonds carry moments (`bond_moment_stiffness`): JCFpm transmits none, and its curves
-//! would belong to the moment-free model (physics notes §2). The curves
+//! model whose bonds carry moments (`bond_moment_stiffness`): JCFpm transmits none, so YADE's
+//! curves would be those of the moment-free model (physics notes §2). The curves
 //! are YADE's, with JCFpm's contact law (one spring, one Mohr–Coulomb limit; physics notes §2), so
 //! a rockdem model fitted to them meets a truth from another engine.
 
