@@ -507,6 +507,27 @@ fn yade_runs_the_unload_reload_cycles_of_the_protocol() {
     );
 }
 
+/// `yade_tests` on `model` must fail before any run: returns its error, after checking that the
+/// work folder was not created.
+fn refused_yade_laboratory(model: &RunConfig) -> String {
+    let dir = tempfile::tempdir().unwrap();
+    let work = dir.path().join("lab.yade");
+    let e = rockdem::report::crossval::synthesize::yade_tests(
+        model,
+        &[3.0],
+        &work,
+        &rockdem::exec::Executor::Local,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        !work.exists(),
+        "a refused synthesis left {}",
+        work.display()
+    );
+    e
+}
+
 /// An effect the YADE deck does not carry is refused by name before any run, and nothing is
 /// written.
 #[test]
@@ -515,52 +536,24 @@ fn yade_laboratory_refuses_an_effect_its_deck_lacks() {
     let model = yade_lab_model(Some(
         Effect::RollingResistance(RollingResistance::default()),
     ));
-    let dir = tempfile::tempdir().unwrap();
-    let work = dir.path().join("lab.yade");
-    let e = rockdem::report::crossval::synthesize::yade_tests(
-        &model,
-        &[3.0],
-        &work,
-        &rockdem::exec::Executor::Local,
-    )
-    .unwrap_err()
-    .to_string();
+    let e = refused_yade_laboratory(&model);
     assert!(
         e.contains("rolling_resistance") && e.contains("does not carry"),
         "{e}"
     );
-    assert!(
-        !work.exists(),
-        "a refused synthesis left {}",
-        work.display()
-    );
 }
 
-/// A model whose bonds carry moments is refused by name before any run: YADE's curves would be
-/// those of the moment-free model, not of this one.
+/// A model whose bonds carry moments is refused by name before any run, and nothing is written:
+/// YADE's curves would be those of the moment-free model, not of this one.
 #[test]
 fn yade_laboratory_refuses_a_model_with_bond_moments() {
     let mut model = yade_lab_model(None);
     model.material.bond_moment_stiffness = true;
     model.material.moment_contribution_factor = 1.0;
-    let dir = tempfile::tempdir().unwrap();
-    let work = dir.path().join("lab.yade");
-    let e = rockdem::report::crossval::synthesize::yade_tests(
-        &model,
-        &[3.0],
-        &work,
-        &rockdem::exec::Executor::Local,
-    )
-    .unwrap_err()
-    .to_string();
+    let e = refused_yade_laboratory(&model);
     assert!(
         e.contains("material.bond_moment_stiffness = true") && e.contains("allowed"),
         "{e}"
-    );
-    assert!(
-        !work.exists(),
-        "a refused synthesis left {}",
-        work.display()
     );
 }
 
