@@ -769,15 +769,15 @@ fn lab_command_cases() -> Vec<Case> {
             &[&["--finalists"]],
         ),
         case(
-            "walk --calibration-evaluations 0",
+            "walk --calibration-evaluations 100001",
             &[
                 "walk",
                 "model.toml",
                 "lab.csv",
                 "--calibration-evaluations",
-                "0",
+                "100001",
             ],
-            &[&["--calibration-evaluations"], &["1 to"]],
+            &[&["--calibration-evaluations"], &["1 to 100000"]],
         ),
         case(
             "walk --finish-scale 0",

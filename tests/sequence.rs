@@ -349,3 +349,39 @@ fn the_finish_at_another_scale_moves_the_effect_parameters_when_asked() {
     }
     assert!(table(3).contains("E growth with σ3"), "{}", table(3));
 }
+
+/// With no CMA-ES budget and no effect to add, the walk is its calibration sequence alone, with
+/// no diagnosis: the model the finish at another scale re-calibrates the linear base to with the
+/// same budget, so a walk from a finished model continues that finish.
+#[test]
+fn a_walk_without_cma_es_or_effects_is_its_calibration_sequence_alone() {
+    use rockdem::fit::diagnose::DiagnoseOptions;
+    use rockdem::fit::walk::{Walk, WalkOptions, finish_at_scale, step, walk};
+    let (stiffened, truth) = stiffened_start_and_lab(0.35);
+    let mut linear = stiffened;
+    linear.effects.clear();
+    let evals = packings(&linear, 1, 0, None).unwrap();
+    let measured = lab_data(&truth, &evals[0]);
+    let opts = WalkOptions {
+        evaluations: 0,
+        diagnose: DiagnoseOptions::default(),
+        sequence_evaluations: 3,
+        max_effects: 0,
+    };
+    let w = walk(&linear, &measured, &evals, &opts, &|_| {}).unwrap();
+    let names: Vec<&str> = w.steps.iter().map(|st| st.name.as_str()).collect();
+    assert_eq!(names, ["as given", "calibration sequence"]);
+    assert!(w.steps.iter().all(|st| st.diagnosis.is_none()));
+    let mut f = Walk::of_steps(
+        &measured,
+        1,
+        vec![step("calibrated", &linear, &measured, &evals).unwrap()],
+    );
+    finish_at_scale(&mut f, &measured, &evals, 0.35, 3, false, &|_| {}).unwrap();
+    assert_eq!(w.steps[1].model, f.finish[1].model);
+    assert_eq!(
+        w.steps[1].misfit.mean.to_bits(),
+        f.finish[1].misfit.mean.to_bits()
+    );
+    assert_ne!(w.steps[1].model, linear, "the sequence moved the model");
+}

@@ -98,6 +98,11 @@ pub fn budget(s: &str) -> Result<usize, String> {
     int_in(s, 1, 100_000)
 }
 
+/// Model evaluations of a calibration that may be left out: 0 (none) or [`budget`].
+pub fn budget_or_none(s: &str) -> Result<usize, String> {
+    if integer(s)? == 0 { Ok(0) } else { budget(s) }
+}
+
 /// Evaluations of a calibration sequence: 0 (none), or from the start plus one step
 /// ([`crate::fit::sequence::min_evaluations`]) to 100,000.
 pub fn sequence_budget(s: &str) -> Result<usize, String> {
@@ -156,6 +161,17 @@ mod tests {
         assert!(sweep_points("1").unwrap_err().contains("2 to 100"));
         assert!(curve_points("0").unwrap_err().contains("3 to 100000"));
         assert!(budget("0").unwrap_err().contains("1 to 100000"));
+        assert_eq!(budget_or_none("0"), Ok(0));
+        assert!(
+            budget_or_none("100001")
+                .unwrap_err()
+                .contains("1 to 100000")
+        );
+        assert!(
+            budget_or_none("x")
+                .unwrap_err()
+                .contains("not a whole number")
+        );
         assert!(scale("0").unwrap_err().contains("(0, 4]"));
         assert!(sigma3("1e6").unwrap_err().contains("500"));
         assert_eq!(rate("2.5"), Ok(2.5));

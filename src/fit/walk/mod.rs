@@ -55,13 +55,14 @@ pub use report::{report, write};
 /// Walk settings.
 #[derive(Debug, Clone)]
 pub struct WalkOptions {
-    /// CMA-ES evaluations of every calibration.
+    /// CMA-ES evaluations of every calibration (0: the calibration sequence alone, and no
+    /// `calibrated` step).
     pub evaluations: usize,
     /// Settings of every diagnosis.
     pub diagnose: DiagnoseOptions,
     /// Evaluations of the calibration sequence that precedes every calibration (0: none).
     pub sequence_evaluations: usize,
-    /// Most effects added.
+    /// Most effects added (0: no diagnosis; the walk ends after the calibration).
     pub max_effects: usize,
 }
 
@@ -413,6 +414,9 @@ pub fn walk(
     };
     let calibrate = |m: &RunConfig| -> Result<RunConfig> {
         let from = run_sequence(m)?.map_or_else(|| m.clone(), |s| s.better(m));
+        if opts.evaluations == 0 {
+            return Ok(from);
+        }
         Ok(cma(&from)?.model)
     };
     let mut from = model.clone();
@@ -428,11 +432,17 @@ pub fn walk(
         push(&mut steps, st);
         from = s.better(model);
     }
-    let mut current = cma(&from)?.model;
-    push(
-        &mut steps,
-        step("calibrated", &current, measured, packings)?,
-    );
+    let mut current = from;
+    if opts.evaluations > 0 {
+        current = cma(&current)?.model;
+        push(
+            &mut steps,
+            step("calibrated", &current, measured, packings)?,
+        );
+    }
+    if opts.max_effects == 0 {
+        return Ok(Walk::of_steps(measured, packings.len(), steps));
+    }
     let mut added = 0;
     loop {
         let d = diagnose(&current, measured, packings, &opts.diagnose)?;
