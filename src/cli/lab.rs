@@ -130,14 +130,15 @@ pub struct WalkArgs {
     /// Diagnosis settings (also: model, measurements and run settings).
     #[command(flatten)]
     pub diagnose: DiagnoseArgs,
-    /// CMA-ES evaluations of every calibration of the micro-parameters.
-    #[arg(long, default_value_t = 40, value_parser = crate::cli::args::budget)]
+    /// CMA-ES evaluations of every calibration of the micro-parameters; 0: the calibration
+    /// sequence alone (e.g. re-calibrating a walk's model at full size).
+    #[arg(long, default_value_t = 40, value_parser = crate::cli::args::budget_or_none)]
     pub calibration_evaluations: usize,
     /// Evaluations of the calibration sequence before every calibration (E*, κ*, bond strengths
     /// and μ against the mean E, ν, peak and σ1–σ3 slope, on every packing); 0 skips it.
     #[arg(long, default_value_t = 12, value_parser = crate::cli::args::sequence_budget)]
     pub sequence_evaluations: usize,
-    /// Most effects added.
+    /// Most effects added; 0 runs no diagnosis.
     #[arg(long, default_value_t = 2)]
     pub max_effects: usize,
     /// Packings that no fit uses, on which every step's model is run at the end (genesis seeds
@@ -151,9 +152,9 @@ pub struct WalkArgs {
     /// and each model with an effect added; effect parameters held).
     #[arg(long, value_parser = crate::cli::args::scale)]
     pub finish_scale: Option<f64>,
-    /// Evaluations of the calibration sequence at --finish-scale, the start included; 0 only
-    /// re-runs the steps.
-    #[arg(long, default_value_t = 6, value_parser = crate::cli::args::sequence_budget)]
+    /// Evaluations of the calibration sequence at --finish-scale, the start included (it stops
+    /// earlier once E, ν, the peak and the σ1–σ3 slope are matched); 0 only re-runs the steps.
+    #[arg(long, default_value_t = 12, value_parser = crate::cli::args::sequence_budget)]
     pub finish_evaluations: usize,
     /// At --finish-scale, move the fit parameters of a model's effects too (one probe evaluation
     /// each) and match the growth of E with σ3 as well.
