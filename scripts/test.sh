@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The project's test command (README, .ci/run): installs the external engines, starts a
 # single-node Slurm cluster (scripts/slurm/start.sh, as root), then runs the whole
-# suite (reduced specimens; a few minutes on 2 cores).
+# suite (reduced specimens; about half an hour on 2 cores, docs/benchmarks.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh || { [ "${CI:-}" = "true" ] && { echo "setup failed: YADE/LIGGGHTS are required in CI" >&2; exit 1; }; echo "setup: YADE/LIGGGHTS not installed; engine cross-checks will be skipped locally" >&2; }
