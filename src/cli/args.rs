@@ -98,21 +98,29 @@ pub fn budget(s: &str) -> Result<usize, String> {
     int_in(s, 1, 100_000)
 }
 
+/// 0 for `none`, or a count that `count` accepts; its error then adds that 0 is allowed too.
+fn zero_or(
+    s: &str,
+    none: &str,
+    count: impl Fn(&str) -> Result<usize, String>,
+) -> Result<usize, String> {
+    if integer(s)? == 0 {
+        Ok(0)
+    } else {
+        count(s).map_err(|e| format!("{e}; or 0 for {none}"))
+    }
+}
+
 /// Model evaluations of a calibration that may be left out: 0 (none) or [`budget`].
 pub fn budget_or_none(s: &str) -> Result<usize, String> {
-    if integer(s)? == 0 { Ok(0) } else { budget(s) }
+    zero_or(s, "none", budget)
 }
 
 /// Evaluations of a calibration sequence: 0 (none), or from the start plus one step
 /// ([`crate::fit::sequence::min_evaluations`]) to 100,000.
 pub fn sequence_budget(s: &str) -> Result<usize, String> {
-    let v = integer(s)?;
     let least = crate::fit::sequence::min_evaluations();
-    if v == 0 {
-        Ok(0)
-    } else {
-        int_in(s, least, 100_000).map_err(|e| format!("{e}; or 0 for no sequence"))
-    }
+    zero_or(s, "no sequence", |s| int_in(s, least, 100_000))
 }
 
 /// Points per sweep: 2 to 100.
@@ -162,6 +170,11 @@ mod tests {
         assert!(curve_points("0").unwrap_err().contains("3 to 100000"));
         assert!(budget("0").unwrap_err().contains("1 to 100000"));
         assert_eq!(budget_or_none("0"), Ok(0));
+        assert!(
+            budget_or_none("100001")
+                .unwrap_err()
+                .ends_with("; or 0 for none")
+        );
         assert!(
             budget_or_none("100001")
                 .unwrap_err()
