@@ -351,8 +351,8 @@ fn the_finish_at_another_scale_moves_the_effect_parameters_when_asked() {
 }
 
 /// With no CMA-ES budget and no effect to add, the walk is its calibration sequence alone, with
-/// no diagnosis: the model the finish at another scale re-calibrates the linear base to with the
-/// same budget, so a walk from a finished model continues that finish.
+/// no diagnosis. That sequence is the one the finish at another scale runs on the linear model:
+/// with the same budget both arrive at the same model, bit for bit.
 #[test]
 fn a_walk_without_cma_es_or_effects_is_its_calibration_sequence_alone() {
     use rockdem::fit::diagnose::DiagnoseOptions;
